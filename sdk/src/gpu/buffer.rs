@@ -1,0 +1,164 @@
+//! Storage buffers with their memory, and host transfers through staging.
+
+use std::sync::Arc;
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+use super::context::{Context, Device};
+use super::recorder::Batch;
+use crate::error::{Error, Result, VkContext};
+
+/// A storage buffer and its memory; freed on drop.
+pub struct Buffer {
+    device: Arc<Device>,
+    pub(crate) raw: vk::Buffer,
+    allocation: Option<Allocation>,
+    size: u64,
+}
+
+impl Buffer {
+    /// A buffer in `location`, usable as storage and as a copy source and target.
+    pub(crate) fn new(ctx: &Context, name: &str, size: u64, location: MemoryLocation) -> Result<Buffer> {
+        let device = ctx.device.clone();
+        if size == 0 {
+            return Err(Error::InvalidArgument(format!("buffer {name}: size 0")));
+        }
+        let limit = device.info.max_memory_allocation_size;
+        if limit > 0 && size > limit {
+            return Err(Error::GpuMemory(format!(
+                "buffer {name} needs {size} bytes, more than the device's maxMemoryAllocationSize {limit}"
+            )));
+        }
+        let info = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: valid device and create info.
+        let raw = unsafe { device.raw.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
+        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
+        let allocation = device
+            .allocator
+            .lock()
+            .map_err(|_| Error::GpuMemory("allocator lock poisoned".into()))
+            .and_then(|mut a| {
+                a.allocate(&AllocationCreateDesc {
+                    name,
+                    requirements,
+                    location,
+                    linear: true,
+                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+                })
+                .map_err(|e| Error::GpuMemory(format!("buffer {name} ({size} bytes): {e}")))
+            });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.raw.destroy_buffer(raw, None) };
+                return Err(e);
+            }
+        };
+        let buffer = Buffer { device, raw, allocation: Some(allocation), size };
+        let a = buffer.allocation.as_ref().ok_or_else(|| Error::GpuMemory("allocation missing".into()))?;
+        // SAFETY: memory and offset come from an allocation for these requirements.
+        unsafe { buffer.device.raw.bind_buffer_memory(raw, a.memory(), a.offset()) }.vk("vkBindBufferMemory")?;
+        Ok(buffer)
+    }
+
+    /// Size in bytes.
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    fn mapped(&mut self) -> Option<&mut [u8]> {
+        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut())
+    }
+
+    /// Creates a device buffer holding `data`. Memory the host can map (unified
+    /// memory, lavapipe) is written directly; otherwise through a staging buffer.
+    pub fn upload<T: Plain>(ctx: &Context, name: &str, data: &[T]) -> Result<Buffer> {
+        let bytes = as_bytes(data);
+        let mut buffer = Buffer::new(ctx, name, bytes.len() as u64, MemoryLocation::GpuOnly)?;
+        if let Some(dst) = buffer.mapped() {
+            dst[..bytes.len()].copy_from_slice(bytes);
+            return Ok(buffer);
+        }
+        let mut staging = Buffer::new(ctx, "staging upload", bytes.len() as u64, MemoryLocation::CpuToGpu)?;
+        staging
+            .mapped()
+            .ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?[..bytes.len()]
+            .copy_from_slice(bytes);
+        let mut batch = Batch::new(ctx, 0)?;
+        batch.copy(&staging, &buffer, bytes.len() as u64);
+        batch.submit_and_wait()?;
+        Ok(buffer)
+    }
+
+    /// Reads `count` elements back to the host (directly if mapped, else via staging).
+    pub fn download<T: Plain>(&mut self, ctx: &Context, count: usize) -> Result<Vec<T>> {
+        let bytes = count * std::mem::size_of::<T>();
+        if bytes as u64 > self.size {
+            return Err(Error::InvalidArgument(format!("download of {bytes} bytes from a buffer of {}", self.size)));
+        }
+        let mut out = vec![T::default(); count];
+        if let Some(src) = self.mapped() {
+            as_bytes_mut(&mut out).copy_from_slice(&src[..bytes]);
+            return Ok(out);
+        }
+        let mut staging = Buffer::new(ctx, "staging download", bytes as u64, MemoryLocation::GpuToCpu)?;
+        let mut batch = Batch::new(ctx, 0)?;
+        batch.copy(self, &staging, bytes as u64);
+        batch.submit_and_wait()?;
+        let src = staging.mapped().ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
+        as_bytes_mut(&mut out).copy_from_slice(&src[..bytes]);
+        Ok(out)
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        if let Some(allocation) = self.allocation.take() {
+            if let Ok(mut a) = self.device.allocator.lock() {
+                let _ = a.free(allocation);
+            }
+        }
+        // SAFETY: batches wait for completion, so the GPU no longer uses it.
+        unsafe { self.device.raw.destroy_buffer(self.raw, None) };
+    }
+}
+
+fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
+    // SAFETY: `Plain` types have no padding.
+    unsafe { std::slice::from_raw_parts(data.as_ptr().cast(), std::mem::size_of_val(data)) }
+}
+
+fn as_bytes_mut<T: Plain>(data: &mut [T]) -> &mut [u8] {
+    // SAFETY: `Plain` types accept every bit pattern.
+    unsafe { std::slice::from_raw_parts_mut(data.as_mut_ptr().cast(), std::mem::size_of_val(data)) }
+}
+
+/// A byte range of a buffer bound to one descriptor.
+#[derive(Clone, Copy)]
+pub struct BufferRange<'a> {
+    pub buffer: &'a Buffer,
+    pub offset: u64,
+    pub size: u64,
+}
+
+impl<'a> BufferRange<'a> {
+    /// The whole buffer.
+    pub fn whole(buffer: &'a Buffer) -> Self {
+        BufferRange { buffer, offset: 0, size: buffer.size }
+    }
+}
+
+/// Plain GPU data: no padding, every bit pattern valid.
+///
+/// # Safety
+/// Implement only for such types.
+pub unsafe trait Plain: Copy + Default + 'static {}
+// SAFETY: scalars and arrays of scalars.
+unsafe impl Plain for f32 {}
+unsafe impl Plain for u32 {}
+unsafe impl Plain for [f32; 4] {}

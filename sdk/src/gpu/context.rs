@@ -1,0 +1,301 @@
+//! The Vulkan context: headless instance, chosen device, one compute queue,
+//! the memory allocator and the pipeline cache. Every other GPU object keeps
+//! an `Arc<Device>` so teardown happens in the right order.
+
+use std::collections::HashMap;
+use std::ffi::{c_char, CStr};
+use std::mem::ManuallyDrop;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+
+use super::device::{self, DeviceInfo};
+use super::kernel::{Kernel, KernelSpec};
+use super::validation::{self, Validation, ValidationLog};
+use crate::error::{Error, Result, VkContext};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// How to create a [`Context`].
+#[derive(Clone, Debug)]
+pub struct ContextOptions {
+    /// Device index or name fragment; `None` reads `MATMIP_DEVICE`, then picks the best.
+    pub device: Option<String>,
+    pub validation: Validation,
+    /// Folder where the pipeline cache is kept between runs (`None`: in memory only).
+    pub pipeline_cache_dir: Option<PathBuf>,
+    /// Caps the bytes bound per storage-buffer descriptor below the device's
+    /// `maxStorageBufferRange`, which forces banded dispatches (used by tests).
+    pub max_binding_bytes: Option<u64>,
+}
+
+impl Default for ContextOptions {
+    fn default() -> Self {
+        ContextOptions { device: None, validation: Validation::Auto, pipeline_cache_dir: None, max_binding_bytes: None }
+    }
+}
+
+/// The owner of the raw Vulkan handles, destroyed last.
+pub(crate) struct Device {
+    _entry: ash::Entry,
+    instance: ash::Instance,
+    messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// Keeps the messenger's user data alive until the messenger is destroyed.
+    _log: ValidationLog,
+    pub(crate) raw: ash::Device,
+    pub(crate) queue: Mutex<vk::Queue>,
+    pub(crate) allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub(crate) pipeline_cache: vk::PipelineCache,
+    pipeline_cache_file: Option<PathBuf>,
+    pub(crate) info: DeviceInfo,
+    pub(crate) max_binding_bytes: u64,
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        // SAFETY: every object created from this device holds an Arc to it,
+        // so none is alive now; destruction follows creation in reverse.
+        unsafe {
+            let _ = self.raw.device_wait_idle();
+            if let Some(path) = &self.pipeline_cache_file {
+                if let Ok(data) = self.raw.get_pipeline_cache_data(self.pipeline_cache) {
+                    let tmp = path.with_extension("tmp");
+                    if std::fs::write(&tmp, data).is_ok() {
+                        let _ = std::fs::rename(&tmp, path);
+                    }
+                }
+            }
+            self.raw.destroy_pipeline_cache(self.pipeline_cache, None);
+            ManuallyDrop::drop(&mut self.allocator);
+            self.raw.destroy_device(None);
+            if let Some((loader, messenger)) = self.messenger.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+/// A matmip GPU context. Cheap to share by reference; create one per thread
+/// that submits work, or share one (its queue and allocator are locked).
+pub struct Context {
+    pub(crate) device: Arc<Device>,
+    pub(crate) command_pool: Mutex<vk::CommandPool>,
+    kernels: Mutex<HashMap<&'static str, Arc<Kernel>>>,
+    log: ValidationLog,
+}
+
+impl Context {
+    /// Creates a headless compute context (no surface, no window system).
+    pub fn new(options: &ContextOptions) -> Result<Context> {
+        let log = ValidationLog::default();
+        // SAFETY: loading the system Vulkan loader.
+        let entry = unsafe { ash::Entry::load() }
+            .map_err(|e| Error::NoDevice(format!("cannot load the Vulkan loader (libvulkan1): {e}")))?;
+        let want_validation = options.validation.wanted();
+        let have_layer = unsafe { entry.enumerate_instance_layer_properties() }
+            .unwrap_or_default()
+            .iter()
+            .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == VALIDATION_LAYER));
+        if options.validation == Validation::Required && !have_layer {
+            return Err(Error::NoDevice(
+                "the validation layer VK_LAYER_KHRONOS_validation is required but not installed (vulkan-validationlayers)".into(),
+            ));
+        }
+        let validation = want_validation && have_layer;
+        let layers: Vec<*const c_char> = if validation { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
+        let mut extensions: Vec<*const c_char> = vec![];
+        if validation {
+            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
+        let app = vk::ApplicationInfo::default()
+            .application_name(c"matmip")
+            .engine_name(c"matmip")
+            .api_version(vk::API_VERSION_1_2);
+        let mut messenger_info = validation::messenger_info(&log);
+        let mut create = vk::InstanceCreateInfo::default()
+            .application_info(&app)
+            .enabled_layer_names(&layers)
+            .enabled_extension_names(&extensions);
+        if validation {
+            create = create.push_next(&mut messenger_info);
+        }
+        // SAFETY: the create info and everything it points to outlive the call.
+        let instance = unsafe { entry.create_instance(&create, None) }.map_err(|r| match r {
+            vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice("no Vulkan driver is installed (VK_ERROR_INCOMPATIBLE_DRIVER)".into()),
+            result => Error::Vulkan { call: "vkCreateInstance", result },
+        })?;
+        let messenger = if validation {
+            let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            match unsafe { loader.create_debug_utils_messenger(&validation::messenger_info(&log), None) } {
+                Ok(m) => Some((loader, m)),
+                Err(result) => {
+                    unsafe { instance.destroy_instance(None) };
+                    return Err(Error::Vulkan { call: "vkCreateDebugUtilsMessengerEXT", result });
+                }
+            }
+        } else {
+            None
+        };
+        // From here on a failure must still destroy the instance: build a
+        // guard that does so unless the device takes ownership.
+        let guard = InstanceGuard { instance: Some(instance), messenger };
+        let selector = options.device.clone().or_else(|| std::env::var("MATMIP_DEVICE").ok());
+        let devices = device::enumerate(guard.instance())?;
+        let (physical, info) = device::choose(&devices, selector.as_deref())?;
+        let queue_family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
+        let raw = create_device(guard.instance(), physical, queue_family, &info)?;
+        let (instance, messenger) = guard.release();
+        // SAFETY: family and index 0 were requested at device creation.
+        let queue = unsafe { raw.get_device_queue(queue_family, 0) };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: raw.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let allocator = match allocator {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe {
+                    raw.destroy_device(None);
+                    if let Some((l, m)) = messenger {
+                        l.destroy_debug_utils_messenger(m, None);
+                    }
+                    instance.destroy_instance(None);
+                }
+                return Err(Error::GpuMemory(format!("allocator: {e}")));
+            }
+        };
+        let cache_file = options
+            .pipeline_cache_dir
+            .as_ref()
+            .map(|dir| dir.join(format!("pipelines-{:04x}-{:04x}-{}.bin", info.vendor_id, info.device_id, info.pipeline_cache_uuid)));
+        let initial = cache_file.as_ref().and_then(|f| std::fs::read(f).ok()).unwrap_or_default();
+        let max_binding_bytes = options.max_binding_bytes.map_or(info.max_storage_buffer_range, |cap| cap.min(info.max_storage_buffer_range));
+        let mut device = Device {
+            _entry: entry,
+            instance,
+            messenger,
+            _log: log.clone(),
+            raw,
+            queue: Mutex::new(queue),
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            pipeline_cache: vk::PipelineCache::null(),
+            pipeline_cache_file: None,
+            info,
+            max_binding_bytes,
+        };
+        // From here `device`'s Drop cleans up on failure.
+        device.pipeline_cache = create_pipeline_cache(&device.raw, &initial)?;
+        if let Some(file) = cache_file {
+            if file.parent().is_some_and(|d| std::fs::create_dir_all(d).is_ok()) {
+                device.pipeline_cache_file = Some(file);
+            }
+        }
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER | vk::CommandPoolCreateFlags::TRANSIENT);
+        let command_pool = unsafe { device.raw.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        Ok(Context { device: Arc::new(device), command_pool: Mutex::new(command_pool), kernels: Mutex::default(), log })
+    }
+
+    /// The chosen device.
+    pub fn device_info(&self) -> &DeviceInfo {
+        &self.device.info
+    }
+
+    /// Every device the loader reports, usable or not, in enumeration order.
+    pub fn list_devices(&self) -> Result<Vec<DeviceInfo>> {
+        Ok(device::enumerate(&self.device.instance)?.into_iter().map(|(_, d)| d).collect())
+    }
+
+    /// The validation messages so far; keep a clone to read leak reports after drop.
+    pub fn validation_log(&self) -> ValidationLog {
+        self.log.clone()
+    }
+
+    /// Whether the validation layer is active on this context.
+    pub fn validation_enabled(&self) -> bool {
+        self.device.messenger.is_some()
+    }
+
+    /// The compute pipeline of `spec`, built once and cached.
+    pub fn kernel(&self, spec: &'static KernelSpec) -> Result<Arc<Kernel>> {
+        let mut kernels = self.kernels.lock().map_err(|_| Error::GpuMemory("kernel cache poisoned".into()))?;
+        if let Some(k) = kernels.get(spec.name) {
+            return Ok(k.clone());
+        }
+        let kernel = Arc::new(Kernel::new(self.device.clone(), spec)?);
+        kernels.insert(spec.name, kernel.clone());
+        Ok(kernel)
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        if let Ok(kernels) = self.kernels.get_mut() {
+            kernels.clear();
+        }
+        if let Ok(pool) = self.command_pool.get_mut() {
+            // SAFETY: all batches wait for completion before returning.
+            unsafe { self.device.raw.destroy_command_pool(*pool, None) };
+        }
+    }
+}
+
+struct InstanceGuard {
+    instance: Option<ash::Instance>,
+    messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+}
+
+impl InstanceGuard {
+    fn instance(&self) -> &ash::Instance {
+        self.instance.as_ref().expect("the guard holds the instance until released")
+    }
+
+    fn release(mut self) -> (ash::Instance, Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
+        (self.instance.take().expect("released once"), self.messenger.take())
+    }
+}
+
+impl Drop for InstanceGuard {
+    fn drop(&mut self) {
+        // SAFETY: only reached on a failure path before any device exists.
+        unsafe {
+            if let Some((loader, m)) = self.messenger.take() {
+                loader.destroy_debug_utils_messenger(m, None);
+            }
+            if let Some(instance) = self.instance.take() {
+                instance.destroy_instance(None);
+            }
+        }
+    }
+}
+
+fn create_device(instance: &ash::Instance, physical: vk::PhysicalDevice, family: u32, info: &DeviceInfo) -> Result<ash::Device> {
+    let priorities = [1.0f32];
+    let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+    // Optional features are enabled where the device has them; kernels pick
+    // their paths from `DeviceInfo`.
+    let mut f11 = vk::PhysicalDeviceVulkan11Features::default().storage_buffer16_bit_access(info.storage_buffer_16bit);
+    let mut f12 = vk::PhysicalDeviceVulkan12Features::default().shader_float16(info.shader_float16);
+    let create = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut f11).push_next(&mut f12);
+    // SAFETY: valid physical device and create info.
+    unsafe { instance.create_device(physical, &create, None) }.vk("vkCreateDevice")
+}
+
+fn create_pipeline_cache(device: &ash::Device, initial: &[u8]) -> Result<vk::PipelineCache> {
+    let info = vk::PipelineCacheCreateInfo::default().initial_data(initial);
+    // SAFETY: a stale or foreign blob is rejected by the driver's header check;
+    // retry empty if it is refused.
+    match unsafe { device.create_pipeline_cache(&info, None) } {
+        Ok(c) => Ok(c),
+        Err(_) if !initial.is_empty() => create_pipeline_cache(device, &[]),
+        Err(result) => Err(Error::Vulkan { call: "vkCreatePipelineCache", result }),
+    }
+}

@@ -1,0 +1,21 @@
+//! The Vulkan compute core. `ash` is used only inside this module: the
+//! operators above it work with [`Context`], [`Buffer`], [`Batch`] and kernels.
+
+mod buffer;
+mod context;
+mod device;
+mod kernel;
+mod recorder;
+mod validation;
+
+pub use buffer::{Buffer, BufferRange, Plain};
+pub use context::{Context, ContextOptions};
+pub use device::DeviceInfo;
+pub use kernel::{Kernel, KernelSpec};
+pub use recorder::{push_words, Batch, GpuSpan};
+pub use validation::{Validation, ValidationLog};
+
+/// SPIR-V of every kernel in `shaders/`, compiled at build time.
+pub mod spirv {
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+}

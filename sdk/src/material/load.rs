@@ -1,0 +1,279 @@
+//! Loads a material from a folder of maps and reports what was found.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use super::convention::{detect_convention, ConventionEvidence, NormalConvention};
+use super::naming::{classify, MapKind};
+use super::raster::{self, Raster};
+use super::{color::srgb_to_linear, defaults, Material, RoughnessTensor};
+use crate::error::{Error, Result};
+
+/// How to read a folder.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// Normal convention of the input; `None` reads it from the file name,
+    /// then from the height map, else assumes GL and says so.
+    pub normal_convention: Option<NormalConvention>,
+}
+
+/// One map file that was used.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FoundMap {
+    pub kind: MapKind,
+    pub path: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    pub channels: usize,
+    pub bits: u8,
+}
+
+/// What loading found, assumed and ignored.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LoadReport {
+    /// The folder's name.
+    pub name: String,
+    pub maps: Vec<FoundMap>,
+    /// Files that matched a map kind but were not used (a better candidate won).
+    pub ignored: Vec<PathBuf>,
+    /// The input normal convention and where it came from: "flag", "file name",
+    /// "height map", "assumed" or "no normal map".
+    pub normal_convention: NormalConvention,
+    pub convention_source: &'static str,
+    pub convention_evidence: Option<ConventionEvidence>,
+    /// Defaults used, derived maps, assumptions: one sentence each.
+    pub notices: Vec<String>,
+}
+
+/// Preference among candidate files of one kind: EXR, then PNG, then JPEG;
+/// for normals GL-named before DX-named (no flip needed).
+fn preference(path: &Path, convention: Option<NormalConvention>) -> (u8, u8) {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let format = match ext.as_str() {
+        "exr" => 0,
+        "png" => 1,
+        _ => 2,
+    };
+    let conv = match convention {
+        Some(NormalConvention::Gl) | None => 0,
+        Some(NormalConvention::Dx) => 1,
+    };
+    (conv, format)
+}
+
+/// Loads the material in `dir`.
+pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadReport)> {
+    if !dir.exists() {
+        return Err(Error::NotFound { path: dir.into() });
+    }
+    if !dir.is_dir() {
+        return Err(Error::NotAFolder { path: dir.into() });
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::decode(dir, e))?;
+    let mut candidates: BTreeMap<MapKind, Vec<(PathBuf, Option<NormalConvention>)>> = BTreeMap::new();
+    let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect();
+    names.sort();
+    for path in names {
+        let Some(file_name) = path.file_name().and_then(|n| n.to_str()) else { continue };
+        if let Some((kind, convention)) = classify(file_name) {
+            candidates.entry(kind).or_default().push((path, convention));
+        }
+    }
+    let mut ignored = vec![];
+    let mut chosen: Vec<(MapKind, PathBuf, Option<NormalConvention>)> = vec![];
+    for (kind, mut list) in candidates {
+        list.sort_by_key(|(p, c)| preference(p, *c));
+        let mut it = list.into_iter();
+        if let Some((path, conv)) = it.next() {
+            if kind == MapKind::Occlusion {
+                ignored.push(path);
+            } else {
+                chosen.push((kind, path, conv));
+            }
+        }
+        ignored.extend(it.map(|(p, _)| p));
+    }
+    if chosen.is_empty() {
+        return Err(Error::NoMaps { path: dir.into() });
+    }
+    let decoded: Vec<Result<Raster>> = chosen.par_iter().map(|(_, path, _)| raster::read(path)).collect();
+    let mut rasters: BTreeMap<MapKind, Raster> = BTreeMap::new();
+    let mut maps = vec![];
+    for ((kind, _, _), raster) in chosen.iter().zip(decoded) {
+        let raster = raster?;
+        if let Some(first) = rasters.values().next() {
+            if (first.width, first.height) != (raster.width, raster.height) {
+                return Err(Error::SizeMismatch {
+                    path: raster.path.clone(),
+                    width: raster.width,
+                    height: raster.height,
+                    reference: first.path.clone(),
+                    ref_width: first.width,
+                    ref_height: first.height,
+                });
+            }
+        }
+        maps.push(FoundMap {
+            kind: *kind,
+            path: raster.path.clone(),
+            width: raster.width,
+            height: raster.height,
+            channels: raster.channels,
+            bits: raster.bits,
+        });
+        rasters.insert(*kind, raster);
+    }
+    let name_convention = chosen.iter().find(|(k, _, _)| *k == MapKind::Normal).and_then(|(_, _, c)| *c);
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string());
+    let mut report = LoadReport {
+        name,
+        maps,
+        ignored,
+        normal_convention: NormalConvention::Gl,
+        convention_source: "no normal map",
+        convention_evidence: None,
+        notices: vec![],
+    };
+    let material = assemble(&rasters, options, name_convention, &mut report)?;
+    Ok((material, report))
+}
+
+fn assemble(
+    rasters: &BTreeMap<MapKind, Raster>,
+    options: &LoadOptions,
+    name_convention: Option<NormalConvention>,
+    report: &mut LoadReport,
+) -> Result<Material> {
+    let first = rasters.values().next().ok_or_else(|| Error::InvalidArgument("no maps".into()))?;
+    let (width, height) = (first.width, first.height);
+    let n = width as usize * height as usize;
+    let notices = &mut report.notices;
+
+    let grey = defaults::BASE_COLOR_SRGB;
+    let base_color = match rasters.get(&MapKind::BaseColor) {
+        Some(r) if r.float => (0..n).map(|i| [0, 1, 2].map(|c| r.sample(i, c).max(0.0))).collect(),
+        Some(r) => (0..n).map(|i| [0, 1, 2].map(|c| srgb_to_linear(r.sample(i, c)))).collect(),
+        None => {
+            notices.push(format!("no base colour map: using sRGB {grey} grey"));
+            vec![[srgb_to_linear(grey); 3]; n]
+        }
+    };
+
+    let height_map = match rasters.get(&MapKind::Height) {
+        Some(r) => normalised_height(r, notices),
+        None => {
+            notices.push(format!("no height map: using a flat {}", defaults::HEIGHT));
+            vec![defaults::HEIGHT; n]
+        }
+    };
+
+    let normal = match rasters.get(&MapKind::Normal) {
+        Some(r) => {
+            if r.channels < 3 {
+                return Err(Error::InvalidData { path: r.path.clone(), reason: format!("a normal map needs RGB, this file has {} channel(s)", r.channels) });
+            }
+            // Float files holding negative values store vectors; others encode n = 2v - 1.
+            let raw_vectors = r.float && r.data.iter().any(|&v| v < 0.0);
+            let stored: Vec<[f32; 3]> =
+                (0..n).map(|i| [0, 1, 2].map(|c| if raw_vectors { r.sample(i, c) } else { 2.0 * r.sample(i, c) - 1.0 })).collect();
+            let convention = resolve_convention(options, name_convention, rasters.contains_key(&MapKind::Height), &stored, &height_map, width, height, report);
+            let flip = convention == NormalConvention::Dx;
+            stored.into_iter().map(|v| unit([v[0], if flip { -v[1] } else { v[1] }, v[2]])).collect()
+        }
+        None => {
+            report.notices.push("no normal map: using flat normals (0, 0, 1)".into());
+            vec![defaults::NORMAL; n]
+        }
+    };
+    let notices = &mut report.notices;
+
+    let orm = rasters.get(&MapKind::OcclusionRoughnessMetallic);
+    let roughness: Vec<RoughnessTensor> = if let Some(r) = rasters.get(&MapKind::Roughness) {
+        (0..n).map(|i| RoughnessTensor::from_perceptual(r.sample(i, 0))).collect()
+    } else if let Some(g) = rasters.get(&MapKind::Gloss) {
+        notices.push(format!("roughness derived from gloss as 1 - gloss ({})", g.path.display()));
+        (0..n).map(|i| RoughnessTensor::from_perceptual(1.0 - g.sample(i, 0))).collect()
+    } else if let Some(p) = orm.filter(|p| p.channels >= 3) {
+        notices.push(format!("roughness read from the G channel of {}", p.path.display()));
+        (0..n).map(|i| RoughnessTensor::from_perceptual(p.sample(i, 1))).collect()
+    } else {
+        notices.push(format!("no roughness map: using a constant {}", defaults::ROUGHNESS));
+        vec![RoughnessTensor::from_perceptual(defaults::ROUGHNESS); n]
+    };
+    let metallic = if let Some(r) = rasters.get(&MapKind::Metallic) {
+        (0..n).map(|i| r.sample(i, 0).clamp(0.0, 1.0)).collect()
+    } else if let Some(p) = orm.filter(|p| p.channels >= 3) {
+        notices.push(format!("metallic read from the B channel of {}", p.path.display()));
+        (0..n).map(|i| p.sample(i, 2).clamp(0.0, 1.0)).collect()
+    } else {
+        notices.push(format!("no metallic map: using {} (dielectric)", defaults::METALLIC));
+        vec![defaults::METALLIC; n]
+    };
+    Ok(Material { width, height, base_color, normal, roughness, metallic, height_map })
+}
+
+/// Height in [0, 1]; float maps outside that range are rescaled by their range.
+fn normalised_height(r: &Raster, notices: &mut Vec<String>) -> Vec<f32> {
+    let n = r.width as usize * r.height as usize;
+    let values: Vec<f32> = (0..n).map(|i| r.sample(i, 0)).collect();
+    let (lo, hi) = values.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    if lo >= 0.0 && hi <= 1.0 {
+        return values;
+    }
+    notices.push(format!("height values span [{lo}, {hi}] in {}: rescaled to [0, 1]", r.path.display()));
+    let span = (hi - lo).max(f32::MIN_POSITIVE);
+    values.into_iter().map(|v| (v - lo) / span).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn resolve_convention(
+    options: &LoadOptions,
+    from_name: Option<NormalConvention>,
+    have_height: bool,
+    stored: &[[f32; 3]],
+    height_map: &[f32],
+    width: u32,
+    height: u32,
+    report: &mut LoadReport,
+) -> NormalConvention {
+    let (convention, source) = if let Some(c) = options.normal_convention {
+        (c, "flag")
+    } else if let Some(c) = from_name {
+        (c, "file name")
+    } else if have_height {
+        let xy: Vec<[f32; 2]> = stored.iter().map(|v| [v[0], v[1]]).collect();
+        let evidence = detect_convention(width, height, &xy, height_map);
+        report.convention_evidence = Some(evidence);
+        if evidence.height_inverted {
+            report.notices.push("the height map looks inverted against the normal map (dark = high)".into());
+        }
+        match evidence.convention {
+            Some(c) => (c, "height map"),
+            None => {
+                report.notices.push(format!(
+                    "normal convention could not be told from the height map (correlations x {:.2}, y {:.2}): assumed GL; pass --normal-convention to be sure",
+                    evidence.corr_x, evidence.corr_y
+                ));
+                (NormalConvention::Gl, "assumed")
+            }
+        }
+    } else {
+        report.notices.push("normal convention not in the file name and no height map to detect it: assumed GL; pass --normal-convention to be sure".into());
+        (NormalConvention::Gl, "assumed")
+    };
+    report.normal_convention = convention;
+    report.convention_source = source;
+    convention
+}
+
+/// Normalises `v`; a zero vector becomes the flat normal.
+pub(crate) fn unit(v: [f32; 3]) -> [f32; 3] {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if len > 1e-12 {
+        [v[0] / len, v[1] / len, v[2] / len]
+    } else {
+        defaults::NORMAL
+    }
+}

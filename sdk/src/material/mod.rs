@@ -1,0 +1,123 @@
+//! The material model: one PBR material as planes of linear, decoded texels,
+//! plus loading from a folder of maps and writing levels back out.
+
+mod color;
+mod convention;
+mod load;
+mod naming;
+pub mod procedural;
+mod raster;
+mod write;
+
+pub use color::{linear_to_srgb, srgb_to_linear};
+pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
+pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
+pub use naming::{classify, MapKind};
+pub use write::{write_levels, OutputFormat, PngDepth, WriteOptions, WrittenFile};
+
+/// Smallest perceptual roughness: alpha >= EPS = 0.045^2 (shared/design/mipnet.md).
+pub const MIN_ROUGHNESS: f32 = 0.045;
+/// Smallest linear roughness alpha.
+pub const ALPHA_EPS: f32 = MIN_ROUGHNESS * MIN_ROUGHNESS;
+/// Largest width or height accepted.
+pub const MAX_SIZE: u32 = 16384;
+
+/// Defaults for maps a folder lacks (each reported as a notice when used).
+pub mod defaults {
+    /// Base colour: sRGB 0.5 grey, stored linear.
+    pub const BASE_COLOR_SRGB: f32 = 0.5;
+    /// Perceptual roughness.
+    pub const ROUGHNESS: f32 = 0.5;
+    /// Metallic: dielectric.
+    pub const METALLIC: f32 = 0.0;
+    /// Height: mid-level, i.e. flat.
+    pub const HEIGHT: f32 = 0.5;
+    /// Normal: flat, straight up.
+    pub const NORMAL: [f32; 3] = [0.0, 0.0, 1.0];
+}
+
+/// The roughness of a texel as the symmetric 2x2 tensor S = [[a, c], [c, b]]
+/// in the tangent frame, in linear-roughness (alpha) units. Isotropic alpha is
+/// a = b = alpha, c = 0. Averaging S is how mips and filtering blend roughness.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct RoughnessTensor {
+    pub a: f32,
+    pub b: f32,
+    pub c: f32,
+}
+
+impl RoughnessTensor {
+    /// Isotropic tensor of linear roughness `alpha`.
+    pub fn isotropic(alpha: f32) -> Self {
+        RoughnessTensor { a: alpha, b: alpha, c: 0.0 }
+    }
+
+    /// Isotropic tensor from perceptual roughness r (alpha = r^2, r clamped to [0.045, 1]).
+    pub fn from_perceptual(r: f32) -> Self {
+        let r = r.clamp(MIN_ROUGHNESS, 1.0);
+        Self::isotropic(r * r)
+    }
+
+    /// The isotropic perceptual roughness engines without anisotropy take:
+    /// r_iso = det(S)^(1/4), the geometric mean of the two eigen-roughnesses.
+    /// For an isotropic S it is exactly sqrt(alpha).
+    pub fn perceptual_isotropic(&self) -> f32 {
+        let det = (self.a * self.b - self.c * self.c).max(ALPHA_EPS * ALPHA_EPS);
+        det.sqrt().sqrt()
+    }
+}
+
+/// One PBR material (or one mip level of it). Planes are row-major, `width *
+/// height` texels; colour is linear; normals are unit vectors in tangent
+/// space in the GL convention (+Y towards the top of the image).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB base colour.
+    pub base_color: Vec<[f32; 3]>,
+    /// Unit tangent-space normals (GL convention).
+    pub normal: Vec<[f32; 3]>,
+    /// Roughness tensor per texel.
+    pub roughness: Vec<RoughnessTensor>,
+    /// Metalness in [0, 1].
+    pub metallic: Vec<f32>,
+    /// Height in [0, 1].
+    pub height_map: Vec<f32>,
+}
+
+impl Material {
+    /// A material of one constant texel everywhere.
+    pub fn constant(width: u32, height: u32, base_color: [f32; 3], normal: [f32; 3], roughness: RoughnessTensor, metallic: f32, h: f32) -> Self {
+        let n = width as usize * height as usize;
+        Material {
+            width,
+            height,
+            base_color: vec![base_color; n],
+            normal: vec![normal; n],
+            roughness: vec![roughness; n],
+            metallic: vec![metallic; n],
+            height_map: vec![h; n],
+        }
+    }
+
+    /// Number of texels.
+    pub fn texels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+}
+
+/// Size of the level after `(width, height)`: Vulkan's max(1, floor(x / 2)).
+pub fn next_level_size(width: u32, height: u32) -> (u32, u32) {
+    ((width / 2).max(1), (height / 2).max(1))
+}
+
+/// Sizes of the whole chain from `(width, height)` down to 1x1, level 0 first.
+pub fn level_sizes(width: u32, height: u32) -> Vec<(u32, u32)> {
+    let mut sizes = vec![(width, height)];
+    while sizes.last().is_some_and(|&(w, h)| w > 1 || h > 1) {
+        let &(w, h) = sizes.last().unwrap_or(&(1, 1));
+        sizes.push(next_level_size(w, h));
+    }
+    sizes
+}

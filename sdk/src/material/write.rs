@@ -1,0 +1,171 @@
+//! Writes mip levels as per-level PNG or EXR files, `<map>_mip<k>.<ext>`.
+//! Each file is written under a temporary name and renamed; if any file
+//! fails, the files of this call are removed again, so no partial set remains.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use image::{ImageBuffer, ImageFormat, Luma, Rgb};
+
+use super::color::linear_to_srgb;
+use super::convention::NormalConvention;
+use super::Material;
+use crate::error::{Error, Result};
+
+/// File format of the written levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum OutputFormat {
+    Png,
+    /// 32-bit float, linear colour, normals as vectors in [-1, 1].
+    Exr,
+}
+
+/// Bit depth of PNG output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum PngDepth {
+    /// 8-bit base colour and metallic, 16-bit normal, roughness and height.
+    Auto,
+    Eight,
+    Sixteen,
+}
+
+/// How to write levels.
+#[derive(Clone, Debug)]
+pub struct WriteOptions {
+    pub format: OutputFormat,
+    pub png_depth: PngDepth,
+    /// Convention of the written normal maps.
+    pub normal_convention: NormalConvention,
+}
+
+/// One written file.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WrittenFile {
+    pub map: &'static str,
+    pub level: usize,
+    pub width: u32,
+    pub height: u32,
+    pub path: PathBuf,
+}
+
+/// The maps written per level, in order.
+pub const MAP_NAMES: [&str; 5] = ["basecolor", "normal", "roughness", "metallic", "height"];
+
+/// Removes the files of an unfinished call on drop.
+struct Rollback {
+    paths: Vec<PathBuf>,
+    done: bool,
+}
+
+impl Drop for Rollback {
+    fn drop(&mut self) {
+        if !self.done {
+            for p in &self.paths {
+                let _ = std::fs::remove_file(p);
+            }
+        }
+    }
+}
+
+/// Writes every level of `levels` into `dir` (created if needed).
+/// `on_file` is called after each file, with the count so far and the total.
+pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::output(dir, "exists and is not a folder"));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
+    let ext = match options.format {
+        OutputFormat::Png => "png",
+        OutputFormat::Exr => "exr",
+    };
+    let total = levels.len() * MAP_NAMES.len();
+    let mut rollback = Rollback { paths: vec![], done: false };
+    let mut written = vec![];
+    for (k, level) in levels.iter().enumerate() {
+        for map in MAP_NAMES {
+            let path = dir.join(format!("{map}_mip{k}.{ext}"));
+            let tmp = dir.join(format!(".{map}_mip{k}.{ext}.tmp{}", std::process::id()));
+            let result = write_one(level, map, &tmp, options).and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
+            if let Err(e) = result {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(e);
+            }
+            rollback.paths.push(path.clone());
+            written.push(WrittenFile { map, level: k, width: level.width, height: level.height, path });
+            on_file(written.len(), total);
+        }
+    }
+    rollback.done = true;
+    Ok(written)
+}
+
+/// Per-texel values of `map`: 3 channels (colour, normal) or 1 (grey), as written.
+fn channels(level: &Material, map: &str, options: &WriteOptions) -> (usize, Vec<f32>) {
+    let srgb = options.format == OutputFormat::Png;
+    let flip = options.normal_convention == NormalConvention::Dx;
+    match map {
+        "basecolor" => (3, level.base_color.iter().flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v })).collect()),
+        "normal" => (
+            3,
+            level
+                .normal
+                .iter()
+                .flat_map(|n| {
+                    let n = [n[0], if flip { -n[1] } else { n[1] }, n[2]];
+                    n.map(|v| if srgb { 0.5 * v + 0.5 } else { v })
+                })
+                .collect(),
+        ),
+        "roughness" => (1, level.roughness.iter().map(|t| t.perceptual_isotropic()).collect()),
+        "metallic" => (1, level.metallic.clone()),
+        _ => (1, level.height_map.clone()),
+    }
+}
+
+fn write_one(level: &Material, map: &str, tmp: &Path, options: &WriteOptions) -> Result<()> {
+    let (nc, values) = channels(level, map, options);
+    let file = File::create(tmp).map_err(|e| Error::output(tmp, e))?;
+    let mut out = BufWriter::new(file);
+    let (w, h) = (level.width, level.height);
+    match options.format {
+        OutputFormat::Png => {
+            let sixteen = match options.png_depth {
+                PngDepth::Sixteen => true,
+                PngDepth::Eight => false,
+                PngDepth::Auto => matches!(map, "normal" | "roughness" | "height"),
+            };
+            let encoded = if sixteen {
+                let data: Vec<u16> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
+                if nc == 3 {
+                    ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
+                } else {
+                    ImageBuffer::<Luma<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
+                }
+            } else {
+                let data: Vec<u8> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+                if nc == 3 {
+                    ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
+                } else {
+                    ImageBuffer::<Luma<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
+                }
+            };
+            encoded.ok_or_else(|| Error::output(tmp, "level size does not match its data"))?.map_err(|e| Error::output(tmp, e))?;
+        }
+        OutputFormat::Exr => write_exr(&mut out, w, h, nc, &values).map_err(|e| Error::output(tmp, e))?,
+    }
+    out.flush().map_err(|e| Error::output(tmp, e))?;
+    out.get_ref().sync_all().map_err(|e| Error::output(tmp, e))
+}
+
+fn write_exr(out: &mut BufWriter<File>, w: u32, h: u32, nc: usize, values: &[f32]) -> exr::error::Result<()> {
+    use exr::prelude::*;
+    let names: &[&str] = if nc == 3 { &["R", "G", "B"] } else { &["Y"] };
+    let list: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
+        .iter()
+        .enumerate()
+        .map(|(c, name)| AnyChannel::new(*name, FlatSamples::F32(values.iter().skip(c).step_by(nc).copied().collect())))
+        .collect();
+    let layer = Layer::new((w as usize, h as usize), LayerAttributes::default(), Encoding::SMALL_LOSSLESS, AnyChannels::sort(list));
+    Image::from_layer(layer).write().to_buffered(out)
+}

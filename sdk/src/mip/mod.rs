@@ -1,0 +1,97 @@
+//! Mip filters. Each filter has a GPU kernel and a CPU reference beside it;
+//! tests compare the two.
+//!
+//! Level sizes follow Vulkan: max(1, floor(x / 2)) per axis, down to 1x1.
+//! Odd sizes: output column i averages source columns [2i, 2i + 2), and the
+//! last output column also takes the odd last source column (a 3-wide
+//! footprint); rows likewise. Every source texel lands in exactly one output
+//! texel and footprints stay aligned to the 2^k grid everywhere else.
+
+mod box_cpu;
+mod box_gpu;
+mod planes;
+
+pub use box_cpu::box_pyramid_cpu;
+pub use box_gpu::{box_pyramid_gpu, BOX_DOWNSAMPLE};
+
+use crate::gpu::{GpuSpan, KernelSpec};
+use crate::material::Material;
+
+/// The mip filters matmip implements.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Filter {
+    /// The baseline (shared/design/baselines.md): colour averaged in linear
+    /// space, normals averaged then renormalised, roughness averaged as
+    /// alpha = r^2 (the tensor S averaged linearly), metallic and height averaged.
+    Box,
+}
+
+impl Filter {
+    /// The name the CLI takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Filter::Box => "box",
+        }
+    }
+}
+
+/// Every kernel in `shaders/`, for reflection checks and `matmip info`.
+pub fn kernels() -> &'static [&'static KernelSpec] {
+    static KERNELS: [&KernelSpec; 1] = [&BOX_DOWNSAMPLE];
+    &KERNELS
+}
+
+/// A whole mip chain, level 0 (the input) first, with GPU timings.
+#[derive(Clone, Debug)]
+pub struct Pyramid {
+    pub filter: Filter,
+    pub levels: Vec<Material>,
+    /// GPU time of each level's dispatches (timestamps), if the device has timestamps.
+    pub gpu_spans: Vec<GpuSpan>,
+}
+
+impl Pyramid {
+    /// Sum of the GPU spans in milliseconds.
+    pub fn gpu_milliseconds(&self) -> f64 {
+        self.gpu_spans.iter().map(|s| s.milliseconds).sum()
+    }
+}
+
+/// Source index range `[first, end)` of output index `i` along one axis of
+/// `src` texels whose next level has `dst` texels. Matches `footprint` in
+/// shaders/texel.glsl.
+pub fn footprint(i: u32, src: u32, dst: u32) -> (u32, u32) {
+    let first = 2 * i;
+    let end = if i + 1 == dst { src } else { first + 2 };
+    (first.min(src - 1), end)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::level_sizes;
+
+    #[test]
+    fn footprints_cover_every_source_texel_once() {
+        for src in 1..40u32 {
+            let dst = (src / 2).max(1);
+            let mut covered = vec![0; src as usize];
+            for i in 0..dst {
+                let (a, b) = footprint(i, src, dst);
+                assert!(b > a && b - a <= 3, "src {src} i {i}: [{a}, {b})");
+                for s in a..b {
+                    covered[s as usize] += 1;
+                }
+            }
+            assert!(covered.iter().all(|&c| c == 1), "src {src}: {covered:?}");
+        }
+    }
+
+    #[test]
+    fn chain_sizes_follow_vulkan() {
+        assert_eq!(level_sizes(5, 3), vec![(5, 3), (2, 1), (1, 1)]);
+        assert_eq!(level_sizes(1, 1), vec![(1, 1)]);
+        assert_eq!(level_sizes(1024, 256).len(), 11);
+        assert_eq!(level_sizes(1000, 600).last(), Some(&(1, 1)));
+    }
+}

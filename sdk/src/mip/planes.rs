@@ -1,0 +1,59 @@
+//! The GPU texel layout (shaders/texel.glsl): three vec4 planes per level,
+//! and the banding that keeps each bound range inside device limits.
+
+use crate::gpu::{Buffer, BufferRange, Context};
+use crate::material::{Material, RoughnessTensor};
+use crate::error::{Error, Result};
+
+/// Bytes per texel in one plane.
+pub const TEXEL_BYTES: u64 = 16;
+
+/// (surface, normal, tensor) planes of a material.
+pub fn pack(m: &Material) -> [Vec<[f32; 4]>; 3] {
+    let surface = m.base_color.iter().zip(&m.metallic).map(|(c, &mt)| [c[0], c[1], c[2], mt]).collect();
+    let normal = m.normal.iter().zip(&m.height_map).map(|(n, &h)| [n[0], n[1], n[2], h]).collect();
+    let tensor = m.roughness.iter().map(|t| [t.a, t.b, t.c, 0.0]).collect();
+    [surface, normal, tensor]
+}
+
+/// The material of `width x height` texels held in three planes.
+pub fn unpack(width: u32, height: u32, planes: &[Vec<[f32; 4]>; 3]) -> Material {
+    let [surface, normal, tensor] = planes;
+    Material {
+        width,
+        height,
+        base_color: surface.iter().map(|s| [s[0], s[1], s[2]]).collect(),
+        metallic: surface.iter().map(|s| s[3]).collect(),
+        normal: normal.iter().map(|n| [n[0], n[1], n[2]]).collect(),
+        height_map: normal.iter().map(|n| n[3]).collect(),
+        roughness: tensor.iter().map(|t| RoughnessTensor { a: t[0], b: t[1], c: t[2] }).collect(),
+    }
+}
+
+/// A bound window onto `count` texels starting at texel `first` of a plane:
+/// the descriptor range starts at an offset aligned for the device, and
+/// `base` is the texel index of `first` inside that range.
+pub fn window<'a>(ctx: &Context, plane: &'a Buffer, first: u64, count: u64) -> (BufferRange<'a>, u32) {
+    let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
+    let offset = first * TEXEL_BYTES;
+    let aligned = offset / align * align;
+    let range = BufferRange { buffer: plane, offset: aligned, size: offset + count * TEXEL_BYTES - aligned };
+    (range, ((offset - aligned) / TEXEL_BYTES) as u32)
+}
+
+/// Output rows per band so that the source rows of a band (two per output
+/// row, three for the last) fit one binding.
+pub fn rows_per_band(ctx: &Context, src_width: u32, dst_height: u32) -> Result<u32> {
+    let limit = ctx.device.max_binding_bytes;
+    let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
+    let row = src_width as u64 * TEXEL_BYTES;
+    let usable = limit.saturating_sub(align + row);
+    let rows = usable / (2 * row);
+    if rows == 0 {
+        return Err(Error::GpuMemory(format!(
+            "a row of {src_width} texels needs {} bytes per binding, more than the device's limit {limit}",
+            3 * row + align
+        )));
+    }
+    Ok(rows.min(dst_height as u64).min(65535) as u32)
+}

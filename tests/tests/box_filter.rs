@@ -1,0 +1,62 @@
+//! GPU box pyramid vs the CPU reference.
+
+use matmip::material::procedural::bricks;
+use matmip::mip::{box_pyramid_cpu, box_pyramid_gpu};
+use matmip::{ContextOptions, Material, RoughnessTensor};
+use matmip_tests::{max_difference, test_options, with_context};
+
+/// Tolerance: both sum in the same order in f32; differences come from FMA
+/// contraction and the GPU's normalize/division.
+const TOLERANCE: f32 = 2e-6;
+
+fn compare(options: ContextOptions, m: &Material) {
+    let cpu = box_pyramid_cpu(m);
+    let gpu = with_context(options, |ctx| box_pyramid_gpu(ctx, m).expect("GPU box pyramid"));
+    assert_eq!(gpu.levels.len(), cpu.len());
+    for (k, (g, c)) in gpu.levels.iter().zip(&cpu).enumerate() {
+        let d = max_difference(g, c);
+        assert!(d <= TOLERANCE, "level {k} ({}x{}): max difference {d} > {TOLERANCE}", g.width, g.height);
+    }
+}
+
+#[test]
+fn gpu_matches_cpu_on_a_2k_material() {
+    compare(test_options(), &bricks(2048, 1024, 11));
+}
+
+#[test]
+fn gpu_matches_cpu_on_odd_non_square_sizes() {
+    compare(test_options(), &bricks(1001, 333, 5));
+    compare(test_options(), &bricks(7, 1, 2));
+}
+
+#[test]
+fn banded_dispatches_match_whole_ones() {
+    // A 64 KiB binding cap splits every large level into many bands.
+    let options = ContextOptions { max_binding_bytes: Some(64 << 10), ..test_options() };
+    compare(options, &bricks(777, 515, 3));
+}
+
+#[test]
+fn box_of_a_constant_material_is_the_material() {
+    let m = Material::constant(97, 64, [0.2, 0.4, 0.6], [0.6, 0.0, 0.8], RoughnessTensor { a: 0.3, b: 0.1, c: 0.05 }, 0.25, 0.7);
+    let pyramid = with_context(test_options(), |ctx| box_pyramid_gpu(ctx, &m).expect("GPU box pyramid"));
+    for level in &pyramid.levels {
+        let c = Material::constant(level.width, level.height, [0.2, 0.4, 0.6], [0.6, 0.0, 0.8], RoughnessTensor { a: 0.3, b: 0.1, c: 0.05 }, 0.25, 0.7);
+        assert!(max_difference(level, &c) < 1e-6);
+    }
+}
+
+#[test]
+fn normals_are_averaged_then_renormalised() {
+    // Two columns of opposite tilts average to straight up, at unit length.
+    let mut m = Material::constant(2, 2, [0.5; 3], [0.0, 0.0, 1.0], RoughnessTensor::isotropic(0.25), 0.0, 0.5);
+    let t = 0.6f32;
+    m.normal = vec![[t, 0.0, 0.8], [-t, 0.0, 0.8], [t, 0.0, 0.8], [-t, 0.0, 0.8]];
+    m.roughness = vec![RoughnessTensor::from_perceptual(0.2), RoughnessTensor::from_perceptual(0.8), RoughnessTensor::from_perceptual(0.2), RoughnessTensor::from_perceptual(0.8)];
+    let p = with_context(test_options(), |ctx| box_pyramid_gpu(ctx, &m).expect("GPU box pyramid"));
+    let top = &p.levels[1];
+    assert!((top.normal[0][2] - 1.0).abs() < 1e-6 && top.normal[0][0].abs() < 1e-6);
+    // Roughness averages as alpha = r^2: (0.04 + 0.64) / 2 = 0.34, not 0.5^2.
+    assert!((top.roughness[0].a - 0.34).abs() < 1e-6);
+}
