@@ -1,1 +1,53 @@
-fn main(){}
+//! `matmip`: build appearance-preserving mip chains of PBR materials on
+//! Vulkan compute, and inspect the device they run on.
+//!
+//! Exit codes (one meaning each): 0 success, 1 internal error, 2 usage,
+//! 3 input not found, 4 no recognisable maps, 5 undecodable file, 6 invalid
+//! values (NaN/Inf), 7 maps of different sizes, 8 size out of range,
+//! 9 output not writable, 10 no Vulkan device, 11 Vulkan/GPU error,
+//! 12 invalid argument.
+
+mod info;
+mod mips;
+mod sample;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "matmip", version, about = "Appearance-preserving mipmaps of PBR materials on Vulkan compute", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Build the mip chain of a material folder and write every level.
+    Mips(mips::MipsArgs),
+    /// Print the Vulkan device matmip would use, its driver, limits and features.
+    Info(info::InfoArgs),
+    /// Write a procedural, tileable sample material (all five maps).
+    Sample(sample::SampleArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = std::panic::catch_unwind(|| match cli.command {
+        Command::Mips(args) => mips::run(&args),
+        Command::Info(args) => info::run(&args),
+        Command::Sample(args) => sample::run(&args),
+    });
+    match result {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
+            eprintln!("matmip: error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+        Err(_) => {
+            eprintln!("matmip: internal error (a bug: please report it with the command line)");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -99,32 +99,13 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
         return Err(Error::NoMaps { path: dir.into() });
     }
     let decoded: Vec<Result<Raster>> = chosen.par_iter().map(|(_, path, _)| raster::read(path)).collect();
-    let mut rasters: BTreeMap<MapKind, Raster> = BTreeMap::new();
-    let mut maps = vec![];
-    for ((kind, _, _), raster) in chosen.iter().zip(decoded) {
-        let raster = raster?;
-        if let Some(first) = rasters.values().next() {
-            if (first.width, first.height) != (raster.width, raster.height) {
-                return Err(Error::SizeMismatch {
-                    path: raster.path.clone(),
-                    width: raster.width,
-                    height: raster.height,
-                    reference: first.path.clone(),
-                    ref_width: first.width,
-                    ref_height: first.height,
-                });
-            }
-        }
-        maps.push(FoundMap {
-            kind: *kind,
-            path: raster.path.clone(),
-            width: raster.width,
-            height: raster.height,
-            channels: raster.channels,
-            bits: raster.bits,
-        });
-        rasters.insert(*kind, raster);
-    }
+    let rasters: Vec<(MapKind, Raster)> = chosen.iter().map(|(k, _, _)| *k).zip(decoded).map(|(k, r)| r.map(|r| (k, r))).collect::<Result<_>>()?;
+    check_sizes(&rasters)?;
+    let maps = rasters
+        .iter()
+        .map(|(kind, r)| FoundMap { kind: *kind, path: r.path.clone(), width: r.width, height: r.height, channels: r.channels, bits: r.bits })
+        .collect();
+    let rasters: BTreeMap<MapKind, Raster> = rasters.into_iter().collect();
     let name_convention = chosen.iter().find(|(k, _, _)| *k == MapKind::Normal).and_then(|(_, _, c)| *c);
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string());
     let mut report = LoadReport {
@@ -138,6 +119,25 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
     };
     let material = assemble(&rasters, options, name_convention, &mut report)?;
     Ok((material, report))
+}
+
+/// All maps must share one size; the odd one out (against the most common
+/// size) is the one named.
+fn check_sizes(rasters: &[(MapKind, Raster)]) -> Result<()> {
+    let size = |r: &Raster| (r.width, r.height);
+    let count = |s: (u32, u32)| rasters.iter().filter(|(_, r)| size(r) == s).count();
+    let Some((_, common)) = rasters.iter().max_by_key(|(_, r)| count(size(r))) else { return Ok(()) };
+    match rasters.iter().find(|(_, r)| size(r) != size(common)) {
+        Some((_, odd)) => Err(Error::SizeMismatch {
+            path: odd.path.clone(),
+            width: odd.width,
+            height: odd.height,
+            reference: common.path.clone(),
+            ref_width: common.width,
+            ref_height: common.height,
+        }),
+        None => Ok(()),
+    }
 }
 
 fn assemble(

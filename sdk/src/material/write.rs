@@ -52,9 +52,10 @@ pub struct WrittenFile {
 /// The maps written per level, in order.
 pub const MAP_NAMES: [&str; 5] = ["basecolor", "normal", "roughness", "metallic", "height"];
 
-/// Removes the files of an unfinished call on drop.
+/// Removes the files (and the folder, if this call made it) of an unfinished call on drop.
 struct Rollback {
     paths: Vec<PathBuf>,
+    created: Option<PathBuf>,
     done: bool,
 }
 
@@ -64,37 +65,72 @@ impl Drop for Rollback {
             for p in &self.paths {
                 let _ = std::fs::remove_file(p);
             }
+            if let Some(dir) = &self.created {
+                let _ = std::fs::remove_dir(dir);
+            }
         }
     }
 }
 
-/// Writes every level of `levels` into `dir` (created if needed).
-/// `on_file` is called after each file, with the count so far and the total.
-pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(Error::output(dir, "exists and is not a folder"));
+/// Fails early, before any work, when `dir` cannot become an output folder:
+/// it (or its nearest existing ancestor) must be a folder.
+pub fn check_output_dir(dir: &Path) -> Result<()> {
+    let mut probe = Some(dir);
+    while let Some(p) = probe {
+        if p.exists() {
+            return if p.is_dir() { Ok(()) } else { Err(Error::output(dir, format!("{} is not a folder", p.display()))) };
+        }
+        probe = p.parent().filter(|q| !q.as_os_str().is_empty());
     }
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
-    let ext = match options.format {
+    Ok(())
+}
+
+fn extension(format: OutputFormat) -> &'static str {
+    match format {
         OutputFormat::Png => "png",
         OutputFormat::Exr => "exr",
-    };
-    let total = levels.len() * MAP_NAMES.len();
-    let mut rollback = Rollback { paths: vec![], done: false };
+    }
+}
+
+/// Writes every level of `levels` into `dir` (created if needed) as
+/// `<map>_mip<k>.<ext>`. `on_file` is called after each file with the count
+/// so far and the total.
+pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
+    let ext = extension(options.format);
+    let files = levels
+        .iter()
+        .enumerate()
+        .flat_map(|(k, level)| MAP_NAMES.map(|map| (level, map, k, format!("{map}_mip{k}.{ext}"))))
+        .collect();
+    write_set(dir, files, options, on_file)
+}
+
+/// Writes one material's maps into `dir` as `<prefix>_<map>.<ext>` (the
+/// Substance-style names matmip reads back).
+pub fn write_material(material: &Material, dir: &Path, prefix: &str, options: &WriteOptions) -> Result<Vec<WrittenFile>> {
+    let ext = extension(options.format);
+    let files = MAP_NAMES.map(|map| (material, map, 0, format!("{prefix}_{map}.{ext}"))).into_iter().collect();
+    write_set(dir, files, options, &mut |_, _| {})
+}
+
+fn write_set(dir: &Path, files: Vec<(&Material, &'static str, usize, String)>, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
+    check_output_dir(dir)?;
+    let created = !dir.exists();
+    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
+    let mut rollback = Rollback { paths: vec![], created: created.then(|| dir.to_path_buf()), done: false };
+    let total = files.len();
     let mut written = vec![];
-    for (k, level) in levels.iter().enumerate() {
-        for map in MAP_NAMES {
-            let path = dir.join(format!("{map}_mip{k}.{ext}"));
-            let tmp = dir.join(format!(".{map}_mip{k}.{ext}.tmp{}", std::process::id()));
-            let result = write_one(level, map, &tmp, options).and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
-            if let Err(e) = result {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(e);
-            }
-            rollback.paths.push(path.clone());
-            written.push(WrittenFile { map, level: k, width: level.width, height: level.height, path });
-            on_file(written.len(), total);
+    for (level, map, k, name) in files {
+        let path = dir.join(&name);
+        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        let result = write_one(level, map, &tmp, options).and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
+        if let Err(e) = result {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
         }
+        rollback.paths.push(path.clone());
+        written.push(WrittenFile { map, level: k, width: level.width, height: level.height, path });
+        on_file(written.len(), total);
     }
     rollback.done = true;
     Ok(written)

@@ -1,0 +1,187 @@
+//! `matmip mips`: load a material folder, build its mip chain on the GPU,
+//! write every level and print a summary.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use matmip::material::{check_output_dir, load_folder, write_levels, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
+use matmip::mip::{box_pyramid_gpu, Filter};
+use matmip::{Context, ContextOptions, Result};
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FilterArg {
+    /// Box filter (linear colour, renormalised normals, alpha = r^2 averaged).
+    Box,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Png,
+    Exr,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum ConventionArg {
+    Auto,
+    Gl,
+    Dx,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OutConventionArg {
+    /// The convention of the input normal map.
+    Same,
+    Gl,
+    Dx,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum DepthArg {
+    /// 8-bit colour and metallic, 16-bit normal, roughness and height.
+    Auto,
+    #[value(name = "8")]
+    Eight,
+    #[value(name = "16")]
+    Sixteen,
+}
+
+#[derive(Args)]
+pub struct MipsArgs {
+    /// Folder of one material's maps (ambientCG, Poly Haven, Substance or plain names).
+    material: PathBuf,
+    /// Output folder for `<map>_mip<k>.<ext>` files.
+    #[arg(long)]
+    out: PathBuf,
+    /// Mip filter.
+    #[arg(long, value_enum, default_value = "box")]
+    filter: FilterArg,
+    /// Output file format.
+    #[arg(long, value_enum, default_value = "png")]
+    format: FormatArg,
+    /// Normal-map convention of the input (auto: from the file name, else from the height map).
+    #[arg(long, value_enum, default_value = "auto")]
+    normal_convention: ConventionArg,
+    /// Normal-map convention of the output.
+    #[arg(long, value_enum, default_value = "same")]
+    out_normal_convention: OutConventionArg,
+    /// Bit depth of PNG output.
+    #[arg(long, value_enum, default_value = "auto")]
+    png_depth: DepthArg,
+    /// Print the summary as JSON on stdout (no progress bar, notices in the JSON).
+    #[arg(long)]
+    json: bool,
+    /// No progress bar and no notices.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+fn bar(args: &MipsArgs, len: u64, message: &'static str) -> ProgressBar {
+    if args.quiet || args.json {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len).with_message(message);
+    bar.set_style(ProgressStyle::with_template("{spinner} {msg:<12} [{bar:30}] {pos}/{len} {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "));
+    bar
+}
+
+pub fn run(args: &MipsArgs) -> Result<()> {
+    let started = Instant::now();
+    check_output_dir(&args.out)?;
+    let options = LoadOptions {
+        normal_convention: match args.normal_convention {
+            ConventionArg::Auto => None,
+            ConventionArg::Gl => Some(NormalConvention::Gl),
+            ConventionArg::Dx => Some(NormalConvention::Dx),
+        },
+    };
+    let loading = bar(args, 1, "loading");
+    let (material, report) = load_folder(&args.material, &options)?;
+    loading.finish_and_clear();
+    let load_s = started.elapsed().as_secs_f64();
+    if !args.quiet && !args.json {
+        eprintln!("material {} ({}x{})", report.name, material.width, material.height);
+        for m in &report.maps {
+            eprintln!("  {:<16} {} ({} ch, {}-bit)", m.kind.name(), m.path.display(), m.channels, m.bits);
+        }
+        eprintln!("  normal convention {} ({})", report.normal_convention.name(), report.convention_source);
+        for n in &report.notices {
+            eprintln!("  notice: {n}");
+        }
+        for p in &report.ignored {
+            eprintln!("  ignored: {}", p.display());
+        }
+    }
+
+    let t = Instant::now();
+    let ctx = Context::new(&ContextOptions { pipeline_cache_dir: cache_dir(), ..ContextOptions::default() })?;
+    let filter = match args.filter {
+        FilterArg::Box => Filter::Box,
+    };
+    let filtering = bar(args, 1, "filtering");
+    let pyramid = match filter {
+        Filter::Box => box_pyramid_gpu(&ctx, &material)?,
+    };
+    filtering.finish_and_clear();
+    let gpu_wall_s = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let write = WriteOptions {
+        format: match args.format {
+            FormatArg::Png => OutputFormat::Png,
+            FormatArg::Exr => OutputFormat::Exr,
+        },
+        png_depth: match args.png_depth {
+            DepthArg::Auto => PngDepth::Auto,
+            DepthArg::Eight => PngDepth::Eight,
+            DepthArg::Sixteen => PngDepth::Sixteen,
+        },
+        normal_convention: match args.out_normal_convention {
+            OutConventionArg::Same => report.normal_convention,
+            OutConventionArg::Gl => NormalConvention::Gl,
+            OutConventionArg::Dx => NormalConvention::Dx,
+        },
+    };
+    let writing = bar(args, (pyramid.levels.len() * matmip::material::MAP_NAMES.len()) as u64, "writing");
+    let files = write_levels(&pyramid.levels, &args.out, &write, &mut |done, _| writing.set_position(done as u64))?;
+    writing.finish_and_clear();
+    let write_s = t.elapsed().as_secs_f64();
+    let total_s = started.elapsed().as_secs_f64();
+
+    if args.json {
+        let summary = serde_json::json!({
+            "material": report,
+            "filter": filter.name(),
+            "device": ctx.device_info().name,
+            "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
+            "files": files,
+            "seconds": {"load": load_s, "gpu_wall": gpu_wall_s, "gpu": pyramid.gpu_milliseconds() / 1e3, "write": write_s, "total": total_s},
+        });
+        println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+        return Ok(());
+    }
+    if args.quiet {
+        return Ok(());
+    }
+    let sizes: Vec<String> = pyramid.levels.iter().map(|l| format!("{}x{}", l.width, l.height)).collect();
+    println!("{} levels ({}) with {} on {}", pyramid.levels.len(), sizes.join(", "), filter.name(), ctx.device_info().name);
+    println!("{} files in {}", files.len(), args.out.display());
+    println!(
+        "time: load {:.2} s, GPU {:.2} s wall ({:.1} ms in kernels), write {:.2} s, total {:.2} s",
+        load_s,
+        gpu_wall_s,
+        pyramid.gpu_milliseconds(),
+        write_s,
+        total_s
+    );
+    Ok(())
+}
+
+/// `$XDG_CACHE_HOME/matmip` or `~/.cache/matmip`, where the pipeline cache persists.
+fn cache_dir() -> Option<PathBuf> {
+    std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .map(|d| d.join("matmip"))
+}

@@ -1,0 +1,40 @@
+//! `matmip sample`: writes the procedural sample material.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use matmip::material::{procedural, write_material, NormalConvention, OutputFormat, PngDepth, WriteOptions};
+use matmip::{Error, Result};
+
+#[derive(Args)]
+pub struct SampleArgs {
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Size as WIDTHxHEIGHT or one number for a square.
+    #[arg(long, default_value = "512")]
+    size: String,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u32,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=matmip::material::MAX_SIZE).contains(&n));
+    let (w, h) = match s.split_once(['x', 'X']) {
+        Some((w, h)) => (parse(w), parse(h)),
+        None => (parse(s), parse(s)),
+    };
+    w.zip(h).ok_or_else(|| Error::InvalidArgument(format!("--size {s}: expected WIDTHxHEIGHT, each 1..={}", matmip::material::MAX_SIZE)))
+}
+
+pub fn run(args: &SampleArgs) -> Result<()> {
+    let (w, h) = parse_size(&args.size)?;
+    let material = procedural::bricks(w, h, args.seed);
+    let options = WriteOptions { format: OutputFormat::Png, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl };
+    let files = write_material(&material, &args.out, "bricks", &options)?;
+    for f in files {
+        println!("{}", f.path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,234 @@
+//! The `matmip` binary end to end: the happy path on the bundled sample and
+//! every kind of bad input, each with its exit code, a message naming the
+//! file, and no output left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn matmip(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_matmip"));
+    cmd.args(args).env("MATMIP_VALIDATION", "1").env("XDG_CACHE_HOME", std::env::temp_dir().join("matmip-test-cache"));
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("the matmip binary runs")
+}
+
+fn sample_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bricks")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs `mips` on `material` into a fresh folder and checks the failure:
+/// exit `code`, `needle` in the message, no output folder created.
+fn fails_with(material: &Path, code: i32, needle: &str) {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("out");
+    let o = matmip(&["mips", material.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(code), "stderr: {err}");
+    assert!(err.contains(needle), "expected {needle:?} in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "an output folder was left behind");
+}
+
+/// A copy of the bundled sample in a temp folder.
+fn sample_copy() -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    for entry in std::fs::read_dir(sample_dir()).expect("sample exists") {
+        let p = entry.expect("entry").path();
+        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).expect("copy");
+    }
+    tmp
+}
+
+#[test]
+fn mips_of_the_bundled_sample() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("mips");
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--json"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON summary");
+    let levels = summary["levels"].as_array().expect("levels");
+    // 384x256 -> ... -> 3x2 -> 1x1: nine levels.
+    assert_eq!(levels.len(), 9);
+    assert_eq!(levels[7]["width"], 3);
+    assert_eq!(summary["material"]["normal_convention"], "Gl");
+    assert_eq!(summary["material"]["convention_source"], "height map");
+    for k in 0..9 {
+        for map in ["basecolor", "normal", "roughness", "metallic", "height"] {
+            let f = out.join(format!("{map}_mip{k}.png"));
+            assert!(f.exists(), "{} missing", f.display());
+        }
+    }
+    let mip1 = image::open(out.join("normal_mip1.png")).expect("readable PNG");
+    assert_eq!((mip1.width(), mip1.height()), (192, 128));
+    assert_eq!(mip1.color(), image::ColorType::Rgb16);
+    // No temporary files remain.
+    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with('.')));
+}
+
+#[test]
+fn exr_output_holds_linear_floats() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("exr");
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--format", "exr", "--quiet"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let image = exr::prelude::read_first_flat_layer_from_file(out.join("normal_mip2.exr")).expect("EXR reads back");
+    assert_eq!((image.layer_data.size.0, image.layer_data.size.1), (96, 64));
+    let channels = &image.layer_data.channel_data.list;
+    assert_eq!(channels.len(), 3);
+    // Normals are stored as vectors: some components are negative.
+    assert!(channels.iter().any(|c| c.sample_data.values_as_f32().any(|v| v < -0.05)));
+}
+
+#[test]
+fn every_command_has_help() {
+    for args in [vec!["--help"], vec!["mips", "--help"], vec!["info", "--help"], vec!["sample", "--help"]] {
+        let o = matmip(&args, &[]);
+        assert!(o.status.success());
+        assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
+    }
+}
+
+#[test]
+fn info_names_the_device() {
+    let o = matmip(&["info", "--json"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert!(info["device"]["name"].as_str().is_some_and(|n| !n.is_empty()));
+    assert!(info["device"]["max_storage_buffer_range"].as_u64().is_some_and(|r| r > 0));
+}
+
+#[test]
+fn nonexistent_folder() {
+    fails_with(Path::new("/nonexistent/material"), 3, "/nonexistent/material: no such file or folder");
+}
+
+#[test]
+fn folder_without_maps() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    std::fs::write(tmp.path().join("readme.txt"), "not a map").unwrap();
+    std::fs::write(tmp.path().join("preview.png"), "not a map either").unwrap();
+    fails_with(tmp.path(), 4, "no recognisable material maps");
+}
+
+#[test]
+fn truncated_png() {
+    let tmp = sample_copy();
+    let f = tmp.path().join("bricks_basecolor.png");
+    let bytes = std::fs::read(&f).unwrap();
+    std::fs::write(&f, &bytes[..bytes.len() / 3]).unwrap();
+    fails_with(tmp.path(), 5, "bricks_basecolor.png: cannot decode");
+}
+
+#[test]
+fn corrupt_png_header() {
+    let tmp = sample_copy();
+    std::fs::write(tmp.path().join("bricks_roughness.png"), b"\x89PNG\r\n\x1a\ngarbage garbage garbage").unwrap();
+    fails_with(tmp.path(), 5, "bricks_roughness.png: cannot decode");
+}
+
+#[test]
+fn exr_with_nan() {
+    let tmp = sample_copy();
+    std::fs::remove_file(tmp.path().join("bricks_height.png")).unwrap();
+    let f = tmp.path().join("bricks_height.exr");
+    exr::prelude::write_rgb_file(&f, 384, 256, |x, y| if (x, y) == (5, 7) { (f32::NAN, 0.0, 0.0) } else { (0.5f32, 0.5, 0.5) }).unwrap();
+    fails_with(tmp.path(), 6, "bricks_height.exr: non-finite value NaN at texel (5, 7)");
+}
+
+#[test]
+fn exr_with_infinity() {
+    let tmp = sample_copy();
+    let f = tmp.path().join("bricks_metallic.exr");
+    std::fs::remove_file(tmp.path().join("bricks_metallic.png")).unwrap();
+    exr::prelude::write_rgb_file(&f, 384, 256, |x, _| if x == 0 { (f32::INFINITY, 0.0, 0.0) } else { (0.0f32, 0.0, 0.0) }).unwrap();
+    fails_with(tmp.path(), 6, "bricks_metallic.exr: non-finite value inf");
+}
+
+#[test]
+fn maps_of_different_sizes() {
+    let tmp = sample_copy();
+    image::RgbImage::new(100, 80).save(tmp.path().join("bricks_basecolor.png")).unwrap();
+    fails_with(tmp.path(), 7, "bricks_basecolor.png: size 100x80 differs from");
+}
+
+/// A PNG holding only a header that claims `width x height`.
+fn png_header_only(width: u32, height: u32) -> Vec<u8> {
+    fn crc32(data: &[u8]) -> u32 {
+        let mut crc = 0xffff_ffffu32;
+        for &b in data {
+            crc ^= b as u32;
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+            }
+        }
+        !crc
+    }
+    let mut chunk = b"IHDR".to_vec();
+    chunk.extend(width.to_be_bytes());
+    chunk.extend(height.to_be_bytes());
+    chunk.extend([8, 0, 0, 0, 0]); // 8-bit grey, no interlace
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(13u32.to_be_bytes());
+    png.extend(&chunk);
+    png.extend(crc32(&chunk).to_be_bytes());
+    for tag in [b"IDAT", b"IEND"] {
+        png.extend(0u32.to_be_bytes());
+        png.extend(tag);
+        png.extend(crc32(tag).to_be_bytes());
+    }
+    png
+}
+
+#[test]
+fn too_large_a_map() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    std::fs::write(tmp.path().join("huge_height.png"), png_header_only(20000, 16)).unwrap();
+    fails_with(tmp.path(), 8, "huge_height.png: size 20000x16 is outside the supported range 1..=16384");
+}
+
+#[test]
+fn zero_sized_map() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    std::fs::write(tmp.path().join("empty_height.png"), png_header_only(0, 0)).unwrap();
+    // The PNG decoder itself rejects a zero-sized header as invalid.
+    fails_with(tmp.path(), 5, "empty_height.png: cannot decode");
+}
+
+#[test]
+fn unwritable_output_folder() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let blocker = tmp.path().join("a-file");
+    std::fs::write(&blocker, "x").unwrap();
+    let out = blocker.join("mips");
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(9), "{}", stderr(&o));
+    assert!(stderr(&o).contains("a-file is not a folder"), "{}", stderr(&o));
+}
+
+#[test]
+fn no_vulkan_device() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("out");
+    let missing = tmp.path().join("no-such-icd.json");
+    let missing = missing.to_str().unwrap();
+    let o = matmip(
+        &["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)],
+    );
+    assert_eq!(o.status.code(), Some(10), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no usable Vulkan device"), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn unknown_device_selector() {
+    let o = matmip(&["info"], &[("MATMIP_DEVICE", "no-such-gpu")]);
+    assert_eq!(o.status.code(), Some(10));
+    assert!(stderr(&o).contains("MATMIP_DEVICE=no-such-gpu matches no device"), "{}", stderr(&o));
+}
