@@ -39,12 +39,22 @@ void main() {
     vec4 surface = vec4(0.0);
     vec4 normal = vec4(0.0);
     vec4 tensor = vec4(0.0);
-    for (uint sy = fy.x; sy < fy.y; ++sy) {
-        uint row = pc.src_base + (sy - pc.src_row0) * pc.src_width;
-        for (uint sx = fx.x; sx < fx.y; ++sx) {
-            surface += src_surface[row + sx];
-            normal += src_normal[row + sx];
-            tensor += src_tensor[row + sx];
+    uint row = pc.src_base + (fy.x - pc.src_row0) * pc.src_width;
+    if (fx.y - fx.x == 2u && fy.y - fy.x == 2u) {
+        // The common 2x2 footprint, unrolled.
+        uint a = row + fx.x;
+        uint b = a + pc.src_width;
+        surface = (src_surface[a] + src_surface[a + 1u]) + (src_surface[b] + src_surface[b + 1u]);
+        normal = (src_normal[a] + src_normal[a + 1u]) + (src_normal[b] + src_normal[b + 1u]);
+        tensor = (src_tensor[a] + src_tensor[a + 1u]) + (src_tensor[b] + src_tensor[b + 1u]);
+    } else {
+        // Footprints that take an odd last row or column (up to 3x3).
+        for (uint sy = fy.x; sy < fy.y; ++sy, row += pc.src_width) {
+            for (uint sx = fx.x; sx < fx.y; ++sx) {
+                surface += src_surface[row + sx];
+                normal += src_normal[row + sx];
+                tensor += src_tensor[row + sx];
+            }
         }
     }
     float inv = 1.0 / float((fx.y - fx.x) * (fy.y - fy.x));

@@ -75,45 +75,62 @@ impl Buffer {
         self.allocation.as_mut().and_then(|a| a.mapped_slice_mut())
     }
 
-    /// Creates a device buffer holding `data`. Memory the host can map (unified
-    /// memory, lavapipe) is written directly; otherwise through a staging buffer.
+    /// Creates a device buffer holding `data`.
     pub fn upload<T: Plain>(ctx: &Context, name: &str, data: &[T]) -> Result<Buffer> {
-        let bytes = as_bytes(data);
-        let mut buffer = Buffer::new(ctx, name, bytes.len() as u64, MemoryLocation::GpuOnly)?;
+        Buffer::upload_with(ctx, name, data.len(), |dst: &mut [T]| dst.copy_from_slice(data))
+    }
+
+    /// Creates a device buffer of `count` elements that `fill` writes. Memory
+    /// the host can map (unified memory, lavapipe) is filled in place, with no
+    /// intermediate copy; otherwise through a staging buffer.
+    pub fn upload_with<T: Plain>(ctx: &Context, name: &str, count: usize, fill: impl FnOnce(&mut [T])) -> Result<Buffer> {
+        let bytes = (count * std::mem::size_of::<T>()) as u64;
+        let mut buffer = Buffer::new(ctx, name, bytes, MemoryLocation::GpuOnly)?;
         if let Some(dst) = buffer.mapped() {
-            dst[..bytes.len()].copy_from_slice(bytes);
+            fill(typed_mut(dst, count)?);
             return Ok(buffer);
         }
-        let mut staging = Buffer::new(ctx, "staging upload", bytes.len() as u64, MemoryLocation::CpuToGpu)?;
-        staging
-            .mapped()
-            .ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?[..bytes.len()]
-            .copy_from_slice(bytes);
+        let mut staging = Buffer::new(ctx, "staging upload", bytes, MemoryLocation::CpuToGpu)?;
+        let dst = staging.mapped().ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
+        fill(typed_mut(dst, count)?);
         let mut batch = Batch::new(ctx, 0)?;
-        batch.copy(&staging, &buffer, bytes.len() as u64);
+        batch.copy(&staging, &buffer, bytes);
         batch.submit_and_wait()?;
         Ok(buffer)
     }
 
-    /// Reads `count` elements back to the host (directly if mapped, else via staging).
+    /// Reads `count` elements back to the host.
     pub fn download<T: Plain>(&mut self, ctx: &Context, count: usize) -> Result<Vec<T>> {
-        let bytes = count * std::mem::size_of::<T>();
-        if bytes as u64 > self.size {
-            return Err(Error::InvalidArgument(format!("download of {bytes} bytes from a buffer of {}", self.size)));
+        self.read_with(ctx, count, |src: &[T]| src.to_vec())
+    }
+
+    /// Lets `read` see the first `count` elements: in place when the memory is
+    /// mapped, else after a copy into a staging buffer.
+    pub fn read_with<T: Plain, R>(&mut self, ctx: &Context, count: usize, read: impl FnOnce(&[T]) -> R) -> Result<R> {
+        let bytes = (count * std::mem::size_of::<T>()) as u64;
+        if bytes > self.size {
+            return Err(Error::InvalidArgument(format!("read of {bytes} bytes from a buffer of {}", self.size)));
         }
-        let mut out = vec![T::default(); count];
         if let Some(src) = self.mapped() {
-            as_bytes_mut(&mut out).copy_from_slice(&src[..bytes]);
-            return Ok(out);
+            return Ok(read(typed_mut(src, count)?));
         }
-        let mut staging = Buffer::new(ctx, "staging download", bytes as u64, MemoryLocation::GpuToCpu)?;
+        let mut staging = Buffer::new(ctx, "staging download", bytes, MemoryLocation::GpuToCpu)?;
         let mut batch = Batch::new(ctx, 0)?;
-        batch.copy(self, &staging, bytes as u64);
+        batch.copy(self, &staging, bytes);
         batch.submit_and_wait()?;
         let src = staging.mapped().ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
-        as_bytes_mut(&mut out).copy_from_slice(&src[..bytes]);
-        Ok(out)
+        Ok(read(typed_mut(src, count)?))
     }
+}
+
+/// The first `count` elements of mapped memory as `T`s.
+fn typed_mut<T: Plain>(bytes: &mut [u8], count: usize) -> Result<&mut [T]> {
+    let size = std::mem::size_of::<T>();
+    if bytes.len() < count * size || bytes.as_ptr().align_offset(std::mem::align_of::<T>()) != 0 {
+        return Err(Error::GpuMemory("mapped memory is too small or misaligned".into()));
+    }
+    // SAFETY: length and alignment checked; `Plain` types accept any bits.
+    Ok(unsafe { std::slice::from_raw_parts_mut(bytes.as_mut_ptr().cast(), count) })
 }
 
 impl Drop for Buffer {
@@ -126,16 +143,6 @@ impl Drop for Buffer {
         // SAFETY: batches wait for completion, so the GPU no longer uses it.
         unsafe { self.device.raw.destroy_buffer(self.raw, None) };
     }
-}
-
-fn as_bytes<T: Plain>(data: &[T]) -> &[u8] {
-    // SAFETY: `Plain` types have no padding.
-    unsafe { std::slice::from_raw_parts(data.as_ptr().cast(), std::mem::size_of_val(data)) }
-}
-
-fn as_bytes_mut<T: Plain>(data: &mut [T]) -> &mut [u8] {
-    // SAFETY: `Plain` types accept every bit pattern.
-    unsafe { std::slice::from_raw_parts_mut(data.as_mut_ptr().cast(), std::mem::size_of_val(data)) }
 }
 
 /// A byte range of a buffer bound to one descriptor.

@@ -107,14 +107,14 @@ mod tests {
 
     #[test]
     fn bricks_tile_and_are_seeded() {
-        let a = bricks(64, 48, 7);
-        assert_eq!(a, bricks(64, 48, 7));
-        assert_ne!(a, bricks(64, 48, 8));
+        let (w, h) = (256, 192);
+        let a = bricks(w as u32, h as u32, 7);
+        assert_eq!(a, bricks(w as u32, h as u32, 7));
+        assert_ne!(a, bricks(w as u32, h as u32, 8));
         // Tileable: the wrap-around step is no larger than the largest inner step.
-        let w = 64;
         let step = |x0: usize, x1: usize, y: usize| (a.height_map[y * w + x0] - a.height_map[y * w + x1]).abs();
-        let inner = (0..48).flat_map(|y| (0..w - 1).map(move |x| (x, y))).map(|(x, y)| step(x, x + 1, y)).fold(0.0, f32::max);
-        let wrap = (0..48).map(|y| step(w - 1, 0, y)).fold(0.0, f32::max);
+        let inner = (0..h).flat_map(|y| (0..w - 1).map(move |x| (x, y))).map(|(x, y)| step(x, x + 1, y)).fold(0.0, f32::max);
+        let wrap = (0..h).map(|y| step(w - 1, 0, y)).fold(0.0, f32::max);
         assert!(wrap <= inner + 1e-6, "wrap {wrap} > inner {inner}");
         assert!(a.metallic.iter().any(|&m| m > 0.99) && a.metallic.iter().any(|&m| m == 0.0));
         assert!(a.normal.iter().all(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5));

@@ -1,10 +1,12 @@
 //! The box filter on the GPU: the whole chain in one submission, one
 //! timestamp per level.
 
+use std::time::Instant;
+
 use gpu_allocator::MemoryLocation;
 
 use super::planes::{self, TEXEL_BYTES};
-use super::{Filter, Pyramid};
+use super::{Filter, Pyramid, WallTimes};
 use crate::error::Result;
 use crate::gpu::{push_words, spirv, Batch, Buffer, Context, KernelSpec};
 use crate::material::{level_sizes, Material};
@@ -21,8 +23,19 @@ pub static BOX_DOWNSAMPLE: KernelSpec = KernelSpec {
 type Planes = [Buffer; 3];
 
 fn upload_planes(ctx: &Context, m: &Material) -> Result<Planes> {
-    let [s, n, t] = planes::pack(m);
-    Ok([Buffer::upload(ctx, "level0 surface", &s)?, Buffer::upload(ctx, "level0 normal", &n)?, Buffer::upload(ctx, "level0 tensor", &t)?])
+    let n = m.texels();
+    let mut normal = None;
+    let mut tensor = None;
+    // Pack all three planes in one pass over the material.
+    let surface = Buffer::upload_with(ctx, "level0 surface", n, |s: &mut [[f32; 4]]| {
+        normal = Some(Buffer::upload_with(ctx, "level0 normal", n, |nn: &mut [[f32; 4]]| {
+            tensor = Some(Buffer::upload_with(ctx, "level0 tensor", n, |t: &mut [[f32; 4]]| planes::pack_into(m, s, nn, t)));
+        }));
+    })?;
+    let missing = || crate::Error::GpuMemory("plane upload did not run".into());
+    let normal = normal.ok_or_else(missing)??;
+    let tensor = tensor.ok_or_else(missing)??;
+    Ok([surface, normal, tensor])
 }
 
 fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
@@ -64,10 +77,13 @@ fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (s
 /// The box chain of `level0` down to 1x1 on the GPU, level 0 included.
 pub fn box_pyramid_gpu(ctx: &Context, level0: &Material) -> Result<Pyramid> {
     let sizes = level_sizes(level0.width, level0.height);
+    let clock = Instant::now();
     let mut levels: Vec<Planes> = vec![upload_planes(ctx, level0)?];
     for &(w, h) in &sizes[1..] {
         levels.push(alloc_planes(ctx, w as u64 * h as u64)?);
     }
+    let upload_ms = ms(clock);
+    let clock = Instant::now();
     let mut batch = Batch::new(ctx, sizes.len() as u32)?;
     batch.mark("start");
     for k in 1..sizes.len() {
@@ -76,13 +92,22 @@ pub fn box_pyramid_gpu(ctx: &Context, level0: &Material) -> Result<Pyramid> {
         batch.mark(format!("level {k}"));
     }
     let gpu_spans = batch.submit_and_wait()?;
+    let execute_ms = ms(clock);
+    let clock = Instant::now();
     let mut out = vec![level0.clone()];
     for (k, planes_k) in levels.iter_mut().enumerate().skip(1) {
         let (w, h) = sizes[k];
         let n = w as usize * h as usize;
-        let [s, nn, t] = planes_k;
-        let data = [s.download(ctx, n)?, nn.download(ctx, n)?, t.download(ctx, n)?];
-        out.push(planes::unpack(w, h, &data));
+        let mut level = Material { width: w, height: h, base_color: vec![], normal: vec![], roughness: vec![], metallic: vec![], height_map: vec![] };
+        for (buffer, plane) in planes_k.iter_mut().zip(planes::PLANES) {
+            buffer.read_with(ctx, n, |texels: &[[f32; 4]]| planes::unpack_plane(&mut level, plane, texels))?;
+        }
+        out.push(level);
     }
-    Ok(Pyramid { filter: Filter::Box, levels: out, gpu_spans })
+    let wall = WallTimes { upload_ms, execute_ms, download_ms: ms(clock) };
+    Ok(Pyramid { filter: Filter::Box, levels: out, gpu_spans, wall })
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
 }

@@ -48,6 +48,19 @@ pub struct Pyramid {
     pub levels: Vec<Material>,
     /// GPU time of each level's dispatches (timestamps), if the device has timestamps.
     pub gpu_spans: Vec<GpuSpan>,
+    /// Host wall-clock time of each phase.
+    pub wall: WallTimes,
+}
+
+/// Wall-clock milliseconds of the phases of a GPU pyramid.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct WallTimes {
+    /// Packing texels and uploading level 0.
+    pub upload_ms: f64,
+    /// Recording, submitting and waiting for the kernels.
+    pub execute_ms: f64,
+    /// Downloading and unpacking levels 1.. .
+    pub download_ms: f64,
 }
 
 impl Pyramid {

@@ -8,27 +8,40 @@ use crate::error::{Error, Result};
 /// Bytes per texel in one plane.
 pub const TEXEL_BYTES: u64 = 16;
 
-/// (surface, normal, tensor) planes of a material.
-pub fn pack(m: &Material) -> [Vec<[f32; 4]>; 3] {
-    let surface = m.base_color.iter().zip(&m.metallic).map(|(c, &mt)| [c[0], c[1], c[2], mt]).collect();
-    let normal = m.normal.iter().zip(&m.height_map).map(|(n, &h)| [n[0], n[1], n[2], h]).collect();
-    let tensor = m.roughness.iter().map(|t| [t.a, t.b, t.c, 0.0]).collect();
-    [surface, normal, tensor]
-}
-
-/// The material of `width x height` texels held in three planes.
-pub fn unpack(width: u32, height: u32, planes: &[Vec<[f32; 4]>; 3]) -> Material {
-    let [surface, normal, tensor] = planes;
-    Material {
-        width,
-        height,
-        base_color: surface.iter().map(|s| [s[0], s[1], s[2]]).collect(),
-        metallic: surface.iter().map(|s| s[3]).collect(),
-        normal: normal.iter().map(|n| [n[0], n[1], n[2]]).collect(),
-        height_map: normal.iter().map(|n| n[3]).collect(),
-        roughness: tensor.iter().map(|t| RoughnessTensor { a: t[0], b: t[1], c: t[2] }).collect(),
+/// Writes texel `i` of `m` into the three planes (surface, normal, tensor).
+pub fn pack_into(m: &Material, surface: &mut [[f32; 4]], normal: &mut [[f32; 4]], tensor: &mut [[f32; 4]]) {
+    for i in 0..m.texels() {
+        let (c, n, t) = (m.base_color[i], m.normal[i], m.roughness[i]);
+        surface[i] = [c[0], c[1], c[2], m.metallic[i]];
+        normal[i] = [n[0], n[1], n[2], m.height_map[i]];
+        tensor[i] = [t.a, t.b, t.c, 0.0];
     }
 }
+
+/// Unpacks one plane into the matching fields of `m`.
+pub fn unpack_plane(m: &mut Material, plane: Plane, texels: &[[f32; 4]]) {
+    match plane {
+        Plane::Surface => {
+            m.base_color = texels.iter().map(|s| [s[0], s[1], s[2]]).collect();
+            m.metallic = texels.iter().map(|s| s[3]).collect();
+        }
+        Plane::Normal => {
+            m.normal = texels.iter().map(|n| [n[0], n[1], n[2]]).collect();
+            m.height_map = texels.iter().map(|n| n[3]).collect();
+        }
+        Plane::Tensor => m.roughness = texels.iter().map(|t| RoughnessTensor { a: t[0], b: t[1], c: t[2] }).collect(),
+    }
+}
+
+/// The three planes of a level, in binding order.
+#[derive(Clone, Copy)]
+pub enum Plane {
+    Surface,
+    Normal,
+    Tensor,
+}
+
+pub const PLANES: [Plane; 3] = [Plane::Surface, Plane::Normal, Plane::Tensor];
 
 /// A bound window onto `count` texels starting at texel `first` of a plane:
 /// the descriptor range starts at an offset aligned for the device, and
