@@ -6,6 +6,7 @@
 //! - [`gpu`]: the Vulkan compute core (the only place `ash` is used);
 //! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it.
 
+pub mod brdf;
 pub mod error;
 pub mod gpu;
 pub mod material;

@@ -38,6 +38,13 @@ fn banded_dispatches_match_whole_ones() {
 }
 
 #[test]
+fn staging_transfers_match_direct_ones() {
+    // The discrete-GPU path: every upload and download through a staging buffer.
+    let options = ContextOptions { force_staging: true, ..test_options() };
+    compare(options, &bricks(640, 360, 8));
+}
+
+#[test]
 fn box_of_a_constant_material_is_the_material() {
     let m = Material::constant(97, 64, [0.2, 0.4, 0.6], [0.6, 0.0, 0.8], RoughnessTensor { a: 0.3, b: 0.1, c: 0.05 }, 0.25, 0.7);
     let pyramid = with_context(test_options(), |ctx| box_pyramid_gpu(ctx, &m).expect("GPU box pyramid"));

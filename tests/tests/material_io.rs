@@ -86,7 +86,7 @@ fn convention_detected_from_height_and_overridden_by_flag() {
     // Loaded back into GL, the normals match the generator's within 16-bit quantisation.
     let worst = m.normal.iter().zip(&loaded.normal).map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f32::max)).fold(0.0, f32::max);
     assert!(worst < 1e-4, "worst normal error {worst}");
-    let (_, forced) = load_folder(p, &LoadOptions { normal_convention: Some(NormalConvention::Gl) }).unwrap();
+    let (_, forced) = load_folder(p, &LoadOptions { normal_convention: Some(NormalConvention::Gl), ..LoadOptions::default() }).unwrap();
     assert_eq!((forced.normal_convention, forced.convention_source), (NormalConvention::Gl, "flag"));
 }
 
@@ -111,4 +111,22 @@ fn levels_round_trip_through_exr() {
     let back = exr::prelude::read_first_flat_layer_from_file(dir.path().join("height_mip1.exr")).unwrap();
     let values: Vec<f32> = back.layer_data.channel_data.list[0].sample_data.values_as_f32().collect();
     assert_eq!(values, levels[1].height_map, "EXR keeps f32 exactly");
+}
+
+#[test]
+fn jpeg_colour_and_half_float_exr_height() {
+    use exr::prelude::f16;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    image::RgbImage::from_pixel(16, 8, Rgb([180, 120, 60])).save(p.join("stone_basecolor.jpg")).unwrap();
+    exr::prelude::write_rgb_file(p.join("stone_height.exr"), 16, 8, |x, _| {
+        let v = f16::from_f32(x as f32 / 16.0);
+        (v, v, v)
+    })
+    .unwrap();
+    let (m, report) = load_folder(p, &LoadOptions::default()).unwrap();
+    assert!(report.maps.iter().any(|f| f.kind == MapKind::Height && f.bits == 16));
+    assert_eq!(m.height_map[5], 5.0 / 16.0, "half floats are exact for these values");
+    // JPEG is lossy: within a few code values of the sRGB-decoded colour.
+    assert!((m.base_color[20][0] - srgb_to_linear(180.0 / 255.0)).abs() < 0.02, "{:?}", m.base_color[20]);
 }

@@ -77,6 +77,7 @@ pub fn transform(tile: &Material, sym: Symmetry) -> Material {
 mod tests {
     use super::*;
     use matmip::material::procedural::{bricks, normals_from_height};
+    use matmip::material::EdgeMode;
 
     #[test]
     fn the_eight_are_distinct_and_close_under_composition() {
@@ -102,7 +103,7 @@ mod tests {
         let t = bricks(32, 32, 5);
         for s in Symmetry::all() {
             let x = transform(&t, s);
-            let fresh = normals_from_height(32, 32, &x.height_map, 8.0 * 32.0 / 512.0);
+            let fresh = normals_from_height(32, 32, &x.height_map, 8.0 * 32.0 / 512.0, EdgeMode::Repeat);
             for (a, b) in fresh.iter().zip(&x.normal) {
                 assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-5), "{s:?}: {a:?} vs {b:?}");
             }

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use matmip::material::{check_output_dir, load_folder, write_levels, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
+use matmip::material::{check_output_dir, load_folder, EdgeMode, write_levels, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
 use matmip::mip::{box_pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Result};
 
@@ -35,6 +35,12 @@ enum OutConventionArg {
     Same,
     Gl,
     Dx,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum EdgeArg {
+    Repeat,
+    Clamp,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -69,6 +75,9 @@ pub struct MipsArgs {
     /// Bit depth of PNG output.
     #[arg(long, value_enum, default_value = "auto")]
     png_depth: DepthArg,
+    /// Border handling where neighbours are read: repeat (tileable maps) or clamp.
+    #[arg(long, value_enum, default_value = "repeat")]
+    edge: EdgeArg,
     /// Print the summary as JSON on stdout (no progress bar, notices in the JSON).
     #[arg(long)]
     json: bool,
@@ -94,6 +103,10 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             ConventionArg::Auto => None,
             ConventionArg::Gl => Some(NormalConvention::Gl),
             ConventionArg::Dx => Some(NormalConvention::Dx),
+        },
+        edge: match args.edge {
+            EdgeArg::Repeat => EdgeMode::Repeat,
+            EdgeArg::Clamp => EdgeMode::Clamp,
         },
     };
     let loading = bar(args, 1, "loading");

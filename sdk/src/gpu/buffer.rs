@@ -75,6 +75,14 @@ impl Buffer {
         self.allocation.as_mut().and_then(|a| a.mapped_slice_mut())
     }
 
+    /// The mapped memory, unless the context transfers through staging.
+    fn direct(&mut self) -> Option<&mut [u8]> {
+        if self.device.force_staging {
+            return None;
+        }
+        self.mapped()
+    }
+
     /// Creates a device buffer holding `data`.
     pub fn upload<T: Plain>(ctx: &Context, name: &str, data: &[T]) -> Result<Buffer> {
         Buffer::upload_with(ctx, name, data.len(), |dst: &mut [T]| dst.copy_from_slice(data))
@@ -86,7 +94,7 @@ impl Buffer {
     pub fn upload_with<T: Plain>(ctx: &Context, name: &str, count: usize, fill: impl FnOnce(&mut [T])) -> Result<Buffer> {
         let bytes = (count * std::mem::size_of::<T>()) as u64;
         let mut buffer = Buffer::new(ctx, name, bytes, MemoryLocation::GpuOnly)?;
-        if let Some(dst) = buffer.mapped() {
+        if let Some(dst) = buffer.direct() {
             fill(typed_mut(dst, count)?);
             return Ok(buffer);
         }
@@ -111,7 +119,7 @@ impl Buffer {
         if bytes > self.size {
             return Err(Error::InvalidArgument(format!("read of {bytes} bytes from a buffer of {}", self.size)));
         }
-        if let Some(src) = self.mapped() {
+        if let Some(src) = self.direct() {
             return Ok(read(typed_mut(src, count)?));
         }
         let mut staging = Buffer::new(ctx, "staging download", bytes, MemoryLocation::GpuToCpu)?;

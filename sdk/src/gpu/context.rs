@@ -29,11 +29,14 @@ pub struct ContextOptions {
     /// Caps the bytes bound per storage-buffer descriptor below the device's
     /// `maxStorageBufferRange`, which forces banded dispatches (used by tests).
     pub max_binding_bytes: Option<u64>,
+    /// Transfer through staging buffers even where device memory is
+    /// host-visible, as on discrete GPUs (lets tests cover that path anywhere).
+    pub force_staging: bool,
 }
 
 impl Default for ContextOptions {
     fn default() -> Self {
-        ContextOptions { device: None, validation: Validation::Auto, pipeline_cache_dir: None, max_binding_bytes: None }
+        ContextOptions { device: None, validation: Validation::Auto, pipeline_cache_dir: None, max_binding_bytes: None, force_staging: false }
     }
 }
 
@@ -51,6 +54,7 @@ pub(crate) struct Device {
     pipeline_cache_file: Option<PathBuf>,
     pub(crate) info: DeviceInfo,
     pub(crate) max_binding_bytes: u64,
+    pub(crate) force_staging: bool,
 }
 
 impl Drop for Device {
@@ -189,6 +193,7 @@ impl Context {
             pipeline_cache_file: None,
             info,
             max_binding_bytes,
+            force_staging: options.force_staging,
         };
         // From here `device`'s Drop cleans up on failure.
         device.pipeline_cache = create_pipeline_cache(&device.raw, &initial)?;

@@ -1,5 +1,7 @@
 //! Normal-map conventions and their detection from a height map.
 
+use super::EdgeMode;
+
 /// Which way the green channel of a normal map points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 pub enum NormalConvention {
@@ -62,7 +64,7 @@ fn correlation(pairs: &[(f32, f32)]) -> f32 {
 }
 
 /// Compares a normal map (as stored, decoded to [-1, 1]) with the slopes of
-/// its height map (central differences, wrapping: maps are tileable).
+/// its height map (central differences; `edge` says how the border is read).
 ///
 /// A surface z = h(x, y) has normal (-dh/dx, -dh/dY, 1) with Y pointing up
 /// the image. Rows grow downwards, so in the GL convention n.y correlates
@@ -70,7 +72,7 @@ fn correlation(pairs: &[(f32, f32)]) -> f32 {
 /// negatively with dh/dx. If n.x correlates positively instead, the height
 /// map is inverted, and the y test flips with it: the convention is GL when
 /// the two correlations have opposite signs, DX when they share one.
-pub fn detect_convention(width: u32, height: u32, normal_xy: &[[f32; 2]], height_map: &[f32]) -> ConventionEvidence {
+pub fn detect_convention(width: u32, height: u32, normal_xy: &[[f32; 2]], height_map: &[f32], edge: EdgeMode) -> ConventionEvidence {
     let (w, h) = (width as usize, height as usize);
     let n = w * h;
     let stride = n.div_ceil(MAX_SAMPLES).max(1);
@@ -79,8 +81,8 @@ pub fn detect_convention(width: u32, height: u32, normal_xy: &[[f32; 2]], height
     if w >= 3 && h >= 3 {
         for i in (0..n).step_by(stride) {
             let (x, y) = (i % w, i / w);
-            let hx = height_map[y * w + (x + 1) % w] - height_map[y * w + (x + w - 1) % w];
-            let hy = height_map[((y + 1) % h) * w + x] - height_map[((y + h - 1) % h) * w + x];
+            let hx = height_map[y * w + edge.neighbour(x, 1, w)] - height_map[y * w + edge.neighbour(x, -1, w)];
+            let hy = height_map[edge.neighbour(y, 1, h) * w + x] - height_map[edge.neighbour(y, -1, h) * w + x];
             xs.push((normal_xy[i][0], hx));
             ys.push((normal_xy[i][1], hy));
         }
@@ -121,11 +123,11 @@ mod tests {
         let (height, gl) = bumps(w, h);
         let dx: Vec<[f32; 2]> = gl.iter().map(|n| [n[0], -n[1]]).collect();
         let inverted: Vec<f32> = height.iter().map(|v| 1.0 - v).collect();
-        let e = detect_convention(w as u32, h as u32, &gl, &height);
+        let e = detect_convention(w as u32, h as u32, &gl, &height, EdgeMode::Repeat);
         assert_eq!(e.convention, Some(NormalConvention::Gl), "{e:?}");
         assert!(e.corr_x < -0.9 && e.corr_y > 0.9, "{e:?}");
-        assert_eq!(detect_convention(w as u32, h as u32, &dx, &height).convention, Some(NormalConvention::Dx));
-        let e = detect_convention(w as u32, h as u32, &dx, &inverted);
+        assert_eq!(detect_convention(w as u32, h as u32, &dx, &height, EdgeMode::Clamp).convention, Some(NormalConvention::Dx));
+        let e = detect_convention(w as u32, h as u32, &dx, &inverted, EdgeMode::Repeat);
         assert_eq!(e.convention, Some(NormalConvention::Dx));
         assert!(e.height_inverted);
     }
@@ -135,6 +137,6 @@ mod tests {
         let (w, h) = (32, 32);
         let flat = vec![[0.0f32; 2]; w * h];
         let (height, _) = bumps(w, h);
-        assert_eq!(detect_convention(w as u32, h as u32, &flat, &height).convention, None);
+        assert_eq!(detect_convention(w as u32, h as u32, &flat, &height, EdgeMode::Repeat).convention, None);
     }
 }

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use super::convention::{detect_convention, ConventionEvidence, NormalConvention};
 use super::naming::{classify, MapKind};
 use super::raster::{self, Raster};
-use super::{color::srgb_to_linear, defaults, Material, RoughnessTensor};
+use super::{color::srgb_to_linear, defaults, EdgeMode, Material, RoughnessTensor};
 use crate::error::{Error, Result};
 
 /// How to read a folder.
@@ -17,6 +17,8 @@ pub struct LoadOptions {
     /// Normal convention of the input; `None` reads it from the file name,
     /// then from the height map, else assumes GL and says so.
     pub normal_convention: Option<NormalConvention>,
+    /// Border handling where loading reads neighbours (convention detection).
+    pub edge: EdgeMode,
 }
 
 /// One map file that was used.
@@ -244,7 +246,7 @@ fn resolve_convention(
         (c, "file name")
     } else if have_height {
         let xy: Vec<[f32; 2]> = stored.iter().map(|v| [v[0], v[1]]).collect();
-        let evidence = detect_convention(width, height, &xy, height_map);
+        let evidence = detect_convention(width, height, &xy, height_map, options.edge);
         report.convention_evidence = Some(evidence);
         if evidence.height_inverted {
             report.notices.push("the height map looks inverted against the normal map (dark = high)".into());

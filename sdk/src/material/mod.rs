@@ -107,6 +107,27 @@ impl Material {
     }
 }
 
+/// How operators that read neighbouring texels treat the border.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub enum EdgeMode {
+    /// Wrap around: the map tiles (the default: material textures tile).
+    #[default]
+    Repeat,
+    /// Repeat the border texel: the map does not tile.
+    Clamp,
+}
+
+impl EdgeMode {
+    /// Index of `i + offset` along an axis of `n` texels.
+    pub fn neighbour(self, i: usize, offset: isize, n: usize) -> usize {
+        let j = i as isize + offset;
+        match self {
+            EdgeMode::Repeat => j.rem_euclid(n as isize) as usize,
+            EdgeMode::Clamp => j.clamp(0, n as isize - 1) as usize,
+        }
+    }
+}
+
 /// Size of the level after `(width, height)`: Vulkan's max(1, floor(x / 2)).
 pub fn next_level_size(width: u32, height: u32) -> (u32, u32) {
     ((width / 2).max(1), (height / 2).max(1))

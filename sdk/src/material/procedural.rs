@@ -3,7 +3,7 @@
 
 use super::color::srgb_to_linear;
 use super::load::unit;
-use super::{Material, RoughnessTensor};
+use super::{EdgeMode, Material, RoughnessTensor};
 
 /// A 32-bit integer hash (the "lowbias32" finaliser).
 fn hash(mut x: u32) -> u32 {
@@ -42,15 +42,15 @@ fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
 }
 
-/// Normals (GL convention) of a tileable height map, `relief` texels of
-/// displacement per unit of height, by wrapping central differences.
-pub fn normals_from_height(width: u32, height: u32, h: &[f32], relief: f32) -> Vec<[f32; 3]> {
+/// Normals (GL convention) of a height map, `relief` texels of displacement
+/// per unit of height, by central differences with `edge` at the border.
+pub fn normals_from_height(width: u32, height: u32, h: &[f32], relief: f32, edge: EdgeMode) -> Vec<[f32; 3]> {
     let (w, hh) = (width as usize, height as usize);
     (0..w * hh)
         .map(|i| {
             let (x, y) = (i % w, i / w);
-            let dx = (h[y * w + (x + 1) % w] - h[y * w + (x + w - 1) % w]) * 0.5 * relief;
-            let drow = (h[((y + 1) % hh) * w + x] - h[((y + hh - 1) % hh) * w + x]) * 0.5 * relief;
+            let dx = (h[y * w + edge.neighbour(x, 1, w)] - h[y * w + edge.neighbour(x, -1, w)]) * 0.5 * relief;
+            let drow = (h[edge.neighbour(y, 1, hh) * w + x] - h[edge.neighbour(y, -1, hh) * w + x]) * 0.5 * relief;
             // z = h(x, Y) with Y up the image: n = (-dh/dx, -dh/dY, 1), dh/dY = -dh/drow.
             unit([-dx, drow, 1.0])
         })
@@ -97,7 +97,7 @@ pub fn bricks(width: u32, height: u32, seed: u32) -> Material {
         m.roughness[i] = RoughnessTensor::from_perceptual(mix(roughness, 0.92));
         m.metallic[i] = metallic * inside;
     }
-    m.normal = normals_from_height(width, height, &m.height_map, 8.0 * width as f32 / 512.0);
+    m.normal = normals_from_height(width, height, &m.height_map, 8.0 * width as f32 / 512.0, EdgeMode::Repeat);
     m
 }
 
