@@ -104,7 +104,7 @@ fn undetectable_convention_is_announced() {
 fn levels_round_trip_through_exr() {
     let dir = tempfile::tempdir().unwrap();
     let m = bricks(33, 17, 9);
-    let levels = matmip::mip::box_pyramid_cpu(&m);
+    let levels = matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, &m);
     let opts = WriteOptions { format: OutputFormat::Exr, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl };
     let files = write_levels(&levels, dir.path(), &opts, &mut |_, _| {}).unwrap();
     assert_eq!(files.len(), levels.len() * 5);

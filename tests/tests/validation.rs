@@ -2,7 +2,7 @@
 //! and a clean run reports nothing (no leaks at teardown).
 
 use matmip::gpu::{push_words, Batch, Buffer, BufferRange};
-use matmip::mip::BOX_DOWNSAMPLE;
+use matmip::mip::DOWNSAMPLE;
 use matmip::Context;
 use matmip_tests::test_options;
 
@@ -11,11 +11,11 @@ fn a_deliberate_misuse_is_reported() {
     let ctx = Context::new(&test_options()).expect("context");
     let log = ctx.validation_log();
     let buffer = Buffer::upload(&ctx, "small", &[[0.0f32; 4]; 4]).expect("upload");
-    let kernel = ctx.kernel(&BOX_DOWNSAMPLE).expect("kernel");
+    let kernel = ctx.kernel(&DOWNSAMPLE).expect("kernel");
     // A descriptor range past the end of the buffer: invalid usage the layer must catch.
     let bad = BufferRange { buffer: &buffer, offset: 0, size: 1 << 20 };
     let mut batch = Batch::new(&ctx, 0).expect("batch");
-    let push = push_words(&[2, 2, 1, 1, 0, 1, 0, 0, 0]);
+    let push = push_words(&[2, 2, 1, 1, 0, 1, 0, 0, 0, 1]);
     batch.dispatch(&kernel, &[bad; 6], &push, [1, 1, 1]).expect("recording succeeds; validation reports");
     drop(batch);
     drop(kernel);

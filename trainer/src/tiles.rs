@@ -34,16 +34,16 @@ pub fn tiles(m: &Material) -> Vec<Material> {
 mod tests {
     use super::*;
     use matmip::material::procedural::bricks;
-    use matmip::mip::box_pyramid_cpu;
+    use matmip::mip::{pyramid_cpu, Filter};
 
     #[test]
     fn aligned_tiles_have_the_full_maps_mips() {
         let m = bricks(128, 96, 3);
         let all = tiles(&m);
         assert_eq!(all.len(), 4 * 3);
-        let full = box_pyramid_cpu(&m);
+        let full = pyramid_cpu(Filter::Box, &m);
         let t = &all[5]; // tx = 1, ty = 1
-        let tile_levels = box_pyramid_cpu(t);
+        let tile_levels = pyramid_cpu(Filter::Box, t);
         for k in 1..=5 {
             let s = (TILE >> k) as usize;
             let (fw, x0, y0) = (full[k].width as usize, s, s);

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use matmip::material::{level_sizes, procedural};
-use matmip::mip::{box_pyramid_cpu, box_pyramid_gpu};
+use matmip::mip::{pyramid_cpu, pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Validation};
 
 #[derive(Parser)]
@@ -54,12 +54,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let device = ctx.device_info().name.clone();
 
     // Warm-up builds the pipeline; then the best of `runs`.
-    box_pyramid_gpu(&ctx, &material)?;
+    pyramid_gpu(&ctx, Filter::Box, &material)?;
     let mut kernel_ms = f64::INFINITY;
     let mut phases = Default::default();
     let gpu_wall_ms = best_ms(runs, || {
         let t = Instant::now();
-        let p = box_pyramid_gpu(&ctx, &material).expect("GPU pyramid");
+        let p = pyramid_gpu(&ctx, Filter::Box, &material).expect("GPU pyramid");
         let wall = t.elapsed().as_secs_f64() * 1e3;
         if p.gpu_milliseconds() < kernel_ms {
             kernel_ms = p.gpu_milliseconds();
@@ -70,7 +70,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let cpu_ms = best_ms(runs, || {
         let t = Instant::now();
-        black_box(box_pyramid_cpu(&material));
+        black_box(pyramid_cpu(Filter::Box, &material));
         t.elapsed().as_secs_f64() * 1e3
     });
     // memcpy of one full-size plane set (level 0's 48 bytes per texel).

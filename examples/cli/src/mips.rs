@@ -7,14 +7,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::material::{check_output_dir, load_folder, EdgeMode, write_levels, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
-use matmip::mip::{box_pyramid_gpu, Filter};
+use matmip::mip::{pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Result};
-
-#[derive(Clone, Copy, ValueEnum)]
-enum FilterArg {
-    /// Box filter (linear colour, renormalised normals, alpha = r^2 averaged).
-    Box,
-}
 
 #[derive(Clone, Copy, ValueEnum)]
 enum FormatArg {
@@ -60,9 +54,9 @@ pub struct MipsArgs {
     /// Output folder for `<map>_mip<k>.<ext>` files.
     #[arg(long)]
     out: PathBuf,
-    /// Mip filter.
-    #[arg(long, value_enum, default_value = "box")]
-    filter: FilterArg,
+    /// Mip filter: box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear.
+    #[arg(long, default_value = "box", value_parser = parse_filter)]
+    filter: Filter,
     /// Output file format.
     #[arg(long, value_enum, default_value = "png")]
     format: FormatArg,
@@ -129,13 +123,9 @@ pub fn run(args: &MipsArgs) -> Result<()> {
 
     let t = Instant::now();
     let ctx = Context::new(&ContextOptions { pipeline_cache_dir: cache_dir(), ..ContextOptions::default() })?;
-    let filter = match args.filter {
-        FilterArg::Box => Filter::Box,
-    };
+    let filter = args.filter;
     let filtering = bar(args, 1, "filtering");
-    let pyramid = match filter {
-        Filter::Box => box_pyramid_gpu(&ctx, &material)?,
-    };
+    let pyramid = pyramid_gpu(&ctx, filter, &material)?;
     filtering.finish_and_clear();
     let gpu_wall_s = t.elapsed().as_secs_f64();
 
@@ -197,4 +187,9 @@ fn cache_dir() -> Option<PathBuf> {
         .map(PathBuf::from)
         .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
         .map(|d| d.join("matmip"))
+}
+
+/// A filter by its CLI name.
+pub fn parse_filter(name: &str) -> Result<Filter, String> {
+    Filter::from_name(name).ok_or_else(|| format!("unknown filter {name:?}; filters: {}", Filter::ALL.map(|f| f.name()).join(", ")))
 }

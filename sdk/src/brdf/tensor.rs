@@ -42,6 +42,14 @@ impl Sigma {
     }
 }
 
+/// The tensor S whose square is the symmetric positive semi-definite
+/// [[xx, xy], [xy, yy]]: sqrt(M) = (M + sqrt(det M) I) / sqrt(tr M + 2 sqrt(det M)).
+pub fn sqrt_sigma(xx: f32, yy: f32, xy: f32) -> RoughnessTensor {
+    let det = (xx * yy - xy * xy).max(0.0).sqrt();
+    let t = (xx + yy + 2.0 * det).max(1e-30).sqrt();
+    RoughnessTensor { a: (xx + det) / t, b: (yy + det) / t, c: xy / t }
+}
+
 /// Projects S onto the valid set (eigenvalues in [eps, 1]), in the order of
 /// shared/design/mipnet.md: clamp a and b, then bound |c|.
 pub fn project(s: RoughnessTensor) -> RoughnessTensor {
@@ -121,6 +129,17 @@ mod tests {
                 let d = (ang - ang2).rem_euclid(std::f32::consts::PI);
                 assert!(d < 1e-4 || (std::f32::consts::PI - d) < 1e-4, "angle {ang} -> {ang2}");
             }
+        }
+    }
+
+    #[test]
+    fn sqrt_sigma_inverts_squaring() {
+        for s in [from_directional(0.8, 0.3, 0.7), RoughnessTensor::isotropic(0.2), from_directional(0.5, 0.45, -0.3)] {
+            let sigma = Sigma::of(s);
+            let (xx, yy, xy) = (s.a * s.a + s.c * s.c, s.b * s.b + s.c * s.c, (s.a + s.b) * s.c);
+            let back = sqrt_sigma(xx, yy, xy);
+            assert!((back.a - s.a).abs() < 1e-6 && (back.b - s.b).abs() < 1e-6 && (back.c - s.c).abs() < 1e-6, "{s:?} -> {back:?}");
+            assert!((sigma.det() - (xx * yy - xy * xy)).abs() < 1e-6);
         }
     }
 

@@ -7,37 +7,88 @@
 //! footprint); rows likewise. Every source texel lands in exactly one output
 //! texel and footprints stay aligned to the 2^k grid everywhere else.
 
-mod box_cpu;
-mod box_gpu;
+mod chain_cpu;
+mod chain_gpu;
+pub mod encoding;
 mod planes;
 
-pub use box_cpu::box_pyramid_cpu;
-pub use box_gpu::{box_pyramid_gpu, BOX_DOWNSAMPLE};
+pub use chain_cpu::{downsample_cpu, pyramid_cpu, Planes};
+pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
 
 use crate::gpu::{GpuSpan, KernelSpec};
 use crate::material::Material;
 
-/// The mip filters matmip implements.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+/// The mip filters matmip implements (shared/design/baselines.md). All but
+/// box average a linear encoding of each texel (see [`encoding`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Filter {
-    /// The baseline (shared/design/baselines.md): colour averaged in linear
-    /// space, normals averaged then renormalised, roughness averaged as
-    /// alpha = r^2 (the tensor S averaged linearly), metallic and height averaged.
+    /// The baseline: colour averaged in linear space, normals averaged then
+    /// renormalised, roughness averaged as alpha = r^2 (the tensor S
+    /// averaged linearly), metallic and height averaged.
     Box,
+    /// Toksvig / vMF widening of the box roughness by the shortening of the
+    /// mean normal.
+    Toksvig(ToksvigVariant),
+    /// LEAN/LEADR: first and second slope moments averaged, anisotropic.
+    Lean,
+    /// SGGX matrices averaged linearly (Patry 2020).
+    SggxLinear,
+}
+
+/// The widening formula of [`Filter::Toksvig`], with kappa = (3r - r^3) / (1 - r^2)
+/// for the mean-normal length r.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ToksvigVariant {
+    /// Filament roughness-prefilter: alpha' = sqrt(alpha^2 + 2 / kappa).
+    Filament,
+    /// Godot: r' = sqrt(r^2 + min(0.75 / kappa, 0.16)).
+    Godot,
+    /// EA texturesets: r' = (r^4 + 1 / kappa)^(1/4).
+    Ea,
 }
 
 impl Filter {
+    /// Every filter, in the order reports list them.
+    pub const ALL: [Filter; 6] = [
+        Filter::Box,
+        Filter::Toksvig(ToksvigVariant::Filament),
+        Filter::Toksvig(ToksvigVariant::Godot),
+        Filter::Toksvig(ToksvigVariant::Ea),
+        Filter::Lean,
+        Filter::SggxLinear,
+    ];
+
     /// The name the CLI takes.
     pub fn name(self) -> &'static str {
         match self {
             Filter::Box => "box",
+            Filter::Toksvig(ToksvigVariant::Filament) => "toksvig",
+            Filter::Toksvig(ToksvigVariant::Godot) => "toksvig-godot",
+            Filter::Toksvig(ToksvigVariant::Ea) => "toksvig-ea",
+            Filter::Lean => "lean",
+            Filter::SggxLinear => "sggx-linear",
+        }
+    }
+
+    /// The filter called `name`.
+    pub fn from_name(name: &str) -> Option<Filter> {
+        Filter::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// (filter id, variant) as the shaders number them.
+    pub(crate) fn shader_ids(self) -> (u32, u32) {
+        match self {
+            Filter::Box => (0, 0),
+            Filter::Toksvig(v) => (1, v as u32),
+            Filter::Lean => (2, 0),
+            Filter::SggxLinear => (3, 0),
         }
     }
 }
 
 /// Every kernel in `shaders/`, for reflection checks and `matmip info`.
 pub fn kernels() -> &'static [&'static KernelSpec] {
-    static KERNELS: [&KernelSpec; 1] = [&BOX_DOWNSAMPLE];
+    static KERNELS: [&KernelSpec; 3] = [&DOWNSAMPLE, &FILTER_ENCODE, &FILTER_DECODE];
     &KERNELS
 }
 

@@ -54,6 +54,14 @@ pub fn window<'a>(ctx: &Context, plane: &'a Buffer, first: u64, count: u64) -> (
     (range, ((offset - aligned) / TEXEL_BYTES) as u32)
 }
 
+/// Texels per window of a per-texel kernel, so each window fits one binding.
+pub fn texels_per_window(ctx: &Context) -> u64 {
+    let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
+    let limit = ctx.device.max_binding_bytes.saturating_sub(align) / TEXEL_BYTES;
+    let groups = ctx.device_info().max_compute_workgroup_count[0] as u64 * 64;
+    limit.min(groups).max(1)
+}
+
 /// Output rows per band so that the source rows of a band (two per output
 /// row, three for the last) fit one binding.
 pub fn rows_per_band(ctx: &Context, src_width: u32, dst_height: u32) -> Result<u32> {

@@ -1,21 +1,45 @@
-//! GPU box pyramid vs the CPU reference.
+//! GPU mip chains vs their CPU references, for every filter.
 
 use matmip::material::procedural::bricks;
-use matmip::mip::{box_pyramid_cpu, box_pyramid_gpu};
+use matmip::mip::{pyramid_cpu, pyramid_gpu, Filter};
 use matmip::{ContextOptions, Material, RoughnessTensor};
 use matmip_tests::{max_difference, test_options, with_context};
 
-/// Tolerance: both sum in the same order in f32; differences come from FMA
-/// contraction and the GPU's normalize/division.
+/// Tolerance of the box chain: both sum in f32 in nearly the same order;
+/// differences come from FMA contraction and the GPU's normalize/division.
 const TOLERANCE: f32 = 2e-6;
 
-fn compare(options: ContextOptions, m: &Material) {
-    let cpu = box_pyramid_cpu(m);
-    let gpu = with_context(options, |ctx| box_pyramid_gpu(ctx, m).expect("GPU box pyramid"));
+/// Tolerance of the encoded filters, whose decoding takes square roots,
+/// divisions and (SGGX) a Jacobi eigen-solve in f32 on both sides.
+const ENCODED_TOLERANCE: f32 = 1e-4;
+
+fn compare_filter(options: ContextOptions, filter: Filter, m: &Material, tolerance: f32) {
+    let cpu = pyramid_cpu(filter, m);
+    let gpu = with_context(options, |ctx| pyramid_gpu(ctx, filter, m).expect("GPU pyramid"));
     assert_eq!(gpu.levels.len(), cpu.len());
     for (k, (g, c)) in gpu.levels.iter().zip(&cpu).enumerate() {
         let d = max_difference(g, c);
-        assert!(d <= TOLERANCE, "level {k} ({}x{}): max difference {d} > {TOLERANCE}", g.width, g.height);
+        assert!(d <= tolerance, "{}: level {k} ({}x{}): max difference {d} > {tolerance}", filter.name(), g.width, g.height);
+    }
+}
+
+fn compare(options: ContextOptions, m: &Material) {
+    compare_filter(options, Filter::Box, m, TOLERANCE);
+}
+
+#[test]
+fn every_filter_matches_its_cpu_reference() {
+    let m = bricks(1024, 512, 21);
+    for filter in Filter::ALL.into_iter().filter(|&f| f != Filter::Box) {
+        compare_filter(test_options(), filter, &m, ENCODED_TOLERANCE);
+    }
+}
+
+#[test]
+fn encoded_filters_handle_odd_sizes_and_bands() {
+    let options = ContextOptions { max_binding_bytes: Some(32 << 10), ..test_options() };
+    for filter in [Filter::Toksvig(matmip::mip::ToksvigVariant::Filament), Filter::Lean, Filter::SggxLinear] {
+        compare_filter(options.clone(), filter, &bricks(333, 171, 4), ENCODED_TOLERANCE);
     }
 }
 
@@ -47,7 +71,7 @@ fn staging_transfers_match_direct_ones() {
 #[test]
 fn box_of_a_constant_material_is_the_material() {
     let m = Material::constant(97, 64, [0.2, 0.4, 0.6], [0.6, 0.0, 0.8], RoughnessTensor { a: 0.3, b: 0.1, c: 0.05 }, 0.25, 0.7);
-    let pyramid = with_context(test_options(), |ctx| box_pyramid_gpu(ctx, &m).expect("GPU box pyramid"));
+    let pyramid = with_context(test_options(), |ctx| pyramid_gpu(ctx, Filter::Box, &m).expect("GPU box pyramid"));
     for level in &pyramid.levels {
         let c = Material::constant(level.width, level.height, [0.2, 0.4, 0.6], [0.6, 0.0, 0.8], RoughnessTensor { a: 0.3, b: 0.1, c: 0.05 }, 0.25, 0.7);
         assert!(max_difference(level, &c) < 1e-6);
@@ -61,7 +85,7 @@ fn normals_are_averaged_then_renormalised() {
     let t = 0.6f32;
     m.normal = vec![[t, 0.0, 0.8], [-t, 0.0, 0.8], [t, 0.0, 0.8], [-t, 0.0, 0.8]];
     m.roughness = vec![RoughnessTensor::from_perceptual(0.2), RoughnessTensor::from_perceptual(0.8), RoughnessTensor::from_perceptual(0.2), RoughnessTensor::from_perceptual(0.8)];
-    let p = with_context(test_options(), |ctx| box_pyramid_gpu(ctx, &m).expect("GPU box pyramid"));
+    let p = with_context(test_options(), |ctx| pyramid_gpu(ctx, Filter::Box, &m).expect("GPU box pyramid"));
     let top = &p.levels[1];
     assert!((top.normal[0][2] - 1.0).abs() < 1e-6 && top.normal[0][0].abs() < 1e-6);
     // Roughness averages as alpha = r^2: (0.04 + 0.64) / 2 = 0.34, not 0.5^2.

@@ -1,8 +1,9 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Box filter of one level into the next (shared/design/baselines.md): colour,
-// metallic, height and the roughness tensor averaged linearly, normals
-// averaged then renormalised. One invocation per output texel.
+// One level into the next: every plane averaged over the texel's footprint.
+// With `renormalise` (the box filter, shared/design/baselines.md) the normal
+// is made unit again; the other filters average their linear encodings as
+// they are. One invocation per output texel.
 #include "texel.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -24,6 +25,7 @@ layout(push_constant) uniform Push {
     uint src_row0;  // first source row bound at src_base
     uint src_base;  // element offset of (0, src_row0) in the bound source ranges
     uint dst_base;  // element offset of (0, dst_row0) in the bound output ranges
+    uint renormalise;
 } pc;
 
 void main() {
@@ -61,11 +63,14 @@ void main() {
     surface *= inv;
     tensor *= inv;
     float height = normal.w * inv;
-    float len = length(normal.xyz);
-    vec3 n = len > 1e-12 ? normal.xyz / len : vec3(0.0, 0.0, 1.0);
+    vec3 n = normal.xyz * inv;
+    if (pc.renormalise != 0u) {
+        float len = length(normal.xyz);
+        n = len > 1e-12 ? normal.xyz / len : vec3(0.0, 0.0, 1.0);
+    }
 
     uint o = pc.dst_base + band_row * pc.dst_width + x;
     dst_surface[o] = surface;
     dst_normal[o] = vec4(n, height);
-    dst_tensor[o] = vec4(tensor.xyz, 0.0);
+    dst_tensor[o] = tensor;
 }

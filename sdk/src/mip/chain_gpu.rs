@@ -1,5 +1,5 @@
-//! The box filter on the GPU: the whole chain in one submission, one
-//! timestamp per level.
+//! The mip chain on the GPU, in one submission: encode level 0 for the
+//! filter, downsample level by level (one timestamp each), decode every level.
 
 use std::time::Instant;
 
@@ -11,12 +11,30 @@ use crate::error::Result;
 use crate::gpu::{push_words, spirv, Batch, Buffer, Context, KernelSpec};
 use crate::material::{level_sizes, Material};
 
-/// `shaders/box_downsample.comp`.
-pub static BOX_DOWNSAMPLE: KernelSpec = KernelSpec {
-    name: "box_downsample",
-    spirv: spirv::BOX_DOWNSAMPLE,
+/// `shaders/downsample.comp`.
+pub static DOWNSAMPLE: KernelSpec = KernelSpec {
+    name: "downsample",
+    spirv: spirv::DOWNSAMPLE,
     storage_buffers: 6,
-    push_constant_bytes: 36,
+    push_constant_bytes: 40,
+    workgroup: [64, 1, 1],
+};
+
+/// `shaders/filter_encode.comp`.
+pub static FILTER_ENCODE: KernelSpec = KernelSpec {
+    name: "filter_encode",
+    spirv: spirv::FILTER_ENCODE,
+    storage_buffers: 3,
+    push_constant_bytes: 16,
+    workgroup: [64, 1, 1],
+};
+
+/// `shaders/filter_decode.comp`.
+pub static FILTER_DECODE: KernelSpec = KernelSpec {
+    name: "filter_decode",
+    spirv: spirv::FILTER_DECODE,
+    storage_buffers: 3,
+    push_constant_bytes: 16,
     workgroup: [64, 1, 1],
 };
 
@@ -48,8 +66,8 @@ fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
 }
 
 /// Records the dispatches of one level, banded to fit the binding limit.
-fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (sw, sh): (u32, u32), (dw, dh): (u32, u32)) -> Result<()> {
-    let kernel = ctx.kernel(&BOX_DOWNSAMPLE)?;
+fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (sw, sh): (u32, u32), (dw, dh): (u32, u32), renormalise: bool) -> Result<()> {
+    let kernel = ctx.kernel(&DOWNSAMPLE)?;
     let band = planes::rows_per_band(ctx, sw, dh)?;
     let mut row0 = 0;
     while row0 < dh {
@@ -66,16 +84,35 @@ fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (s
         let (d0, dst_base) = planes::window(ctx, &dst[0], dst_first, dst_count);
         let (d1, _) = planes::window(ctx, &dst[1], dst_first, dst_count);
         let (d2, _) = planes::window(ctx, &dst[2], dst_first, dst_count);
-        let push = push_words(&[sw, sh, dw, dh, row0, rows, src_row0, src_base, dst_base]);
-        let groups = [dw.div_ceil(BOX_DOWNSAMPLE.workgroup[0]), rows, 1];
+        let push = push_words(&[sw, sh, dw, dh, row0, rows, src_row0, src_base, dst_base, renormalise as u32]);
+        let groups = [dw.div_ceil(DOWNSAMPLE.workgroup[0]), rows, 1];
         batch.dispatch(&kernel, &[s0, s1, s2, d0, d1, d2], &push, groups)?;
         row0 += rows;
     }
     Ok(())
 }
 
-/// The box chain of `level0` down to 1x1 on the GPU, level 0 included.
-pub fn box_pyramid_gpu(ctx: &Context, level0: &Material) -> Result<Pyramid> {
+/// Records a per-texel kernel (encode or decode) over all `texels` of a
+/// level, in windows that fit the binding limit.
+fn record_texels(ctx: &Context, batch: &mut Batch, spec: &'static KernelSpec, planes: &Planes, texels: u64, filter: Filter) -> Result<()> {
+    let kernel = ctx.kernel(spec)?;
+    let (id, variant) = filter.shader_ids();
+    let window = planes::texels_per_window(ctx);
+    let mut first = 0;
+    while first < texels {
+        let count = window.min(texels - first);
+        let (r0, base) = planes::window(ctx, &planes[0], first, count);
+        let (r1, _) = planes::window(ctx, &planes[1], first, count);
+        let (r2, _) = planes::window(ctx, &planes[2], first, count);
+        let groups = [(count as u32).div_ceil(spec.workgroup[0]), 1, 1];
+        batch.dispatch(&kernel, &[r0, r1, r2], &push_words(&[id, variant, count as u32, base]), groups)?;
+        first += count;
+    }
+    Ok(())
+}
+
+/// The chain of `level0` by `filter` down to 1x1 on the GPU, level 0 included.
+pub fn pyramid_gpu(ctx: &Context, filter: Filter, level0: &Material) -> Result<Pyramid> {
     let sizes = level_sizes(level0.width, level0.height);
     let clock = Instant::now();
     let mut levels: Vec<Planes> = vec![upload_planes(ctx, level0)?];
@@ -84,12 +121,26 @@ pub fn box_pyramid_gpu(ctx: &Context, level0: &Material) -> Result<Pyramid> {
     }
     let upload_ms = ms(clock);
     let clock = Instant::now();
-    let mut batch = Batch::new(ctx, sizes.len() as u32)?;
+    let mut batch = Batch::new(ctx, sizes.len() as u32 + 2)?;
+    let texels = |k: usize| sizes[k].0 as u64 * sizes[k].1 as u64;
     batch.mark("start");
+    let linear = filter != Filter::Box;
+    if linear {
+        record_texels(ctx, &mut batch, &FILTER_ENCODE, &levels[0], texels(0), filter)?;
+        batch.barrier();
+        batch.mark("encode");
+    }
     for k in 1..sizes.len() {
-        record_level(ctx, &mut batch, &levels[k - 1], &levels[k], sizes[k - 1], sizes[k])?;
+        record_level(ctx, &mut batch, &levels[k - 1], &levels[k], sizes[k - 1], sizes[k], !linear)?;
         batch.barrier();
         batch.mark(format!("level {k}"));
+    }
+    if linear {
+        for (k, planes_k) in levels.iter().enumerate().skip(1) {
+            record_texels(ctx, &mut batch, &FILTER_DECODE, planes_k, texels(k), filter)?;
+        }
+        batch.barrier();
+        batch.mark("decode");
     }
     let gpu_spans = batch.submit_and_wait()?;
     let execute_ms = ms(clock);
@@ -105,7 +156,7 @@ pub fn box_pyramid_gpu(ctx: &Context, level0: &Material) -> Result<Pyramid> {
         out.push(level);
     }
     let wall = WallTimes { upload_ms, execute_ms, download_ms: ms(clock) };
-    Ok(Pyramid { filter: Filter::Box, levels: out, gpu_spans, wall })
+    Ok(Pyramid { filter, levels: out, gpu_spans, wall })
 }
 
 fn ms(since: Instant) -> f64 {

@@ -1,0 +1,241 @@
+//! The linear encodings behind the baseline filters. Each filter maps a
+//! texel to three vec4 planes that mips average linearly, and decodes an
+//! averaged texel back to (colour, normal, height, tensor). CPU reference of
+//! shaders/filter_encode.comp and shaders/filter_decode.comp.
+//!
+//! | filter | plane 1 | plane 2 | decode |
+//! |---|---|---|---|
+//! | box | unit normal, height | S | (renormalised at every level) |
+//! | toksvig | unit normal, height | S | n = mean / abs(mean), Sigma += w(kappa) I |
+//! | lean | E1 = x, E2 = y, E3 = x^2 + Sxx/2, E4 = y^2 + Syy/2 | E5 = x y + Sxy/2, height | mean slope, covariance |
+//! | sggx-linear | Sxx, Syy, Szz, height | Sxy, Sxz, Syz | top eigenvector, tangential part |
+//!
+//! Plane 0 is always (linear colour, metallic). Slopes are x = -nx/nz,
+//! y = -ny/nz; a slope covariance C is the Beckmann/GGX Sigma / 2.
+
+use crate::brdf::tensor::{project, sqrt_sigma};
+use crate::material::RoughnessTensor;
+
+use super::{Filter, ToksvigVariant};
+
+/// One texel in the three-plane layout.
+pub type Texel = [[f32; 4]; 3];
+
+/// Normal z is kept above this in slope encodings.
+const MIN_NZ: f32 = 1e-3;
+
+fn sigma_parts(s: RoughnessTensor) -> (f32, f32, f32) {
+    (s.a * s.a + s.c * s.c, s.b * s.b + s.c * s.c, (s.a + s.b) * s.c)
+}
+
+fn normalize3(v: [f32; 3]) -> [f32; 3] {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if len > 1e-12 { [v[0] / len, v[1] / len, v[2] / len] } else { [0.0, 0.0, 1.0] }
+}
+
+/// An orthonormal tangent frame (t, b) of unit n, as the shading frame.
+fn tangent_frame(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
+    let t = normalize3([1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]]);
+    let b = [n[1] * t[2] - n[2] * t[1], n[2] * t[0] - n[0] * t[2], n[0] * t[1] - n[1] * t[0]];
+    (t, b)
+}
+
+/// Encodes a texel of the standard layout (surface, normal+height, tensor).
+pub fn encode(filter: Filter, t: Texel) -> Texel {
+    let [surface, nh, s] = t;
+    let s = RoughnessTensor { a: s[0], b: s[1], c: s[2] };
+    match filter {
+        Filter::Box | Filter::Toksvig(_) => t,
+        Filter::Lean => {
+            let nz = nh[2].max(MIN_NZ);
+            let (x, y) = (-nh[0] / nz, -nh[1] / nz);
+            let (sxx, syy, sxy) = sigma_parts(s);
+            [surface, [x, y, x * x + 0.5 * sxx, y * y + 0.5 * syy], [x * y + 0.5 * sxy, nh[3], 0.0, 0.0]]
+        }
+        Filter::SggxLinear => {
+            // S_sggx = [t b] Sigma [t b]^T + n n^T.
+            let n = [nh[0], nh[1], nh[2]];
+            let (tt, bb) = tangent_frame(n);
+            let (sxx, syy, sxy) = sigma_parts(s);
+            let m = |i: usize, j: usize| {
+                sxx * tt[i] * tt[j] + syy * bb[i] * bb[j] + sxy * (tt[i] * bb[j] + bb[i] * tt[j]) + n[i] * n[j]
+            };
+            [surface, [m(0, 0), m(1, 1), m(2, 2), nh[3]], [m(0, 1), m(0, 2), m(1, 2), 0.0]]
+        }
+    }
+}
+
+/// Widening of Sigma's diagonal for Toksvig's kappa (isotropic variance added).
+fn toksvig_widen(variant: ToksvigVariant, s: RoughnessTensor, r: f32) -> RoughnessTensor {
+    if r >= 1.0 - 1e-7 {
+        return s;
+    }
+    let r = r.max(1e-4);
+    let kappa = (3.0 * r - r * r * r) / (1.0 - r * r);
+    match variant {
+        // alpha' = sqrt(alpha^2 + 2 / kappa): Sigma + (2 / kappa) I.
+        ToksvigVariant::Filament | ToksvigVariant::Ea => {
+            let add = if variant == ToksvigVariant::Filament { 2.0 / kappa } else { 1.0 / kappa };
+            let (xx, yy, xy) = sigma_parts(s);
+            sqrt_sigma(xx + add, yy + add, xy)
+        }
+        // r' = sqrt(r^2 + min(0.75 / kappa, 0.16)): alpha' = alpha + that, S + d I.
+        ToksvigVariant::Godot => {
+            let add = (0.75 / kappa).min(0.16);
+            RoughnessTensor { a: s.a + add, b: s.b + add, c: s.c }
+        }
+    }
+}
+
+/// The symmetric 3x3 eigenvector of the largest eigenvalue (cyclic Jacobi).
+fn top_eigenvector(m: [[f32; 3]; 3]) -> [f32; 3] {
+    let mut a = m;
+    let mut v = [[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..8 {
+        for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
+            if a[p][q].abs() < 1e-12 {
+                continue;
+            }
+            let theta = 0.5 * (a[q][q] - a[p][p]) / a[p][q];
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in v.iter_mut() {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    let i = (0..3).max_by(|&i, &j| a[i][i].total_cmp(&a[j][j])).unwrap_or(2);
+    let e = [v[0][i], v[1][i], v[2][i]];
+    // Normals face up.
+    if e[2] < 0.0 { [-e[0], -e[1], -e[2]] } else { e }
+}
+
+/// Decodes an averaged texel into the standard layout.
+pub fn decode(filter: Filter, t: Texel) -> Texel {
+    let [surface, p1, p2] = t;
+    match filter {
+        Filter::Box => t,
+        Filter::Toksvig(variant) => {
+            let mean = [p1[0], p1[1], p1[2]];
+            let r = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).sqrt();
+            let n = normalize3(mean);
+            let s = project(toksvig_widen(variant, RoughnessTensor { a: p2[0], b: p2[1], c: p2[2] }, r.min(1.0)));
+            [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
+        }
+        Filter::Lean => {
+            let (x, y) = (p1[0], p1[1]);
+            let n = normalize3([-x, -y, 1.0]);
+            let (cxx, cyy, cxy) = ((p1[2] - x * x).max(0.0), (p1[3] - y * y).max(0.0), p2[0] - x * y);
+            let s = project(sqrt_sigma(2.0 * cxx, 2.0 * cyy, 2.0 * cxy));
+            [surface, [n[0], n[1], n[2], p2[1]], [s.a, s.b, s.c, 0.0]]
+        }
+        Filter::SggxLinear => {
+            let m = [[p1[0], p2[0], p2[1]], [p2[0], p1[1], p2[2]], [p2[1], p2[2], p1[2]]];
+            let n = top_eigenvector(m);
+            let (tt, bb) = tangent_frame(n);
+            let quad = |u: [f32; 3], w: [f32; 3]| (0..3).map(|i| (0..3).map(|j| u[i] * m[i][j] * w[j]).sum::<f32>()).sum::<f32>();
+            let s = project(sqrt_sigma(quad(tt, tt).max(0.0), quad(bb, bb).max(0.0), quad(tt, bb)));
+            [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
+        }
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brdf::tensor::{from_directional, Sigma};
+
+    /// Sigma of a decoded texel.
+    fn sigma_of(t: &Texel) -> Sigma {
+        Sigma::of(RoughnessTensor { a: t[2][0], b: t[2][1], c: t[2][2] })
+    }
+
+    fn texel(n: [f32; 3], s: RoughnessTensor) -> Texel {
+        let n = normalize3(n);
+        [[0.5, 0.4, 0.3, 0.2], [n[0], n[1], n[2], 0.6], [s.a, s.b, s.c, 0.0]]
+    }
+
+    const FILTERS: [Filter; 6] = [
+        Filter::Box,
+        Filter::Toksvig(ToksvigVariant::Filament),
+        Filter::Toksvig(ToksvigVariant::Godot),
+        Filter::Toksvig(ToksvigVariant::Ea),
+        Filter::Lean,
+        Filter::SggxLinear,
+    ];
+
+    #[test]
+    fn decode_of_encode_is_the_identity_on_one_texel() {
+        for n in [[0.0, 0.0, 1.0], [0.3, -0.2, 0.9], [-0.6, 0.1, 0.7]] {
+            for s in [RoughnessTensor::from_perceptual(0.4), from_directional(0.8, 0.3, 0.6)] {
+                let t = texel(n, s);
+                for f in FILTERS {
+                    let back = decode(f, encode(f, t));
+                    let err = (0..3).flat_map(|p| (0..4).map(move |k| (p, k))).map(|(p, k)| (back[p][k] - t[p][k]).abs()).fold(0.0, f32::max);
+                    // LEAN's tensor lives in the slope frame, not the shading frame: exact only for flat normals.
+                    let tolerance = if f == Filter::Lean && n[2] < 1.0 { 0.2 } else { 2e-4 };
+                    assert!(err < tolerance, "{f:?} n {n:?} s {s:?}: error {err}\n{t:?}\n{back:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn flat_normals_give_box_results() {
+        let s = RoughnessTensor::from_perceptual(0.5);
+        let avg = |f: Filter| {
+            let (a, b) = (encode(f, texel([0.0, 0.0, 1.0], s)), encode(f, texel([0.0, 0.0, 1.0], RoughnessTensor::from_perceptual(0.3))));
+            let mut m = a;
+            for p in 0..3 {
+                for k in 0..4 {
+                    m[p][k] = 0.5 * (a[p][k] + b[p][k]);
+                }
+            }
+            decode(f, m)
+        };
+        let reference = avg(Filter::Box);
+        for f in [Filter::Toksvig(ToksvigVariant::Filament), Filter::Lean] {
+            let t = avg(f);
+            // Box and Toksvig average S; LEAN averages Sigma: all agree on the normal.
+            assert!((t[1][2] - 1.0).abs() < 1e-6 && t[1][0].abs() < 1e-6, "{f:?}");
+            if matches!(f, Filter::Toksvig(_)) {
+                assert!((sigma_of(&t).det() - sigma_of(&reference).det()).abs() < 1e-7, "{f:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn toksvig_widens_when_normals_spread() {
+        let s = RoughnessTensor::from_perceptual(0.2);
+        let (a, b) = (texel([0.5, 0.0, 0.8], s), texel([-0.5, 0.0, 0.8], s));
+        let mean = |x: Texel, y: Texel| {
+            let mut m = x;
+            for p in 0..3 {
+                for k in 0..4 {
+                    m[p][k] = 0.5 * (x[p][k] + y[p][k]);
+                }
+            }
+            m
+        };
+        let f = Filter::Toksvig(ToksvigVariant::Filament);
+        let t = decode(f, mean(encode(f, a), encode(f, b)));
+        assert!(t[2][0] > 0.1, "alpha widened from 0.04: {:?}", t[2]);
+        let sggx = decode(Filter::SggxLinear, mean(encode(Filter::SggxLinear, a), encode(Filter::SggxLinear, b)));
+        assert!((sggx[1][2] - 1.0).abs() < 1e-5 && sggx[2][0] > sggx[2][1], "spread along x widens a: {sggx:?}");
+    }
+}

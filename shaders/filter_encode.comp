@@ -1,0 +1,32 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Encodes level-0 texels into a filter's linear planes
+// (CPU reference: sdk/src/mip/encoding.rs, `encode`).
+#include "filter_planes.glsl"
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= pc.count) {
+        return;
+    }
+    i += pc.base;
+    vec4 nh = normal[i];
+    vec3 s = tensor[i].xyz;
+    vec3 sig = sigma_parts(s);
+    if (pc.filter_id == FILTER_LEAN) {
+        float nz = max(nh.z, 1e-3);
+        float x = -nh.x / nz;
+        float y = -nh.y / nz;
+        normal[i] = vec4(x, y, x * x + 0.5 * sig.x, y * y + 0.5 * sig.y);
+        tensor[i] = vec4(x * y + 0.5 * sig.z, nh.w, 0.0, 0.0);
+    } else if (pc.filter_id == FILTER_SGGX) {
+        vec3 n = nh.xyz;
+        vec3 t;
+        vec3 b;
+        tangent_frame(n, t, b);
+        // S = [t b] Sigma [t b]^T + n n^T
+        mat3 m = sig.x * outerProduct(t, t) + sig.y * outerProduct(b, b) + sig.z * (outerProduct(t, b) + outerProduct(b, t)) + outerProduct(n, n);
+        normal[i] = vec4(m[0][0], m[1][1], m[2][2], nh.w);
+        tensor[i] = vec4(m[1][0], m[2][0], m[2][1], 0.0);
+    }
+}
