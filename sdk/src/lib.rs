@@ -8,6 +8,7 @@
 
 pub mod brdf;
 pub mod error;
+pub mod eval;
 pub mod gpu;
 pub mod material;
 pub mod mip;

@@ -6,7 +6,7 @@ use std::time::Instant;
 use gpu_allocator::MemoryLocation;
 
 use super::planes::{self, TEXEL_BYTES};
-use super::{Filter, Pyramid, WallTimes};
+use super::{footprint, Filter, Pyramid, WallTimes};
 use crate::error::Result;
 use crate::gpu::{push_words, spirv, Batch, Buffer, Context, KernelSpec};
 use crate::material::{level_sizes, Material};
@@ -68,26 +68,20 @@ fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
 /// Records the dispatches of one level, banded to fit the binding limit.
 fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (sw, sh): (u32, u32), (dw, dh): (u32, u32), renormalise: bool) -> Result<()> {
     let kernel = ctx.kernel(&DOWNSAMPLE)?;
-    let band = planes::rows_per_band(ctx, sw, dh)?;
-    let mut row0 = 0;
-    while row0 < dh {
-        let rows = band.min(dh - row0);
-        let src_row0 = 2 * row0;
-        let src_end = if row0 + rows == dh { sh } else { 2 * (row0 + rows) };
-        let src_count = (src_end - src_row0) as u64 * sw as u64;
-        let src_first = src_row0 as u64 * sw as u64;
-        let dst_first = row0 as u64 * dw as u64;
-        let dst_count = rows as u64 * dw as u64;
+    for band in planes::bands(ctx, dh, dw, sw, |r| footprint(r, sh, dh))? {
+        let src_first = band.src_row0 as u64 * sw as u64;
+        let src_count = (band.src_end - band.src_row0) as u64 * sw as u64;
+        let dst_first = band.row0 as u64 * dw as u64;
+        let dst_count = band.rows as u64 * dw as u64;
         let (s0, src_base) = planes::window(ctx, &src[0], src_first, src_count);
         let (s1, _) = planes::window(ctx, &src[1], src_first, src_count);
         let (s2, _) = planes::window(ctx, &src[2], src_first, src_count);
         let (d0, dst_base) = planes::window(ctx, &dst[0], dst_first, dst_count);
         let (d1, _) = planes::window(ctx, &dst[1], dst_first, dst_count);
         let (d2, _) = planes::window(ctx, &dst[2], dst_first, dst_count);
-        let push = push_words(&[sw, sh, dw, dh, row0, rows, src_row0, src_base, dst_base, renormalise as u32]);
-        let groups = [dw.div_ceil(DOWNSAMPLE.workgroup[0]), rows, 1];
+        let push = push_words(&[sw, sh, dw, dh, band.row0, band.rows, band.src_row0, src_base, dst_base, renormalise as u32]);
+        let groups = [dw.div_ceil(DOWNSAMPLE.workgroup[0]), band.rows, 1];
         batch.dispatch(&kernel, &[s0, s1, s2, d0, d1, d2], &push, groups)?;
-        row0 += rows;
     }
     Ok(())
 }

@@ -10,7 +10,7 @@
 mod chain_cpu;
 mod chain_gpu;
 pub mod encoding;
-mod planes;
+pub(crate) mod planes;
 
 pub use chain_cpu::{downsample_cpu, pyramid_cpu, Planes};
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
@@ -86,9 +86,10 @@ impl Filter {
     }
 }
 
-/// Every kernel in `shaders/`, for reflection checks and `matmip info`.
+/// Every kernel in `shaders/` (mip filters and the evaluation renderer), for
+/// reflection checks and `matmip info`.
 pub fn kernels() -> &'static [&'static KernelSpec] {
-    static KERNELS: [&KernelSpec; 3] = [&DOWNSAMPLE, &FILTER_ENCODE, &FILTER_DECODE];
+    static KERNELS: [&KernelSpec; 5] = [&DOWNSAMPLE, &FILTER_ENCODE, &FILTER_DECODE, &crate::eval::RENDER_PLANE, &crate::eval::GROUND_TRUTH];
     &KERNELS
 }
 

@@ -62,19 +62,41 @@ pub fn texels_per_window(ctx: &Context) -> u64 {
     limit.min(groups).max(1)
 }
 
-/// Output rows per band so that the source rows of a band (two per output
-/// row, three for the last) fit one binding.
-pub fn rows_per_band(ctx: &Context, src_width: u32, dst_height: u32) -> Result<u32> {
-    let limit = ctx.device.max_binding_bytes;
+/// A band of output rows and the source rows `[src_row0, src_end)` it reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Band {
+    pub row0: u32,
+    pub rows: u32,
+    pub src_row0: u32,
+    pub src_end: u32,
+}
+
+/// Splits `dst_rows` output rows (`dst_width` texels each) into bands whose
+/// source rows (`src_rows(r)`, monotone, `src_width` texels each) and output
+/// rows each fit one binding, and whose row count fits a dispatch.
+pub fn bands(ctx: &Context, dst_rows: u32, dst_width: u32, src_width: u32, src_rows: impl Fn(u32) -> (u32, u32)) -> Result<Vec<Band>> {
     let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
-    let row = src_width as u64 * TEXEL_BYTES;
-    let usable = limit.saturating_sub(align + row);
-    let rows = usable / (2 * row);
-    if rows == 0 {
-        return Err(Error::GpuMemory(format!(
-            "a row of {src_width} texels needs {} bytes per binding, more than the device's limit {limit}",
-            3 * row + align
-        )));
+    let limit = ctx.device.max_binding_bytes.saturating_sub(align);
+    let max_rows = ctx.device_info().max_compute_workgroup_count[1];
+    let fits = |first: u32, last: u32| {
+        let src = (src_rows(last).1 - src_rows(first).0) as u64 * src_width as u64 * TEXEL_BYTES;
+        let dst = (last - first + 1) as u64 * dst_width as u64 * TEXEL_BYTES;
+        src <= limit && dst <= limit && last - first < max_rows
+    };
+    let mut out = vec![];
+    let mut row0 = 0;
+    while row0 < dst_rows {
+        if !fits(row0, row0) {
+            return Err(Error::GpuMemory(format!(
+                "one output row needs source rows of {src_width} texels beyond the device's binding limit of {limit} bytes"
+            )));
+        }
+        let mut last = row0;
+        while last + 1 < dst_rows && fits(row0, last + 1) {
+            last += 1;
+        }
+        out.push(Band { row0, rows: last - row0 + 1, src_row0: src_rows(row0).0, src_end: src_rows(last).1 });
+        row0 = last + 1;
     }
-    Ok(rows.min(dst_height as u64).min(65535) as u32)
+    Ok(out)
 }
