@@ -70,11 +70,14 @@ fn a_flat_material_gives_identical_results_for_box_toksvig_and_lean() {
 
 #[test]
 fn every_filter_agrees_on_a_constant_material() {
-    let m = Material::constant(256, 192, [0.5, 0.3, 0.2], [0.3, 0.1, 0.95], RoughnessTensor::from_perceptual(0.5), 0.3, 0.5);
+    let n = Vec3::new(0.3, 0.1, 0.95).normalize().to_array();
+    let m = Material::constant(256, 192, [0.5, 0.3, 0.2], n, RoughnessTensor::from_perceptual(0.5), 0.3, 0.5);
     let r = reports(&m, &Filter::ALL);
     // Not zero: a mip texel is shaded at its centre, the ground truth averages
     // the shading over its footprint, and the point light varies over it.
     assert!(r[0].mean.mse < 1e-5, "{:?}", r[0].mean);
-    // LEAN keeps its tensor in the slope frame of the tilted normal: 1e-3.
-    assert_same_as_first(&r, 1e-3);
+    // Equal up to f32 rounding of each encoding (the errors themselves are
+    // ~1e-10 MSE, so rounding shows relatively), and LEAN keeps its tensor in
+    // the slope frame of the tilted normal rather than the shading frame.
+    assert_same_as_first(&r, 5e-3);
 }
