@@ -91,3 +91,17 @@ fn normals_are_averaged_then_renormalised() {
     // Roughness averages as alpha = r^2: (0.04 + 0.64) / 2 = 0.34, not 0.5^2.
     assert!((top.roughness[0].a - 0.34).abs() < 1e-6);
 }
+
+#[test]
+fn toksvig_widens_roughness_at_coarse_levels_of_strong_normal_detail() {
+    use matmip::mip::ToksvigVariant;
+    let m = bricks(512, 512, 6);
+    let boxed = pyramid_cpu(Filter::Box, &m);
+    let widened = pyramid_cpu(Filter::Toksvig(ToksvigVariant::Filament), &m);
+    let mean_iso = |l: &Material| l.roughness.iter().map(|t| t.perceptual_isotropic() as f64).sum::<f64>() / l.texels() as f64;
+    for k in [3, 5, 7] {
+        let (b, t) = (mean_iso(&boxed[k]), mean_iso(&widened[k]));
+        assert!(t > b + 0.01, "level {k}: toksvig roughness {t} not above box {b}");
+        assert!(widened[k].roughness.iter().zip(&boxed[k].roughness).all(|(w, b)| w.a >= b.a - 1e-6 && w.b >= b.b - 1e-6));
+    }
+}

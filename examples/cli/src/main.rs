@@ -7,6 +7,7 @@
 //! 9 output not writable, 10 no Vulkan device, 11 Vulkan/GPU error,
 //! 12 invalid argument.
 
+mod eval;
 mod info;
 mod mips;
 mod sample;
@@ -26,6 +27,8 @@ struct Cli {
 enum Command {
     /// Build the mip chain of a material folder and write every level.
     Mips(mips::MipsArgs),
+    /// Measure mip filters against supersampled ground truth (FLIP, L1, MSE per level).
+    Eval(eval::EvalArgs),
     /// Print the Vulkan device matmip would use, its driver, limits and features.
     Info(info::InfoArgs),
     /// Write a procedural, tileable sample material (all five maps).
@@ -36,6 +39,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = std::panic::catch_unwind(|| match cli.command {
         Command::Mips(args) => mips::run(&args),
+        Command::Eval(args) => eval::run(&args),
         Command::Info(args) => info::run(&args),
         Command::Sample(args) => sample::run(&args),
     });

@@ -17,6 +17,14 @@ pub struct SampleArgs {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u32,
+    /// Pattern: bricks, tiles, grooves, brushed-metal, scratched-metal, weave, cellular, noise.
+    #[arg(long, default_value = "bricks", value_parser = parse_pattern)]
+    pattern: procedural::Pattern,
+}
+
+fn parse_pattern(name: &str) -> std::result::Result<procedural::Pattern, String> {
+    procedural::Pattern::from_name(name)
+        .ok_or_else(|| format!("unknown pattern {name:?}; patterns: {}", procedural::Pattern::ALL.map(|p| p.name()).join(", ")))
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32)> {
@@ -30,9 +38,9 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 pub fn run(args: &SampleArgs) -> Result<()> {
     let (w, h) = parse_size(&args.size)?;
-    let material = procedural::bricks(w, h, args.seed);
+    let material = procedural::generate(args.pattern, w, h, args.seed);
     let options = WriteOptions { format: OutputFormat::Png, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl };
-    let files = write_material(&material, &args.out, "bricks", &options)?;
+    let files = write_material(&material, &args.out, args.pattern.name(), &options)?;
     for f in files {
         println!("{}", f.path.display());
     }

@@ -1,4 +1,5 @@
-//! Procedural, tileable materials with exact maps (seeded). The bundled
+//! Procedural, tileable materials with exact maps (seeded): bricks, tiles,
+//! grooves, brushed and scratched metal, weave, cellular, noise. The bundled
 //! sample is made here (`matmip sample`), so a checkout runs offline.
 
 use super::color::srgb_to_linear;
@@ -21,12 +22,18 @@ fn hash3(a: i64, b: i64, seed: u32) -> f32 {
 
 /// Tileable value noise: lattice of `period` cells over [0, 1).
 fn value_noise(u: f32, v: f32, period: i64, seed: u32) -> f32 {
-    let (x, y) = (u * period as f32, v * period as f32);
+    stretched_noise(u, v, period, period, seed)
+}
+
+/// Tileable value noise with `px` cells along u and `py` along v (streaks
+/// along u when px < py).
+fn stretched_noise(u: f32, v: f32, px: i64, py: i64, seed: u32) -> f32 {
+    let (x, y) = (u * px as f32, v * py as f32);
     let (x0, y0) = (x.floor(), y.floor());
     let (fx, fy) = (x - x0, y - y0);
     let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
     let (i, j) = (x0 as i64, y0 as i64);
-    let at = |a: i64, b: i64| hash3(a.rem_euclid(period), b.rem_euclid(period), seed);
+    let at = |a: i64, b: i64| hash3(a.rem_euclid(px), b.rem_euclid(py), seed);
     let top = at(i, j) + (at(i + 1, j) - at(i, j)) * sx;
     let bottom = at(i, j + 1) + (at(i + 1, j + 1) - at(i, j + 1)) * sx;
     top + (bottom - top) * sy
@@ -79,7 +86,7 @@ pub fn bricks(width: u32, height: u32, seed: u32) -> Material {
         let grain = fbm(u, v, 16, seed);
         let pick = hash3(col, row, seed ^ 0xb51c);
         let metal = pick < 0.15;
-        let brushed = value_noise(u * 0.125, v * 8.0, 64, seed ^ 0x77);
+        let brushed = stretched_noise(u, v, 8, 512, seed ^ 0x77);
         let brick_h = 0.75 + 0.08 * (grain - 0.5) + 0.04 * hash3(col, row, seed ^ 3);
         let mortar_h = 0.2 + 0.1 * grain;
         m.height_map[i] = mortar_h + (brick_h - mortar_h) * inside;
@@ -101,6 +108,193 @@ pub fn bricks(width: u32, height: u32, seed: u32) -> Material {
     m
 }
 
+/// The procedural patterns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Pattern {
+    Bricks,
+    Tiles,
+    Grooves,
+    BrushedMetal,
+    ScratchedMetal,
+    Weave,
+    Cellular,
+    Noise,
+}
+
+impl Pattern {
+    /// Every pattern.
+    pub const ALL: [Pattern; 8] = [
+        Pattern::Bricks,
+        Pattern::Tiles,
+        Pattern::Grooves,
+        Pattern::BrushedMetal,
+        Pattern::ScratchedMetal,
+        Pattern::Weave,
+        Pattern::Cellular,
+        Pattern::Noise,
+    ];
+
+    /// The name the CLI takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pattern::Bricks => "bricks",
+            Pattern::Tiles => "tiles",
+            Pattern::Grooves => "grooves",
+            Pattern::BrushedMetal => "brushed-metal",
+            Pattern::ScratchedMetal => "scratched-metal",
+            Pattern::Weave => "weave",
+            Pattern::Cellular => "cellular",
+            Pattern::Noise => "noise",
+        }
+    }
+
+    /// The pattern called `name`.
+    pub fn from_name(name: &str) -> Option<Pattern> {
+        Pattern::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+/// A `width x height` material of `pattern` from `seed`.
+pub fn generate(pattern: Pattern, width: u32, height: u32, seed: u32) -> Material {
+    match pattern {
+        Pattern::Bricks => bricks(width, height, seed),
+        _ => from_field(width, height, |u, v| texel(pattern, u, v, seed), relief(pattern) * width as f32 / 512.0),
+    }
+}
+
+/// Texels of displacement per unit of height at 512 texels.
+fn relief(pattern: Pattern) -> f32 {
+    match pattern {
+        Pattern::Grooves => 24.0,
+        Pattern::BrushedMetal | Pattern::ScratchedMetal => 6.0,
+        _ => 10.0,
+    }
+}
+
+/// One texel of a pattern: (height, sRGB colour, roughness tensor, metallic).
+type FieldTexel = (f32, [f32; 3], RoughnessTensor, f32);
+
+fn from_field(width: u32, height: u32, f: impl Fn(f32, f32) -> FieldTexel, relief: f32) -> Material {
+    let mut m = Material::constant(width, height, [0.0; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.0);
+    for i in 0..m.texels() {
+        let (x, y) = (i % width as usize, i / width as usize);
+        let (h, colour, roughness, metallic) = f((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
+        m.height_map[i] = h.clamp(0.0, 1.0);
+        m.base_color[i] = colour.map(srgb_to_linear);
+        m.roughness[i] = roughness;
+        m.metallic[i] = metallic;
+    }
+    m.normal = normals_from_height(width, height, &m.height_map, relief, EdgeMode::Repeat);
+    m
+}
+
+/// Distances to the nearest and second-nearest feature points of a tileable
+/// Worley lattice of `cells` per side.
+fn worley(u: f32, v: f32, cells: i64, seed: u32) -> (f32, f32) {
+    let (x, y) = (u * cells as f32, v * cells as f32);
+    let (cx, cy) = (x.floor() as i64, y.floor() as i64);
+    let mut best = (f32::MAX, f32::MAX);
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            let (i, j) = (cx + dx, cy + dy);
+            let (wi, wj) = (i.rem_euclid(cells), j.rem_euclid(cells));
+            let px = i as f32 + hash3(wi, wj, seed);
+            let py = j as f32 + hash3(wi, wj, seed ^ 0x5bd1);
+            let d = ((px - x).powi(2) + (py - y).powi(2)).sqrt();
+            if d < best.0 {
+                best = (d, best.0);
+            } else if d < best.1 {
+                best.1 = d;
+            }
+        }
+    }
+    best
+}
+
+fn iso(r: f32) -> RoughnessTensor {
+    RoughnessTensor::from_perceptual(r)
+}
+
+fn texel(pattern: Pattern, u: f32, v: f32, seed: u32) -> FieldTexel {
+    use std::f32::consts::TAU;
+    let grain = fbm(u, v, 8, seed);
+    match pattern {
+        Pattern::Bricks => unreachable_pattern(),
+        Pattern::Tiles => {
+            // 6 x 6 glazed tiles, each a slightly tilted plane, in grout.
+            let n = 6.0;
+            let (tx, ty) = ((u * n).floor() as i64, (v * n).floor() as i64);
+            let (fu, fv) = ((u * n).fract(), (v * n).fract());
+            let edge = fu.min(1.0 - fu).min(fv.min(1.0 - fv));
+            let inside = smoothstep(0.03, 0.06, edge);
+            let tilt = (hash3(tx, ty, seed) - 0.5) * (fu - 0.5) + (hash3(tx, ty, seed ^ 9) - 0.5) * (fv - 0.5);
+            let h = 0.3 + inside * (0.4 + 0.15 * tilt + 0.01 * grain);
+            let hue = hash3(tx, ty, seed ^ 77);
+            let glaze = [0.2 + 0.5 * hue, 0.45, 0.7 - 0.4 * hue];
+            let colour = glaze.map(|c| 0.75 * (1.0 - inside) + c * inside);
+            (h, colour, iso(0.8 - 0.62 * inside), 0.0)
+        }
+        Pattern::Grooves => {
+            // Machined V-grooves along x, a metal surface.
+            let period = 32.0;
+            let t = (v * period).fract();
+            let h = 0.5 + 0.4 * (2.0 * (t - 0.5).abs() - 0.5) + 0.02 * grain;
+            (h, [0.9, 0.9, 0.92], iso(0.25 + 0.1 * grain), 1.0)
+        }
+        Pattern::BrushedMetal => {
+            // Fine streaks along x, anisotropic roughness along the brushing.
+            let streak = stretched_noise(u, v, 8, 512, seed) * 0.6 + stretched_noise(u, v, 32, 1024, seed ^ 1) * 0.4;
+            let roughness = crate::brdf::tensor::from_directional(0.45 + 0.1 * streak, 0.18, 0.0);
+            (0.5 + 0.3 * (streak - 0.5), [0.91, 0.92, 0.92], roughness, 1.0)
+        }
+        Pattern::ScratchedMetal => {
+            // Polished metal with random straight scratches (tileable: slopes of integer periods).
+            let mut h: f32 = 0.8;
+            for k in 0..40i64 {
+                let (a, b) = ((hash3(k, 1, seed) * 5.0).floor() - 2.0, (hash3(k, 2, seed) * 5.0).floor() - 2.0);
+                let (a, b) = if a == 0.0 && b == 0.0 { (1.0, 0.0) } else { (a, b) };
+                let phase = (a * u + b * v + hash3(k, 3, seed)).rem_euclid(1.0);
+                let width = 0.004 + 0.01 * hash3(k, 4, seed);
+                let d = phase.min(1.0 - phase) / (a.abs() + b.abs());
+                h -= 0.25 * (1.0 - smoothstep(0.0, width, d));
+            }
+            let rough = 0.15 + 0.5 * (0.8 - h).max(0.0);
+            (h, [0.95, 0.64, 0.54], iso(rough), 1.0)
+        }
+        Pattern::Weave => {
+            // Plain weave: warp and weft threads passing over and under.
+            let n = 16.0;
+            let (x, y) = (u * n, v * n);
+            let (cx, cy) = (x.floor() as i64, y.floor() as i64);
+            let warp_on_top = (cx + cy) % 2 == 0;
+            let warp = 0.5 + 0.5 * (TAU * (x - 0.25)).cos().max(0.0);
+            let weft = 0.5 + 0.5 * (TAU * (y - 0.25)).cos().max(0.0);
+            let (top, bottom) = if warp_on_top { (warp, weft) } else { (weft, warp) };
+            let h = 0.25 + 0.5 * top.max(0.6 * bottom) + 0.03 * grain;
+            let colour = if warp_on_top { [0.55, 0.12, 0.1] } else { [0.85, 0.8, 0.65] };
+            (h, colour, iso(0.7 + 0.15 * grain), 0.0)
+        }
+        Pattern::Cellular => {
+            // Stone cells with cracks between them.
+            let (f1, f2) = worley(u, v, 10, seed);
+            let crack = smoothstep(0.0, 0.08, f2 - f1);
+            let h = 0.2 + 0.6 * crack * (1.0 - 0.4 * f1) + 0.05 * grain;
+            let tone = 0.45 + 0.2 * grain;
+            (h, [tone, tone * 0.95, tone * 0.85], iso(0.55 + 0.3 * (1.0 - crack)), 0.0)
+        }
+        Pattern::Noise => {
+            let h = fbm(u, v, 6, seed ^ 21);
+            let r = 0.2 + 0.7 * fbm(u, v, 4, seed ^ 5);
+            (h, [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain], iso(r), (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32)
+        }
+    }
+}
+
+/// Bricks have their own generator (`bricks`).
+fn unreachable_pattern() -> FieldTexel {
+    (0.5, [0.5; 3], iso(0.5), 0.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,5 +312,22 @@ mod tests {
         assert!(wrap <= inner + 1e-6, "wrap {wrap} > inner {inner}");
         assert!(a.metallic.iter().any(|&m| m > 0.99) && a.metallic.iter().any(|&m| m == 0.0));
         assert!(a.normal.iter().all(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5));
+    }
+
+    #[test]
+    fn every_pattern_tiles_and_has_valid_maps() {
+        for p in Pattern::ALL {
+            let (w, h) = (128usize, 96usize);
+            let m = generate(p, w as u32, h as u32, 3);
+            assert_eq!(Pattern::from_name(p.name()), Some(p));
+            assert!(m.height_map.iter().all(|v| (0.0..=1.0).contains(v)), "{p:?}");
+            assert!(m.roughness.iter().all(|t| t.a >= crate::material::ALPHA_EPS - 1e-7 && t.a <= 1.0 && t.a * t.b >= t.c * t.c), "{p:?}");
+            let spread = m.height_map.iter().fold((1.0f32, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            assert!(spread.1 - spread.0 > 0.05, "{p:?} has relief");
+            let step = |a: usize, b: usize| (m.height_map[a] - m.height_map[b]).abs();
+            let inner = (0..h).flat_map(|y| (0..w - 1).map(move |x| (x, y))).map(|(x, y)| step(y * w + x, y * w + x + 1)).fold(0.0, f32::max);
+            let wrap = (0..h).map(|y| step(y * w + w - 1, y * w)).fold(0.0, f32::max);
+            assert!(wrap <= 1.05 * inner + 1e-5, "{p:?}: wrap {wrap} > inner {inner}");
+        }
     }
 }

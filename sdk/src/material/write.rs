@@ -72,6 +72,18 @@ impl Drop for Rollback {
     }
 }
 
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::output(path, e));
+    }
+    Ok(())
+}
+
 /// Fails early, before any work, when `dir` cannot become an output folder:
 /// it (or its nearest existing ancestor) must be a folder.
 pub fn check_output_dir(dir: &Path) -> Result<()> {

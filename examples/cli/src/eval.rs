@@ -1,0 +1,138 @@
+//! `matmip eval`: measure mip filters against the supersampled ground truth
+//! of the orthographic protocol, per level, with FLIP, L1 and MSE.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use matmip::brdf::BrdfModel;
+use matmip::eval::protocol::evaluation_configs;
+use matmip::eval::{evaluate, Backend, FilterReport, Metrics, PROTOCOL};
+use matmip::material::{load_folder, LoadOptions};
+use matmip::mip::{pyramid_gpu, Filter};
+use matmip::{Context, ContextOptions, Error, Result};
+
+use crate::mips::parse_filter;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BrdfArg {
+    Ggx,
+    Beckmann,
+    /// Ashikhmin-Shirley.
+    As,
+}
+
+impl BrdfArg {
+    pub fn model(self) -> BrdfModel {
+        match self {
+            BrdfArg::Ggx => BrdfModel::Ggx,
+            BrdfArg::Beckmann => BrdfModel::Beckmann,
+            BrdfArg::As => BrdfModel::AshikhminShirley,
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Material folders.
+    #[arg(required = true)]
+    materials: Vec<PathBuf>,
+    /// Comma-separated filters to compare.
+    #[arg(long, default_value = "box,toksvig,lean,sggx-linear", value_delimiter = ',', value_parser = parse_filter)]
+    filters: Vec<Filter>,
+    /// BRDF of the renderer.
+    #[arg(long, value_enum, default_value = "ggx")]
+    brdf: BrdfArg,
+    /// Also write the report as JSON to this file.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Render on the CPU reference instead of the GPU (slow; for checking).
+    #[arg(long)]
+    cpu: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// One material's reports.
+struct MaterialReport {
+    name: String,
+    filters: Vec<FilterReport>,
+}
+
+fn metrics_json(m: &Metrics) -> serde_json::Value {
+    serde_json::json!({"flip": m.flip, "l1": m.l1, "mse": m.mse})
+}
+
+fn report_json(args: &EvalArgs, materials: &[MaterialReport]) -> serde_json::Value {
+    let mut mean: BTreeMap<String, Vec<Metrics>> = BTreeMap::new();
+    let mats: Vec<serde_json::Value> = materials
+        .iter()
+        .map(|m| {
+            let filters: serde_json::Map<String, serde_json::Value> = m
+                .filters
+                .iter()
+                .map(|f| {
+                    mean.entry(f.filter.clone()).or_default().push(f.mean);
+                    let mut v = metrics_json(&f.mean);
+                    v["levels"] = f.levels.iter().map(|l| serde_json::json!({"level": l.level, "flip": l.metrics.flip, "l1": l.metrics.l1, "mse": l.metrics.mse})).collect();
+                    (f.filter.clone(), v)
+                })
+                .collect();
+            serde_json::json!({"name": m.name, "filters": filters})
+        })
+        .collect();
+    let mean: serde_json::Map<String, serde_json::Value> = mean.iter().map(|(k, v)| (k.clone(), metrics_json(&Metrics::mean(v)))).collect();
+    serde_json::json!({"protocol": PROTOCOL, "brdf": args.brdf.model().name(), "materials": mats, "mean": mean})
+}
+
+fn print_table(m: &MaterialReport) {
+    let levels = m.filters.first().map_or(0, |f| f.levels.len());
+    println!("{} (errors x 1e-3; FLIP / L1 / MSE)", m.name);
+    print!("{:<14} {:>24}", "filter", "mean");
+    for k in 1..=levels {
+        print!(" {:>24}", format!("level {k}"));
+    }
+    println!();
+    let cell = |x: &Metrics| format!("{:.2} / {:.2} / {:.3}", 1e3 * x.flip, 1e3 * x.l1, 1e3 * x.mse);
+    for f in &m.filters {
+        print!("{:<14} {:>24}", f.filter, cell(&f.mean));
+        for l in &f.levels {
+            print!(" {:>24}", cell(&l.metrics));
+        }
+        println!();
+    }
+}
+
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let started = Instant::now();
+    let ctx = Context::new(&ContextOptions::default())?;
+    let configs = evaluation_configs();
+    let names: Vec<String> = args.filters.iter().map(|f| f.name().to_string()).collect();
+    let mut reports = vec![];
+    for dir in &args.materials {
+        let (material, report) = load_folder(dir, &LoadOptions::default())?;
+        let pyramids = args.filters.iter().map(|&f| pyramid_gpu(&ctx, f, &material).map(|p| p.levels)).collect::<Result<Vec<_>>>()?;
+        if pyramids.first().is_none_or(|p| p.len() < 2) {
+            return Err(Error::InvalidArgument(format!("{}: a 1x1 material has no mip levels to evaluate", dir.display())));
+        }
+        let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(configs.len() as u64) };
+        bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} configurations {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+        bar.set_message(report.name.clone());
+        let backend = if args.cpu { Backend::Cpu } else { Backend::Gpu(&ctx) };
+        let filters = evaluate(backend, args.brdf.model(), &material, &names, &pyramids, &configs, &mut |done, _| bar.set_position(done as u64))?;
+        bar.finish_and_clear();
+        let m = MaterialReport { name: report.name, filters };
+        print_table(&m);
+        reports.push(m);
+    }
+    let device = if args.cpu { "CPU reference".to_string() } else { ctx.device_info().name.clone() };
+    println!("{} material(s), {} configurations, {} BRDF, on {device}, {:.1} s", reports.len(), configs.len(), args.brdf.model().name(), started.elapsed().as_secs_f64());
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report_json(args, &reports)).unwrap_or_default();
+        matmip::material::write_atomically(path, text.as_bytes())?;
+    }
+    Ok(())
+}
