@@ -43,7 +43,7 @@ fn gpu_renderer_matches_cpu_for_every_brdf() {
 fn reports(m: &Material, filters: &[Filter]) -> Vec<matmip::eval::FilterReport> {
     let pyramids: Vec<Vec<Material>> = filters.iter().map(|&f| pyramid_cpu(f, m)).collect();
     let names: Vec<String> = filters.iter().map(|f| f.name().to_string()).collect();
-    evaluate(Backend::Cpu, BrdfModel::Ggx, m, &names, &pyramids, &evaluation_configs()[..6], &mut |_, _| {}).unwrap()
+    evaluate(Backend::Cpu, BrdfModel::Ggx, m, &names, &pyramids, &evaluation_configs()[..6], None, &mut |_, _| {}).unwrap().reports
 }
 
 fn assert_same_as_first(reports: &[matmip::eval::FilterReport], relative: f64) {

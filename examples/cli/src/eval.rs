@@ -9,7 +9,8 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::brdf::BrdfModel;
 use matmip::eval::protocol::evaluation_configs;
-use matmip::eval::{evaluate, Backend, FilterReport, Metrics, PROTOCOL};
+use matmip::eval::metrics::{flip_heat_map, to_rgb8};
+use matmip::eval::{evaluate, figures, Backend, ConfigImages, FilterReport, Metrics, PROTOCOL};
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::{pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Error, Result};
@@ -48,6 +49,13 @@ pub struct EvalArgs {
     /// Also write the report as JSON to this file.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write side-by-side images (ground truth | each filter, FLIP heat maps)
+    /// per level and error-vs-level plots into this folder.
+    #[arg(long)]
+    images: Option<PathBuf>,
+    /// The light-view pair (0..=64) the side-by-side images show.
+    #[arg(long, default_value_t = 27)]
+    image_config: usize,
     /// Render on the CPU reference instead of the GPU (slow; for checking).
     #[arg(long)]
     cpu: bool,
@@ -106,6 +114,39 @@ fn print_table(m: &MaterialReport) {
     }
 }
 
+fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png).map_err(|e| Error::Output { path: path.into(), reason: e.to_string() })?;
+    matmip::material::write_atomically(path, bytes.get_ref())
+}
+
+/// `<material>_level<k>.png` side by side with FLIP maps, and `<material>_<metric>.png` plots.
+fn write_figures(dir: &std::path::Path, m: &MaterialReport, names: &[String], pyramids: &[Vec<matmip::Material>], images: &ConfigImages, config: usize) -> Result<()> {
+    matmip::material::check_output_dir(dir)?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.into(), reason: e.to_string() })?;
+    let (truth, renders) = images;
+    for k in 0..truth.len() {
+        let level = &pyramids[0][k + 1];
+        let (w, h) = (level.width, level.height);
+        let gt = to_rgb8(&truth[k]);
+        let mut panels = vec![("ground truth".to_string(), gt.clone())];
+        let mut heat = vec![];
+        for (f, name) in names.iter().enumerate() {
+            let px = to_rgb8(&renders[f][k]);
+            heat.push(flip_heat_map(&gt, &px, w, h));
+            panels.push((name.clone(), px));
+        }
+        let title = format!("{} level {} ({w}x{h}), configuration {config}", m.name, k + 1);
+        write_png(&dir.join(format!("{}_level{}.png", m.name, k + 1)), &figures::side_by_side(&title, w, h, &panels, &heat))?;
+    }
+    let plots: [(&str, fn(&Metrics) -> f64); 3] = [("flip", |x| x.flip), ("l1", |x| x.l1), ("mse", |x| x.mse)];
+    for (metric, get) in plots {
+        let img = figures::error_plot(&format!("{}: {metric} per level", m.name), &m.filters, get, metric);
+        write_png(&dir.join(format!("{}_{metric}.png", m.name)), &img)?;
+    }
+    Ok(())
+}
+
 pub fn run(args: &EvalArgs) -> Result<()> {
     let started = Instant::now();
     let ctx = Context::new(&ContextOptions::default())?;
@@ -122,9 +163,16 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} configurations {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));
         bar.set_message(report.name.clone());
         let backend = if args.cpu { Backend::Cpu } else { Backend::Gpu(&ctx) };
-        let filters = evaluate(backend, args.brdf.model(), &material, &names, &pyramids, &configs, &mut |done, _| bar.set_position(done as u64))?;
+        if args.image_config >= configs.len() {
+            return Err(Error::InvalidArgument(format!("--image-config {} is outside 0..={}", args.image_config, configs.len() - 1)));
+        }
+        let keep = args.images.as_ref().map(|_| args.image_config);
+        let result = evaluate(backend, args.brdf.model(), &material, &names, &pyramids, &configs, keep, &mut |done, _| bar.set_position(done as u64))?;
         bar.finish_and_clear();
-        let m = MaterialReport { name: report.name, filters };
+        let m = MaterialReport { name: report.name, filters: result.reports };
+        if let (Some(dir), Some(images)) = (&args.images, &result.kept) {
+            write_figures(dir, &m, &names, &pyramids, images, args.image_config)?;
+        }
         print_table(&m);
         reports.push(m);
     }

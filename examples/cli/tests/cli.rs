@@ -232,3 +232,36 @@ fn unknown_device_selector() {
     assert_eq!(o.status.code(), Some(10));
     assert!(stderr(&o).contains("MATMIP_DEVICE=no-such-gpu matches no device"), "{}", stderr(&o));
 }
+
+#[test]
+fn eval_writes_the_report_and_figures() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (json, images) = (tmp.path().join("eval.json"), tmp.path().join("figures"));
+    let o = matmip(
+        &["eval", sample_dir().to_str().unwrap(), "--filters", "box,toksvig,sggx-linear", "--json", json.to_str().unwrap(), "--images", images.to_str().unwrap(), "--quiet"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("JSON report")).expect("valid JSON");
+    assert_eq!(report["brdf"], "ggx");
+    let filters = &report["materials"][0]["filters"];
+    for f in ["box", "toksvig", "sggx-linear"] {
+        let levels = filters[f]["levels"].as_array().expect("levels");
+        assert_eq!(levels.len(), 5);
+        let flip = filters[f]["flip"].as_f64().expect("flip");
+        assert!(flip > 0.0 && flip < 1.0, "{f}: FLIP {flip}");
+        assert!(report["mean"][f]["mse"].as_f64().is_some());
+    }
+    for k in 1..=5 {
+        assert!(images.join(format!("bricks_level{k}.png")).exists());
+    }
+    let plot = image::open(images.join("bricks_flip.png")).expect("plot PNG");
+    assert_eq!((plot.width(), plot.height()), (720, 480));
+}
+
+#[test]
+fn eval_rejects_unknown_filters() {
+    let o = matmip(&["eval", sample_dir().to_str().unwrap(), "--filters", "box,blur"], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown filter \"blur\""), "{}", stderr(&o));
+}

@@ -35,6 +35,13 @@ pub fn flip_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<f
     map.to_vec()
 }
 
+/// FLIP error of `test` against `reference` (8-bit sRGB) as an RGB8 heat map
+/// (magma colour map).
+pub fn flip_heat_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<u8> {
+    let map = flip_map(reference, test, width, height);
+    nv_flip::FlipImageFloat::with_data(width, height, &map).apply_color_lut(&nv_flip::magma_lut()).to_vec()
+}
+
 /// FLIP, L1 and MSE of `test` against `reference`, both linear radiance,
 /// compared after the tone map (L1 and MSE over all channels).
 pub fn compare(reference: &[Vec3], test: &[Vec3], width: u32, height: u32) -> Metrics {

@@ -2,6 +2,7 @@
 //! protocol, build the supersampled ground truth of each mip level, and
 //! measure every filter's levels against it (FLIP, L1, MSE).
 
+pub mod figures;
 pub mod metrics;
 pub mod plane;
 pub mod protocol;
@@ -79,8 +80,17 @@ pub fn cpu_images(model: BrdfModel, level0: &Material, pyramids: &[Vec<Material>
     (truth, renders)
 }
 
+/// The result of [`evaluate`].
+pub struct Evaluation {
+    pub reports: Vec<FilterReport>,
+    /// The images of the configuration asked to be kept.
+    pub kept: Option<ConfigImages>,
+}
+
 /// Evaluates `pyramids` (each the chain of `level0` by one filter, named in
-/// `names`) with `model` over `configs`. `on_config` reports progress.
+/// `names`) with `model` over `configs`, keeping the images of configuration
+/// `keep` if given. `on_config` reports progress.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     backend: Backend,
     model: BrdfModel,
@@ -88,8 +98,9 @@ pub fn evaluate(
     names: &[String],
     pyramids: &[Vec<Material>],
     configs: &[Config],
+    keep: Option<usize>,
     on_config: &mut dyn FnMut(usize, usize),
-) -> Result<Vec<FilterReport>> {
+) -> Result<Evaluation> {
     let max_level = pyramids.iter().map(|p| p.len() - 1).min().unwrap_or(0).min(MAX_LEVEL);
     let sizes: Vec<(u32, u32)> = (1..=max_level).map(|k| (pyramids[0][k].width, pyramids[0][k].height)).collect();
     let mut gpu = match backend {
@@ -98,6 +109,7 @@ pub fn evaluate(
     };
     // sums[f][k - 1]
     let mut sums = vec![vec![Metrics::default(); max_level]; pyramids.len()];
+    let mut kept = None;
     for (c, config) in configs.iter().enumerate() {
         let (truth, renders) = match gpu.as_mut() {
             Some(g) => g.images(config)?,
@@ -112,10 +124,13 @@ pub fn evaluate(
             let s = &mut sums[f][k];
             *s = Metrics { flip: s.flip + m.flip, l1: s.l1 + m.l1, mse: s.mse + m.mse };
         }
+        if keep == Some(c) {
+            kept = Some((truth, renders));
+        }
         on_config(c + 1, configs.len());
     }
     let n = configs.len().max(1) as f64;
-    Ok(sums
+    let reports = sums
         .into_iter()
         .zip(names)
         .map(|(per_level, name)| {
@@ -127,5 +142,6 @@ pub fn evaluate(
             let mean = Metrics::mean(&levels.iter().map(|l| l.metrics).collect::<Vec<_>>());
             FilterReport { filter: name.clone(), levels, mean }
         })
-        .collect())
+        .collect();
+    Ok(Evaluation { reports, kept })
 }

@@ -1,0 +1,123 @@
+//! Figures a person can look at: side-by-side comparisons of the ground
+//! truth and each filter with FLIP heat maps, and error-vs-level plots.
+//! Text is drawn with the public-domain 8x8 bitmap font of `font8x8`.
+
+use font8x8::{UnicodeFonts, BASIC_FONTS};
+use image::{Rgb, RgbImage};
+
+use super::FilterReport;
+
+const BACKGROUND: Rgb<u8> = Rgb([255, 255, 255]);
+const INK: Rgb<u8> = Rgb([20, 20, 20]);
+/// Line colours of the plot, one per filter (cycled).
+const PALETTE: [[u8; 3]; 8] =
+    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75], [227, 119, 194], [127, 127, 127]];
+
+/// Writes `text` with its top-left corner at (x, y), each font pixel `scale` pixels.
+pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, scale: i64, colour: Rgb<u8>, text: &str) {
+    for (i, ch) in text.chars().enumerate() {
+        let Some(glyph) = BASIC_FONTS.get(ch) else { continue };
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                if bits >> col & 1 == 1 {
+                    let (px, py) = (x + (i as i64 * 8 + col) * scale, y + row as i64 * scale);
+                    fill_rect(img, px, py, scale, scale, colour);
+                }
+            }
+        }
+    }
+}
+
+fn fill_rect(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, colour: Rgb<u8>) {
+    for py in y.max(0)..(y + h).min(img.height() as i64) {
+        for px in x.max(0)..(x + w).min(img.width() as i64) {
+            img.put_pixel(px as u32, py as u32, colour);
+        }
+    }
+}
+
+fn draw_line(img: &mut RgbImage, (x0, y0): (f64, f64), (x1, y1): (f64, f64), width: i64, colour: Rgb<u8>) {
+    let steps = ((x1 - x0).abs().max((y1 - y0).abs()) as usize).max(1);
+    for s in 0..=steps {
+        let t = s as f64 / steps as f64;
+        let (x, y) = (x0 + (x1 - x0) * t, y0 + (y1 - y0) * t);
+        fill_rect(img, x as i64 - width / 2, y as i64 - width / 2, width, width, colour);
+    }
+}
+
+/// Copies `src` (RGB8, `w x h`) into `img` at (x, y), each pixel `scale` pixels.
+fn blit(img: &mut RgbImage, src: &[u8], w: u32, h: u32, x: i64, y: i64, scale: i64) {
+    for sy in 0..h as i64 {
+        for sx in 0..w as i64 {
+            let i = ((sy * w as i64 + sx) * 3) as usize;
+            fill_rect(img, x + sx * scale, y + sy * scale, scale, scale, Rgb([src[i], src[i + 1], src[i + 2]]));
+        }
+    }
+}
+
+/// One row of labelled panels: `panels` are (label, RGB8 pixels) of `w x h`
+/// images, shown side by side, magnified to about 256 pixels tall; a second
+/// row holds `heat` maps under all panels but the first.
+pub fn side_by_side(title: &str, w: u32, h: u32, panels: &[(String, Vec<u8>)], heat: &[Vec<u8>]) -> RgbImage {
+    let scale = (256 / h.max(1)).clamp(1, 16) as i64;
+    let (pw, ph) = (w as i64 * scale, h as i64 * scale);
+    let (gap, label) = (8i64, 28i64);
+    let rows = if heat.is_empty() { 1 } else { 2 };
+    let width = (panels.len() as i64 * (pw + gap) + gap).max(8 * 2 * title.len() as i64 + 2 * gap);
+    let height = label + rows * (ph + label) + gap;
+    let mut img = RgbImage::from_pixel(width as u32, height as u32, BACKGROUND);
+    draw_text(&mut img, gap, 6, 2, INK, title);
+    for (i, (name, pixels)) in panels.iter().enumerate() {
+        let x = gap + i as i64 * (pw + gap);
+        draw_text(&mut img, x, label + 6, 2, INK, name);
+        blit(&mut img, pixels, w, h, x, 2 * label, scale);
+    }
+    for (i, pixels) in heat.iter().enumerate() {
+        let x = gap + (i as i64 + 1) * (pw + gap);
+        draw_text(&mut img, x, 2 * label + ph + 6, 2, INK, "FLIP");
+        blit(&mut img, pixels, w, h, x, 3 * label + ph, scale);
+    }
+    img
+}
+
+/// The chosen metric of every filter against the level, one line each.
+pub fn error_plot(title: &str, reports: &[FilterReport], metric: fn(&super::Metrics) -> f64, metric_name: &str) -> RgbImage {
+    let (w, h) = (720i64, 480i64);
+    let (left, right, top, bottom) = (90i64, 170i64, 50i64, 60i64);
+    let mut img = RgbImage::from_pixel(w as u32, h as u32, BACKGROUND);
+    draw_text(&mut img, left, 14, 2, INK, title);
+    let levels = reports.iter().map(|r| r.levels.len()).max().unwrap_or(1).max(2);
+    let max = reports.iter().flat_map(|r| r.levels.iter().map(|l| metric(&l.metrics))).fold(0.0f64, f64::max).max(1e-12) * 1.1;
+    let (pw, ph) = ((w - left - right) as f64, (h - top - bottom) as f64);
+    let at = |level: usize, v: f64| (left as f64 + pw * (level - 1) as f64 / (levels - 1) as f64, top as f64 + ph * (1.0 - v / max));
+    // Axes, ticks and labels.
+    draw_line(&mut img, (left as f64, top as f64), (left as f64, (h - bottom) as f64), 2, INK);
+    draw_line(&mut img, (left as f64, (h - bottom) as f64), ((w - right) as f64, (h - bottom) as f64), 2, INK);
+    for level in 1..=levels {
+        let (x, y) = at(level, 0.0);
+        draw_line(&mut img, (x, y), (x, y + 6.0), 2, INK);
+        draw_text(&mut img, x as i64 - 4, y as i64 + 10, 1, INK, &level.to_string());
+    }
+    draw_text(&mut img, left + pw as i64 / 2 - 20, h - 24, 2, INK, "level");
+    for t in 0..=4 {
+        let v = max * t as f64 / 4.0;
+        let (x, y) = at(1, v);
+        draw_line(&mut img, (x - 6.0, y), (x, y), 2, INK);
+        draw_text(&mut img, 8, y as i64 - 4, 1, INK, &format!("{:.3}", v));
+    }
+    draw_text(&mut img, 8, top - 20, 1, INK, metric_name);
+    for (i, r) in reports.iter().enumerate() {
+        let c = Rgb(PALETTE[i % PALETTE.len()]);
+        let points: Vec<(f64, f64)> = r.levels.iter().map(|l| at(l.level, metric(&l.metrics))).collect();
+        for p in points.windows(2) {
+            draw_line(&mut img, p[0], p[1], 3, c);
+        }
+        for &(x, y) in &points {
+            fill_rect(&mut img, x as i64 - 4, y as i64 - 4, 9, 9, c);
+        }
+        let ly = top + 10 + i as i64 * 22;
+        fill_rect(&mut img, w - right + 16, ly, 18, 12, c);
+        draw_text(&mut img, w - right + 40, ly + 2, 1, INK, &r.filter);
+    }
+    img
+}
