@@ -81,3 +81,26 @@ fn every_filter_agrees_on_a_constant_material() {
     // the slope frame of the tilted normal rather than the shading frame.
     assert_same_as_first(&r, 5e-3);
 }
+
+#[test]
+fn perspective_scene_on_the_gpu_matches_the_cpu() {
+    use matmip::eval::perspective::{render_mips_cpu, render_truth_cpu, Camera, DirectionalLight};
+    use matmip::eval::PerspectiveRenderer;
+    let m = bricks(256, 256, 8);
+    let pyramids = vec![pyramid_cpu(Filter::Box, &m), pyramid_cpu(Filter::SggxLinear, &m)];
+    let camera = Camera::scene(128, 72);
+    let light = DirectionalLight { direction: Vec3::new(0.3, 0.5, 0.8).normalize(), irradiance: 2.0 };
+    with_context(test_options(), |ctx| {
+        // Ashikhmin-Shirley raises n.h to exponents in the hundreds, where the
+        // GPU's pow (exp2 of a log2) loses more relative precision.
+        for (model, tolerance) in [(BrdfModel::Ggx, 1e-3), (BrdfModel::AshikhminShirley, 3e-3)] {
+            let mut r = PerspectiveRenderer::new(ctx, model, camera, &pyramids).expect("renderer");
+            for f in 0..2 {
+                let e = worst_relative(&r.mips(f, &light).expect("mips"), &render_mips_cpu(model, &camera, &pyramids[f], &light));
+                assert!(e < tolerance, "{model:?} filter {f}: relative error {e}");
+            }
+            let e = worst_relative(&r.truth(&light, 3).expect("truth"), &render_truth_cpu(model, &camera, &m, &light, 3));
+            assert!(e < tolerance, "{model:?} truth: relative error {e}");
+        }
+    });
+}

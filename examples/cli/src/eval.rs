@@ -114,7 +114,7 @@ fn print_table(m: &MaterialReport) {
     }
 }
 
-fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
+pub fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
     let mut bytes = std::io::Cursor::new(Vec::new());
     img.write_to(&mut bytes, image::ImageFormat::Png).map_err(|e| Error::Output { path: path.into(), reason: e.to_string() })?;
     matmip::material::write_atomically(path, bytes.get_ref())

@@ -10,6 +10,7 @@
 mod eval;
 mod info;
 mod mips;
+mod render;
 mod sample;
 
 use std::process::ExitCode;
@@ -31,6 +32,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Print the Vulkan device matmip would use, its driver, limits and features.
     Info(info::InfoArgs),
+    /// Render the perspective scene: each filter's mips vs supersampled ground truth.
+    Render(render::RenderArgs),
     /// Write a procedural, tileable sample material (all five maps).
     Sample(sample::SampleArgs),
 }
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
         Command::Mips(args) => mips::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Info(args) => info::run(&args),
+        Command::Render(args) => render::run(&args),
         Command::Sample(args) => sample::run(&args),
     });
     match result {

@@ -27,7 +27,7 @@ fn parse_pattern(name: &str) -> std::result::Result<procedural::Pattern, String>
         .ok_or_else(|| format!("unknown pattern {name:?}; patterns: {}", procedural::Pattern::ALL.map(|p| p.name()).join(", ")))
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
     let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=matmip::material::MAX_SIZE).contains(&n));
     let (w, h) = match s.split_once(['x', 'X']) {
         Some((w, h)) => (parse(w), parse(h)),

@@ -265,3 +265,24 @@ fn eval_rejects_unknown_filters() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown filter \"blur\""), "{}", stderr(&o));
 }
+
+#[test]
+fn render_writes_images_and_a_report() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("render");
+    let o = matmip(
+        &["render", sample_dir().to_str().unwrap(), "--filters", "box,lean", "--out", out.to_str().unwrap(), "--size", "96x54", "--spp-side", "4"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("render.json")).expect("render.json")).expect("JSON");
+    assert_eq!(report["truth_rays_per_pixel"], 16);
+    assert_eq!(report["lights"].as_array().map(|l| l.len()), Some(9));
+    for f in ["box", "lean"] {
+        let flip = report["filters"][f]["flip"].as_f64().expect("flip");
+        assert!(flip > 0.0 && flip < 1.0, "{f}: {flip}");
+    }
+    assert!(report["convergence"]["flip"].as_f64().is_some_and(|c| c < report["filters"]["box"]["flip"].as_f64().unwrap()));
+    let sheet = image::open(out.join("light0.png")).expect("side-by-side PNG");
+    assert!(sheet.width() > 3 * 96);
+}

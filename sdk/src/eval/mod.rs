@@ -6,6 +6,8 @@ pub mod figures;
 pub mod metrics;
 pub mod plane;
 pub mod protocol;
+pub mod perspective;
+mod perspective_gpu;
 mod render_cpu;
 mod render_gpu;
 
@@ -14,6 +16,7 @@ use rayon::prelude::*;
 
 pub use metrics::Metrics;
 pub use render_cpu::{ground_truth_cpu, render_level_cpu};
+pub use perspective_gpu::{PerspectiveRenderer, RENDER_PERSPECTIVE};
 pub use render_gpu::{GpuRenderer, GROUND_TRUTH, RENDER_PLANE};
 
 use crate::brdf::BrdfModel;

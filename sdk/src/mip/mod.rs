@@ -89,7 +89,8 @@ impl Filter {
 /// Every kernel in `shaders/` (mip filters and the evaluation renderer), for
 /// reflection checks and `matmip info`.
 pub fn kernels() -> &'static [&'static KernelSpec] {
-    static KERNELS: [&KernelSpec; 5] = [&DOWNSAMPLE, &FILTER_ENCODE, &FILTER_DECODE, &crate::eval::RENDER_PLANE, &crate::eval::GROUND_TRUTH];
+    static KERNELS: [&KernelSpec; 6] =
+        [&DOWNSAMPLE, &FILTER_ENCODE, &FILTER_DECODE, &crate::eval::RENDER_PLANE, &crate::eval::GROUND_TRUTH, &crate::eval::RENDER_PERSPECTIVE];
     &KERNELS
 }
 

@@ -1,0 +1,111 @@
+//! `matmip render`: the perspective example scene. A camera looks across a
+//! large plane tiled with the material; each filter's pyramid is sampled
+//! trilinearly and compared with a supersampled ground truth of level 0.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use glam::Vec3;
+use matmip::eval::metrics::{compare, flip_heat_map, to_rgb8};
+use matmip::eval::perspective::{Camera, DirectionalLight};
+use matmip::eval::protocol::{evaluation_configs, LIGHT_RADIUS};
+use matmip::eval::{figures, Metrics, PerspectiveRenderer};
+use matmip::material::{check_output_dir, load_folder, write_atomically, LoadOptions};
+use matmip::mip::{pyramid_gpu, Filter};
+use matmip::{Context, ContextOptions, Error, Result};
+
+use crate::eval::{write_png, BrdfArg};
+use crate::mips::parse_filter;
+use crate::sample::parse_size;
+
+#[derive(Args)]
+pub struct RenderArgs {
+    /// Material folder.
+    material: PathBuf,
+    /// Comma-separated filters to compare.
+    #[arg(long, default_value = "box,toksvig,lean,sggx-linear", value_delimiter = ',', value_parser = parse_filter)]
+    filters: Vec<Filter>,
+    /// Output folder for the images, FLIP maps and render.json.
+    #[arg(long)]
+    out: PathBuf,
+    /// BRDF of the renderer.
+    #[arg(long, value_enum, default_value = "ggx")]
+    brdf: BrdfArg,
+    /// Image size as WIDTHxHEIGHT.
+    #[arg(long, default_value = "320x180")]
+    size: String,
+    /// Ground truth rays per pixel side (n x n stratified samples).
+    #[arg(long, default_value_t = 16)]
+    spp_side: u32,
+}
+
+/// The lights: the directions of the evaluation lights, seen from the plane
+/// centre, with the irradiance they give there, plus the head-on light.
+fn lights() -> Vec<DirectionalLight> {
+    let mut out: Vec<DirectionalLight> = evaluation_configs()
+        .iter()
+        .map(|c| c.light)
+        .collect::<Vec<_>>()
+        .chunks(8)
+        .filter_map(|c| c.first().copied())
+        .map(|l| DirectionalLight { direction: l.position.normalize(), irradiance: l.intensity / (LIGHT_RADIUS * LIGHT_RADIUS) })
+        .collect();
+    out.dedup();
+    out
+}
+
+pub fn run(args: &RenderArgs) -> Result<()> {
+    let started = Instant::now();
+    check_output_dir(&args.out)?;
+    if args.spp_side < 2 {
+        return Err(Error::InvalidArgument("--spp-side must be at least 2 (convergence is checked against half of it)".into()));
+    }
+    let (w, h) = parse_size(&args.size)?;
+    let ctx = Context::new(&ContextOptions::default())?;
+    let (material, report) = load_folder(&args.material, &LoadOptions::default())?;
+    let pyramids = args.filters.iter().map(|&f| pyramid_gpu(&ctx, f, &material).map(|p| p.levels)).collect::<Result<Vec<_>>>()?;
+    let camera = Camera::scene(w, h);
+    let mut renderer = PerspectiveRenderer::new(&ctx, args.brdf.model(), camera, &pyramids)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::Output { path: args.out.clone(), reason: e.to_string() })?;
+    let names: Vec<&str> = args.filters.iter().map(|f| f.name()).collect();
+    let lights = lights();
+    let mut per_filter = vec![vec![]; names.len()];
+    let mut convergence = vec![];
+    for (li, light) in lights.iter().enumerate() {
+        let truth = renderer.truth(light, args.spp_side)?;
+        let half = renderer.truth(light, args.spp_side / 2)?;
+        convergence.push(compare(&truth, &half, w, h));
+        let gt8 = to_rgb8(&truth);
+        let mut panels = vec![(format!("truth {}spp", args.spp_side * args.spp_side), gt8.clone())];
+        let mut heat = vec![];
+        for (f, name) in names.iter().enumerate() {
+            let image = renderer.mips(f, light)?;
+            per_filter[f].push(compare(&truth, &image, w, h));
+            let px = to_rgb8(&image);
+            heat.push(flip_heat_map(&gt8, &px, w, h));
+            panels.push((name.to_string(), px));
+        }
+        let title = format!("{}: perspective, light {li}", report.name);
+        write_png(&args.out.join(format!("light{li}.png")), &figures::side_by_side(&title, w, h, &panels, &heat))?;
+    }
+    let conv = Metrics::mean(&convergence);
+    println!("{} on {}: {w}x{h}, {} lights, ground truth {} rays per pixel", report.name, ctx.device_info().name, lights.len(), args.spp_side * args.spp_side);
+    println!("ground truth convergence ({} vs {} rays): FLIP {:.4}, L1 {:.5}, MSE {:.2e}", args.spp_side.pow(2), (args.spp_side / 2).pow(2), conv.flip, conv.l1, conv.mse);
+    println!("{:<14} {:>10} {:>10} {:>10}   (x 1e-3)", "filter", "FLIP", "L1", "MSE");
+    let mut json = serde_json::Map::new();
+    for (f, name) in names.iter().enumerate() {
+        let m = Metrics::mean(&per_filter[f]);
+        println!("{:<14} {:>10.2} {:>10.2} {:>10.3}", name, 1e3 * m.flip, 1e3 * m.l1, 1e3 * m.mse);
+        json.insert(name.to_string(), serde_json::json!({"flip": m.flip, "l1": m.l1, "mse": m.mse}));
+    }
+    let out = serde_json::json!({
+        "material": report.name, "brdf": args.brdf.model().name(), "width": w, "height": h,
+        "truth_rays_per_pixel": args.spp_side.pow(2), "convergence": {"flip": conv.flip, "l1": conv.l1, "mse": conv.mse},
+        "lights": lights.iter().map(|l| { let d: Vec3 = l.direction; [d.x, d.y, d.z] }).collect::<Vec<_>>(),
+        "filters": json,
+    });
+    write_atomically(&args.out.join("render.json"), serde_json::to_string_pretty(&out).unwrap_or_default().as_bytes())?;
+    println!("images in {} ({:.1} s)", args.out.display(), started.elapsed().as_secs_f64());
+    Ok(())
+}
