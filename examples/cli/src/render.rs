@@ -40,19 +40,22 @@ pub struct RenderArgs {
     spp_side: u32,
 }
 
-/// The lights: the directions of the evaluation lights, seen from the plane
-/// centre, with the irradiance they give there, plus the head-on light.
+/// The lights: the directions of the evaluation set's 9 distinct lights (8
+/// Hammersley ones and the head-on one) seen from the plane centre, with the
+/// irradiance they give there.
 fn lights() -> Vec<DirectionalLight> {
-    let mut out: Vec<DirectionalLight> = evaluation_configs()
-        .iter()
-        .map(|c| c.light)
-        .collect::<Vec<_>>()
-        .chunks(8)
-        .filter_map(|c| c.first().copied())
-        .map(|l| DirectionalLight { direction: l.position.normalize(), irradiance: l.intensity / (LIGHT_RADIUS * LIGHT_RADIUS) })
-        .collect();
-    out.dedup();
+    let mut out: Vec<DirectionalLight> = vec![];
+    for c in evaluation_configs() {
+        let l = DirectionalLight { direction: c.light.position.normalize(), irradiance: c.light.intensity / (LIGHT_RADIUS * LIGHT_RADIUS) };
+        if !out.contains(&l) {
+            out.push(l);
+        }
+    }
     out
+}
+
+fn rgb_image(w: u32, h: u32, pixels: &[u8]) -> image::RgbImage {
+    image::RgbImage::from_raw(w, h, pixels.to_vec()).unwrap_or_else(|| image::RgbImage::new(w, h))
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
@@ -77,13 +80,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let half = renderer.truth(light, args.spp_side / 2)?;
         convergence.push(compare(&truth, &half, w, h));
         let gt8 = to_rgb8(&truth);
+        write_png(&args.out.join(format!("light{li}_truth.png")), &rgb_image(w, h, &gt8))?;
         let mut panels = vec![(format!("truth {}spp", args.spp_side * args.spp_side), gt8.clone())];
         let mut heat = vec![];
         for (f, name) in names.iter().enumerate() {
             let image = renderer.mips(f, light)?;
             per_filter[f].push(compare(&truth, &image, w, h));
             let px = to_rgb8(&image);
-            heat.push(flip_heat_map(&gt8, &px, w, h));
+            let flip = flip_heat_map(&gt8, &px, w, h);
+            write_png(&args.out.join(format!("light{li}_{name}.png")), &rgb_image(w, h, &px))?;
+            write_png(&args.out.join(format!("light{li}_{name}_flip.png")), &rgb_image(w, h, &flip))?;
+            heat.push(flip);
             panels.push((name.to_string(), px));
         }
         let title = format!("{}: perspective, light {li}", report.name);
