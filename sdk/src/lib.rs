@@ -4,7 +4,9 @@
 //! The crate is organised by concern:
 //! - [`material`]: the texel model, loading folders of maps, writing levels;
 //! - [`gpu`]: the Vulkan compute core (the only place `ash` is used);
-//! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it.
+//! - [`brdf`]: the tensor-form BRDFs and roughness-tensor maths;
+//! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it;
+//! - [`eval`]: the appearance reference: renderers, ground truth, metrics.
 
 pub mod brdf;
 pub mod error;
@@ -14,5 +16,13 @@ pub mod material;
 pub mod mip;
 
 pub use error::{Error, Result};
+
+/// Every kernel in `shaders/`: the mip filters and the renderers of the
+/// appearance reference (for reflection checks and `matmip info`).
+pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
+    static KERNELS: [&gpu::KernelSpec; 6] =
+        [&mip::DOWNSAMPLE, &mip::FILTER_ENCODE, &mip::FILTER_DECODE, &eval::RENDER_PLANE, &eval::GROUND_TRUTH, &eval::RENDER_PERSPECTIVE];
+    &KERNELS
+}
 pub use gpu::{Context, ContextOptions, Validation};
 pub use material::{Material, RoughnessTensor};

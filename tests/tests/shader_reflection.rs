@@ -6,7 +6,7 @@ use naga::{AddressSpace, ShaderStage};
 
 #[test]
 fn kernels_match_their_rust_declarations() {
-    for spec in matmip::mip::kernels() {
+    for spec in matmip::kernels() {
         let bytes: Vec<u8> = spec.spirv.iter().flat_map(|w| w.to_le_bytes()).collect();
         let module = naga::front::spv::parse_u8_slice(&bytes, &Default::default()).unwrap_or_else(|e| panic!("{}: {e}", spec.name));
         let mut bindings: Vec<u32> = module
@@ -43,7 +43,7 @@ fn every_shader_file_is_declared() {
         .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".comp")).map(String::from))
         .collect();
     files.sort();
-    let mut declared: Vec<String> = matmip::mip::kernels().iter().map(|k| k.name.to_string()).collect();
+    let mut declared: Vec<String> = matmip::kernels().iter().map(|k| k.name.to_string()).collect();
     declared.sort();
     assert_eq!(files, declared);
 }

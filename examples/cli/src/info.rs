@@ -14,7 +14,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let ctx = Context::new(&ContextOptions::default())?;
     let chosen = ctx.device_info();
     let devices = ctx.list_devices()?;
-    let kernels: Vec<&str> = matmip::mip::kernels().iter().map(|k| k.name).collect();
+    let kernels: Vec<&str> = matmip::kernels().iter().map(|k| k.name).collect();
     if args.json {
         let json = serde_json::json!({ "device": chosen, "devices": devices, "validation": ctx.validation_enabled(), "kernels": kernels });
         println!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());

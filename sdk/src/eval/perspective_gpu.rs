@@ -12,13 +12,7 @@ use crate::material::Material;
 use crate::mip::planes::{self, TEXEL_BYTES};
 
 /// `shaders/render_perspective.comp`.
-pub static RENDER_PERSPECTIVE: KernelSpec = KernelSpec {
-    name: "render_perspective",
-    spirv: spirv::RENDER_PERSPECTIVE,
-    storage_buffers: 5,
-    push_constant_bytes: 92,
-    workgroup: [64, 1, 1],
-};
+pub static RENDER_PERSPECTIVE: KernelSpec = KernelSpec::linear("render_perspective", spirv::RENDER_PERSPECTIVE, 5, 92);
 
 struct Atlas {
     planes: [Buffer; 3],

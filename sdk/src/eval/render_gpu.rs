@@ -14,22 +14,10 @@ use crate::material::Material;
 use crate::mip::planes::{self, Band, TEXEL_BYTES};
 
 /// `shaders/render_plane.comp`.
-pub static RENDER_PLANE: KernelSpec = KernelSpec {
-    name: "render_plane",
-    spirv: spirv::RENDER_PLANE,
-    storage_buffers: 5,
-    push_constant_bytes: 56,
-    workgroup: [64, 1, 1],
-};
+pub static RENDER_PLANE: KernelSpec = KernelSpec::linear("render_plane", spirv::RENDER_PLANE, 5, 56);
 
 /// `shaders/ground_truth.comp`.
-pub static GROUND_TRUTH: KernelSpec = KernelSpec {
-    name: "ground_truth",
-    spirv: spirv::GROUND_TRUTH,
-    storage_buffers: 3,
-    push_constant_bytes: 32,
-    workgroup: [64, 1, 1],
-};
+pub static GROUND_TRUTH: KernelSpec = KernelSpec::linear("ground_truth", spirv::GROUND_TRUTH, 3, 32);
 
 /// One level resident on the GPU: its planes and plane coordinates.
 struct GpuLevel {

@@ -145,12 +145,12 @@ impl Context {
         };
         // From here on a failure must still destroy the instance: build a
         // guard that does so unless the device takes ownership.
-        let guard = InstanceGuard { instance: Some(instance), messenger };
+        let mut guard = InstanceGuard { instance, messenger, armed: true };
         let selector = options.device.clone().or_else(|| std::env::var("MATMIP_DEVICE").ok());
-        let devices = device::enumerate(guard.instance())?;
+        let devices = device::enumerate(&guard.instance)?;
         let (physical, info) = device::choose(&devices, selector.as_deref())?;
         let queue_family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
-        let raw = create_device(guard.instance(), physical, queue_family, &info)?;
+        let raw = create_device(&guard.instance, physical, queue_family, &info)?;
         let (instance, messenger) = guard.release();
         // SAFETY: family and index 0 were requested at device creation.
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
@@ -253,31 +253,31 @@ impl Drop for Context {
     }
 }
 
+/// Destroys the instance (and messenger) on a failure path unless released.
 struct InstanceGuard {
-    instance: Option<ash::Instance>,
+    instance: ash::Instance,
     messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    armed: bool,
 }
 
 impl InstanceGuard {
-    fn instance(&self) -> &ash::Instance {
-        self.instance.as_ref().expect("the guard holds the instance until released")
-    }
-
-    fn release(mut self) -> (ash::Instance, Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
-        (self.instance.take().expect("released once"), self.messenger.take())
+    fn release(&mut self) -> (ash::Instance, Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
+        self.armed = false;
+        (self.instance.clone(), self.messenger.take())
     }
 }
 
 impl Drop for InstanceGuard {
     fn drop(&mut self) {
+        if !self.armed {
+            return;
+        }
         // SAFETY: only reached on a failure path before any device exists.
         unsafe {
             if let Some((loader, m)) = self.messenger.take() {
                 loader.destroy_debug_utils_messenger(m, None);
             }
-            if let Some(instance) = self.instance.take() {
-                instance.destroy_instance(None);
-            }
+            self.instance.destroy_instance(None);
         }
     }
 }

@@ -23,6 +23,14 @@ pub struct KernelSpec {
     pub workgroup: [u32; 3],
 }
 
+impl KernelSpec {
+    /// The declaration of a kernel with 64 x 1 x 1 workgroups, matmip's shape
+    /// (measured fastest on lavapipe).
+    pub const fn linear(name: &'static str, spirv: &'static [u32], storage_buffers: u32, push_constant_bytes: u32) -> KernelSpec {
+        KernelSpec { name, spirv, storage_buffers, push_constant_bytes, workgroup: [64, 1, 1] }
+    }
+}
+
 /// A compute pipeline and its layouts; destroyed on drop.
 pub struct Kernel {
     device: Arc<Device>,

@@ -67,45 +67,38 @@ pub fn normals_from_height(width: u32, height: u32, h: &[f32], relief: f32, edge
 /// Bricks in running bond with bevelled edges, mortar grooves, per-brick
 /// colour and roughness, and brushed-metal plates in some bricks. Tileable.
 pub fn bricks(width: u32, height: u32, seed: u32) -> Material {
+    generate(Pattern::Bricks, width, height, seed)
+}
+
+/// One texel of [`bricks`]: the bevel and mortar are sized in texels.
+fn brick_texel(u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel {
     let (columns, rows) = (4i64, 8i64);
-    let n = width as usize * height as usize;
-    let mut m = Material::constant(width, height, [0.0; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.0);
-    let brick_px = width as f32 / columns as f32;
-    for i in 0..n {
-        let (x, y) = (i % width as usize, i / width as usize);
-        let (u, v) = ((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
-        let row_f = v * rows as f32;
-        let row = row_f.floor() as i64;
-        let shifted = u * columns as f32 + if row % 2 == 1 { 0.5 } else { 0.0 };
-        let col = (shifted.floor() as i64).rem_euclid(columns);
-        let (fu, fv) = (shifted.fract(), row_f.fract());
-        // Distance to the brick's edge in texels.
-        let edge = (fu.min(1.0 - fu) * brick_px).min(fv.min(1.0 - fv) * height as f32 / rows as f32);
-        let mortar = 2.0;
-        let inside = smoothstep(mortar, mortar + 4.0, edge);
-        let grain = fbm(u, v, 16, seed);
-        let pick = hash3(col, row, seed ^ 0xb51c);
-        let metal = pick < 0.15;
-        let brushed = stretched_noise(u, v, 8, 512, seed ^ 0x77);
-        let brick_h = 0.75 + 0.08 * (grain - 0.5) + 0.04 * hash3(col, row, seed ^ 3);
-        let mortar_h = 0.2 + 0.1 * grain;
-        m.height_map[i] = mortar_h + (brick_h - mortar_h) * inside;
-        let (colour, roughness, metallic) = if metal {
-            let shade = 0.8 + 0.2 * brushed;
-            ([0.95 * shade, 0.78 * shade, 0.45 * shade], 0.22 + 0.2 * brushed, 1.0)
-        } else {
-            let tone = 0.85 + 0.3 * (pick - 0.5) + 0.2 * (grain - 0.5);
-            ([0.62 * tone, 0.3 * tone, 0.2 * tone], 0.62 + 0.25 * grain, 0.0)
-        };
-        let mortar_colour = [0.55 + 0.1 * grain; 3];
-        let mix = |a: f32, b: f32| b + (a - b) * inside;
-        let srgb = [mix(colour[0], mortar_colour[0]), mix(colour[1], mortar_colour[1]), mix(colour[2], mortar_colour[2])];
-        m.base_color[i] = srgb.map(srgb_to_linear);
-        m.roughness[i] = RoughnessTensor::from_perceptual(mix(roughness, 0.92));
-        m.metallic[i] = metallic * inside;
-    }
-    m.normal = normals_from_height(width, height, &m.height_map, 8.0 * width as f32 / 512.0, EdgeMode::Repeat);
-    m
+    let row_f = v * rows as f32;
+    let row = row_f.floor() as i64;
+    let shifted = u * columns as f32 + if row % 2 == 1 { 0.5 } else { 0.0 };
+    let col = (shifted.floor() as i64).rem_euclid(columns);
+    let (fu, fv) = (shifted.fract(), row_f.fract());
+    // Distance to the brick's edge in texels.
+    let edge = (fu.min(1.0 - fu) * width as f32 / columns as f32).min(fv.min(1.0 - fv) * height as f32 / rows as f32);
+    let mortar = 2.0;
+    let inside = smoothstep(mortar, mortar + 4.0, edge);
+    let grain = fbm(u, v, 16, seed);
+    let pick = hash3(col, row, seed ^ 0xb51c);
+    let metal = pick < 0.15;
+    let brushed = stretched_noise(u, v, 8, 512, seed ^ 0x77);
+    let brick_h = 0.75 + 0.08 * (grain - 0.5) + 0.04 * hash3(col, row, seed ^ 3);
+    let mortar_h = 0.2 + 0.1 * grain;
+    let (colour, roughness, metallic) = if metal {
+        let shade = 0.8 + 0.2 * brushed;
+        ([0.95 * shade, 0.78 * shade, 0.45 * shade], 0.22 + 0.2 * brushed, 1.0)
+    } else {
+        let tone = 0.85 + 0.3 * (pick - 0.5) + 0.2 * (grain - 0.5);
+        ([0.62 * tone, 0.3 * tone, 0.2 * tone], 0.62 + 0.25 * grain, 0.0)
+    };
+    let mortar_colour = [0.55 + 0.1 * grain; 3];
+    let mix = |a: f32, b: f32| b + (a - b) * inside;
+    let srgb = [mix(colour[0], mortar_colour[0]), mix(colour[1], mortar_colour[1]), mix(colour[2], mortar_colour[2])];
+    (mortar_h + (brick_h - mortar_h) * inside, srgb, iso(mix(roughness, 0.92)), metallic * inside)
 }
 
 /// The procedural patterns.
@@ -156,10 +149,7 @@ impl Pattern {
 
 /// A `width x height` material of `pattern` from `seed`.
 pub fn generate(pattern: Pattern, width: u32, height: u32, seed: u32) -> Material {
-    match pattern {
-        Pattern::Bricks => bricks(width, height, seed),
-        _ => from_field(width, height, |u, v| texel(pattern, u, v, seed), relief(pattern) * width as f32 / 512.0),
-    }
+    from_field(width, height, |u, v| texel(pattern, u, v, width, height, seed), relief(pattern) * width as f32 / 512.0)
 }
 
 /// Texels of displacement per unit of height at 512 texels.
@@ -167,6 +157,7 @@ fn relief(pattern: Pattern) -> f32 {
     match pattern {
         Pattern::Grooves => 24.0,
         Pattern::BrushedMetal | Pattern::ScratchedMetal => 6.0,
+        Pattern::Bricks => 8.0,
         _ => 10.0,
     }
 }
@@ -215,11 +206,11 @@ fn iso(r: f32) -> RoughnessTensor {
     RoughnessTensor::from_perceptual(r)
 }
 
-fn texel(pattern: Pattern, u: f32, v: f32, seed: u32) -> FieldTexel {
+fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel {
     use std::f32::consts::TAU;
     let grain = fbm(u, v, 8, seed);
     match pattern {
-        Pattern::Bricks => unreachable_pattern(),
+        Pattern::Bricks => brick_texel(u, v, width, height, seed),
         Pattern::Tiles => {
             // 6 x 6 glazed tiles, each a slightly tilted plane, in grout.
             let n = 6.0;
@@ -288,11 +279,6 @@ fn texel(pattern: Pattern, u: f32, v: f32, seed: u32) -> FieldTexel {
             (h, [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain], iso(r), (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32)
         }
     }
-}
-
-/// Bricks have their own generator (`bricks`).
-fn unreachable_pattern() -> FieldTexel {
-    (0.5, [0.5; 3], iso(0.5), 0.0)
 }
 
 #[cfg(test)]

@@ -12,31 +12,13 @@ use crate::gpu::{push_words, spirv, Batch, Buffer, Context, KernelSpec};
 use crate::material::{level_sizes, Material};
 
 /// `shaders/downsample.comp`.
-pub static DOWNSAMPLE: KernelSpec = KernelSpec {
-    name: "downsample",
-    spirv: spirv::DOWNSAMPLE,
-    storage_buffers: 6,
-    push_constant_bytes: 40,
-    workgroup: [64, 1, 1],
-};
+pub static DOWNSAMPLE: KernelSpec = KernelSpec::linear("downsample", spirv::DOWNSAMPLE, 6, 40);
 
 /// `shaders/filter_encode.comp`.
-pub static FILTER_ENCODE: KernelSpec = KernelSpec {
-    name: "filter_encode",
-    spirv: spirv::FILTER_ENCODE,
-    storage_buffers: 3,
-    push_constant_bytes: 16,
-    workgroup: [64, 1, 1],
-};
+pub static FILTER_ENCODE: KernelSpec = KernelSpec::linear("filter_encode", spirv::FILTER_ENCODE, 3, 16);
 
 /// `shaders/filter_decode.comp`.
-pub static FILTER_DECODE: KernelSpec = KernelSpec {
-    name: "filter_decode",
-    spirv: spirv::FILTER_DECODE,
-    storage_buffers: 3,
-    push_constant_bytes: 16,
-    workgroup: [64, 1, 1],
-};
+pub static FILTER_DECODE: KernelSpec = KernelSpec::linear("filter_decode", spirv::FILTER_DECODE, 3, 16);
 
 type Planes = [Buffer; 3];
 

@@ -170,21 +170,12 @@ mod tests {
         [[0.5, 0.4, 0.3, 0.2], [n[0], n[1], n[2], 0.6], [s.a, s.b, s.c, 0.0]]
     }
 
-    const FILTERS: [Filter; 6] = [
-        Filter::Box,
-        Filter::Toksvig(ToksvigVariant::Filament),
-        Filter::Toksvig(ToksvigVariant::Godot),
-        Filter::Toksvig(ToksvigVariant::Ea),
-        Filter::Lean,
-        Filter::SggxLinear,
-    ];
-
     #[test]
     fn decode_of_encode_is_the_identity_on_one_texel() {
         for n in [[0.0, 0.0, 1.0], [0.3, -0.2, 0.9], [-0.6, 0.1, 0.7]] {
             for s in [RoughnessTensor::from_perceptual(0.4), from_directional(0.8, 0.3, 0.6)] {
                 let t = texel(n, s);
-                for f in FILTERS {
+                for f in Filter::ALL {
                     let back = decode(f, encode(f, t));
                     let err = (0..3).flat_map(|p| (0..4).map(move |k| (p, k))).map(|(p, k)| (back[p][k] - t[p][k]).abs()).fold(0.0, f32::max);
                     // LEAN's tensor lives in the slope frame, not the shading frame: exact only for flat normals.

@@ -15,7 +15,7 @@ pub(crate) mod planes;
 pub use chain_cpu::{downsample_cpu, pyramid_cpu, Planes};
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
 
-use crate::gpu::{GpuSpan, KernelSpec};
+use crate::gpu::GpuSpan;
 use crate::material::Material;
 
 /// The mip filters matmip implements (shared/design/baselines.md). All but
@@ -84,14 +84,6 @@ impl Filter {
             Filter::SggxLinear => (3, 0),
         }
     }
-}
-
-/// Every kernel in `shaders/` (mip filters and the evaluation renderer), for
-/// reflection checks and `matmip info`.
-pub fn kernels() -> &'static [&'static KernelSpec] {
-    static KERNELS: [&KernelSpec; 6] =
-        [&DOWNSAMPLE, &FILTER_ENCODE, &FILTER_DECODE, &crate::eval::RENDER_PLANE, &crate::eval::GROUND_TRUTH, &crate::eval::RENDER_PERSPECTIVE];
-    &KERNELS
 }
 
 /// A whole mip chain, level 0 (the input) first, with GPU timings.
