@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use matmip::material::{level_sizes, procedural};
-use matmip::mip::{pyramid_cpu, pyramid_gpu, Filter};
+use matmip::mip::{downsample_cpu, pyramid_cpu, pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Validation};
 
 #[derive(Parser)]
@@ -73,6 +73,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         black_box(pyramid_cpu(Filter::Box, &material));
         t.elapsed().as_secs_f64() * 1e3
     });
+    // The same chain on the GPU's three-plane layout, without the conversions
+    // from and to `Material`: what the kernels do, on the CPU.
+    let planes = matmip::mip::to_planes(&material);
+    let sizes = level_sizes(size, size);
+    let cpu_chain_ms = best_ms(runs, || {
+        let t = Instant::now();
+        let mut level = downsample_cpu(&planes, size, size, true);
+        for k in 1..sizes.len() - 1 {
+            level = downsample_cpu(&level, sizes[k].0, sizes[k].1, true);
+        }
+        black_box(level);
+        t.elapsed().as_secs_f64() * 1e3
+    });
     // memcpy of one full-size plane set (level 0's 48 bytes per texel).
     let bytes = 48 * size as usize * size as usize;
     let src = vec![1u8; bytes];
@@ -95,6 +108,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "gpu_wall_ms": gpu_wall_ms,
         "gpu_phases_ms": phases,
         "cpu_reference_ms": cpu_ms,
+        "cpu_chain_ms": cpu_chain_ms,
         "memcpy_ms": memcpy_ms,
         "kernel_gbs": kernel_gbs,
         "memcpy_gbs": memcpy_gbs,
@@ -109,8 +123,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{:<34} {:>10.1} {:>12.2}", "GPU kernels (timestamps)", kernel_ms, kernel_gbs);
     println!("{:<34} {:>10.1} {:>12}", "GPU wall (upload+kernels+download)", gpu_wall_ms, "");
     println!("{:<34} {:>10}", "  upload / execute / download", format!("{:.0}/{:.0}/{:.0}", phases.upload_ms, phases.execute_ms, phases.download_ms));
-    println!("{:<34} {:>10.1} {:>12.2}", "CPU reference (rayon)", cpu_ms, gbs(traffic, cpu_ms));
+    println!("{:<34} {:>10.1} {:>12.2}", "CPU reference chain (rayon)", cpu_chain_ms, gbs(traffic, cpu_chain_ms));
+    println!("{:<34} {:>10.1} {:>12}", "CPU reference incl. conversions", cpu_ms, "");
     println!("{:<34} {:>10.1} {:>12.2}", format!("memcpy of {} MiB", bytes >> 20), memcpy_ms, memcpy_gbs);
-    println!("GB/s counts bytes read + written. Kernel bandwidth is {:.0} % of memcpy; GPU kernels are {:.2}x the CPU reference's time.", 100.0 * kernel_gbs / memcpy_gbs, kernel_ms / cpu_ms);
+    println!("GB/s counts bytes read + written. Kernel bandwidth is {:.0} % of memcpy; GPU kernels take {:.2}x the time of the CPU chain.", 100.0 * kernel_gbs / memcpy_gbs, kernel_ms / cpu_chain_ms);
     Ok(())
 }

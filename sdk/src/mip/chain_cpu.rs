@@ -15,53 +15,49 @@ pub type Planes = [Vec<[f32; 4]>; 3];
 /// plane; with `renormalise` (the box filter), plane 1's xyz is made unit.
 pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) -> Planes {
     let (w, h) = next_level_size(width, height);
-    let rows: Vec<Vec<Texel>> = (0..h)
-        .into_par_iter()
-        .map(|y| {
-            let (y0, y1) = footprint(y, height, h);
-            (0..w)
-                .map(|x| {
-                    let (x0, x1) = footprint(x, width, w);
-                    let mut t = [[0.0f32; 4]; 3];
-                    for sy in y0..y1 {
-                        for sx in x0..x1 {
-                            let i = (sy * width + sx) as usize;
-                            for p in 0..3 {
-                                for k in 0..4 {
-                                    t[p][k] += src[p][i][k];
-                                }
-                            }
+    let n = w as usize * h as usize;
+    let mut out: Planes = [vec![[0.0; 4]; n], vec![[0.0; 4]; n], vec![[0.0; 4]; n]];
+    let [o0, o1, o2] = &mut out;
+    let rows = o0.par_chunks_mut(w as usize).zip(o1.par_chunks_mut(w as usize)).zip(o2.par_chunks_mut(w as usize));
+    rows.enumerate().for_each(|(y, ((r0, r1), r2))| {
+        let (y0, y1) = footprint(y as u32, height, h);
+        for x in 0..w {
+            let (x0, x1) = footprint(x, width, w);
+            let mut t = [[0.0f32; 4]; 3];
+            for sy in y0..y1 {
+                for sx in x0..x1 {
+                    let i = (sy * width + sx) as usize;
+                    for (p, plane) in src.iter().enumerate() {
+                        for k in 0..4 {
+                            t[p][k] += plane[i][k];
                         }
                     }
-                    let inv = 1.0 / ((x1 - x0) * (y1 - y0)) as f32;
-                    t = t.map(|v| v.map(|c| c * inv));
-                    if renormalise {
-                        let n = t[1];
-                        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                        t[1] = if len > 1e-12 { [n[0] / len, n[1] / len, n[2] / len, n[3]] } else { [0.0, 0.0, 1.0, n[3]] };
-                    }
-                    t
-                })
-                .collect()
-        })
-        .collect();
-    let mut out: Planes = [vec![], vec![], vec![]];
-    for row in rows {
-        for t in row {
-            for p in 0..3 {
-                out[p].push(t[p]);
+                }
             }
+            let inv = 1.0 / ((x1 - x0) * (y1 - y0)) as f32;
+            t = t.map(|v| v.map(|c| c * inv));
+            if renormalise {
+                let nn = t[1];
+                let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
+                t[1] = if len > 1e-12 { [nn[0] / len, nn[1] / len, nn[2] / len, nn[3]] } else { [0.0, 0.0, 1.0, nn[3]] };
+            }
+            let x = x as usize;
+            (r0[x], r1[x], r2[x]) = (t[0], t[1], t[2]);
         }
-    }
+    });
     out
 }
 
-fn map_texels(planes: &Planes, f: impl Fn(Texel) -> Texel + Sync) -> Planes {
-    let texels: Vec<Texel> = (0..planes[0].len()).into_par_iter().map(|i| f([planes[0][i], planes[1][i], planes[2][i]])).collect();
-    [texels.iter().map(|t| t[0]).collect(), texels.iter().map(|t| t[1]).collect(), texels.iter().map(|t| t[2]).collect()]
+/// Applies `f` to every texel in place.
+fn map_texels(planes: &mut Planes, f: impl Fn(Texel) -> Texel + Sync) {
+    let [p0, p1, p2] = planes;
+    p0.par_iter_mut().zip(p1.par_iter_mut()).zip(p2.par_iter_mut()).for_each(|((a, b), c)| {
+        [*a, *b, *c] = f([*a, *b, *c]);
+    });
 }
 
-fn to_planes(m: &Material) -> Planes {
+/// The three-plane layout of a material (see shaders/texel.glsl).
+pub fn to_planes(m: &Material) -> Planes {
     let n = m.texels();
     let (mut s, mut nn, mut t) = (vec![[0.0; 4]; n], vec![[0.0; 4]; n], vec![[0.0; 4]; n]);
     pack_into(m, &mut s, &mut nn, &mut t);
@@ -79,13 +75,23 @@ fn to_material(width: u32, height: u32, planes: &Planes) -> Material {
 /// The whole chain of `level0` by `filter`, down to 1x1, level 0 included.
 pub fn pyramid_cpu(filter: Filter, level0: &Material) -> Vec<Material> {
     let sizes = level_sizes(level0.width, level0.height);
-    let mut encoded = map_texels(&to_planes(level0), |t| encode(filter, t));
+    let linear = filter != Filter::Box;
+    let mut encoded = to_planes(level0);
+    if linear {
+        map_texels(&mut encoded, |t| encode(filter, t));
+    }
     let mut levels = vec![level0.clone()];
     for k in 1..sizes.len() {
         let (w, h) = sizes[k - 1];
-        encoded = downsample_cpu(&encoded, w, h, filter == Filter::Box);
+        encoded = downsample_cpu(&encoded, w, h, !linear);
         let (w, h) = sizes[k];
-        levels.push(to_material(w, h, &map_texels(&encoded, |t| decode(filter, t))));
+        if linear {
+            let mut decoded = encoded.clone();
+            map_texels(&mut decoded, |t| decode(filter, t));
+            levels.push(to_material(w, h, &decoded));
+        } else {
+            levels.push(to_material(w, h, &encoded));
+        }
     }
     levels
 }

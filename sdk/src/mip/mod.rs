@@ -12,7 +12,7 @@ mod chain_gpu;
 pub mod encoding;
 pub(crate) mod planes;
 
-pub use chain_cpu::{downsample_cpu, pyramid_cpu, Planes};
+pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, Planes};
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
 
 use crate::gpu::GpuSpan;
