@@ -1,0 +1,131 @@
+//! `matmip-train`: trains MIPNet on procedural materials (and material
+//! folders), in the background for hours if asked: progress with loss, step
+//! rate and ETA; checkpoints every N steps that a rerun resumes from; a
+//! validation pass against box; the loss curve in loss.csv.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use matmip::brdf::BrdfModel;
+use matmip::material::procedural::{generate, Pattern};
+use matmip::material::{load_folder, LoadOptions};
+use matmip_trainer::data::Tile;
+use matmip_trainer::model::{FAST, PAPER};
+use matmip_trainer::tiles::tiles;
+use matmip_trainer::train::{train, TrainOptions};
+
+#[derive(Parser)]
+#[command(name = "matmip-train", about = "Train MIPNet (burn, ndarray backend, CPU)")]
+struct Args {
+    /// Output folder: checkpoint, loss.csv.
+    #[arg(long)]
+    out: PathBuf,
+    /// Network widths: fast (64/128) or paper (512/1024).
+    #[arg(long, default_value = "fast")]
+    preset: String,
+    /// BRDF of the loss: ggx, beckmann or as.
+    #[arg(long, default_value = "ggx")]
+    brdf: String,
+    /// Total steps (a resumed run continues up to this).
+    #[arg(long, default_value_t = 10_000)]
+    steps: usize,
+    /// Tiles per batch.
+    #[arg(long, default_value_t = 16)]
+    batch: usize,
+    /// Light-view pairs per tile and step.
+    #[arg(long, default_value_t = 16)]
+    pairs: usize,
+    #[arg(long, default_value_t = 1e-4)]
+    lr: f64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Side of each procedural training material (a multiple of 32).
+    #[arg(long, default_value_t = 256)]
+    size: u32,
+    /// Procedural training materials per pattern (seeds 1..=N; validation uses seeds 1001..).
+    #[arg(long, default_value_t = 2)]
+    per_pattern: u32,
+    /// Extra training material folders.
+    #[arg(long)]
+    data: Vec<PathBuf>,
+    #[arg(long, default_value_t = 200)]
+    checkpoint_every: usize,
+    #[arg(long, default_value_t = 1000)]
+    validate_every: usize,
+}
+
+fn pool(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<Tile> {
+    Pattern::ALL.iter().flat_map(|&p| seeds.clone().flat_map(move |s| tiles(&generate(p, size, size, s)))).map(Tile::new).collect()
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    let preset = match args.preset.as_str() {
+        "fast" => FAST,
+        "paper" => PAPER,
+        other => {
+            eprintln!("matmip-train: unknown preset {other:?} (fast, paper)");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let model = match args.brdf.as_str() {
+        "ggx" => BrdfModel::Ggx,
+        "beckmann" => BrdfModel::Beckmann,
+        "as" => BrdfModel::AshikhminShirley,
+        other => {
+            eprintln!("matmip-train: unknown BRDF {other:?} (ggx, beckmann, as)");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let mut train_tiles = pool(args.size, 1..=args.per_pattern);
+    for dir in &args.data {
+        match load_folder(dir, &LoadOptions::default()) {
+            Ok((m, _)) => train_tiles.extend(tiles(&m).into_iter().map(Tile::new)),
+            Err(e) => {
+                eprintln!("matmip-train: {e}");
+                return std::process::ExitCode::from(e.exit_code() as u8);
+            }
+        }
+    }
+    let val_tiles = pool(args.size, 1001..=1001);
+    eprintln!("{} training tiles, {} validation tiles, preset {} ({}/{}), {} BRDF", train_tiles.len(), val_tiles.len(), preset.name, preset.width_a, preset.width_b, model.name());
+    let options = TrainOptions {
+        preset,
+        model,
+        steps: args.steps,
+        batch: args.batch,
+        pairs: args.pairs,
+        learning_rate: args.lr,
+        seed: args.seed,
+        out: args.out.clone(),
+        checkpoint_every: args.checkpoint_every,
+        validate_every: args.validate_every,
+    };
+    // A bar on a terminal; a log line every 100 steps otherwise (background runs).
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let started = std::time::Instant::now();
+    let bar = if terminal { ProgressBar::new(args.steps as u64) } else { ProgressBar::hidden() };
+    bar.set_style(ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let result = train(&options, &train_tiles, &val_tiles, &mut |step, loss, rate| {
+        bar.set_position(step as u64);
+        bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
+        if !terminal && step % 100 == 0 {
+            let eta = (args.steps - step) as f64 / rate.max(1e-9);
+            eprintln!("step {step}/{} loss {loss:.5} {rate:.2} steps/s, {:.0} s elapsed, eta {:.0} s", args.steps, started.elapsed().as_secs_f64(), eta);
+        }
+    });
+    bar.finish();
+    match result {
+        Ok(validations) => {
+            for v in validations {
+                println!("step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)", v.step, v.mipnet, v.box_filter, 100.0 * (v.mipnet / v.box_filter - 1.0));
+            }
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("matmip-train: {e}");
+            std::process::ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! The MIPNet cascade on batches of tiles, unrolled over five levels of a
+//! 32x32 tile: L1 = A(L0); then L~(k+2) = A(L(k+1)) and
+//! L(k+2) = B(L(k), L(k+1), L~(k+2)). Every level is
+//! project(box2x2(previous) + delta): the network only changes the normal
+//! and the tensor; height is box filtered.
+//!
+//! Flattening order of a block (part of the weights format): texels
+//! row-major (top row first, left to right), and within a texel the
+//! channels (nx, ny, a, b, c, h'). H_B's input is the 4x4 block of level
+//! k-2, then the 2x2 block of level k-1, then the one texel of H_A's estimate.
+
+use burn::prelude::*;
+
+use crate::model::{MipNet, CHANNELS, OUTPUTS};
+
+/// Smallest linear roughness, as in the SDK.
+pub const EPS: f32 = matmip::material::ALPHA_EPS;
+/// Network normals live on the disk of this radius.
+pub const DISK: f32 = 0.999;
+
+/// A level of a batch of tiles: [tiles, rows, columns, (nx, ny, a, b, c, h')].
+pub type Level = Tensor<4>;
+
+/// Every aligned `k x k` block as one row of `k * k * 6` inputs, row-major.
+pub fn blocks(level: Level, k: usize) -> Tensor<2> {
+    let [n, h, w, c] = level.dims();
+    level
+        .reshape([n, h / k, k, w / k, k, c])
+        .permute([0, 1, 3, 2, 4, 5])
+        .reshape([n * (h / k) * (w / k), k * k * c])
+}
+
+fn channel(level: &Level, c: usize) -> Level {
+    level.clone().narrow(3, c, 1)
+}
+
+/// (nx, ny) scaled onto the disk of radius 0.999 and nz = sqrt(max(1 - nx^2 - ny^2, 1e-3)).
+pub fn normal_xyz(level: &Level) -> (Level, Level, Level) {
+    let (nx, ny) = (channel(level, 0), channel(level, 1));
+    // The epsilon keeps the gradient of the length finite at the pole.
+    let r = (nx.clone() * nx.clone() + ny.clone() * ny.clone()).add_scalar(1e-12).sqrt();
+    let scale = (r.clamp_min(DISK) / DISK).recip();
+    let (nx, ny) = (nx * scale.clone(), ny * scale);
+    let nz = (nx.clone() * nx.clone() + ny.clone() * ny.clone()).neg().add_scalar(1.0).clamp_min(1e-3).sqrt();
+    (nx, ny, nz)
+}
+
+/// The box filter of the SDK on the network's channels: normals averaged
+/// in 3D then renormalised, the rest averaged.
+pub fn box_level(level: &Level) -> Level {
+    let [n, h, w, _] = level.dims();
+    let mean = |t: Level| t.reshape([n, h / 2, 2, w / 2, 2, 1]).mean_dim(2).mean_dim(4).reshape([n, h / 2, w / 2, 1]);
+    let (nx, ny, nz) = normal_xyz(level);
+    let (sx, sy, sz) = (mean(nx), mean(ny), mean(nz));
+    let inv = (sx.clone() * sx.clone() + sy.clone() * sy.clone() + sz.clone() * sz).clamp_min(1e-20).sqrt().recip();
+    let mut parts = vec![sx * inv.clone(), sy * inv];
+    parts.extend((2..CHANNELS).map(|c| mean(channel(level, c))));
+    Tensor::cat(parts, 3)
+}
+
+/// Projection onto the valid set, in the order of the spec: a and b into
+/// [eps, 1], then |c| <= sqrt(min((1 - a)(1 - b), (a - eps)(b - eps))), then
+/// the normal onto the disk of radius 0.999.
+pub fn project(level: Level) -> Level {
+    let a = channel(&level, 2).clamp(EPS, 1.0);
+    let b = channel(&level, 3).clamp(EPS, 1.0);
+    let c2max = ((a.clone().neg() + 1.0) * (b.clone().neg() + 1.0)).min_pair((a.clone() - EPS) * (b.clone() - EPS)).clamp_min(0.0);
+    // Clamped away from 0 so the bound's gradient stays finite.
+    let cmax = c2max.clamp_min(1e-12).sqrt();
+    let c = channel(&level, 4).max_pair(cmax.clone().neg()).min_pair(cmax);
+    let (nx, ny, _) = normal_xyz(&level);
+    Tensor::cat(vec![nx, ny, a, b, c, channel(&level, 5)], 3)
+}
+
+/// box(prev) + delta (on the first five channels), projected.
+fn residual(base: Level, delta: Tensor<2>) -> Level {
+    let [n, h, w, _] = base.dims();
+    let delta = delta.reshape([n, h, w, OUTPUTS]);
+    let changed = base.clone().narrow(3, 0, OUTPUTS) + delta;
+    project(Tensor::cat(vec![changed, channel(&base, 5)], 3))
+}
+
+/// H_A: level k from level k-1.
+pub fn step_a(net: &MipNet, prev: &Level) -> Level {
+    residual(box_level(prev), net.a.forward(blocks(prev.clone(), 2)))
+}
+
+/// H_B: level k from levels k-2, k-1 and H_A's estimate of level k.
+pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level) -> Level {
+    let [n, h, w, c] = estimate.dims();
+    let x = Tensor::cat(vec![blocks(k2.clone(), 4), blocks(k1.clone(), 2), estimate.clone().reshape([n * h * w, c])], 1);
+    residual(box_level(k1), net.b.forward(x))
+}
+
+/// Levels 1..=`count` of the cascade from level 0.
+pub fn cascade(net: &MipNet, level0: &Level, count: usize) -> Vec<Level> {
+    let mut levels = vec![level0.clone(), step_a(net, level0)];
+    while levels.len() <= count {
+        let k = levels.len();
+        let estimate = step_a(net, &levels[k - 1]);
+        let next = step_b(net, &levels[k - 2], &levels[k - 1], &estimate);
+        levels.push(next);
+    }
+    levels.split_off(1)
+}

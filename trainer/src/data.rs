@@ -1,0 +1,204 @@
+//! Training batches: tiles with their box pyramids, random light-view pairs
+//! from the training set, and the ground truth rendered by the SDK's own
+//! renderer (the one `matmip eval` uses).
+//!
+//! Training directions (fixed, shared/design/mipnet.md section 3): 32 lights
+//! uniform on the hemisphere of radius 1.5 at the Hammersley points
+//! (i / 32, radical inverse base 2), 32 cosine-weighted views at the same
+//! points; z < 0.1 pushed up. Each tile of a batch gets its own random
+//! light-view pairs and a light intensity U[1, 10). The ground truth is
+//! linear in the intensity: it is rendered at intensity 1 and scaled.
+
+use burn::prelude::*;
+use glam::Vec3;
+use matmip::brdf::{BrdfModel, PointLight};
+use matmip::eval::plane::{composed_footprints, displacement, Plane};
+use matmip::eval::protocol::{cosine_hemisphere, radical_inverse, uniform_hemisphere, Config, LIGHT_RADIUS};
+use matmip::eval::{ground_truth_cpu, render_level_cpu};
+use matmip::mip::{pyramid_cpu, Filter};
+use matmip::Material;
+use rayon::prelude::*;
+
+use crate::augment::{transform, Symmetry};
+use crate::cascade::Level;
+use crate::render::{Texels, V3};
+
+/// Levels the loss covers: 1..=5 of a 32x32 tile.
+pub const LEVELS: usize = 5;
+
+/// A training tile and its box pyramid (levels 0..=5).
+#[derive(Clone, Debug)]
+pub struct Tile {
+    pub levels: Vec<Material>,
+}
+
+impl Tile {
+    pub fn new(level0: Material) -> Tile {
+        Tile { levels: pyramid_cpu(Filter::Box, &level0) }
+    }
+}
+
+/// The 32 training lights and 32 training views.
+pub fn training_directions() -> (Vec<Vec3>, Vec<Vec3>) {
+    let n = 32;
+    let lights = (0..n).map(|i| uniform_hemisphere(i as f32 / n as f32, radical_inverse(i, 2)) * LIGHT_RADIUS).collect();
+    let views = (0..n).map(|i| cosine_hemisphere(i as f32 / n as f32, radical_inverse(i, 2))).collect();
+    (lights, views)
+}
+
+/// A small deterministic generator (splitmix64).
+#[derive(Clone, Debug)]
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    pub fn uniform(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// The network's channels of a level: (nx, ny, a, b, c, h').
+pub fn level_tensor(levels: &[&Material], device: &Device) -> Level {
+    let (w, h) = (levels[0].width as usize, levels[0].height as usize);
+    let data: Vec<f32> = levels
+        .iter()
+        .flat_map(|m| {
+            (0..m.texels()).flat_map(move |i| {
+                let (n, s) = (m.normal[i], m.roughness[i]);
+                [n[0], n[1], s.a, s.b, s.c, displacement(m.height_map[i])]
+            })
+        })
+        .collect();
+    Tensor::from_data(TensorData::new(data, [levels.len(), h, w, 6]), device)
+}
+
+/// One batch: the input level 0, and per level k = 1..=5 the texels' colour,
+/// metallic and positions, the lights, views and intensities, and the
+/// ground truth radiance, all as [tiles, pairs, rows, columns].
+pub struct Batch {
+    pub level0: Level,
+    pub levels: Vec<LevelTargets>,
+}
+
+/// What the loss needs at one level.
+pub struct LevelTargets {
+    pub base: V3<4>,
+    pub metallic: Tensor<4>,
+    pub x: Tensor<4>,
+    pub y: Tensor<4>,
+    pub light: V3<4>,
+    pub intensity: Tensor<4>,
+    pub view: V3<4>,
+    pub truth: V3<4>,
+}
+
+fn t4(data: Vec<f32>, shape: [usize; 4], device: &Device) -> Tensor<4> {
+    Tensor::from_data(TensorData::new(data, shape), device)
+}
+
+/// Assembles a batch of `tiles` (each already augmented) with `pairs`
+/// random light-view pairs per tile.
+pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, device: &Device) -> Batch {
+    let (lights, views) = training_directions();
+    let n = tiles.len();
+    let configs: Vec<Vec<Config>> = (0..n)
+        .map(|_| {
+            let intensity = 1.0 + 9.0 * rng.uniform();
+            (0..pairs).map(|_| Config { light: PointLight { position: lights[rng.below(32)], intensity }, view: views[rng.below(32)] }).collect()
+        })
+        .collect();
+    // Ground truth at intensity 1, per tile, pair and level.
+    let truths: Vec<Vec<Vec<Vec<Vec3>>>> = tiles
+        .par_iter()
+        .zip(&configs)
+        .map(|(tile, cs)| {
+            let l0 = &tile.levels[0];
+            let plane = Plane::of(l0);
+            let (xs, ys) = (plane.xs(&composed_footprints(l0.width, 0)), plane.ys(&composed_footprints(l0.height, 0)));
+            cs.iter()
+                .map(|c| {
+                    let unit = Config { light: PointLight { intensity: 1.0, ..c.light }, ..*c };
+                    let r0 = render_level_cpu(model, l0, &xs, &ys, &unit);
+                    (1..=LEVELS).map(|k| ground_truth_cpu(&r0, l0.width, &composed_footprints(l0.width, k), &composed_footprints(l0.height, k))).collect()
+                })
+                .collect()
+        })
+        .collect();
+    let level0 = level_tensor(&tiles.iter().map(|t| &t.levels[0]).collect::<Vec<_>>(), device);
+    let levels = (1..=LEVELS)
+        .map(|k| {
+            let s = tiles[0].levels[k].width as usize;
+            let shape = [n, pairs, s, s];
+            let plane = Plane::of(&tiles[0].levels[0]);
+            let xs = plane.xs(&composed_footprints(plane.width0, k));
+            let ys = plane.ys(&composed_footprints(plane.height0, k));
+            let per_texel = |f: &dyn Fn(&Material, usize) -> f32| -> Tensor<4> {
+                let data = tiles.iter().flat_map(|t| (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(&t.levels[k], i)))).collect();
+                t4(data, shape, device)
+            };
+            let per_pair = |f: &dyn Fn(&Config) -> f32| -> Tensor<4> {
+                let data = configs.iter().flat_map(|cs| cs.iter().flat_map(move |c| std::iter::repeat_n(f(c), s * s))).collect();
+                t4(data, shape, device)
+            };
+            let truth = |ch: usize| -> Tensor<4> {
+                let data = truths.iter().zip(&configs).flat_map(|(tp, cs)| tp.iter().zip(cs).flat_map(move |(levels, c)| levels[k - 1].iter().map(move |v| v[ch] * c.light.intensity))).collect();
+                t4(data, shape, device)
+            };
+            LevelTargets {
+                base: V3 { x: per_texel(&|m, i| m.base_color[i][0]), y: per_texel(&|m, i| m.base_color[i][1]), z: per_texel(&|m, i| m.base_color[i][2]) },
+                metallic: per_texel(&|m, i| m.metallic[i]),
+                x: per_texel(&|_, i| xs[i % s]),
+                y: per_texel(&|_, i| ys[i / s]),
+                light: V3 { x: per_pair(&|c| c.light.position.x), y: per_pair(&|c| c.light.position.y), z: per_pair(&|c| c.light.position.z) },
+                intensity: per_pair(&|c| c.light.intensity),
+                view: V3 { x: per_pair(&|c| c.view.x), y: per_pair(&|c| c.view.y), z: per_pair(&|c| c.view.z) },
+                truth: V3 { x: truth(0), y: truth(1), z: truth(2) },
+            }
+        })
+        .collect();
+    Batch { level0, levels }
+}
+
+/// `count` tiles drawn from `pool`, each under a random symmetry.
+pub fn draw(pool: &[Tile], count: usize, rng: &mut Rng) -> Vec<Tile> {
+    let symmetries = Symmetry::all();
+    (0..count)
+        .map(|_| {
+            let tile = &pool[rng.below(pool.len())];
+            let sym = symmetries[rng.below(8)];
+            Tile::new(transform(&tile.levels[0], sym))
+        })
+        .collect()
+}
+
+/// Texels of a predicted level, expanded over the batch's pairs.
+pub fn texels(level: &Level, targets: &LevelTargets, pairs: usize) -> Texels<4> {
+    let expand = |c: usize| -> Tensor<4> {
+        let [n, h, w, _] = level.dims();
+        level.clone().narrow(3, c, 1).reshape([n, 1, h, w]).repeat_dim(1, pairs)
+    };
+    let (nx, ny, nz) = crate::cascade::normal_xyz(level);
+    let [n, h, w, _] = level.dims();
+    let rep = |t: Level| t.reshape([n, 1, h, w]).repeat_dim(1, pairs);
+    let normal = V3 { x: rep(nx), y: rep(ny), z: rep(nz) }.normalize();
+    Texels {
+        normal,
+        a: expand(2),
+        b: expand(3),
+        c: expand(4),
+        base: targets.base.clone(),
+        metallic: targets.metallic.clone(),
+        position: V3 { x: targets.x.clone(), y: targets.y.clone(), z: expand(5) },
+    }
+}

@@ -1,0 +1,82 @@
+//! The two MLPs of MIPNet (shared/design/mipnet.md section 2): H_A maps a
+//! 2x2 block of level k-1 (24 inputs) to a residual of level k, H_B the 4x4
+//! block of level k-2, the 2x2 block of level k-1 and H_A's estimate of
+//! level k (126 inputs). LeakyReLU 0.01 between layers, none on the output.
+
+use burn::nn::{Initializer, Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::activation::leaky_relu;
+
+/// Per-texel channels the network sees: (nx, ny, a, b, c, h').
+pub const CHANNELS: usize = 6;
+/// Channels it changes: (nx, ny, a, b, c).
+pub const OUTPUTS: usize = 5;
+/// H_A inputs: a 2x2 block.
+pub const A_INPUTS: usize = 4 * CHANNELS;
+/// H_B inputs: a 4x4 block, a 2x2 block and one texel.
+pub const B_INPUTS: usize = 16 * CHANNELS + 4 * CHANNELS + CHANNELS;
+
+/// Widths of the hidden layers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Preset {
+    pub name: &'static str,
+    pub width_a: usize,
+    pub width_b: usize,
+}
+
+/// Chapter V's widths: W_A 64, W_B 128.
+pub const FAST: Preset = Preset { name: "fast", width_a: 64, width_b: 128 };
+/// The paper's widths: W_A 512, W_B 1024.
+pub const PAPER: Preset = Preset { name: "paper", width_a: 512, width_b: 1024 };
+
+/// A multilayer perceptron with LeakyReLU between its layers.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    pub layers: Vec<Linear>,
+}
+
+impl Mlp {
+    /// Layers of sizes `dims[0] -> dims[1] -> ... -> dims[n]`; the output
+    /// layer starts at zero, so an untrained cascade is exactly the box filter.
+    pub fn new(dims: &[usize], device: &Device) -> Mlp {
+        let last = dims.len().saturating_sub(2);
+        let layers = dims
+            .windows(2)
+            .enumerate()
+            .map(|(i, d)| {
+                let config = LinearConfig::new(d[0], d[1]);
+                let config = if i == last { config.with_initializer(Initializer::Zeros) } else { config };
+                config.init(device)
+            })
+            .collect();
+        Mlp { layers }
+    }
+
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len().saturating_sub(1);
+        for (i, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(x);
+            if i < last {
+                x = leaky_relu(x, 0.01);
+            }
+        }
+        x
+    }
+}
+
+/// H_A and H_B.
+#[derive(Module, Debug)]
+pub struct MipNet {
+    pub a: Mlp,
+    pub b: Mlp,
+}
+
+impl MipNet {
+    /// A freshly initialised network of `preset`'s widths.
+    pub fn new(preset: Preset, device: &Device) -> MipNet {
+        MipNet {
+            a: Mlp::new(&[A_INPUTS, preset.width_a, preset.width_a, OUTPUTS], device),
+            b: Mlp::new(&[B_INPUTS, preset.width_b, preset.width_b, preset.width_b, OUTPUTS], device),
+        }
+    }
+}

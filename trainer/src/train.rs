@@ -1,0 +1,123 @@
+//! The training loop: Adam on batches of augmented tiles, a validation pass
+//! of MIPNet against box, a loss curve (CSV), checkpoints that a later run
+//! resumes from, and the export of the weights with their metadata.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use matmip::brdf::BrdfModel;
+
+use crate::data::{batch, draw, Rng, Tile};
+use crate::loss::{box_loss, mipnet_loss};
+use crate::model::{MipNet, Preset};
+
+/// How to train.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    pub preset: Preset,
+    pub model: BrdfModel,
+    pub steps: usize,
+    /// Tiles per batch.
+    pub batch: usize,
+    /// Light-view pairs per tile and step (of the 32 x 32 training pairs).
+    pub pairs: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+    /// Folder of checkpoints, the loss curve and the exported model.
+    pub out: PathBuf,
+    pub checkpoint_every: usize,
+    pub validate_every: usize,
+}
+
+/// What a validation pass measured: mean loss of MIPNet and of box.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Validation {
+    pub step: usize,
+    pub mipnet: f32,
+    pub box_filter: f32,
+}
+
+fn scalar(t: Tensor<1>) -> f32 {
+    t.into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN)
+}
+
+/// Validation on fixed batches of `tiles` (fixed seed, no augmentation).
+pub fn validate(options: &TrainOptions, net: &MipNet, tiles: &[Tile], device: &Device) -> (f32, f32) {
+    let mut rng = Rng(0x5eed);
+    let (mut ours, mut boxed, mut n) = (0.0, 0.0, 0);
+    for chunk in tiles.chunks(options.batch) {
+        let b = batch(options.model, chunk, options.pairs, &mut rng, device);
+        ours += scalar(mipnet_loss(options.model, net, &b, options.pairs));
+        boxed += scalar(box_loss(options.model, chunk, &b, options.pairs));
+        n += 1;
+    }
+    (ours / n.max(1) as f32, boxed / n.max(1) as f32)
+}
+
+fn checkpoint_path(out: &Path) -> PathBuf {
+    out.join("checkpoint.safetensors")
+}
+
+/// The step a checkpoint in `out` was written at, if any.
+fn checkpoint_step(out: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(out.join("checkpoint.json")).ok()?;
+    serde_json::from_str::<serde_json::Value>(&text).ok()?["step"].as_u64().map(|s| s as usize)
+}
+
+fn save(net: &MipNet, path: &Path) -> Result<(), String> {
+    let tmp = path.with_extension("tmp");
+    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
+    net.save_into(&mut store).map_err(|e| format!("{}: {e:?}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Trains, resuming from a checkpoint in `options.out` if one is there.
+/// `on_step(step, loss, steps_per_second)` reports progress.
+pub fn train(options: &TrainOptions, train_tiles: &[Tile], val_tiles: &[Tile], on_step: &mut dyn FnMut(usize, f32, f64)) -> Result<Vec<Validation>, String> {
+    std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
+    let device = crate::cpu_device().autodiff();
+    let mut net = MipNet::new(options.preset, &device);
+    let mut start = 0;
+    if let Some(step) = checkpoint_step(&options.out) {
+        let mut store = SafetensorsStore::from_file(checkpoint_path(&options.out));
+        net.load_from(&mut store).map_err(|e| format!("resuming: {e:?}"))?;
+        start = step;
+    }
+    let mut optim = AdamConfig::new().init();
+    let mut rng = Rng(options.seed ^ start as u64);
+    let curve_path = options.out.join("loss.csv");
+    let fresh = !curve_path.exists();
+    let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(&curve_path).map_err(|e| format!("{}: {e}", curve_path.display()))?;
+    if fresh {
+        let _ = writeln!(curve, "step,train_loss,val_mipnet,val_box");
+    }
+    let mut validations = vec![];
+    let clock = Instant::now();
+    for step in start + 1..=options.steps {
+        let tiles = draw(train_tiles, options.batch, &mut rng);
+        let b = batch(options.model, &tiles, options.pairs, &mut rng, &device);
+        let loss = mipnet_loss(options.model, &net, &b, options.pairs);
+        let value = scalar(loss.clone());
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(options.learning_rate, net, grads);
+        let rate = (step - start) as f64 / clock.elapsed().as_secs_f64().max(1e-9);
+        on_step(step, value, rate);
+        let (mut vm, mut vb) = (String::new(), String::new());
+        if step % options.validate_every == 0 || step == options.steps {
+            let (m, bx) = validate(options, &net.valid(), val_tiles, &crate::cpu_device());
+            validations.push(Validation { step, mipnet: m, box_filter: bx });
+            (vm, vb) = (m.to_string(), bx.to_string());
+        }
+        let _ = writeln!(curve, "{step},{value},{vm},{vb}");
+        if step % options.checkpoint_every == 0 || step == options.steps {
+            save(&net, &checkpoint_path(&options.out))?;
+            let state = serde_json::json!({"step": step, "preset": options.preset, "brdf": options.model.name()});
+            std::fs::write(options.out.join("checkpoint.json"), state.to_string()).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(validations)
+}

@@ -1,0 +1,94 @@
+//! The cascade's shapes and invariants, and a tiny training run that must
+//! lower the loss; export and reload give the same outputs.
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use matmip::brdf::BrdfModel;
+use matmip::material::procedural::{generate, Pattern};
+use matmip_trainer::cascade::{box_level, cascade, EPS};
+use matmip_trainer::data::{batch, level_tensor, Rng, Tile};
+use matmip_trainer::loss::{box_loss, mipnet_loss};
+use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::tiles::tiles;
+
+fn training_tiles(pattern: Pattern) -> Vec<Tile> {
+    tiles(&generate(pattern, 64, 64, 4)).into_iter().map(Tile::new).collect()
+}
+
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().expect("f32")
+}
+
+#[test]
+fn cascade_levels_have_the_right_shapes_and_stay_valid() {
+    let device = matmip_trainer::cpu_device();
+    let tiles = training_tiles(Pattern::Grooves);
+    let net = MipNet::new(FAST, &device);
+    let l0 = level_tensor(&tiles.iter().map(|t| &t.levels[0]).collect::<Vec<_>>(), &device);
+    let levels = cascade(&net, &l0, 5);
+    for (k, level) in levels.iter().enumerate() {
+        let s = 32 >> (k + 1);
+        assert_eq!(level.dims(), [4, s, s, 6]);
+        let v = values(level.clone());
+        for t in v.chunks(6) {
+            let (a, b, c) = (t[2], t[3], t[4]);
+            assert!((EPS..=1.0).contains(&a) && (EPS..=1.0).contains(&b) && c * c <= (1.0 - a) * (1.0 - b) + 1e-6, "{t:?}");
+            assert!(t[0] * t[0] + t[1] * t[1] <= 0.999 * 0.999 + 1e-5);
+        }
+    }
+}
+
+#[test]
+fn box_level_matches_the_sdk_box_filter() {
+    let device = matmip_trainer::cpu_device();
+    let tiles = training_tiles(Pattern::Bricks);
+    let l0 = level_tensor(&[&tiles[0].levels[0]], &device);
+    let ours = values(box_level(&l0));
+    let sdk = values(level_tensor(&[&tiles[0].levels[1]], &device));
+    let worst = ours.iter().zip(&sdk).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    assert!(worst < 1e-5, "max difference {worst}");
+}
+
+#[test]
+fn a_tiny_run_lowers_the_loss() {
+    let device = matmip_trainer::cpu_device().autodiff();
+    let tiles = training_tiles(Pattern::Grooves);
+    let b = batch(BrdfModel::Ggx, &tiles, 4, &mut Rng(3), &device);
+    let mut net = MipNet::new(FAST, &device);
+    let mut optim = AdamConfig::new().init();
+    let first = values(mipnet_loss(BrdfModel::Ggx, &net, &b, 4))[0];
+    let baseline = values(box_loss(BrdfModel::Ggx, &tiles, &b, 4))[0];
+    for _ in 0..40 {
+        let loss = mipnet_loss(BrdfModel::Ggx, &net, &b, 4);
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(1e-3, net, grads);
+    }
+    let last = values(mipnet_loss(BrdfModel::Ggx, &net, &b, 4))[0];
+    // The output layers start at zero: the untrained cascade is the box filter.
+    assert!((first - baseline).abs() < 1e-6, "untrained {first} vs box {baseline}");
+    assert!(last < 0.95 * first, "loss {first} -> {last} (box {baseline})");
+}
+
+#[test]
+fn export_and_reload_give_the_same_outputs() {
+    let device = matmip_trainer::cpu_device().autodiff();
+    let tiles = training_tiles(Pattern::Noise);
+    let b = batch(BrdfModel::Ggx, &tiles, 2, &mut Rng(9), &device);
+    // A few steps, so the weights (and the output layer) are no longer their init.
+    let mut net = MipNet::new(FAST, &device);
+    let mut optim = AdamConfig::new().init();
+    for _ in 0..5 {
+        let grads = GradientsParams::from_grads(mipnet_loss(BrdfModel::Ggx, &net, &b, 2).backward(), &net);
+        net = optim.step(1e-3, net, grads);
+    }
+    let tmp = std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
+    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
+    net.save_into(&mut store).expect("save");
+    let mut loaded = MipNet::new(FAST, &device);
+    loaded.load_from(&mut SafetensorsStore::from_file(&tmp)).expect("load");
+    let _ = std::fs::remove_file(&tmp);
+    let out = |n: &MipNet| values(cascade(n, &b.level0, 5)[2].clone());
+    assert_eq!(out(&net), out(&loaded));
+    assert_ne!(out(&net), out(&MipNet::new(FAST, &device)), "trained weights change the output");
+}
