@@ -5,6 +5,7 @@
 pub mod augment;
 pub mod cascade;
 pub mod data;
+pub mod export;
 pub mod loss;
 pub mod model;
 pub mod render;

@@ -75,9 +75,43 @@ fn save(net: &MipNet, path: &Path) -> Result<(), String> {
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Trains, resuming from a checkpoint in `options.out` if one is there.
-/// `on_step(step, loss, steps_per_second)` reports progress.
-pub fn train(options: &TrainOptions, train_tiles: &[Tile], val_tiles: &[Tile], on_step: &mut dyn FnMut(usize, f32, f64)) -> Result<Vec<Validation>, String> {
+/// Writes a checkpoint when `step` is due for one.
+fn continue_checkpoint(net: &MipNet, options: &TrainOptions, step: usize) -> Result<(), String> {
+    if step % options.checkpoint_every != 0 && step != options.steps {
+        return Ok(());
+    }
+    save(net, &checkpoint_path(&options.out))?;
+    let state = serde_json::json!({"step": step, "preset": options.preset, "brdf": options.model.name()});
+    std::fs::write(options.out.join("checkpoint.json"), state.to_string()).map_err(|e| e.to_string())
+}
+
+/// loss.png from loss.csv: the training loss (a running mean over 100 steps)
+/// and the validation losses of MIPNet and box.
+fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let num = |s: &str| s.parse::<f64>().ok();
+    let train: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(r.first()?)?, num(r.get(1)?)?))).collect();
+    let smooth: Vec<(f64, f64)> = (0..train.len()).map(|i| {
+        let w = &train[i.saturating_sub(99)..=i];
+        (train[i].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)
+    }).collect();
+    let column = |c: usize| rows.iter().filter_map(|r| Some((num(r.first()?)?, num(r.get(c)?)?))).collect::<Vec<_>>();
+    let series = vec![("train".to_string(), smooth), ("val mipnet".to_string(), column(2)), ("val box".to_string(), column(3))];
+    let img = matmip::eval::figures::line_plot("MIPNet training", "step", "L1 (tone-mapped)", &series);
+    img.save(png).map_err(|e| format!("{}: {e}", png.display()))
+}
+
+/// Trains, resuming from a checkpoint in `options.out` if one is there, and
+/// exports the model at the end. `on_step(step, loss, steps_per_second)`
+/// reports progress; `data` describes the training set for the metadata.
+pub fn train(
+    options: &TrainOptions,
+    train_tiles: &[Tile],
+    val_tiles: &[Tile],
+    data: serde_json::Value,
+    on_step: &mut dyn FnMut(usize, f32, f64),
+) -> Result<Vec<Validation>, String> {
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let device = crate::cpu_device().autodiff();
     let mut net = MipNet::new(options.preset, &device);
@@ -111,13 +145,15 @@ pub fn train(options: &TrainOptions, train_tiles: &[Tile], val_tiles: &[Tile], o
             let (m, bx) = validate(options, &net.valid(), val_tiles, &crate::cpu_device());
             validations.push(Validation { step, mipnet: m, box_filter: bx });
             (vm, vb) = (m.to_string(), bx.to_string());
+            let _ = writeln!(curve, "{step},{value},{vm},{vb}");
+            plot_curve(&curve_path, &options.out.join("loss.png"))?;
+            continue_checkpoint(&net, options, step)?;
+            continue;
         }
         let _ = writeln!(curve, "{step},{value},{vm},{vb}");
-        if step % options.checkpoint_every == 0 || step == options.steps {
-            save(&net, &checkpoint_path(&options.out))?;
-            let state = serde_json::json!({"step": step, "preset": options.preset, "brdf": options.model.name()});
-            std::fs::write(options.out.join("checkpoint.json"), state.to_string()).map_err(|e| e.to_string())?;
-        }
+        continue_checkpoint(&net, options, step)?;
     }
+    plot_curve(&curve_path, &options.out.join("loss.png"))?;
+    crate::export::export(&net.valid(), options, data, &validations, &options.out)?;
     Ok(validations)
 }

@@ -92,3 +92,42 @@ fn export_and_reload_give_the_same_outputs() {
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(out(&net), out(&MipNet::new(FAST, &device)), "trained weights change the output");
 }
+
+#[test]
+fn training_checkpoints_resumes_and_exports() {
+    use matmip_trainer::train::{train, TrainOptions};
+    let out = std::env::temp_dir().join(format!("matmip-train-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let tiles = training_tiles(Pattern::Tiles);
+    let mut options = TrainOptions {
+        preset: FAST,
+        model: BrdfModel::Ggx,
+        steps: 3,
+        batch: 2,
+        pairs: 2,
+        learning_rate: 1e-3,
+        seed: 1,
+        out: out.clone(),
+        checkpoint_every: 2,
+        validate_every: 2,
+    };
+    let v = train(&options, &tiles, &tiles[..2], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
+    assert_eq!(v.iter().map(|v| v.step).collect::<Vec<_>>(), vec![2, 3]);
+    options.steps = 5;
+    let mut seen = vec![];
+    train(&options, &tiles, &tiles[..2], serde_json::json!({"test": true}), &mut |s, _, _| seen.push(s)).expect("resume");
+    assert_eq!(seen, vec![4, 5], "the second run resumes after step 3");
+    let csv = std::fs::read_to_string(out.join("loss.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 5);
+    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap()).unwrap();
+    assert_eq!(meta["format_version"], 1);
+    assert_eq!((meta["width_a"].as_u64(), meta["width_b"].as_u64()), (Some(64), Some(128)));
+    assert!(meta["input_order"].as_str().is_some_and(|s| s.contains("row-major")));
+    let weights = std::fs::read(out.join("mipnet-ggx-fast.safetensors")).unwrap();
+    let n = u64::from_le_bytes(weights[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&weights[8..8 + n]).unwrap();
+    // Linear weights are stored [in, out]: H_A's first layer is 24 x 64.
+    let first = header.as_object().unwrap().iter().find(|(k, _)| k.contains("a.layers.0.weight")).expect("H_A first layer").1;
+    assert_eq!(first["shape"], serde_json::json!([24, 64]));
+    let _ = std::fs::remove_dir_all(&out);
+}

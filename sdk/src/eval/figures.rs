@@ -82,42 +82,52 @@ pub fn side_by_side(title: &str, w: u32, h: u32, panels: &[(String, Vec<u8>)], h
 
 /// The chosen metric of every filter against the level, one line each.
 pub fn error_plot(title: &str, reports: &[FilterReport], metric: fn(&super::Metrics) -> f64, metric_name: &str) -> RgbImage {
+    let series: Vec<(String, Vec<(f64, f64)>)> =
+        reports.iter().map(|r| (r.filter.clone(), r.levels.iter().map(|l| (l.level as f64, metric(&l.metrics))).collect())).collect();
+    line_plot(title, "level", metric_name, &series)
+}
+
+/// A line plot of named series of (x, y) points, with axes, ticks and a legend.
+pub fn line_plot(title: &str, x_name: &str, y_name: &str, series: &[(String, Vec<(f64, f64)>)]) -> RgbImage {
     let (w, h) = (720i64, 480i64);
     let (left, right, top, bottom) = (90i64, 170i64, 50i64, 60i64);
     let mut img = RgbImage::from_pixel(w as u32, h as u32, BACKGROUND);
     draw_text(&mut img, left, 14, 2, INK, title);
-    let levels = reports.iter().map(|r| r.levels.len()).max().unwrap_or(1).max(2);
-    let max = reports.iter().flat_map(|r| r.levels.iter().map(|l| metric(&l.metrics))).fold(0.0f64, f64::max).max(1e-12) * 1.1;
+    let points = || series.iter().flat_map(|(_, p)| p.iter().copied());
+    let (x0, x1) = points().fold((f64::MAX, f64::MIN), |(lo, hi), (x, _)| (lo.min(x), hi.max(x)));
+    let (x0, x1) = if x1 > x0 { (x0, x1) } else { (x0 - 1.0, x0 + 1.0) };
+    let max = points().map(|(_, y)| y).filter(|y| y.is_finite()).fold(0.0f64, f64::max).max(1e-12) * 1.1;
     let (pw, ph) = ((w - left - right) as f64, (h - top - bottom) as f64);
-    let at = |level: usize, v: f64| (left as f64 + pw * (level - 1) as f64 / (levels - 1) as f64, top as f64 + ph * (1.0 - v / max));
-    // Axes, ticks and labels.
+    let at = |x: f64, y: f64| (left as f64 + pw * (x - x0) / (x1 - x0), top as f64 + ph * (1.0 - y / max));
     draw_line(&mut img, (left as f64, top as f64), (left as f64, (h - bottom) as f64), 2, INK);
     draw_line(&mut img, (left as f64, (h - bottom) as f64), ((w - right) as f64, (h - bottom) as f64), 2, INK);
-    for level in 1..=levels {
-        let (x, y) = at(level, 0.0);
-        draw_line(&mut img, (x, y), (x, y + 6.0), 2, INK);
-        draw_text(&mut img, x as i64 - 4, y as i64 + 10, 1, INK, &level.to_string());
-    }
-    draw_text(&mut img, left + pw as i64 / 2 - 20, h - 24, 2, INK, "level");
     for t in 0..=4 {
+        let x = x0 + (x1 - x0) * t as f64 / 4.0;
+        let (px, py) = at(x, 0.0);
+        draw_line(&mut img, (px, py), (px, py + 6.0), 2, INK);
+        let label = if (x - x.round()).abs() < 1e-9 { format!("{x:.0}") } else { format!("{x:.2}") };
+        draw_text(&mut img, px as i64 - 4 * label.len() as i64, py as i64 + 10, 1, INK, &label);
         let v = max * t as f64 / 4.0;
-        let (x, y) = at(1, v);
-        draw_line(&mut img, (x - 6.0, y), (x, y), 2, INK);
-        draw_text(&mut img, 8, y as i64 - 4, 1, INK, &format!("{:.3}", v));
+        let (qx, qy) = at(x0, v);
+        draw_line(&mut img, (qx - 6.0, qy), (qx, qy), 2, INK);
+        draw_text(&mut img, 8, qy as i64 - 4, 1, INK, &format!("{:.3}", v));
     }
-    draw_text(&mut img, 8, top - 20, 1, INK, metric_name);
-    for (i, r) in reports.iter().enumerate() {
+    draw_text(&mut img, left + pw as i64 / 2 - 8 * x_name.len() as i64, h - 24, 2, INK, x_name);
+    draw_text(&mut img, 8, top - 20, 1, INK, y_name);
+    for (i, (name, pts)) in series.iter().enumerate() {
         let c = Rgb(PALETTE[i % PALETTE.len()]);
-        let points: Vec<(f64, f64)> = r.levels.iter().map(|l| at(l.level, metric(&l.metrics))).collect();
-        for p in points.windows(2) {
-            draw_line(&mut img, p[0], p[1], 3, c);
+        let pixels: Vec<(f64, f64)> = pts.iter().filter(|(_, y)| y.is_finite()).map(|&(x, y)| at(x, y)).collect();
+        for p in pixels.windows(2) {
+            draw_line(&mut img, p[0], p[1], 2, c);
         }
-        for &(x, y) in &points {
-            fill_rect(&mut img, x as i64 - 4, y as i64 - 4, 9, 9, c);
+        if pixels.len() <= 64 {
+            for &(x, y) in &pixels {
+                fill_rect(&mut img, x as i64 - 4, y as i64 - 4, 9, 9, c);
+            }
         }
         let ly = top + 10 + i as i64 * 22;
         fill_rect(&mut img, w - right + 16, ly, 18, 12, c);
-        draw_text(&mut img, w - right + 40, ly + 2, 1, INK, &r.filter);
+        draw_text(&mut img, w - right + 40, ly + 2, 1, INK, name);
     }
     img
 }

@@ -107,7 +107,14 @@ fn main() -> std::process::ExitCode {
     let started = std::time::Instant::now();
     let bar = if terminal { ProgressBar::new(args.steps as u64) } else { ProgressBar::hidden() };
     bar.set_style(ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
-    let result = train(&options, &train_tiles, &val_tiles, &mut |step, loss, rate| {
+    let data = serde_json::json!({
+        "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001"},
+        "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "train_tiles": train_tiles.len(),
+        "validation_tiles": val_tiles.len(),
+        "augmentation": "the 8 symmetries of the square",
+    });
+    let result = train(&options, &train_tiles, &val_tiles, data, &mut |step, loss, rate| {
         bar.set_position(step as u64);
         bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
         if !terminal && step % 100 == 0 {

@@ -1,0 +1,52 @@
+//! Export of a trained model: the weights as safetensors (Linear weights
+//! stored [in, out], as burn writes them) and a JSON file of metadata the
+//! SDK checks before it runs them.
+
+use std::path::{Path, PathBuf};
+
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+
+use crate::cascade::{DISK, EPS};
+use crate::model::MipNet;
+use crate::train::{TrainOptions, Validation};
+
+/// Version of the weights format (the file layout and the input order below).
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The flattening order of the networks' inputs, written into the metadata.
+pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k";
+
+fn git_commit() -> Option<String> {
+    let out = std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()?;
+    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// Writes `<out>/mipnet-<brdf>-<preset>.safetensors` and `.json`; returns both paths.
+pub fn export(net: &MipNet, options: &TrainOptions, data: serde_json::Value, validations: &[Validation], out: &Path) -> Result<(PathBuf, PathBuf), String> {
+    let stem = format!("mipnet-{}-{}", options.model.name(), options.preset.name);
+    let weights = out.join(format!("{stem}.safetensors"));
+    let tmp = weights.with_extension("tmp");
+    let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
+    net.save_into(&mut store).map_err(|e| format!("{}: {e:?}", tmp.display()))?;
+    std::fs::rename(&tmp, &weights).map_err(|e| format!("{}: {e}", weights.display()))?;
+    let meta = serde_json::json!({
+        "format_version": FORMAT_VERSION,
+        "model": "mipnet",
+        "preset": options.preset.name,
+        "width_a": options.preset.width_a,
+        "width_b": options.preset.width_b,
+        "brdf": options.model.name(),
+        "input_order": INPUT_ORDER,
+        "activation": "leaky_relu 0.01",
+        "normal_convention": "gl",
+        "eps": EPS,
+        "disk_radius": DISK,
+        "data": data,
+        "training": {"steps": options.steps, "batch": options.batch, "pairs": options.pairs, "learning_rate": options.learning_rate, "seed": options.seed},
+        "validation": validations,
+        "git_commit": git_commit(),
+    });
+    let json = out.join(format!("{stem}.json"));
+    std::fs::write(&json, serde_json::to_string_pretty(&meta).unwrap_or_default()).map_err(|e| format!("{}: {e}", json.display()))?;
+    Ok((weights, json))
+}
