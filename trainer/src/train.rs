@@ -76,7 +76,7 @@ fn save(net: &MipNet, path: &Path) -> Result<(), String> {
 }
 
 /// Writes a checkpoint when `step` is due for one.
-fn continue_checkpoint(net: &MipNet, options: &TrainOptions, step: usize) -> Result<(), String> {
+fn write_checkpoint_if_due(net: &MipNet, options: &TrainOptions, step: usize) -> Result<(), String> {
     if step % options.checkpoint_every != 0 && step != options.steps {
         return Ok(());
     }
@@ -140,18 +140,20 @@ pub fn train(
         net = optim.step(options.learning_rate, net, grads);
         let rate = (step - start) as f64 / clock.elapsed().as_secs_f64().max(1e-9);
         on_step(step, value, rate);
-        let (mut vm, mut vb) = (String::new(), String::new());
-        if step % options.validate_every == 0 || step == options.steps {
+        let validated = step % options.validate_every == 0 || step == options.steps;
+        let columns = if validated {
             let (m, bx) = validate(options, &net.valid(), val_tiles, &crate::cpu_device());
             validations.push(Validation { step, mipnet: m, box_filter: bx });
-            (vm, vb) = (m.to_string(), bx.to_string());
-            let _ = writeln!(curve, "{step},{value},{vm},{vb}");
+            format!("{m},{bx}")
+        } else {
+            ",".to_string()
+        };
+        let _ = writeln!(curve, "{step},{value},{columns}");
+        if validated {
+            let _ = curve.flush();
             plot_curve(&curve_path, &options.out.join("loss.png"))?;
-            continue_checkpoint(&net, options, step)?;
-            continue;
         }
-        let _ = writeln!(curve, "{step},{value},{vm},{vb}");
-        continue_checkpoint(&net, options, step)?;
+        write_checkpoint_if_due(&net, options, step)?;
     }
     plot_curve(&curve_path, &options.out.join("loss.png"))?;
     crate::export::export(&net.valid(), options, data, &validations, &options.out)?;
