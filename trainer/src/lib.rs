@@ -6,6 +6,7 @@ pub mod augment;
 pub mod cascade;
 pub mod data;
 pub mod export;
+pub mod infer;
 pub mod loss;
 pub mod model;
 pub mod render;

@@ -33,12 +33,39 @@ pub struct TrainOptions {
     pub validate_every: usize,
 }
 
-/// What a validation pass measured: mean loss of MIPNet and of box.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+/// What a validation pass measured: the training loss of MIPNet and of box
+/// on the validation tiles, and at the end of a run the evaluation protocol
+/// (FLIP, L1, MSE over levels 1-5 of `matmip eval`) on the validation materials.
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct Validation {
     pub step: usize,
     pub mipnet: f32,
     pub box_filter: f32,
+    pub protocol: Option<ProtocolValidation>,
+}
+
+/// The evaluation protocol's means over the validation materials.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ProtocolValidation {
+    pub mipnet: matmip::eval::Metrics,
+    pub box_filter: matmip::eval::Metrics,
+}
+
+/// MIPNet against box on whole `materials` with the evaluation protocol of
+/// `matmip eval` (CPU reference renderer).
+pub fn validate_protocol(model: BrdfModel, net: &MipNet, materials: &[matmip::Material], device: &Device) -> ProtocolValidation {
+    use matmip::eval::{evaluate, protocol::evaluation_configs, Backend, Metrics};
+    let configs = evaluation_configs();
+    let names = ["box".to_string(), "mipnet".to_string()];
+    let (mut ours, mut boxed) = (vec![], vec![]);
+    for m in materials {
+        let pyramids = vec![matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, m), crate::infer::mipnet_levels(net, m, device)];
+        if let Ok(e) = evaluate(Backend::Cpu, model, m, &names, &pyramids, &configs, None, &mut |_, _| {}) {
+            boxed.push(e.reports[0].mean);
+            ours.push(e.reports[1].mean);
+        }
+    }
+    ProtocolValidation { mipnet: Metrics::mean(&ours), box_filter: Metrics::mean(&boxed) }
 }
 
 fn scalar(t: Tensor<1>) -> f32 {
@@ -104,11 +131,13 @@ fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
 
 /// Trains, resuming from a checkpoint in `options.out` if one is there, and
 /// exports the model at the end. `on_step(step, loss, steps_per_second)`
-/// reports progress; `data` describes the training set for the metadata.
+/// reports progress; `data` describes the training set for the metadata;
+/// `val_materials` get the evaluation protocol at the last step.
 pub fn train(
     options: &TrainOptions,
     train_tiles: &[Tile],
     val_tiles: &[Tile],
+    val_materials: &[matmip::Material],
     data: serde_json::Value,
     on_step: &mut dyn FnMut(usize, f32, f64),
 ) -> Result<Vec<Validation>, String> {
@@ -143,7 +172,9 @@ pub fn train(
         let validated = step % options.validate_every == 0 || step == options.steps;
         let columns = if validated {
             let (m, bx) = validate(options, &net.valid(), val_tiles, &crate::cpu_device());
-            validations.push(Validation { step, mipnet: m, box_filter: bx });
+            let protocol = (step == options.steps && !val_materials.is_empty())
+                .then(|| validate_protocol(options.model, &net.valid(), val_materials, &crate::cpu_device()));
+            validations.push(Validation { step, mipnet: m, box_filter: bx, protocol });
             format!("{m},{bx}")
         } else {
             ",".to_string()

@@ -111,11 +111,11 @@ fn training_checkpoints_resumes_and_exports() {
         checkpoint_every: 2,
         validate_every: 2,
     };
-    let v = train(&options, &tiles, &tiles[..2], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
+    let v = train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
     assert_eq!(v.iter().map(|v| v.step).collect::<Vec<_>>(), vec![2, 3]);
     options.steps = 5;
     let mut seen = vec![];
-    train(&options, &tiles, &tiles[..2], serde_json::json!({"test": true}), &mut |s, _, _| seen.push(s)).expect("resume");
+    train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |s, _, _| seen.push(s)).expect("resume");
     assert_eq!(seen, vec![4, 5], "the second run resumes after step 3");
     let csv = std::fs::read_to_string(out.join("loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 5);
@@ -130,4 +130,19 @@ fn training_checkpoints_resumes_and_exports() {
     let first = header.as_object().unwrap().iter().find(|(k, _)| k.contains("a.layers.0.weight")).expect("H_A first layer").1;
     assert_eq!(first["shape"], serde_json::json!([24, 64]));
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn untrained_whole_material_inference_is_the_box_filter() {
+    use matmip_trainer::infer::mipnet_levels;
+    let device = matmip_trainer::cpu_device();
+    let m = generate(Pattern::Cellular, 96, 64, 2);
+    let levels = mipnet_levels(&MipNet::new(FAST, &device), &m, &device);
+    let boxed = matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, &m);
+    for k in 1..=5 {
+        let worst = levels[k].normal.iter().zip(&boxed[k].normal).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f32::max)).fold(0.0, f32::max);
+        assert!(worst < 1e-5, "level {k}: {worst}");
+        let rough = levels[k].roughness.iter().zip(&boxed[k].roughness).map(|(a, b)| (a.a - b.a).abs().max((a.b - b.b).abs()).max((a.c - b.c).abs())).fold(0.0, f32::max);
+        assert!(rough < 1e-5, "level {k}: roughness {rough}");
+    }
 }

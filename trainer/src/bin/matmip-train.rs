@@ -55,8 +55,12 @@ struct Args {
     validate_every: usize,
 }
 
-fn pool(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<Tile> {
-    Pattern::ALL.iter().flat_map(|&p| seeds.clone().flat_map(move |s| tiles(&generate(p, size, size, s)))).map(Tile::new).collect()
+fn materials(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<matmip::Material> {
+    Pattern::ALL.iter().flat_map(|&p| seeds.clone().map(move |s| generate(p, size, size, s))).collect()
+}
+
+fn pool(materials: &[matmip::Material]) -> Vec<Tile> {
+    materials.iter().flat_map(tiles).map(Tile::new).collect()
 }
 
 fn main() -> std::process::ExitCode {
@@ -78,7 +82,7 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::from(2);
         }
     };
-    let mut train_tiles = pool(args.size, 1..=args.per_pattern);
+    let mut train_tiles = pool(&materials(args.size, 1..=args.per_pattern));
     for dir in &args.data {
         match load_folder(dir, &LoadOptions::default()) {
             Ok((m, _)) => train_tiles.extend(tiles(&m).into_iter().map(Tile::new)),
@@ -88,7 +92,8 @@ fn main() -> std::process::ExitCode {
             }
         }
     }
-    let val_tiles = pool(args.size, 1001..=1001);
+    let val_materials = materials(args.size, 1001..=1001);
+    let val_tiles = pool(&val_materials);
     eprintln!("{} training tiles, {} validation tiles, preset {} ({}/{}), {} BRDF", train_tiles.len(), val_tiles.len(), preset.name, preset.width_a, preset.width_b, model.name());
     let options = TrainOptions {
         preset,
@@ -114,7 +119,7 @@ fn main() -> std::process::ExitCode {
         "validation_tiles": val_tiles.len(),
         "augmentation": "the 8 symmetries of the square",
     });
-    let result = train(&options, &train_tiles, &val_tiles, data, &mut |step, loss, rate| {
+    let result = train(&options, &train_tiles, &val_tiles, &val_materials, data, &mut |step, loss, rate| {
         bar.set_position(step as u64);
         bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
         if !terminal && step % 100 == 0 {
@@ -127,6 +132,15 @@ fn main() -> std::process::ExitCode {
         Ok(validations) => {
             for v in validations {
                 println!("step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)", v.step, v.mipnet, v.box_filter, 100.0 * (v.mipnet / v.box_filter - 1.0));
+                if let Some(p) = v.protocol {
+                    let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+                    println!(
+                        "  evaluation protocol, validation materials: FLIP {:.4} vs box {:.4} ({:+.1} %), L1 {:.5} vs {:.5} ({:+.1} %), MSE {:.3e} vs {:.3e} ({:+.1} %)",
+                        p.mipnet.flip, p.box_filter.flip, pct(p.mipnet.flip, p.box_filter.flip),
+                        p.mipnet.l1, p.box_filter.l1, pct(p.mipnet.l1, p.box_filter.l1),
+                        p.mipnet.mse, p.box_filter.mse, pct(p.mipnet.mse, p.box_filter.mse)
+                    );
+                }
             }
             std::process::ExitCode::SUCCESS
         }

@@ -1,0 +1,46 @@
+//! Whole-material inference with the trainer's network, for validation with
+//! the evaluation protocol: blocks do not overlap, so a level-k texel
+//! depends only on its aligned 2^k block of level 0 and the cascade can run
+//! tile by tile and be stitched back together.
+
+use burn::prelude::*;
+use matmip::material::RoughnessTensor;
+use matmip::mip::{pyramid_cpu, Filter};
+use matmip::Material;
+
+use crate::cascade::cascade;
+use crate::data::{level_tensor, LEVELS};
+use crate::model::MipNet;
+use crate::tiles::{tiles, TILE};
+
+/// Levels 0..=5 of `m` (sides multiples of 32): level 0 as given, levels 1..5
+/// with MIPNet's normals and tensors and the box filter's colour, metallic
+/// and height.
+pub fn mipnet_levels(net: &MipNet, m: &Material, device: &Device) -> Vec<Material> {
+    let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m).into_iter().take(LEVELS + 1).collect();
+    let all = tiles(m);
+    let cols = (m.width / TILE) as usize;
+    for (chunk_index, chunk) in all.chunks(64).enumerate() {
+        let input = level_tensor(&chunk.iter().collect::<Vec<_>>(), device);
+        let predicted = cascade(net, &input, LEVELS);
+        for (k, level) in predicted.into_iter().enumerate() {
+            let [n, s, _, _] = level.dims();
+            let values = level.into_data().try_to_vec::<f32>().unwrap_or_default();
+            let target = &mut levels[k + 1];
+            for t in 0..n {
+                let tile = chunk_index * 64 + t;
+                let (tx, ty) = (tile % cols, tile / cols);
+                for i in 0..s * s {
+                    let (x, y) = (tx * s + i % s, ty * s + i / s);
+                    let v = &values[(t * s * s + i) * 6..(t * s * s + i + 1) * 6];
+                    let nz = (1.0 - v[0] * v[0] - v[1] * v[1]).max(1e-3).sqrt();
+                    let len = (v[0] * v[0] + v[1] * v[1] + nz * nz).sqrt();
+                    let j = y * target.width as usize + x;
+                    target.normal[j] = [v[0] / len, v[1] / len, nz / len];
+                    target.roughness[j] = RoughnessTensor { a: v[2], b: v[3], c: v[4] };
+                }
+            }
+        }
+    }
+    levels
+}
