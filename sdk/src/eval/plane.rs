@@ -73,7 +73,7 @@ mod tests {
             for k in 0..6 {
                 let r = composed_footprints(n0, k);
                 assert_eq!(r[0].0, 0);
-                assert_eq!(r.last().unwrap().1, n0);
+                assert_eq!(r[r.len() - 1].1, n0);
                 assert!(r.windows(2).all(|w| w[0].1 == w[1].0), "n0 {n0} k {k}: {r:?}");
             }
         }
