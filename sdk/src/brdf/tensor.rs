@@ -42,6 +42,11 @@ impl Sigma {
     }
 }
 
+/// Sigma = S^2 as (xx, yy, xy): (a^2 + c^2, b^2 + c^2, (a + b) c).
+pub fn sigma_parts(s: RoughnessTensor) -> (f32, f32, f32) {
+    (s.a * s.a + s.c * s.c, s.b * s.b + s.c * s.c, (s.a + s.b) * s.c)
+}
+
 /// The tensor S whose square is the symmetric positive semi-definite
 /// [[xx, xy], [xy, yy]]: sqrt(M) = (M + sqrt(det M) I) / sqrt(tr M + 2 sqrt(det M)).
 pub fn sqrt_sigma(xx: f32, yy: f32, xy: f32) -> RoughnessTensor {
@@ -110,10 +115,6 @@ pub fn from_khr_anisotropy(k: KhrAnisotropy) -> RoughnessTensor {
     from_directional(alpha_t.sqrt(), k.roughness, k.rotation)
 }
 
-/// Isotropic perceptual roughness: det(S)^(1/4) (see [`RoughnessTensor::perceptual_isotropic`]).
-pub fn isotropic_roughness(s: RoughnessTensor) -> f32 {
-    s.perceptual_isotropic()
-}
 
 #[cfg(test)]
 mod tests {
@@ -136,7 +137,7 @@ mod tests {
     fn sqrt_sigma_inverts_squaring() {
         for s in [from_directional(0.8, 0.3, 0.7), RoughnessTensor::isotropic(0.2), from_directional(0.5, 0.45, -0.3)] {
             let sigma = Sigma::of(s);
-            let (xx, yy, xy) = (s.a * s.a + s.c * s.c, s.b * s.b + s.c * s.c, (s.a + s.b) * s.c);
+            let (xx, yy, xy) = sigma_parts(s);
             let back = sqrt_sigma(xx, yy, xy);
             assert!((back.a - s.a).abs() < 1e-6 && (back.b - s.b).abs() < 1e-6 && (back.c - s.c).abs() < 1e-6, "{s:?} -> {back:?}");
             assert!((sigma.det() - (xx * yy - xy * xy)).abs() < 1e-6);

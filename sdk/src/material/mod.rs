@@ -11,6 +11,7 @@ mod write;
 
 pub use color::{linear_to_srgb, srgb_to_linear};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
+pub(crate) use load::unit;
 pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
 pub use write::{check_output_dir, write_atomically, write_levels, write_material, MAP_NAMES, OutputFormat, PngDepth, WriteOptions, WrittenFile};

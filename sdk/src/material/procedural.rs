@@ -3,7 +3,7 @@
 //! sample is made here (`matmip sample`), so a checkout runs offline.
 
 use super::color::srgb_to_linear;
-use super::load::unit;
+use super::unit;
 use super::{EdgeMode, Material, RoughnessTensor};
 
 /// A 32-bit integer hash (the "lowbias32" finaliser).

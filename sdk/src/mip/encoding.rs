@@ -13,7 +13,8 @@
 //! Plane 0 is always (linear colour, metallic). Slopes are x = -nx/nz,
 //! y = -ny/nz; a slope covariance C is the Beckmann/GGX Sigma / 2.
 
-use crate::brdf::tensor::{project, sqrt_sigma};
+use crate::brdf::tensor::{project, sigma_parts, sqrt_sigma};
+use crate::material::unit;
 use crate::material::RoughnessTensor;
 
 use super::{Filter, ToksvigVariant};
@@ -24,18 +25,9 @@ pub type Texel = [[f32; 4]; 3];
 /// Normal z is kept above this in slope encodings.
 const MIN_NZ: f32 = 1e-3;
 
-fn sigma_parts(s: RoughnessTensor) -> (f32, f32, f32) {
-    (s.a * s.a + s.c * s.c, s.b * s.b + s.c * s.c, (s.a + s.b) * s.c)
-}
-
-fn normalize3(v: [f32; 3]) -> [f32; 3] {
-    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if len > 1e-12 { [v[0] / len, v[1] / len, v[2] / len] } else { [0.0, 0.0, 1.0] }
-}
-
 /// An orthonormal tangent frame (t, b) of unit n, as the shading frame.
 fn tangent_frame(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
-    let t = normalize3([1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]]);
+    let t = unit([1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]]);
     let b = [n[1] * t[2] - n[2] * t[1], n[2] * t[0] - n[0] * t[2], n[0] * t[1] - n[1] * t[0]];
     (t, b)
 }
@@ -132,13 +124,13 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
         Filter::Toksvig(variant) => {
             let mean = [p1[0], p1[1], p1[2]];
             let r = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).sqrt();
-            let n = normalize3(mean);
+            let n = unit(mean);
             let s = project(toksvig_widen(variant, RoughnessTensor { a: p2[0], b: p2[1], c: p2[2] }, r.min(1.0)));
             [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
         }
         Filter::Lean => {
             let (x, y) = (p1[0], p1[1]);
-            let n = normalize3([-x, -y, 1.0]);
+            let n = unit([-x, -y, 1.0]);
             let (cxx, cyy, cxy) = ((p1[2] - x * x).max(0.0), (p1[3] - y * y).max(0.0), p2[0] - x * y);
             let s = project(sqrt_sigma(2.0 * cxx, 2.0 * cyy, 2.0 * cxy));
             [surface, [n[0], n[1], n[2], p2[1]], [s.a, s.b, s.c, 0.0]]
@@ -166,7 +158,7 @@ mod tests {
     }
 
     fn texel(n: [f32; 3], s: RoughnessTensor) -> Texel {
-        let n = normalize3(n);
+        let n = unit(n);
         [[0.5, 0.4, 0.3, 0.2], [n[0], n[1], n[2], 0.6], [s.a, s.b, s.c, 0.0]]
     }
 
