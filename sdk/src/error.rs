@@ -41,6 +41,9 @@ pub enum Error {
     /// GPU memory could not be allocated or the input exceeds a device limit.
     #[error("GPU memory: {0}")]
     GpuMemory(String),
+    /// A MIPNet model file is corrupt or does not match this library.
+    #[error("{path}: not a usable MIPNet model: {reason}")]
+    Model { path: PathBuf, reason: String },
     /// An argument is out of its documented range.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
@@ -63,6 +66,7 @@ impl Error {
             Error::NoDevice(_) => 10,
             Error::Vulkan { .. } | Error::GpuMemory(_) => 11,
             Error::InvalidArgument(_) => 12,
+            Error::Model { .. } => 13,
         }
     }
 

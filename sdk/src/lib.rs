@@ -6,6 +6,7 @@
 //! - [`gpu`]: the Vulkan compute core (the only place `ash` is used);
 //! - [`brdf`]: the tensor-form BRDFs and roughness-tensor maths;
 //! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it;
+//! - [`mipnet`]: MIPNet inference, the default filter (GPU + CPU reference);
 //! - [`eval`]: the appearance reference: renderers, ground truth, metrics.
 
 pub mod brdf;
@@ -14,14 +15,15 @@ pub mod eval;
 pub mod gpu;
 pub mod material;
 pub mod mip;
+pub mod mipnet;
 
 pub use error::{Error, Result};
 
 /// Every kernel in `shaders/`: the mip filters and the renderers of the
 /// appearance reference (for reflection checks and `matmip info`).
 pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
-    static KERNELS: [&gpu::KernelSpec; 6] =
-        [&mip::DOWNSAMPLE, &mip::FILTER_ENCODE, &mip::FILTER_DECODE, &eval::RENDER_PLANE, &eval::GROUND_TRUTH, &eval::RENDER_PERSPECTIVE];
+    static KERNELS: [&gpu::KernelSpec; 8] =
+        [&gpu::FMA_PEAK, &mip::DOWNSAMPLE, &mipnet::MIPNET, &mip::FILTER_ENCODE, &mip::FILTER_DECODE, &eval::RENDER_PLANE, &eval::GROUND_TRUTH, &eval::RENDER_PERSPECTIVE];
     &KERNELS
 }
 pub use gpu::{Context, ContextOptions, Validation};

@@ -15,8 +15,8 @@ use crate::model::{MipNet, CHANNELS, OUTPUTS};
 
 /// Smallest linear roughness, as in the SDK.
 pub const EPS: f32 = matmip::material::ALPHA_EPS;
-/// Network normals live on the disk of this radius.
-pub const DISK: f32 = 0.999;
+/// Network normals live on the disk of this radius, as in the SDK.
+pub const DISK: f32 = matmip::mipnet::DISK;
 
 /// A level of a batch of tiles: [tiles, rows, columns, (nx, ny, a, b, c, h')].
 pub type Level = Tensor<4>;

@@ -10,11 +10,8 @@ use crate::cascade::{DISK, EPS};
 use crate::model::MipNet;
 use crate::train::{TrainOptions, Validation};
 
-/// Version of the weights format (the file layout and the input order below).
-pub const FORMAT_VERSION: u32 = 1;
-
-/// The flattening order of the networks' inputs, written into the metadata.
-pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k";
+// The format version and input order are the SDK's: it checks them on load.
+use matmip::mipnet::{FORMAT_VERSION, INPUT_ORDER};
 
 fn git_commit() -> Option<String> {
     let out = std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()?;

@@ -1,15 +1,16 @@
-//! `matmip-bench box`: the box pyramid of a procedural material on the GPU
-//! (timestamps and wall clock) against the CPU reference and a plain memcpy
-//! of the same machine, in one run. Prints a table (or JSON).
+//! `matmip-bench`: benchmarks of matmip's kernels against their CPU
+//! references and the device's own limits (memcpy, FMA peak), each in one
+//! run on one device. Prints a table (or JSON).
 //!
-//! Run in release: `cargo run --release -p matmip-bench -- box --size 4096`.
+//! Run in release:
+//! - `cargo run --release -p matmip-bench -- box --size 4096`
+//! - `cargo run --release -p matmip-bench -- mipnet --sizes 1024,2048,4096`
+//! - `cargo run --release -p matmip-bench -- peak`
 
-use std::hint::black_box;
-use std::time::Instant;
+mod box_pyramid;
+mod mipnet;
 
 use clap::{Parser, Subcommand};
-use matmip::material::{level_sizes, procedural};
-use matmip::mip::{downsample_cpu, pyramid_cpu, pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Validation};
 
 #[derive(Parser)]
@@ -33,99 +34,42 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// MIPNet pyramid vs box on the same device, GFLOP/s vs the measured FMA peak, vs the CPU reference.
+    Mipnet {
+        /// Sides of the square materials.
+        #[arg(long, value_delimiter = ',', default_value = "1024,2048,4096")]
+        sizes: Vec<u32>,
+        /// Largest side also run on the CPU reference (it is slow).
+        #[arg(long, default_value_t = 1024)]
+        cpu_max: u32,
+        /// Repetitions of the GPU runs; the best is reported.
+        #[arg(long, default_value_t = 2)]
+        runs: usize,
+        /// A model file (.safetensors with its .json) instead of the built-in GGX model.
+        #[arg(long)]
+        model: Option<std::path::PathBuf>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The device's FMA throughput.
+    Peak,
 }
 
-/// Bytes the kernels read and write over the whole chain: 48 bytes per texel
-/// (three vec4 planes) read at each source level and written at each output level.
-fn pyramid_traffic(size: u32) -> f64 {
-    let sizes = level_sizes(size, size);
-    let texels = |(w, h): (u32, u32)| w as f64 * h as f64;
-    sizes.windows(2).map(|p| 48.0 * (texels(p[0]) + texels(p[1]))).sum()
-}
-
-fn best_ms(runs: usize, mut f: impl FnMut() -> f64) -> f64 {
-    (0..runs).map(|_| f()).fold(f64::INFINITY, f64::min)
+/// The best (smallest) of `runs` measurements.
+pub fn best_ms(runs: usize, mut f: impl FnMut() -> f64) -> f64 {
+    (0..runs.max(1)).map(|_| f()).fold(f64::INFINITY, f64::min)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let Command::Box { size, runs, json } = Cli::parse().command;
-    let material = procedural::bricks(size, size, 1);
     let ctx = Context::new(&ContextOptions { validation: Validation::Off, ..ContextOptions::default() })?;
-    let device = ctx.device_info().name.clone();
-
-    // Warm-up builds the pipeline; then the best of `runs`.
-    pyramid_gpu(&ctx, Filter::Box, &material)?;
-    let mut kernel_ms = f64::INFINITY;
-    let mut phases = Default::default();
-    let gpu_wall_ms = best_ms(runs, || {
-        let t = Instant::now();
-        let p = pyramid_gpu(&ctx, Filter::Box, &material).expect("GPU pyramid");
-        let wall = t.elapsed().as_secs_f64() * 1e3;
-        if p.gpu_milliseconds() < kernel_ms {
-            kernel_ms = p.gpu_milliseconds();
-            phases = p.wall;
+    match Cli::parse().command {
+        Command::Box { size, runs, json } => box_pyramid::run(&ctx, size, runs, json),
+        Command::Mipnet { sizes, cpu_max, runs, model, json } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), json),
+        Command::Peak => {
+            let gflops = mipnet::peak(&ctx)?;
+            println!("FMA peak on {}: {gflops:.1} GFLOP/s", ctx.device_info().name);
+            Ok(())
         }
-        black_box(p);
-        wall
-    });
-    let cpu_ms = best_ms(runs, || {
-        let t = Instant::now();
-        black_box(pyramid_cpu(Filter::Box, &material));
-        t.elapsed().as_secs_f64() * 1e3
-    });
-    // The same chain on the GPU's three-plane layout, without the conversions
-    // from and to `Material`: what the kernels do, on the CPU.
-    let planes = matmip::mip::to_planes(&material);
-    let sizes = level_sizes(size, size);
-    let cpu_chain_ms = best_ms(runs, || {
-        let t = Instant::now();
-        let mut level = downsample_cpu(&planes, size, size, true);
-        for k in 1..sizes.len() - 1 {
-            level = downsample_cpu(&level, sizes[k].0, sizes[k].1, true);
-        }
-        black_box(level);
-        t.elapsed().as_secs_f64() * 1e3
-    });
-    // memcpy of one full-size plane set (level 0's 48 bytes per texel).
-    let bytes = 48 * size as usize * size as usize;
-    let src = vec![1u8; bytes];
-    let mut dst = vec![0u8; bytes];
-    let memcpy_ms = best_ms(runs.max(3), || {
-        let t = Instant::now();
-        dst.copy_from_slice(black_box(&src));
-        black_box(&dst);
-        t.elapsed().as_secs_f64() * 1e3
-    });
-    let traffic = pyramid_traffic(size);
-    let gbs = |b: f64, ms: f64| b / (ms * 1e-3) / 1e9;
-    let memcpy_gbs = gbs(2.0 * bytes as f64, memcpy_ms);
-    let kernel_gbs = gbs(traffic, kernel_ms);
-    let rows = serde_json::json!({
-        "device": device,
-        "size": size,
-        "traffic_bytes": traffic,
-        "gpu_kernels_ms": kernel_ms,
-        "gpu_wall_ms": gpu_wall_ms,
-        "gpu_phases_ms": phases,
-        "cpu_reference_ms": cpu_ms,
-        "cpu_chain_ms": cpu_chain_ms,
-        "memcpy_ms": memcpy_ms,
-        "kernel_gbs": kernel_gbs,
-        "memcpy_gbs": memcpy_gbs,
-        "cpu_threads": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
-    });
-    if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
     }
-    println!("box pyramid of a {size}x{size} material (all maps, {} levels), best of {runs}, on {device}", level_sizes(size, size).len());
-    println!("{:<34} {:>10} {:>12}", "", "ms", "GB/s");
-    println!("{:<34} {:>10.1} {:>12.2}", "GPU kernels (timestamps)", kernel_ms, kernel_gbs);
-    println!("{:<34} {:>10.1} {:>12}", "GPU wall (upload+kernels+download)", gpu_wall_ms, "");
-    println!("{:<34} {:>10}", "  upload / execute / download", format!("{:.0}/{:.0}/{:.0}", phases.upload_ms, phases.execute_ms, phases.download_ms));
-    println!("{:<34} {:>10.1} {:>12.2}", "CPU reference chain (rayon)", cpu_chain_ms, gbs(traffic, cpu_chain_ms));
-    println!("{:<34} {:>10.1} {:>12}", "CPU reference incl. conversions", cpu_ms, "");
-    println!("{:<34} {:>10.1} {:>12.2}", format!("memcpy of {} MiB", bytes >> 20), memcpy_ms, memcpy_gbs);
-    println!("GB/s counts bytes read + written. Kernel bandwidth is {:.0} % of memcpy; GPU kernels take {:.2}x the time of the CPU chain.", 100.0 * kernel_gbs / memcpy_gbs, kernel_ms / cpu_chain_ms);
-    Ok(())
 }

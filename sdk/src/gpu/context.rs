@@ -87,7 +87,7 @@ impl Drop for Device {
 pub struct Context {
     pub(crate) device: Arc<Device>,
     pub(crate) command_pool: Mutex<vk::CommandPool>,
-    kernels: Mutex<HashMap<&'static str, Arc<Kernel>>>,
+    kernels: Mutex<HashMap<(&'static str, Vec<u32>), Arc<Kernel>>>,
     log: ValidationLog,
 }
 
@@ -231,12 +231,19 @@ impl Context {
 
     /// The compute pipeline of `spec`, built once and cached.
     pub fn kernel(&self, spec: &'static KernelSpec) -> Result<Arc<Kernel>> {
+        self.kernel_specialized(spec, &[])
+    }
+
+    /// The pipeline of `spec` with specialization constants (constant_id i =
+    /// `constants[i]`), built once per set of constants and cached.
+    pub fn kernel_specialized(&self, spec: &'static KernelSpec, constants: &[u32]) -> Result<Arc<Kernel>> {
         let mut kernels = self.kernels.lock().map_err(|_| Error::GpuMemory("kernel cache poisoned".into()))?;
-        if let Some(k) = kernels.get(spec.name) {
+        let key = (spec.name, constants.to_vec());
+        if let Some(k) = kernels.get(&key) {
             return Ok(k.clone());
         }
-        let kernel = Arc::new(Kernel::new(self.device.clone(), spec)?);
-        kernels.insert(spec.name, kernel.clone());
+        let kernel = Arc::new(Kernel::new(self.device.clone(), spec, constants)?);
+        kernels.insert(key, kernel.clone());
         Ok(kernel)
     }
 }

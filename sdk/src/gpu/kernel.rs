@@ -41,7 +41,9 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    pub(crate) fn new(device: Arc<Device>, spec: &'static KernelSpec) -> Result<Kernel> {
+    /// The pipeline of `spec` with specialization constants `constants`
+    /// (constant_id i = constants[i], 32-bit each).
+    pub(crate) fn new(device: Arc<Device>, spec: &'static KernelSpec, constants: &[u32]) -> Result<Kernel> {
         let max_push = device.info.max_push_constants_size;
         if spec.push_constant_bytes > max_push {
             return Err(Error::NoDevice(format!(
@@ -84,10 +86,16 @@ impl Kernel {
             let module = raw
                 .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(spec.spirv), None)
                 .vk("vkCreateShaderModule")?;
-            let stage = vk::PipelineShaderStageCreateInfo::default()
+            let entries: Vec<_> = (0..constants.len() as u32).map(|i| vk::SpecializationMapEntry { constant_id: i, offset: 4 * i, size: 4 }).collect();
+            let data: Vec<u8> = constants.iter().flat_map(|c| c.to_ne_bytes()).collect();
+            let specialization = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
+            let mut stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
                 .name(c"main");
+            if !constants.is_empty() {
+                stage = stage.specialization_info(&specialization);
+            }
             let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(kernel.layout);
             let created = raw.create_compute_pipelines(device.pipeline_cache, &[info], None);
             raw.destroy_shader_module(module, None);

@@ -5,6 +5,7 @@ mod buffer;
 mod context;
 mod device;
 mod kernel;
+mod peak;
 mod recorder;
 mod validation;
 
@@ -12,6 +13,7 @@ pub use buffer::{Buffer, BufferRange, Plain};
 pub use context::{Context, ContextOptions};
 pub use device::DeviceInfo;
 pub use kernel::{Kernel, KernelSpec};
+pub use peak::{fma_peak_cpu, fma_peak_gpu, measure_fma_peak, FMA_PEAK};
 pub use recorder::{push_words, Batch, GpuSpan};
 pub use validation::{Validation, ValidationLog};
 

@@ -64,7 +64,7 @@ pub fn to_planes(m: &Material) -> Planes {
     [s, nn, t]
 }
 
-fn to_material(width: u32, height: u32, planes: &Planes) -> Material {
+pub(crate) fn to_material(width: u32, height: u32, planes: &Planes) -> Material {
     let mut m = Material { width, height, base_color: vec![], normal: vec![], roughness: vec![], metallic: vec![], height_map: vec![] };
     for (p, plane) in PLANES.into_iter().enumerate() {
         unpack_plane(&mut m, plane, &planes[p]);

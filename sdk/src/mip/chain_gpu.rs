@@ -48,7 +48,7 @@ fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
 }
 
 /// Records the dispatches of one level, banded to fit the binding limit.
-fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (sw, sh): (u32, u32), (dw, dh): (u32, u32), renormalise: bool) -> Result<()> {
+pub(crate) fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (sw, sh): (u32, u32), (dw, dh): (u32, u32), renormalise: bool) -> Result<()> {
     let kernel = ctx.kernel(&DOWNSAMPLE)?;
     for band in planes::bands(ctx, dh, dw, sw, |r| footprint(r, sh, dh))? {
         let src_first = band.src_row0 as u64 * sw as u64;
@@ -132,7 +132,7 @@ pub fn pyramid_gpu(ctx: &Context, filter: Filter, level0: &Material) -> Result<P
         out.push(level);
     }
     let wall = WallTimes { upload_ms, execute_ms, download_ms: ms(clock) };
-    Ok(Pyramid { filter, levels: out, gpu_spans, wall })
+    Ok(Pyramid { method: filter.name().to_string(), levels: out, gpu_spans, wall })
 }
 
 fn ms(since: Instant) -> f64 {

@@ -13,6 +13,8 @@ pub mod encoding;
 pub(crate) mod planes;
 
 pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, Planes};
+pub(crate) use chain_cpu::to_material;
+pub(crate) use chain_gpu::record_level;
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
 
 use crate::gpu::GpuSpan;
@@ -89,7 +91,8 @@ impl Filter {
 /// A whole mip chain, level 0 (the input) first, with GPU timings.
 #[derive(Clone, Debug)]
 pub struct Pyramid {
-    pub filter: Filter,
+    /// The filter's name, or "mipnet (<model>)".
+    pub method: String,
     pub levels: Vec<Material>,
     /// GPU time of each level's dispatches (timestamps), if the device has timestamps.
     pub gpu_spans: Vec<GpuSpan>,

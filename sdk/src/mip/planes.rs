@@ -11,10 +11,73 @@ pub const TEXEL_BYTES: u64 = 16;
 /// Writes texel `i` of `m` into the three planes (surface, normal, tensor).
 pub fn pack_into(m: &Material, surface: &mut [[f32; 4]], normal: &mut [[f32; 4]], tensor: &mut [[f32; 4]]) {
     for i in 0..m.texels() {
-        let (c, n, t) = (m.base_color[i], m.normal[i], m.roughness[i]);
-        surface[i] = [c[0], c[1], c[2], m.metallic[i]];
-        normal[i] = [n[0], n[1], n[2], m.height_map[i]];
-        tensor[i] = [t.a, t.b, t.c, 0.0];
+        surface[i] = texel(m, Plane::Surface, i);
+        normal[i] = texel(m, Plane::Normal, i);
+        tensor[i] = texel(m, Plane::Tensor, i);
+    }
+}
+
+/// Texel `i` of `m` in `plane`'s layout.
+fn texel(m: &Material, plane: Plane, i: usize) -> [f32; 4] {
+    match plane {
+        Plane::Surface => {
+            let c = m.base_color[i];
+            [c[0], c[1], c[2], m.metallic[i]]
+        }
+        Plane::Normal => {
+            let n = m.normal[i];
+            [n[0], n[1], n[2], m.height_map[i]]
+        }
+        Plane::Tensor => {
+            let t = m.roughness[i];
+            [t.a, t.b, t.c, 0.0]
+        }
+    }
+}
+
+/// A rectangle of texels of a level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    pub x: u32,
+    pub y: u32,
+    pub w: u32,
+    pub h: u32,
+}
+
+impl Rect {
+    pub fn texels(&self) -> usize {
+        self.w as usize * self.h as usize
+    }
+
+    /// Index in `m` of texel `i` (row-major) of the rectangle.
+    fn index(&self, m: &Material, i: usize) -> usize {
+        let (x, y) = (i % self.w as usize, i / self.w as usize);
+        (self.y as usize + y) * m.width as usize + self.x as usize + x
+    }
+}
+
+/// Writes `rect` of `m` in `plane`'s layout into `out` (row-major).
+pub fn pack_rect(m: &Material, rect: Rect, plane: Plane, out: &mut [[f32; 4]]) {
+    for (i, o) in out.iter_mut().enumerate().take(rect.texels()) {
+        *o = texel(m, plane, rect.index(m, i));
+    }
+}
+
+/// Writes `texels` (row-major over `rect`) of `plane` into `m`.
+pub fn unpack_rect(m: &mut Material, rect: Rect, plane: Plane, texels: &[[f32; 4]]) {
+    for (i, t) in texels.iter().enumerate().take(rect.texels()) {
+        let j = rect.index(m, i);
+        match plane {
+            Plane::Surface => {
+                m.base_color[j] = [t[0], t[1], t[2]];
+                m.metallic[j] = t[3];
+            }
+            Plane::Normal => {
+                m.normal[j] = [t[0], t[1], t[2]];
+                m.height_map[j] = t[3];
+            }
+            Plane::Tensor => m.roughness[j] = RoughnessTensor { a: t[0], b: t[1], c: t[2] },
+        }
     }
 }
 

@@ -1,0 +1,180 @@
+//! CPU reference of MIPNet inference (rayon over rows), the twin of
+//! `shaders/mipnet.comp`.
+
+use rayon::prelude::*;
+
+use super::{disk_normal, network_texel, project, stored_normal, Model, A_INPUTS, B_INPUTS, CHANNELS, OUTPUTS};
+use crate::material::{level_sizes, Material};
+use crate::mip::{downsample_cpu, footprint, to_material, to_planes, Planes};
+
+/// The normal and tensor planes of one level.
+#[derive(Clone, Copy)]
+pub(crate) struct LevelRef<'a> {
+    pub width: u32,
+    pub height: u32,
+    pub normal: &'a [[f32; 4]],
+    pub tensor: &'a [[f32; 4]],
+}
+
+impl<'a> LevelRef<'a> {
+    fn of(planes: &'a Planes, (width, height): (u32, u32)) -> Self {
+        LevelRef { width, height, normal: &planes[1], tensor: &planes[2] }
+    }
+
+    fn texel(&self, x: u32, y: u32) -> [f32; CHANNELS] {
+        let i = (y * self.width + x) as usize;
+        network_texel(self.normal[i], self.tensor[i])
+    }
+
+    /// Column and row of texel `d` of the 2x2 block under output (x, y), clamped.
+    fn child(&self, x: u32, y: u32, d: usize) -> (u32, u32) {
+        ((2 * x + (d & 1) as u32).min(self.width - 1), (2 * y + (d >> 1) as u32).min(self.height - 1))
+    }
+}
+
+/// The 2x2 block of `level` under output texel (x, y), row-major: 24 inputs.
+fn block2(level: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
+    for d in 0..4 {
+        let (cx, cy) = level.child(x, y, d);
+        out[d * CHANNELS..(d + 1) * CHANNELS].copy_from_slice(&level.texel(cx, cy));
+    }
+}
+
+/// The 4x4 block of `k2` under output texel (x, y) (through the 2x2 block of
+/// `k1`), row-major: 96 inputs.
+fn block4(k2: &LevelRef, k1: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
+    for d1 in 0..4 {
+        let (x1, y1) = k1.child(x, y, d1);
+        for d2 in 0..4 {
+            let (x2, y2) = k2.child(x1, y1, d2);
+            let row = 2 * (d1 >> 1) + (d2 >> 1);
+            let col = 2 * (d1 & 1) + (d2 & 1);
+            let at = (row * 4 + col) * CHANNELS;
+            out[at..at + CHANNELS].copy_from_slice(&k2.texel(x2, y2));
+        }
+    }
+}
+
+/// The box filter on the network's channels over the footprint of output
+/// (x, y): disk normals averaged in 3D and renormalised, (a, b, c) averaged.
+fn box_base(k1: &LevelRef, x: u32, y: u32, (w, h): (u32, u32)) -> [f32; OUTPUTS] {
+    let (x0, x1) = footprint(x, k1.width, w);
+    let (y0, y1) = footprint(y, k1.height, h);
+    let mut sum = [0.0f32; 6];
+    for sy in y0..y1 {
+        for sx in x0..x1 {
+            let i = (sy * k1.width + sx) as usize;
+            let (n, t) = (k1.normal[i], k1.tensor[i]);
+            let d = disk_normal(n[0], n[1]);
+            for (s, v) in sum.iter_mut().zip([d[0], d[1], d[2], t[0], t[1], t[2]]) {
+                *s += v;
+            }
+        }
+    }
+    let inv = 1.0 / ((x1 - x0) * (y1 - y0)) as f32;
+    let mean = sum.map(|s| s * inv);
+    let len = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).max(1e-20).sqrt();
+    [mean[0] / len, mean[1] / len, mean[3], mean[4], mean[5]]
+}
+
+fn residual(base: [f32; OUTPUTS], delta: &[f32]) -> [f32; OUTPUTS] {
+    project(std::array::from_fn(|i| base[i] + delta[i]))
+}
+
+/// Output texel (x, y) of level k from level k-1 (`k1`) and, past level 1,
+/// level k-2 (`k2`); `height` is its box-filtered height. Returns (nx, ny, a, b, c).
+pub(crate) fn texel_step(model: &Model, k2: Option<&LevelRef>, k1: &LevelRef, x: u32, y: u32, size: (u32, u32), height: f32) -> [f32; OUTPUTS] {
+    let base = box_base(k1, x, y, size);
+    let mut input = [0.0f32; B_INPUTS];
+    let (blocks, rest) = input.split_at_mut(16 * CHANNELS);
+    block2(k1, x, y, &mut rest[..A_INPUTS]);
+    let estimate = residual(base, &model.a.forward(&rest[..A_INPUTS]));
+    let Some(k2) = k2 else { return estimate };
+    block4(k2, k1, x, y, blocks);
+    rest[A_INPUTS..A_INPUTS + OUTPUTS].copy_from_slice(&estimate);
+    rest[A_INPUTS + OUTPUTS] = 0.01 * (height - 0.5);
+    residual(base, &model.b.forward(&input))
+}
+
+/// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's.
+fn mipnet_level(model: &Model, k2: Option<LevelRef>, k1: LevelRef, next: &mut Planes, size: (u32, u32)) {
+    let [_, normal, tensor] = next;
+    let w = size.0 as usize;
+    normal.par_chunks_mut(w).zip(tensor.par_chunks_mut(w)).enumerate().for_each(|(y, (nrow, trow))| {
+        for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
+            let v = texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, size, n[3]);
+            let s = stored_normal(v[0], v[1]);
+            *n = [s[0], s[1], s[2], n[3]];
+            *t = [v[2], v[3], v[4], 0.0];
+        }
+    });
+}
+
+/// The MIPNet chain of `level0` down to 1x1, level 0 included.
+pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
+    let sizes = level_sizes(level0.width, level0.height);
+    let mut planes = vec![to_planes(level0)];
+    for k in 1..sizes.len() {
+        let (w, h) = sizes[k - 1];
+        let mut next = downsample_cpu(&planes[k - 1], w, h, true);
+        let k2 = (k >= 2).then(|| LevelRef::of(&planes[k - 2], sizes[k - 2]));
+        mipnet_level(model, k2, LevelRef::of(&planes[k - 1], sizes[k - 1]), &mut next, sizes[k]);
+        planes.push(next);
+    }
+    let mut levels = vec![level0.clone()];
+    levels.extend(planes.iter().zip(&sizes).skip(1).map(|(p, &(w, h))| to_material(w, h, p)));
+    levels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brdf::BrdfModel;
+    use crate::material::procedural::{generate, Pattern};
+    use crate::mip::{pyramid_cpu as box_pyramid, Filter};
+
+    /// The built-in model with its output layers zeroed: deltas of 0.
+    fn untrained() -> Model {
+        let mut m = Model::builtin(BrdfModel::Ggx).unwrap();
+        for net in [&mut m.a, &mut m.b] {
+            let last = net.layers.last_mut().unwrap();
+            last.weight.fill(0.0);
+            last.bias.fill(0.0);
+        }
+        m
+    }
+
+    #[test]
+    fn zero_deltas_give_the_box_filter_at_any_size() {
+        for (w, h) in [(64, 64), (37, 21), (9, 1)] {
+            let m = generate(Pattern::Bricks, w, h, 3);
+            let mipnet = pyramid_cpu(&untrained(), &m);
+            let boxed = box_pyramid(Filter::Box, &m);
+            assert_eq!(mipnet.len(), boxed.len());
+            for (k, (a, b)) in mipnet.iter().zip(&boxed).enumerate().skip(1) {
+                for i in 0..a.texels() {
+                    for c in 0..3 {
+                        assert!((a.normal[i][c] - b.normal[i][c]).abs() < 1e-5, "{w}x{h} level {k} texel {i}");
+                    }
+                    assert!((a.roughness[i].a - b.roughness[i].a).abs() < 1e-6 && (a.roughness[i].c - b.roughness[i].c).abs() < 1e-6);
+                    assert_eq!((a.base_color[i], a.height_map[i]), (b.base_color[i], b.height_map[i]));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn trained_model_changes_roughness_where_normals_vary() {
+        let m = generate(Pattern::Grooves, 64, 64, 1);
+        let mipnet = pyramid_cpu(&Model::builtin(BrdfModel::Ggx).unwrap(), &m);
+        let boxed = box_pyramid(Filter::Box, &m);
+        let diff: f32 = mipnet[3].roughness.iter().zip(&boxed[3].roughness).map(|(a, b)| (a.a - b.a).abs() + (a.b - b.b).abs()).sum();
+        assert!(diff / mipnet[3].texels() as f32 > 1e-3, "mean tensor change {}", diff / mipnet[3].texels() as f32);
+        for level in &mipnet[1..] {
+            for (n, t) in level.normal.iter().zip(&level.roughness) {
+                assert!(((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5);
+                assert!(t.a >= crate::material::ALPHA_EPS && t.a <= 1.0 && t.b >= crate::material::ALPHA_EPS && t.b <= 1.0);
+            }
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! MIPNet inference (shared/design/mipnet.md section 2): normal-map detail
+//! lost in coarse mips becomes anisotropic roughness.
+//!
+//! Level 1 = H_A(level 0); every later level k = H_B(level k-2, level k-1,
+//! H_A(level k-1)). Each step is `project(box(level k-1) + delta)` on the
+//! normal and the tensor; base colour, metallic and height are box filtered.
+//! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`], `shaders/mipnet.comp`)
+//! with a CPU reference beside it ([`pyramid_cpu`]).
+//!
+//! A network texel is (nx, ny, a, b, c, h' = 0.01 (h - 0.5)) (see
+//! [`INPUT_ORDER`]). Odd sizes: the box part follows the foundation's
+//! footprint rule (the last column/row takes the odd remainder, see
+//! [`crate::mip::footprint`]); the networks see the aligned blocks
+//! [2x, 2x + 2) x [2y, 2y + 2) of level k-1 and [4x, 4x + 4) x [4y, 4y + 4)
+//! of level k-2, indices clamped to the level where a side is 1. So the
+//! odd last column reaches the result through the box term only, and a
+//! level-k texel depends on its aligned 2^k block of level 0 (plus the odd
+//! remainder at the last row/column): aligned tiles give the same result
+//! as the whole map, which is how maps larger than the device's buffers run.
+
+mod cpu;
+mod gpu;
+mod model;
+
+pub use cpu::pyramid_cpu;
+pub use gpu::{pyramid_gpu, GpuOptions, MIPNET};
+pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
+
+use crate::material::ALPHA_EPS;
+
+/// Channels of a network texel: (nx, ny, a, b, c, h').
+pub const CHANNELS: usize = 6;
+/// Channels the networks change: (nx, ny, a, b, c).
+pub const OUTPUTS: usize = 5;
+/// H_A's inputs: a 2x2 block.
+pub const A_INPUTS: usize = 4 * CHANNELS;
+/// H_B's inputs: a 4x4 block, a 2x2 block and one texel.
+pub const B_INPUTS: usize = 16 * CHANNELS + 4 * CHANNELS + CHANNELS;
+
+/// The flattening order of the networks' inputs; part of the weights format,
+/// written by the trainer into the metadata and checked on load.
+pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k";
+
+/// The network texel of a normal plane texel (xyz, height) and a tensor texel.
+pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {
+    [normal[0], normal[1], tensor[0], tensor[1], tensor[2], 0.01 * (normal[3] - 0.5)]
+}
+
+/// (nx, ny) scaled onto the disk of radius [`DISK`], and nz = sqrt(max(1 - nx^2 - ny^2, 1e-3)).
+pub(crate) fn disk_normal(nx: f32, ny: f32) -> [f32; 3] {
+    let r = (nx * nx + ny * ny + 1e-12).sqrt();
+    let scale = DISK / r.max(DISK);
+    let (x, y) = (nx * scale, ny * scale);
+    [x, y, (1.0 - x * x - y * y).max(1e-3).sqrt()]
+}
+
+/// The projection of the spec, in its order: a and b into [eps, 1], then
+/// |c| <= sqrt(min((1 - a)(1 - b), (a - eps)(b - eps))), then the normal
+/// onto the disk. Input and output are (nx, ny, a, b, c).
+pub(crate) fn project(v: [f32; OUTPUTS]) -> [f32; OUTPUTS] {
+    let a = v[2].clamp(ALPHA_EPS, 1.0);
+    let b = v[3].clamp(ALPHA_EPS, 1.0);
+    let c2max = ((1.0 - a) * (1.0 - b)).min((a - ALPHA_EPS) * (b - ALPHA_EPS)).max(0.0);
+    let cmax = c2max.max(1e-12).sqrt();
+    let c = v[4].max(-cmax).min(cmax);
+    let n = disk_normal(v[0], v[1]);
+    [n[0], n[1], a, b, c]
+}
+
+/// The unit normal stored for network normal (nx, ny) (already on the disk).
+pub(crate) fn stored_normal(nx: f32, ny: f32) -> [f32; 3] {
+    let nz = (1.0 - nx * nx - ny * ny).max(1e-3).sqrt();
+    let len = (nx * nx + ny * ny + nz * nz).sqrt();
+    [nx / len, ny / len, nz / len]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projection_keeps_tensors_valid_and_normals_on_the_disk() {
+        let mut seed = 1u32;
+        let mut next = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32 * 4.0 - 2.0
+        };
+        for _ in 0..10_000 {
+            let p = project([next(), next(), next(), next(), next()]);
+            assert!((p[0] * p[0] + p[1] * p[1]).sqrt() <= DISK + 1e-6);
+            assert!((ALPHA_EPS..=1.0).contains(&p[2]) && (ALPHA_EPS..=1.0).contains(&p[3]));
+            // Eigenvalues of S within [eps, 1] (to rounding).
+            let (mean, half) = ((p[2] + p[3]) / 2.0, (((p[2] - p[3]) / 2.0).powi(2) + p[4] * p[4]).sqrt());
+            assert!(mean - half >= ALPHA_EPS - 1e-5 && mean + half <= 1.0 + 1e-5, "{p:?}");
+        }
+        // Inside the valid set, projection changes nothing.
+        assert_eq!(project([0.1, -0.2, 0.3, 0.2, 0.01]), [0.1, -0.2, 0.3, 0.2, 0.01]);
+    }
+}

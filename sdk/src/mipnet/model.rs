@@ -1,0 +1,245 @@
+//! A trained MIPNet: the trainer's safetensors weights and JSON metadata,
+//! checked before use. The default GGX model is embedded in the library.
+
+use std::path::{Path, PathBuf};
+
+use safetensors::{Dtype, SafeTensors};
+
+use super::{A_INPUTS, B_INPUTS, INPUT_ORDER, OUTPUTS};
+use crate::brdf::BrdfModel;
+use crate::error::{Error, Result};
+use crate::material::ALPHA_EPS;
+
+/// Version of the weights format this library reads.
+pub const FORMAT_VERSION: u64 = 1;
+
+/// Network normals live on the disk of this radius (shared/design/mipnet.md).
+pub const DISK: f32 = 0.999;
+
+/// Slope of the LeakyReLU between layers.
+pub const LEAKY_SLOPE: f32 = 0.01;
+
+const DEFAULT_GGX_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-ggx-fast.safetensors");
+const DEFAULT_GGX_METADATA: &str = include_str!("../../models/mipnet-ggx-fast.json");
+
+/// One fully connected layer: `y = x W + bias`, `W` stored `[inputs][outputs]`
+/// row-major (as burn stores a Linear).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layer {
+    pub inputs: usize,
+    pub outputs: usize,
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+}
+
+/// A multilayer perceptron with LeakyReLU between its layers and none after the last.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mlp {
+    pub layers: Vec<Layer>,
+}
+
+impl Mlp {
+    /// The network applied to `x` (length `layers[0].inputs`).
+    pub fn forward(&self, x: &[f32]) -> Vec<f32> {
+        let mut x = x.to_vec();
+        let last = self.layers.len().saturating_sub(1);
+        for (i, layer) in self.layers.iter().enumerate() {
+            let mut y = layer.bias.clone();
+            for (xi, row) in x.iter().zip(layer.weight.chunks_exact(layer.outputs)) {
+                for (yo, w) in y.iter_mut().zip(row) {
+                    *yo += xi * w;
+                }
+            }
+            if i < last {
+                y.iter_mut().for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
+            }
+            x = y;
+        }
+        x
+    }
+
+    /// Multiply-adds of one forward pass.
+    pub fn macs(&self) -> u64 {
+        self.layers.iter().map(|l| (l.inputs * l.outputs) as u64).sum()
+    }
+}
+
+/// A trained MIPNet: H_A, H_B and what they were trained for.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Where it came from: a file path or "built-in".
+    pub source: String,
+    pub brdf: BrdfModel,
+    pub preset: String,
+    pub width_a: usize,
+    pub width_b: usize,
+    pub a: Mlp,
+    pub b: Mlp,
+    /// The metadata file as written by the trainer.
+    pub metadata: serde_json::Value,
+}
+
+impl Model {
+    /// The model shipped in the library for `brdf`.
+    pub fn builtin(brdf: BrdfModel) -> Result<Model> {
+        match brdf {
+            BrdfModel::Ggx => Model::from_bytes(DEFAULT_GGX_WEIGHTS, DEFAULT_GGX_METADATA, "built-in mipnet-ggx-fast"),
+            other => Err(Error::InvalidArgument(format!(
+                "no built-in MIPNet model for the {} BRDF; train one (matmip-train --brdf {}) and pass it with --model",
+                other.name(),
+                other.name()
+            ))),
+        }
+    }
+
+    /// Loads `weights` (`.safetensors`) and the metadata beside it
+    /// (the same stem with `.json`).
+    pub fn load(weights: &Path) -> Result<Model> {
+        let metadata_path = weights.with_extension("json");
+        let read = |p: &Path| std::fs::read(p).map_err(|e| if e.kind() == std::io::ErrorKind::NotFound { Error::NotFound { path: p.to_path_buf() } } else { Error::decode(p, e) });
+        let bytes = read(weights)?;
+        let meta = read(&metadata_path)?;
+        let meta = String::from_utf8(meta).map_err(|_| model_error(&metadata_path, "metadata is not UTF-8"))?;
+        Model::from_bytes(&bytes, &meta, &weights.display().to_string())
+    }
+
+    /// A model from the bytes of its safetensors file and the text of its
+    /// metadata; `source` names it in errors.
+    pub fn from_bytes(weights: &[u8], metadata: &str, source: &str) -> Result<Model> {
+        let at = PathBuf::from(source);
+        let meta: serde_json::Value = serde_json::from_str(metadata).map_err(|e| model_error(&at, format!("metadata is not JSON: {e}")))?;
+        let field = |name: &str| meta.get(name).ok_or_else(|| model_error(&at, format!("metadata lacks \"{name}\"")));
+        let text = |name: &str| field(name).and_then(|v| v.as_str().map(str::to_owned).ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a string"))));
+        let number = |name: &str| field(name).and_then(|v| v.as_f64().ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a number"))));
+        let version = number("format_version")?;
+        if version != FORMAT_VERSION as f64 {
+            return Err(model_error(&at, format!("format version {version}, this library reads version {FORMAT_VERSION}")));
+        }
+        let expect = |name: &str, want: &str| -> Result<()> {
+            let got = text(name)?;
+            if got == want { Ok(()) } else { Err(model_error(&at, format!("metadata \"{name}\" is {got:?}, expected {want:?}"))) }
+        };
+        expect("model", "mipnet")?;
+        expect("input_order", INPUT_ORDER)?;
+        expect("activation", "leaky_relu 0.01")?;
+        expect("normal_convention", "gl")?;
+        for (name, want) in [("eps", ALPHA_EPS), ("disk_radius", DISK)] {
+            let got = number(name)?;
+            if (got - want as f64).abs() > 1e-6 {
+                return Err(model_error(&at, format!("metadata \"{name}\" is {got}, this library uses {want}")));
+            }
+        }
+        let brdf_name = text("brdf")?;
+        let brdf = [BrdfModel::Ggx, BrdfModel::Beckmann, BrdfModel::AshikhminShirley]
+            .into_iter()
+            .find(|b| b.name() == brdf_name)
+            .ok_or_else(|| model_error(&at, format!("unknown BRDF {brdf_name:?}")))?;
+        let width = |name: &str| -> Result<usize> {
+            let w = number(name)?;
+            if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 { Ok(w as usize) } else { Err(model_error(&at, format!("metadata \"{name}\" = {w} is not a width in 1..=4096"))) }
+        };
+        let (width_a, width_b) = (width("width_a")?, width("width_b")?);
+
+        let tensors = SafeTensors::deserialize(weights).map_err(|e| model_error(&at, format!("not a safetensors file: {e}")))?;
+        let a = read_mlp(&tensors, &at, "a", &[A_INPUTS, width_a, width_a, OUTPUTS])?;
+        let b = read_mlp(&tensors, &at, "b", &[B_INPUTS, width_b, width_b, width_b, OUTPUTS])?;
+        let expected = a.layers.len() * 2 + b.layers.len() * 2;
+        if tensors.len() != expected {
+            let mut names = tensors.names();
+            names.sort();
+            return Err(model_error(&at, format!("{} tensors, expected {expected} for widths {width_a}/{width_b}: {names:?}", tensors.len())));
+        }
+        Ok(Model { source: source.to_string(), brdf, preset: text("preset")?, width_a, width_b, a, b, metadata: meta })
+    }
+
+    /// Multiply-adds per texel of a level k >= 2 (H_A's estimate, then H_B).
+    pub fn macs_per_texel(&self) -> u64 {
+        self.a.macs() + self.b.macs()
+    }
+}
+
+fn model_error(at: &Path, reason: impl Into<String>) -> Error {
+    Error::Model { path: at.to_path_buf(), reason: reason.into() }
+}
+
+/// Reads `<net>.layers.<i>.{weight, bias}` for layer sizes `dims`.
+fn read_mlp(tensors: &SafeTensors, at: &Path, net: &str, dims: &[usize]) -> Result<Mlp> {
+    let read = |name: String, shape: &[usize]| -> Result<Vec<f32>> {
+        let t = tensors.tensor(&name).map_err(|_| model_error(at, format!("tensor {name} is missing")))?;
+        if t.dtype() != Dtype::F32 {
+            return Err(model_error(at, format!("tensor {name} is {:?}, expected F32", t.dtype())));
+        }
+        if t.shape() != shape {
+            return Err(model_error(at, format!("tensor {name} has shape {:?}, expected {shape:?}", t.shape())));
+        }
+        let values: Vec<f32> = t.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(model_error(at, format!("tensor {name} holds NaN or Inf")));
+        }
+        Ok(values)
+    };
+    let layers = dims
+        .windows(2)
+        .enumerate()
+        .map(|(i, d)| {
+            Ok(Layer {
+                inputs: d[0],
+                outputs: d[1],
+                weight: read(format!("{net}.layers.{i}.weight"), &[d[0], d[1]])?,
+                bias: read(format!("{net}.layers.{i}.bias"), &[d[1]])?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Mlp { layers })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn builtin_parts() -> (serde_json::Value, &'static [u8]) {
+        (serde_json::from_str(DEFAULT_GGX_METADATA).unwrap(), DEFAULT_GGX_WEIGHTS)
+    }
+
+    fn reason(result: Result<Model>) -> String {
+        match result {
+            Err(Error::Model { reason, .. }) => reason,
+            other => panic!("expected a model error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn builtin_ggx_loads_with_its_widths() {
+        let m = Model::builtin(BrdfModel::Ggx).unwrap();
+        assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, BrdfModel::Ggx));
+        assert_eq!(m.a.layers.len(), 3);
+        assert_eq!(m.b.layers.len(), 4);
+        assert_eq!(m.macs_per_texel(), (24 * 64 + 64 * 64 + 64 * 5) + (126 * 128 + 2 * 128 * 128 + 128 * 5));
+        assert!(Model::builtin(BrdfModel::Beckmann).is_err());
+    }
+
+    #[test]
+    fn mismatched_metadata_is_rejected_with_the_reason() {
+        let (meta, weights) = builtin_parts();
+        let with = |key: &str, value: serde_json::Value| {
+            let mut m = meta.clone();
+            m[key] = value;
+            Model::from_bytes(weights, &m.to_string(), "test.safetensors")
+        };
+        assert!(reason(with("format_version", 2.into())).contains("format version 2"));
+        assert!(reason(with("input_order", "columns first".into())).contains("input_order"));
+        assert!(reason(with("width_b", 64.into())).contains("b.layers.0.weight has shape [126, 128], expected [126, 64]"));
+        assert!(reason(with("brdf", "phong".into())).contains("unknown BRDF"));
+        assert!(reason(Model::from_bytes(weights, "{", "x")).contains("not JSON"));
+        assert!(reason(Model::from_bytes(&weights[..1000], DEFAULT_GGX_METADATA, "x")).contains("not a safetensors file"));
+    }
+
+    #[test]
+    fn forward_matches_a_hand_computed_layer() {
+        let layer = Layer { inputs: 2, outputs: 2, weight: vec![1.0, 2.0, 3.0, 4.0], bias: vec![0.5, -100.0] };
+        let net = Mlp { layers: vec![layer.clone(), layer] };
+        // First layer: (1, 1) -> (4.5, -94) -> LeakyReLU (4.5, -0.94); second: 4.5*1 - 0.94*3 + 0.5, 4.5*2 - 0.94*4 - 100.
+        let y = net.forward(&[1.0, 1.0]);
+        assert!((y[0] - 2.18).abs() < 1e-5 && (y[1] + 94.76).abs() < 1e-4, "{y:?}");
+    }
+}

@@ -1,0 +1,51 @@
+//! MIPNet on the GPU vs its CPU reference, at real, odd and tiled sizes.
+
+use matmip::brdf::BrdfModel;
+use matmip::material::procedural::{generate, Pattern};
+use matmip::mipnet::{pyramid_cpu, pyramid_gpu, GpuOptions, Model};
+use matmip::{ContextOptions, Material};
+use matmip_tests::{max_difference, test_options, with_context};
+
+/// GPU vs CPU: the same f32 operations in nearly the same order; differences
+/// come from FMA contraction and the GPU's sqrt/division, amplified through
+/// up to four layers and carried down the cascade.
+const TOLERANCE: f32 = 1e-4;
+
+fn gpu(options: ContextOptions, model: &Model, m: &Material, tile: Option<u32>) -> Vec<Material> {
+    with_context(options, |ctx| pyramid_gpu(ctx, model, m, &GpuOptions { tile }, &mut |_, _| {}).expect("GPU MIPNet").levels)
+}
+
+fn assert_close(a: &[Material], b: &[Material], tolerance: f32, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: level count");
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        let d = max_difference(x, y);
+        assert!(d <= tolerance, "{what}: level {k} ({}x{}): max difference {d} > {tolerance}", x.width, x.height);
+    }
+}
+
+#[test]
+fn gpu_matches_the_cpu_reference_on_a_real_sized_material() {
+    let model = Model::builtin(BrdfModel::Ggx).unwrap();
+    let m = generate(Pattern::Grooves, 512, 256, 7);
+    assert_close(&gpu(test_options(), &model, &m, None), &pyramid_cpu(&model, &m), TOLERANCE, "grooves 512x256");
+}
+
+#[test]
+fn odd_and_thin_sizes_match_the_cpu_reference() {
+    let model = Model::builtin(BrdfModel::Ggx).unwrap();
+    for (w, h) in [(333, 171), (37, 5), (9, 1)] {
+        let m = generate(Pattern::Bricks, w, h, 3);
+        assert_close(&gpu(test_options(), &model, &m, None), &pyramid_cpu(&model, &m), TOLERANCE, &format!("bricks {w}x{h}"));
+    }
+}
+
+#[test]
+fn tiles_give_the_whole_map_result() {
+    let model = Model::builtin(BrdfModel::Ggx).unwrap();
+    let m = generate(Pattern::ScratchedMetal, 300, 200, 5);
+    let whole = gpu(test_options(), &model, &m, None);
+    for tile in [32, 64] {
+        // The same kernels on the same texels: equal up to the last bit is expected, 1e-6 allowed.
+        assert_close(&gpu(test_options(), &model, &m, Some(tile)), &whole, 1e-6, &format!("tile {tile}"));
+    }
+}

@@ -1,0 +1,57 @@
+//! The trainer's forward pass and the SDK's MIPNet inference agree: on the
+//! shipped model, and after an export from the trainer loaded by the SDK.
+
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use matmip::brdf::BrdfModel;
+use matmip::material::procedural::{generate, Pattern};
+use matmip::mipnet::{pyramid_cpu, Model};
+use matmip::Material;
+use matmip_trainer::infer::mipnet_levels;
+use matmip_trainer::model::{MipNet, FAST};
+
+/// Both run the same f32 maths with different summation orders (burn's
+/// matmul vs the SDK's loops), carried down five levels.
+const TOLERANCE: f32 = 1e-4;
+
+fn worst(a: &Material, b: &Material) -> f32 {
+    let n = a.normal.iter().zip(&b.normal).map(|(x, y)| (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f32::max));
+    let t = a.roughness.iter().zip(&b.roughness).map(|(x, y)| (x.a - y.a).abs().max((x.b - y.b).abs()).max((x.c - y.c).abs()));
+    n.chain(t).fold(0.0, f32::max)
+}
+
+fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
+    let device = matmip_trainer::cpu_device();
+    let trainer = mipnet_levels(net, m, &device);
+    let sdk = pyramid_cpu(model, m);
+    for k in 1..=5 {
+        let d = worst(&trainer[k], &sdk[k]);
+        assert!(d <= TOLERANCE, "level {k} ({}x{}): max difference {d} > {TOLERANCE}", sdk[k].width, sdk[k].height);
+    }
+}
+
+#[test]
+fn shipped_model_runs_the_same_in_trainer_and_sdk() {
+    let device = matmip_trainer::cpu_device();
+    let mut net = MipNet::new(FAST, &device);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../sdk/models/mipnet-ggx-fast.safetensors");
+    net.load_from(&mut SafetensorsStore::from_file(path)).expect("the shipped model loads into the trainer");
+    let model = Model::builtin(BrdfModel::Ggx).expect("built-in model");
+    assert_agree(&net, &model, &generate(Pattern::Grooves, 256, 256, 11));
+}
+
+#[test]
+fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
+    use matmip_trainer::train::{train, TrainOptions};
+    let out = std::env::temp_dir().join(format!("matmip-parity-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let tiles: Vec<_> = matmip_trainer::tiles::tiles(&generate(Pattern::Weave, 64, 64, 2)).into_iter().map(matmip_trainer::data::Tile::new).collect();
+    let options = TrainOptions { preset: FAST, model: BrdfModel::Ggx, steps: 3, batch: 2, pairs: 2, learning_rate: 1e-2, seed: 3, out: out.clone(), checkpoint_every: 10, validate_every: 10 };
+    train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
+    let weights = out.join("mipnet-ggx-fast.safetensors");
+    let model = Model::load(&weights).expect("the SDK loads the trainer's export");
+    let device = matmip_trainer::cpu_device();
+    let mut net = MipNet::new(FAST, &device);
+    net.load_from(&mut SafetensorsStore::from_file(&weights)).expect("reload");
+    assert_agree(&net, &model, &generate(Pattern::Cellular, 96, 64, 5));
+    let _ = std::fs::remove_dir_all(&out);
+}
