@@ -12,10 +12,9 @@ use matmip::eval::protocol::evaluation_configs;
 use matmip::eval::metrics::{flip_heat_map, to_rgb8};
 use matmip::eval::{evaluate, figures, Backend, ConfigImages, FilterReport, Metrics, PROTOCOL};
 use matmip::material::{load_folder, LoadOptions};
-use matmip::mip::{pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Error, Result};
 
-use crate::mips::parse_filter;
+use crate::methods::{methods, parse_method_name, pyramids};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum BrdfArg {
@@ -40,12 +39,15 @@ pub struct EvalArgs {
     /// Material folders.
     #[arg(required = true)]
     materials: Vec<PathBuf>,
-    /// Comma-separated filters to compare.
-    #[arg(long, default_value = "box,toksvig,lean,sggx-linear", value_delimiter = ',', value_parser = parse_filter)]
-    filters: Vec<Filter>,
-    /// BRDF of the renderer.
+    /// Comma-separated filters to compare: mipnet, box, toksvig, toksvig-godot, toksvig-ea, lean, sggx-linear.
+    #[arg(long, default_value = "box,toksvig,lean,sggx-linear,mipnet", value_delimiter = ',', value_parser = parse_method_name)]
+    filters: Vec<String>,
+    /// BRDF of the renderer (and of the built-in MIPNet model).
     #[arg(long, value_enum, default_value = "ggx")]
     brdf: BrdfArg,
+    /// MIPNet model (.safetensors with its .json beside it) instead of the built-in one.
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Also write the report as JSON to this file.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -151,11 +153,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let started = Instant::now();
     let ctx = Context::new(&ContextOptions::default())?;
     let configs = evaluation_configs();
-    let names: Vec<String> = args.filters.iter().map(|f| f.name().to_string()).collect();
+    let names = args.filters.clone();
+    let methods = methods(&names, args.model.as_deref(), args.brdf.model())?;
     let mut reports = vec![];
     for dir in &args.materials {
         let (material, report) = load_folder(dir, &LoadOptions::default())?;
-        let pyramids = args.filters.iter().map(|&f| pyramid_gpu(&ctx, f, &material).map(|p| p.levels)).collect::<Result<Vec<_>>>()?;
+        let pyramids = pyramids(&ctx, &methods, &material)?;
         if pyramids.first().is_none_or(|p| p.len() < 2) {
             return Err(Error::InvalidArgument(format!("{}: a 1x1 material has no mip levels to evaluate", dir.display())));
         }

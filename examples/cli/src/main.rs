@@ -9,6 +9,7 @@
 
 mod eval;
 mod info;
+mod methods;
 mod mips;
 mod render;
 mod sample;

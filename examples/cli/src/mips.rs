@@ -6,9 +6,12 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use matmip::material::{check_output_dir, load_folder, EdgeMode, write_levels, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
-use matmip::mip::{pyramid_gpu, Filter};
+use matmip::material::{check_output_dir, load_folder, write_atomically, write_levels, EdgeMode, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions, MAP_ENCODINGS};
+use matmip::mip::Method;
 use matmip::{Context, ContextOptions, Result};
+
+use crate::eval::BrdfArg;
+use crate::methods::parse_method_name;
 
 #[derive(Clone, Copy, ValueEnum)]
 enum FormatArg {
@@ -54,9 +57,15 @@ pub struct MipsArgs {
     /// Output folder for `<map>_mip<k>.<ext>` files.
     #[arg(long)]
     out: PathBuf,
-    /// Mip filter: box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear.
-    #[arg(long, default_value = "box", value_parser = parse_filter)]
-    filter: Filter,
+    /// Mip filter: mipnet (MIPNet, the default), box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear.
+    #[arg(long, default_value = "mipnet", value_parser = parse_method_name)]
+    filter: String,
+    /// BRDF the mips are made for (picks the built-in MIPNet model).
+    #[arg(long, value_enum, default_value = "ggx")]
+    brdf: BrdfArg,
+    /// MIPNet model (.safetensors with its .json beside it) instead of the built-in one.
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Output file format.
     #[arg(long, value_enum, default_value = "png")]
     format: FormatArg,
@@ -123,9 +132,12 @@ pub fn run(args: &MipsArgs) -> Result<()> {
 
     let t = Instant::now();
     let ctx = Context::new(&ContextOptions { pipeline_cache_dir: cache_dir(), ..ContextOptions::default() })?;
-    let filter = args.filter;
+    let method = Method::from_name(&args.filter, args.model.as_deref(), args.brdf.model())?;
     let filtering = bar(args, 1, "filtering");
-    let pyramid = pyramid_gpu(&ctx, filter, &material)?;
+    let pyramid = method.pyramid(&ctx, &material, &mut |done, total| {
+        filtering.set_length(total as u64);
+        filtering.set_position(done as u64);
+    })?;
     filtering.finish_and_clear();
     let gpu_wall_s = t.elapsed().as_secs_f64();
 
@@ -146,16 +158,33 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             OutConventionArg::Dx => NormalConvention::Dx,
         },
     };
-    let writing = bar(args, (pyramid.levels.len() * matmip::material::MAP_NAMES.len()) as u64, "writing");
+    let writing = bar(args, (pyramid.levels.len() * matmip::material::LEVEL_MAP_NAMES.len()) as u64, "writing");
     let files = write_levels(&pyramid.levels, &args.out, &write, &mut |done, _| writing.set_position(done as u64))?;
     writing.finish_and_clear();
+    let manifest = serde_json::json!({
+        "material": report.name,
+        "source": args.material,
+        "filter": method.name(),
+        "model": model_json(&method),
+        "brdf": args.brdf.model().name(),
+        "device": ctx.device_info().name,
+        "normal_convention": write.normal_convention.name(),
+        "format": match args.format { FormatArg::Png => "png", FormatArg::Exr => "exr" },
+        "maps": MAP_ENCODINGS.iter().map(|(map, encoding)| serde_json::json!({"map": map, "encoding": encoding})).collect::<Vec<_>>(),
+        "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
+        "files": files,
+    });
+    let manifest_path = args.out.join("manifest.json");
+    write_atomically(&manifest_path, serde_json::to_string_pretty(&manifest).unwrap_or_default().as_bytes())?;
     let write_s = t.elapsed().as_secs_f64();
     let total_s = started.elapsed().as_secs_f64();
 
     if args.json {
         let summary = serde_json::json!({
             "material": report,
-            "filter": filter.name(),
+            "filter": method.name(),
+            "model": model_json(&method),
+            "manifest": manifest_path,
             "device": ctx.device_info().name,
             "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
             "files": files,
@@ -168,8 +197,8 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         return Ok(());
     }
     let sizes: Vec<String> = pyramid.levels.iter().map(|l| format!("{}x{}", l.width, l.height)).collect();
-    println!("{} levels ({}) with {} on {}", pyramid.levels.len(), sizes.join(", "), filter.name(), ctx.device_info().name);
-    println!("{} files in {}", files.len(), args.out.display());
+    println!("{} levels ({}) with {} on {}", pyramid.levels.len(), sizes.join(", "), method.name(), ctx.device_info().name);
+    println!("{} files and manifest.json in {}", files.len(), args.out.display());
     println!(
         "time: load {:.2} s, GPU {:.2} s wall ({:.1} ms in kernels), write {:.2} s, total {:.2} s",
         load_s,
@@ -189,7 +218,10 @@ fn cache_dir() -> Option<PathBuf> {
         .map(|d| d.join("matmip"))
 }
 
-/// A filter by its CLI name.
-pub fn parse_filter(name: &str) -> Result<Filter, String> {
-    Filter::from_name(name).ok_or_else(|| format!("unknown filter {name:?}; filters: {}", Filter::ALL.map(|f| f.name()).join(", ")))
+/// What the manifest says of a MIPNet model.
+fn model_json(method: &Method) -> serde_json::Value {
+    match method {
+        Method::MipNet(m) => serde_json::json!({"source": m.source, "preset": m.preset, "width_a": m.width_a, "width_b": m.width_b, "brdf": m.brdf.name()}),
+        Method::Filter(_) => serde_json::Value::Null,
+    }
 }

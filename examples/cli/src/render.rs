@@ -12,20 +12,22 @@ use matmip::eval::perspective::{Camera, DirectionalLight};
 use matmip::eval::protocol::{evaluation_configs, LIGHT_RADIUS};
 use matmip::eval::{figures, Metrics, PerspectiveRenderer};
 use matmip::material::{check_output_dir, load_folder, write_atomically, LoadOptions};
-use matmip::mip::{pyramid_gpu, Filter};
 use matmip::{Context, ContextOptions, Error, Result};
 
 use crate::eval::{write_png, BrdfArg};
-use crate::mips::parse_filter;
+use crate::methods::{methods, parse_method_name, pyramids};
 use crate::sample::parse_size;
 
 #[derive(Args)]
 pub struct RenderArgs {
     /// Material folder.
     material: PathBuf,
-    /// Comma-separated filters to compare.
-    #[arg(long, default_value = "box,toksvig,lean,sggx-linear", value_delimiter = ',', value_parser = parse_filter)]
-    filters: Vec<Filter>,
+    /// Comma-separated filters to compare: mipnet, box, toksvig, toksvig-godot, toksvig-ea, lean, sggx-linear.
+    #[arg(long, default_value = "box,toksvig,lean,sggx-linear,mipnet", value_delimiter = ',', value_parser = parse_method_name)]
+    filters: Vec<String>,
+    /// MIPNet model (.safetensors with its .json beside it) instead of the built-in one.
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Output folder for the images, FLIP maps and render.json.
     #[arg(long)]
     out: PathBuf,
@@ -67,11 +69,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let (w, h) = parse_size(&args.size)?;
     let ctx = Context::new(&ContextOptions::default())?;
     let (material, report) = load_folder(&args.material, &LoadOptions::default())?;
-    let pyramids = args.filters.iter().map(|&f| pyramid_gpu(&ctx, f, &material).map(|p| p.levels)).collect::<Result<Vec<_>>>()?;
+    let methods = methods(&args.filters, args.model.as_deref(), args.brdf.model())?;
+    let pyramids = pyramids(&ctx, &methods, &material)?;
     let camera = Camera::scene(w, h);
     let mut renderer = PerspectiveRenderer::new(&ctx, args.brdf.model(), camera, &pyramids)?;
     std::fs::create_dir_all(&args.out).map_err(|e| Error::Output { path: args.out.clone(), reason: e.to_string() })?;
-    let names: Vec<&str> = args.filters.iter().map(|f| f.name()).collect();
+    let names: Vec<&str> = args.filters.iter().map(String::as_str).collect();
     let lights = lights();
     let mut per_filter = vec![vec![]; names.len()];
     let mut convergence = vec![];

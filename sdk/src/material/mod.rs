@@ -14,7 +14,7 @@ pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub(crate) use load::unit;
 pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
-pub use write::{check_output_dir, write_atomically, write_levels, write_material, MAP_NAMES, OutputFormat, PngDepth, WriteOptions, WrittenFile};
+pub use write::{check_output_dir, write_atomically, write_levels, write_material, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES, OutputFormat, PngDepth, WriteOptions, WrittenFile};
 
 /// Smallest perceptual roughness: alpha >= EPS = 0.045^2 (shared/design/mipnet.md).
 pub const MIN_ROUGHNESS: f32 = 0.045;

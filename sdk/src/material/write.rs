@@ -11,6 +11,7 @@ use image::{ImageBuffer, ImageFormat, Luma, Rgb};
 use super::color::linear_to_srgb;
 use super::convention::NormalConvention;
 use super::Material;
+use crate::brdf::tensor::to_khr_anisotropy;
 use crate::error::{Error, Result};
 
 /// File format of the written levels.
@@ -49,8 +50,24 @@ pub struct WrittenFile {
     pub path: PathBuf,
 }
 
-/// The maps written per level, in order.
+/// The maps of a material, in order.
 pub const MAP_NAMES: [&str; 5] = ["basecolor", "normal", "roughness", "metallic", "height"];
+
+/// The maps written per mip level: the material's, then the roughness tensor
+/// and its KHR_materials_anisotropy form (see [`MAP_ENCODINGS`]).
+pub const LEVEL_MAP_NAMES: [&str; 8] = ["basecolor", "normal", "roughness", "metallic", "height", "tensor", "anisotropy", "anisotropy-roughness"];
+
+/// How each written map stores its values, as the manifest states it.
+pub const MAP_ENCODINGS: [(&str, &str); 8] = [
+    ("basecolor", "RGB base colour: sRGB in PNG, linear in EXR"),
+    ("normal", "RGB tangent-space unit normal: 0.5 n + 0.5 in PNG, n in EXR; the chosen convention (GL: +Y green up)"),
+    ("roughness", "isotropic perceptual roughness r = det(S)^(1/4) of the roughness tensor S, for engines without anisotropy"),
+    ("metallic", "metallic in [0, 1]"),
+    ("height", "height in [0, 1]"),
+    ("tensor", "roughness tensor S = [[a, c], [c, b]] in alpha units in the tangent frame: R = a, G = b, B = c + 0.5 in PNG (c in EXR)"),
+    ("anisotropy", "KHR_materials_anisotropy anisotropyTexture: RG = direction (cos, sin) of the rough axis from the tangent, 0.5 d + 0.5 in PNG (d in EXR); B = strength"),
+    ("anisotropy-roughness", "the base perceptual roughness KHR_materials_anisotropy pairs with the anisotropy map (the smoother axis): put it in the metallicRoughness texture's G"),
+];
 
 /// Removes the files (and the folder, if this call made it) of an unfinished call on drop.
 struct Rollback {
@@ -112,7 +129,7 @@ pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_
     let files = levels
         .iter()
         .enumerate()
-        .flat_map(|(k, level)| MAP_NAMES.map(|map| (level, map, k, format!("{map}_mip{k}.{ext}"))))
+        .flat_map(|(k, level)| LEVEL_MAP_NAMES.map(|map| (level, map, k, format!("{map}_mip{k}.{ext}"))))
         .collect();
     write_set(dir, files, options, on_file)
 }
@@ -166,6 +183,21 @@ fn channels(level: &Material, map: &str, options: &WriteOptions) -> (usize, Vec<
                 .collect(),
         ),
         "roughness" => (1, level.roughness.iter().map(|t| t.perceptual_isotropic()).collect()),
+        "tensor" => (3, level.roughness.iter().flat_map(|t| [t.a, t.b, if srgb { t.c + 0.5 } else { t.c }]).collect()),
+        "anisotropy" => (
+            3,
+            level
+                .roughness
+                .iter()
+                .flat_map(|t| {
+                    let k = to_khr_anisotropy(*t);
+                    let (x, y) = (k.rotation.cos(), k.rotation.sin());
+                    let d = if srgb { [0.5 * x + 0.5, 0.5 * y + 0.5] } else { [x, y] };
+                    [d[0], d[1], k.strength]
+                })
+                .collect(),
+        ),
+        "anisotropy-roughness" => (1, level.roughness.iter().map(|t| to_khr_anisotropy(*t).roughness).collect()),
         "metallic" => (1, level.metallic.clone()),
         _ => (1, level.height_map.clone()),
     }
@@ -181,7 +213,7 @@ fn write_one(level: &Material, map: &str, tmp: &Path, options: &WriteOptions) ->
             let sixteen = match options.png_depth {
                 PngDepth::Sixteen => true,
                 PngDepth::Eight => false,
-                PngDepth::Auto => matches!(map, "normal" | "roughness" | "height"),
+                PngDepth::Auto => !matches!(map, "basecolor" | "metallic"),
             };
             let encoded = if sixteen {
                 let data: Vec<u16> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16).collect();

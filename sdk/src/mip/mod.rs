@@ -10,8 +10,10 @@
 mod chain_cpu;
 mod chain_gpu;
 pub mod encoding;
+mod method;
 pub(crate) mod planes;
 
+pub use method::Method;
 pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, Planes};
 pub(crate) use chain_cpu::to_material;
 pub(crate) use chain_gpu::record_level;
