@@ -11,8 +11,8 @@ use matmip_tests::{max_difference, test_options, with_context};
 /// up to four layers and carried down the cascade.
 const TOLERANCE: f32 = 1e-4;
 
-fn gpu(options: ContextOptions, model: &Model, m: &Material, tile: Option<u32>) -> Vec<Material> {
-    with_context(options, |ctx| pyramid_gpu(ctx, model, m, &GpuOptions { tile }, &mut |_, _| {}).expect("GPU MIPNet").levels)
+fn gpu(options: ContextOptions, model: &Model, m: &Material, run: GpuOptions) -> Vec<Material> {
+    with_context(options, |ctx| pyramid_gpu(ctx, model, m, &run, &mut |_, _| {}).expect("GPU MIPNet").levels)
 }
 
 fn assert_close(a: &[Material], b: &[Material], tolerance: f32, what: &str) {
@@ -27,7 +27,7 @@ fn assert_close(a: &[Material], b: &[Material], tolerance: f32, what: &str) {
 fn gpu_matches_the_cpu_reference_on_a_real_sized_material() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::Grooves, 512, 256, 7);
-    assert_close(&gpu(test_options(), &model, &m, None), &pyramid_cpu(&model, &m), TOLERANCE, "grooves 512x256");
+    assert_close(&gpu(test_options(), &model, &m, GpuOptions::default()), &pyramid_cpu(&model, &m), TOLERANCE, "grooves 512x256");
 }
 
 #[test]
@@ -35,7 +35,7 @@ fn odd_and_thin_sizes_match_the_cpu_reference() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     for (w, h) in [(333, 171), (37, 5), (9, 1)] {
         let m = generate(Pattern::Bricks, w, h, 3);
-        assert_close(&gpu(test_options(), &model, &m, None), &pyramid_cpu(&model, &m), TOLERANCE, &format!("bricks {w}x{h}"));
+        assert_close(&gpu(test_options(), &model, &m, GpuOptions::default()), &pyramid_cpu(&model, &m), TOLERANCE, &format!("bricks {w}x{h}"));
     }
 }
 
@@ -43,9 +43,25 @@ fn odd_and_thin_sizes_match_the_cpu_reference() {
 fn tiles_give_the_whole_map_result() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::ScratchedMetal, 300, 200, 5);
-    let whole = gpu(test_options(), &model, &m, None);
+    let whole = gpu(test_options(), &model, &m, GpuOptions::default());
     for tile in [32, 64] {
         // The same kernels on the same texels: equal up to the last bit is expected, 1e-6 allowed.
-        assert_close(&gpu(test_options(), &model, &m, Some(tile)), &whole, 1e-6, &format!("tile {tile}"));
+        assert_close(&gpu(test_options(), &model, &m, GpuOptions { tile: Some(tile), chunk: None }), &whole, 1e-6, &format!("tile {tile}"));
     }
+    // Levels in chunks of 128 texels, and a device binding limit small enough to force tiles and chunks.
+    assert_close(&gpu(test_options(), &model, &m, GpuOptions { tile: None, chunk: Some(128) }), &whole, 1e-6, "chunks of 128");
+    let small = ContextOptions { max_binding_bytes: Some(256 << 10), ..test_options() };
+    assert_close(&gpu(small, &model, &m, GpuOptions::default()), &whole, 1e-6, "256 KiB bindings");
+}
+
+#[test]
+fn bad_tile_and_chunk_sizes_are_errors() {
+    let model = Model::builtin(BrdfModel::Ggx).unwrap();
+    let m = generate(Pattern::Noise, 64, 64, 1);
+    with_context(test_options(), |ctx| {
+        for run in [GpuOptions { tile: Some(48), chunk: None }, GpuOptions { tile: None, chunk: Some(100) }] {
+            let e = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}).err().expect("an error");
+            assert!(matches!(e, matmip::Error::InvalidArgument(_)), "{e}");
+        }
+    });
 }

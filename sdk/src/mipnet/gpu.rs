@@ -9,6 +9,9 @@ use std::time::Instant;
 
 use gpu_allocator::MemoryLocation;
 
+use std::collections::HashMap;
+use std::sync::Arc;
+
 use super::Model;
 use crate::error::{Error, Result};
 use crate::gpu::{push_words, spirv, Batch, Buffer, BufferRange, Context, GpuSpan, Kernel, KernelSpec};
@@ -16,8 +19,17 @@ use crate::material::{level_sizes, Material, RoughnessTensor};
 use crate::mip::planes::{self, Rect, TEXEL_BYTES};
 use crate::mip::{record_level, Pyramid, WallTimes};
 
-/// `shaders/mipnet.comp`: specialised on (W_A, W_B).
-pub static MIPNET: KernelSpec = KernelSpec::linear("mipnet", spirv::MIPNET, 7, 28);
+/// `shaders/mipnet_inputs.comp`: box term and network inputs of a chunk.
+pub static MIPNET_INPUTS: KernelSpec = KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 8, 40);
+/// `shaders/mipnet_dense.comp`: 16 outputs of a dense layer, specialised on its input count.
+pub static MIPNET_DENSE: KernelSpec = KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
+/// `shaders/mipnet_finish.comp`: residual and projection into the level.
+pub static MIPNET_FINISH: KernelSpec = KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 12);
+
+/// Outputs per invocation of `mipnet_dense`.
+const BLOCK: usize = 16;
+/// Feature rows of H_B's input in the scratch buffers (126 used).
+const B_ROWS: usize = 128;
 
 /// How [`pyramid_gpu`] runs.
 #[derive(Clone, Copy, Debug, Default)]
@@ -25,46 +37,83 @@ pub struct GpuOptions {
     /// Tile side in texels (a power of two >= 4); by default the largest
     /// that keeps every binding of a tile within the device's limits.
     pub tile: Option<u32>,
+    /// Texels per chunk of a level (a multiple of 64); by default as many as
+    /// the scratch buffers' binding limit allows, at most 65536.
+    pub chunk: Option<u32>,
 }
 
-/// The weights packed as `shaders/mipnet.comp` reads them: per layer, for
-/// each block of 8 outputs and each input (padded to 4), two vec4; then the biases.
-fn pack_weights(model: &Model) -> Vec<[f32; 4]> {
-    let mut out = vec![];
-    for layer in model.a.layers.iter().chain(&model.b.layers) {
-        let (inputs, outputs) = (layer.inputs.div_ceil(4) * 4, layer.outputs.div_ceil(8) * 8);
+/// Where one layer lives in the packed weights and how it is dispatched.
+#[derive(Clone, Copy, Debug)]
+struct LayerPlan {
+    /// vec4 index of its first block.
+    offset: u32,
+    /// Input rows it reads (a multiple of 4).
+    inputs: u32,
+    /// Blocks of 16 outputs.
+    blocks: u32,
+    slope: f32,
+}
+
+/// Packs the layers of one network for `mipnet_dense` (see the shader):
+/// per block of 16 outputs, 4 vec4 per input row, then 4 vec4 of biases.
+/// Hidden widths are padded to 16 with zero weights (their outputs stay 0).
+fn pack_mlp(mlp: &super::Mlp, first_rows: usize, out: &mut Vec<[f32; 4]>) -> Vec<LayerPlan> {
+    let mut rows = first_rows;
+    let last = mlp.layers.len() - 1;
+    let mut plans = vec![];
+    for (l, layer) in mlp.layers.iter().enumerate() {
+        let blocks = layer.outputs.div_ceil(BLOCK);
         let weight = |i: usize, o: usize| if i < layer.inputs && o < layer.outputs { layer.weight[i * layer.outputs + o] } else { 0.0 };
-        for o8 in 0..outputs / 8 {
-            for i in 0..inputs {
-                for half in 0..2 {
-                    out.push(std::array::from_fn(|j| weight(i, o8 * 8 + half * 4 + j)));
+        plans.push(LayerPlan { offset: out.len() as u32, inputs: rows as u32, blocks: blocks as u32, slope: if l == last { 1.0 } else { super::LEAKY_SLOPE } });
+        for b in 0..blocks {
+            for i in 0..rows {
+                for q in 0..4 {
+                    out.push(std::array::from_fn(|j| weight(i, b * BLOCK + q * 4 + j)));
                 }
             }
+            for q in 0..4 {
+                out.push(std::array::from_fn(|j| layer.bias.get(b * BLOCK + q * 4 + j).copied().unwrap_or(0.0)));
+            }
         }
-        for o4 in 0..outputs / 4 {
-            out.push(std::array::from_fn(|j| layer.bias.get(o4 * 4 + j).copied().unwrap_or(0.0)));
-        }
+        rows = blocks * BLOCK;
     }
-    out
+    plans
 }
 
-/// The uploaded network and its pipeline.
+/// The uploaded networks and their pipelines.
 struct Network {
     weights: Buffer,
-    kernel: std::sync::Arc<Kernel>,
+    a: Vec<LayerPlan>,
+    b: Vec<LayerPlan>,
+    /// Feature rows the scratch buffers need.
+    rows: u32,
+    inputs: Arc<Kernel>,
+    finish: Arc<Kernel>,
+    /// `mipnet_dense` per input count.
+    dense: HashMap<u32, Arc<Kernel>>,
 }
 
 impl Network {
     fn new(ctx: &Context, model: &Model) -> Result<Network> {
-        if model.width_a % 8 != 0 || model.width_b % 8 != 0 {
-            return Err(Error::InvalidArgument(format!(
-                "{}: the GPU kernel needs hidden widths that are multiples of 8, not {}/{}",
-                model.source, model.width_a, model.width_b
-            )));
+        let mut packed = vec![];
+        let a = pack_mlp(&model.a, super::A_INPUTS, &mut packed);
+        let b = pack_mlp(&model.b, B_ROWS, &mut packed);
+        let rows = a.iter().chain(&b).map(|l| l.inputs.max(l.blocks * BLOCK as u32)).max().unwrap_or(B_ROWS as u32).max(B_ROWS as u32);
+        let mut dense = HashMap::new();
+        for l in a.iter().chain(&b) {
+            if let std::collections::hash_map::Entry::Vacant(e) = dense.entry(l.inputs) {
+                e.insert(ctx.kernel_specialized(&MIPNET_DENSE, &[l.inputs])?);
+            }
         }
-        let weights = Buffer::upload(ctx, "mipnet weights", &pack_weights(model))?;
-        let kernel = ctx.kernel_specialized(&MIPNET, &[model.width_a as u32, model.width_b as u32])?;
-        Ok(Network { weights, kernel })
+        Ok(Network {
+            weights: Buffer::upload(ctx, "mipnet weights", &packed)?,
+            a,
+            b,
+            rows,
+            inputs: ctx.kernel(&MIPNET_INPUTS)?,
+            finish: ctx.kernel(&MIPNET_FINISH)?,
+            dense,
+        })
     }
 }
 
@@ -106,12 +155,12 @@ pub fn pyramid_gpu(ctx: &Context, model: &Model, level0: &Material, options: &Gp
     let total = xs.len() * ys.len() + tiled as usize;
     let mut gpu_spans = vec![];
     for (t, (&(y, h), &(x, w))) in ys.iter().flat_map(|y| xs.iter().map(move |x| (y, x))).enumerate() {
-        gpu_spans.extend(run_chain(ctx, &net, &mut out, 0, tile_levels, Rect { x, y, w, h })?);
+        gpu_spans.extend(run_chain(ctx, &net, &mut out, 0, tile_levels, Rect { x, y, w, h }, options.chunk)?);
         progress(t + 1, total);
     }
     if tiled && tile_levels + 1 < sizes.len() {
         let whole = Rect { x: 0, y: 0, w: level0.width, h: level0.height };
-        gpu_spans.extend(run_chain(ctx, &net, &mut out, tile_levels, sizes.len() - 1, whole)?);
+        gpu_spans.extend(run_chain(ctx, &net, &mut out, tile_levels, sizes.len() - 1, whole, options.chunk)?);
     }
     progress(total, total);
     let wall = WallTimes { upload_ms, execute_ms: ms(clock), download_ms: 0.0 };
@@ -132,7 +181,7 @@ fn upload_rect(ctx: &Context, m: &Material, rect: Rect) -> Result<Planes> {
 
 /// Levels `first + 1..=last` of `rect` (level-0 coordinates) from levels
 /// `first - 1` (past level 0) and `first` of `out`, written back into `out`.
-fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, last: usize, rect: Rect) -> Result<Vec<GpuSpan>> {
+fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, last: usize, rect: Rect, chunk: Option<u32>) -> Result<Vec<GpuSpan>> {
     let sizes = level_sizes(rect.w, rect.h);
     let at = |k: usize| Rect { x: rect.x >> k, y: rect.y >> k, w: sizes[k].0, h: sizes[k].1 };
     let mut levels: Vec<Option<Planes>> = (0..=last).map(|_| None).collect();
@@ -145,6 +194,8 @@ fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, l
         levels[k] = Some([alloc("surface")?, alloc("normal")?, alloc("tensor")?]);
     }
     let missing = || Error::GpuMemory("mipnet level planes missing".into());
+    let largest = (first + 1..=last).map(|k| at(k).texels() as u32).max().unwrap_or(1);
+    let scratch = Scratch::new(ctx, net, largest, chunk)?;
     let mut batch = Batch::new(ctx, (last - first + 1) as u32)?;
     batch.mark("start");
     for k in first + 1..=last {
@@ -152,14 +203,8 @@ fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, l
         record_level(ctx, &mut batch, src, dst, sizes[k - 1], sizes[k], true)?;
         batch.barrier();
         let k2 = if k >= 2 { levels[k - 2].as_ref() } else { None };
-        let has_b = k2.is_some();
-        let k2 = k2.unwrap_or(src);
-        let (k2_size, (k1w, k1h), (w, h)) = (if k >= 2 { sizes[k - 2] } else { sizes[k - 1] }, sizes[k - 1], sizes[k]);
-        let whole = BufferRange::whole;
-        let bindings = [whole(&net.weights), whole(&k2[1]), whole(&k2[2]), whole(&src[1]), whole(&src[2]), whole(&dst[1]), whole(&dst[2])];
-        let push = push_words(&[k2_size.0, k2_size.1, k1w, k1h, w, h, has_b as u32]);
-        batch.dispatch(&net.kernel, &bindings, &push, [(w * h).div_ceil(MIPNET.workgroup[0]), 1, 1])?;
-        batch.barrier();
+        let size = Sizes { k2: if k >= 2 { sizes[k - 2] } else { sizes[k - 1] }, k1: sizes[k - 1], dst: sizes[k] };
+        record_mipnet_level(&mut batch, net, &scratch, LevelPlanes { k2: k2.unwrap_or(src), k1: src, dst, has_b: k2.is_some() }, size)?;
         batch.mark(format!("level {k}"));
     }
     let spans = batch.submit_and_wait()?;
@@ -171,6 +216,107 @@ fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, l
         }
     }
     Ok(spans)
+}
+
+/// The scratch buffers of a chain: activations ping-pong (x, y) and the box
+/// term, feature-major with `stride` texels per row.
+struct Scratch {
+    x: Buffer,
+    y: Buffer,
+    base: Buffer,
+    stride: u32,
+}
+
+impl Scratch {
+    fn new(ctx: &Context, net: &Network, largest: u32, chunk: Option<u32>) -> Result<Scratch> {
+        let limit = ctx.device.max_binding_bytes / (net.rows as u64 * 4);
+        let chunk = match chunk {
+            Some(c) if c == 0 || c % 64 != 0 => return Err(Error::InvalidArgument(format!("chunk of {c} texels is not a positive multiple of 64"))),
+            Some(c) => c as u64,
+            None => (limit / 64 * 64).clamp(64, 65536),
+        };
+        let stride = chunk.min((largest as u64).div_ceil(64) * 64) as u32;
+        let bytes = |rows: u32| rows as u64 * stride as u64 * 4;
+        Ok(Scratch {
+            x: Buffer::new(ctx, "mipnet x", bytes(net.rows), MemoryLocation::GpuOnly)?,
+            y: Buffer::new(ctx, "mipnet y", bytes(net.rows), MemoryLocation::GpuOnly)?,
+            base: Buffer::new(ctx, "mipnet base", bytes(5), MemoryLocation::GpuOnly)?,
+            stride,
+        })
+    }
+}
+
+/// Level sizes of one MIPNet step.
+struct Sizes {
+    k2: (u32, u32),
+    k1: (u32, u32),
+    dst: (u32, u32),
+}
+
+/// Planes of one MIPNet step (k2 = k1 at level 1, where H_B does not run).
+struct LevelPlanes<'a> {
+    k2: &'a Planes,
+    k1: &'a Planes,
+    dst: &'a Planes,
+    has_b: bool,
+}
+
+/// Records the dense layers of `plans`, ping-ponging between x and y
+/// starting from x; returns whether the result is in y.
+fn record_mlp(batch: &mut Batch, net: &Network, scratch: &Scratch, plans: &[LayerPlan], count: u32) -> Result<bool> {
+    let mut in_y = false;
+    for plan in plans {
+        let kernel = net.dense.get(&plan.inputs).ok_or_else(|| Error::GpuMemory("dense kernel missing".into()))?;
+        let (src, dst) = if in_y { (&scratch.y, &scratch.x) } else { (&scratch.x, &scratch.y) };
+        for block in 0..plan.blocks {
+            let offset = plan.offset + block * (plan.inputs * 4 + 4);
+            let push = push_words(&[offset, offset + plan.inputs * 4, block, count, scratch.stride, plan.slope.to_bits()]);
+            batch.dispatch(kernel, &[BufferRange::whole(&net.weights), BufferRange::whole(src), BufferRange::whole(dst)], &push, [count.div_ceil(64), 1, 1])?;
+        }
+        batch.barrier();
+        in_y = !in_y;
+    }
+    Ok(in_y)
+}
+
+/// Records one MIPNet level, chunk by chunk: inputs, H_A, (H_B's inputs, H_B,) finish.
+fn record_mipnet_level(batch: &mut Batch, net: &Network, scratch: &Scratch, planes: LevelPlanes, size: Sizes) -> Result<()> {
+    let whole = BufferRange::whole;
+    let texels = size.dst.0 * size.dst.1;
+    // The inputs kernel reads H_A's output (delta) from y: H_A has an odd number of layers.
+    let input_bindings = [
+        whole(&planes.k2[1]),
+        whole(&planes.k2[2]),
+        whole(&planes.k1[1]),
+        whole(&planes.k1[2]),
+        whole(&planes.dst[1]),
+        whole(&scratch.base),
+        whole(&scratch.y),
+        whole(&scratch.x),
+    ];
+    let mut first = 0;
+    while first < texels {
+        let count = scratch.stride.min(texels - first);
+        let groups = [count.div_ceil(64), 1, 1];
+        let inputs = |stage: u32| push_words(&[size.k2.0, size.k2.1, size.k1.0, size.k1.1, size.dst.0, size.dst.1, first, count, scratch.stride, stage]);
+        batch.dispatch(&net.inputs, &input_bindings, &inputs(0), groups)?;
+        batch.barrier();
+        let mut in_y = record_mlp(batch, net, scratch, &net.a, count)?;
+        if planes.has_b {
+            if !in_y {
+                return Err(Error::GpuMemory("H_A's output must end in the y scratch buffer".into()));
+            }
+            batch.dispatch(&net.inputs, &input_bindings, &inputs(1), groups)?;
+            batch.barrier();
+            in_y = record_mlp(batch, net, scratch, &net.b, count)?;
+        }
+        let delta = if in_y { &scratch.y } else { &scratch.x };
+        let bindings = [whole(&scratch.base), whole(delta), whole(&planes.dst[1]), whole(&planes.dst[2])];
+        batch.dispatch(&net.finish, &bindings, &push_words(&[first, count, scratch.stride]), groups)?;
+        batch.barrier();
+        first += count;
+    }
+    Ok(())
 }
 
 fn ms(since: Instant) -> f64 {

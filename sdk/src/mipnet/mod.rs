@@ -5,7 +5,9 @@
 //! H_A(level k-1)). Each step is `project(box(level k-1) + delta)` on the
 //! normal and the tensor; base colour, metallic and height are box filtered.
 //! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`], `shaders/mipnet.comp`)
-//! with a CPU reference beside it ([`pyramid_cpu`]).
+//! with a CPU reference beside it ([`pyramid_cpu`]): per level and chunk of
+//! texels, `mipnet_inputs` gathers the blocks, `mipnet_dense` runs each layer
+//! (16 outputs per invocation, inputs unrolled), `mipnet_finish` projects.
 //!
 //! A network texel is (nx, ny, a, b, c, h' = 0.01 (h - 0.5)) (see
 //! [`INPUT_ORDER`]). Odd sizes: the box part follows the foundation's
@@ -23,7 +25,7 @@ mod gpu;
 mod model;
 
 pub use cpu::pyramid_cpu;
-pub use gpu::{pyramid_gpu, GpuOptions, MIPNET};
+pub use gpu::{pyramid_gpu, GpuOptions, MIPNET_DENSE, MIPNET_FINISH, MIPNET_INPUTS};
 pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
 
 use crate::material::ALPHA_EPS;

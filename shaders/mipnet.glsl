@@ -1,0 +1,37 @@
+// Shared by the MIPNet kernels (sdk/src/mipnet/gpu.rs; CPU twin
+// sdk/src/mipnet/cpu.rs). A level is computed in chunks of texels; network
+// activations live in scratch buffers laid out feature-major,
+// x[feature * stride + texel of the chunk], so neighbouring invocations
+// touch neighbouring words.
+#include "texel.glsl"
+
+const float EPS = 0.002025;  // 0.045^2
+const float DISK = 0.999;
+const uint CHANNELS = 6u;
+
+// (nx, ny) onto the disk of radius DISK, and nz = sqrt(max(1 - |d|^2, 1e-3)).
+vec3 disk_normal(vec2 n) {
+    float r = sqrt(dot(n, n) + 1e-12);
+    vec2 d = n * (DISK / max(r, DISK));
+    return vec3(d, sqrt(max(1.0 - dot(d, d), 1e-3)));
+}
+
+// The spec's projection, in its order: a, b into [eps, 1], then c, then the normal.
+void project(inout vec2 n, inout vec3 t) {
+    t.xy = clamp(t.xy, vec2(EPS), vec2(1.0));
+    float c2max = max(min((1.0 - t.x) * (1.0 - t.y), (t.x - EPS) * (t.y - EPS)), 0.0);
+    float cmax = sqrt(max(c2max, 1e-12));
+    t.z = min(max(t.z, -cmax), cmax);
+    n = disk_normal(n).xy;
+}
+
+// Texel index of child d (0..3, row-major) of p in a level of size (w, h), clamped.
+uint child(uvec2 p, uint d, uint w, uint h) {
+    uint cx = min(2u * p.x + (d & 1u), w - 1u);
+    uint cy = min(2u * p.y + (d >> 1u), h - 1u);
+    return cy * w + cx;
+}
+
+uvec2 coords(uint i, uint w) {
+    return uvec2(i % w, i / w);
+}
