@@ -5,6 +5,7 @@
 pub mod augment;
 pub mod cascade;
 pub mod data;
+pub mod dataset;
 pub mod export;
 pub mod infer;
 pub mod loss;

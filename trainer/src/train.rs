@@ -49,6 +49,8 @@ pub struct Validation {
 pub struct ProtocolValidation {
     pub mipnet: matmip::eval::Metrics,
     pub box_filter: matmip::eval::Metrics,
+    /// The Toksvig baseline (Filament form), for reference.
+    pub toksvig: matmip::eval::Metrics,
 }
 
 /// MIPNet against box on whole `materials` with the evaluation protocol of
@@ -56,16 +58,18 @@ pub struct ProtocolValidation {
 pub fn validate_protocol(model: BrdfModel, net: &MipNet, materials: &[matmip::Material], device: &Device) -> ProtocolValidation {
     use matmip::eval::{evaluate, protocol::evaluation_configs, Backend, Metrics};
     let configs = evaluation_configs();
-    let names = ["box".to_string(), "mipnet".to_string()];
-    let (mut ours, mut boxed) = (vec![], vec![]);
+    use matmip::mip::{pyramid_cpu, Filter, ToksvigVariant};
+    let names = ["box".to_string(), "mipnet".to_string(), "toksvig".to_string()];
+    let (mut ours, mut boxed, mut toksvig) = (vec![], vec![], vec![]);
     for m in materials {
-        let pyramids = vec![matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, m), crate::infer::mipnet_levels(net, m, device)];
+        let pyramids = vec![pyramid_cpu(Filter::Box, m), crate::infer::mipnet_levels(net, m, device), pyramid_cpu(Filter::Toksvig(ToksvigVariant::Filament), m)];
         if let Ok(e) = evaluate(Backend::Cpu, model, m, &names, &pyramids, &configs, None, &mut |_, _| {}) {
             boxed.push(e.reports[0].mean);
             ours.push(e.reports[1].mean);
+            toksvig.push(e.reports[2].mean);
         }
     }
-    ProtocolValidation { mipnet: Metrics::mean(&ours), box_filter: Metrics::mean(&boxed) }
+    ProtocolValidation { mipnet: Metrics::mean(&ours), box_filter: Metrics::mean(&boxed), toksvig: Metrics::mean(&toksvig) }
 }
 
 fn scalar(t: Tensor<1>) -> f32 {

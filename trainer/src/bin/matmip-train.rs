@@ -49,6 +49,17 @@ struct Args {
     /// Extra training material folders.
     #[arg(long)]
     data: Vec<PathBuf>,
+    /// A data set made by `matmip-dataset` (its folder, holding index.json):
+    /// train-split materials join the training set, validation-split
+    /// materials the validation set.
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Most training tiles taken from one data-set material (spread over it).
+    #[arg(long, default_value_t = 48)]
+    tiles_per_material: usize,
+    /// Data-set validation materials evaluated with the protocol (128x128 crops).
+    #[arg(long, default_value_t = 16)]
+    protocol_materials: usize,
     #[arg(long, default_value_t = 200)]
     checkpoint_every: usize,
     #[arg(long, default_value_t = 1000)]
@@ -61,6 +72,55 @@ fn materials(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<matmip::Mat
 
 fn pool(materials: &[matmip::Material]) -> Vec<Tile> {
     materials.iter().flat_map(tiles).map(Tile::new).collect()
+}
+
+/// Tiles and protocol crops of a `matmip-dataset` folder.
+struct DatasetTiles {
+    train: Vec<Tile>,
+    validation: Vec<Tile>,
+    protocol: Vec<matmip::Material>,
+    loaded: usize,
+    skipped: Vec<(PathBuf, String)>,
+}
+
+/// Up to `n` tiles spread evenly over all of `m`'s aligned tiles.
+fn spread(m: &matmip::Material, n: usize) -> Vec<Tile> {
+    let all = tiles(m);
+    let step = all.len().div_ceil(n.max(1)).max(1);
+    all.into_iter().step_by(step).take(n).map(Tile::new).collect()
+}
+
+fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize) -> Result<DatasetTiles, String> {
+    let text = std::fs::read_to_string(dir.join("index.json")).map_err(|e| e.to_string())?;
+    let index: matmip_trainer::dataset::Index = serde_json::from_str(&text).map_err(|e| format!("index.json: {e}"))?;
+    let mut out = DatasetTiles { train: vec![], validation: vec![], protocol: vec![], loaded: 0, skipped: vec![] };
+    let validation_count = index.materials.iter().filter(|m| m.split == "validation").count();
+    let protocol_every = validation_count.div_ceil(protocol.max(1)).max(1);
+    let mut validation_seen = 0;
+    for entry in &index.materials {
+        let m = match load_folder(&entry.folder, &LoadOptions::default()) {
+            Ok((m, _)) if m.width >= 32 && m.height >= 32 => m,
+            Ok(_) => {
+                out.skipped.push((entry.folder.clone(), "smaller than one 32x32 tile".into()));
+                continue;
+            }
+            Err(e) => {
+                out.skipped.push((entry.folder.clone(), e.to_string()));
+                continue;
+            }
+        };
+        out.loaded += 1;
+        if entry.split == "validation" {
+            out.validation.extend(spread(&m, per_material / 4));
+            if validation_seen % protocol_every == 0 && m.width >= 128 && m.height >= 128 && out.protocol.len() < protocol {
+                out.protocol.push(matmip_trainer::tiles::crop(&m, 0, 0, 128, 128));
+            }
+            validation_seen += 1;
+        } else {
+            out.train.extend(spread(&m, per_material));
+        }
+    }
+    Ok(out)
 }
 
 fn main() -> std::process::ExitCode {
@@ -92,8 +152,25 @@ fn main() -> std::process::ExitCode {
             }
         }
     }
-    let val_materials = materials(args.size, 1001..=1001);
-    let val_tiles = pool(&val_materials);
+    let mut val_materials = materials(args.size, 1001..=1001);
+    let mut val_tiles = pool(&val_materials);
+    if let Some(dir) = &args.dataset {
+        match load_dataset(dir, args.tiles_per_material, args.protocol_materials) {
+            Ok(set) => {
+                eprintln!("{}: {} materials loaded ({} skipped), {} training and {} validation tiles", dir.display(), set.loaded, set.skipped.len(), set.train.len(), set.validation.len());
+                for (folder, why) in set.skipped.iter().take(5) {
+                    eprintln!("  skipped {}: {why}", folder.display());
+                }
+                train_tiles.extend(set.train);
+                val_tiles.extend(set.validation);
+                val_materials.extend(set.protocol);
+            }
+            Err(e) => {
+                eprintln!("matmip-train: {}: {e}", dir.display());
+                return std::process::ExitCode::from(3);
+            }
+        }
+    }
     eprintln!("{} training tiles, {} validation tiles, preset {} ({}/{}), {} BRDF", train_tiles.len(), val_tiles.len(), preset.name, preset.width_a, preset.width_b, model.name());
     let options = TrainOptions {
         preset,
@@ -115,6 +192,12 @@ fn main() -> std::process::ExitCode {
     let data = serde_json::json!({
         "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001"},
         "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "dataset": args.dataset.as_ref().map(|d| serde_json::json!({
+            "index": d.join("index.json").display().to_string(),
+            "sources": "cube2-data 1.3, redeclipse-data 1.6.0 (Debian); roughness derived from specular; split by pack",
+            "tiles_per_material": args.tiles_per_material,
+            "protocol_materials": args.protocol_materials,
+        })),
         "train_tiles": train_tiles.len(),
         "validation_tiles": val_tiles.len(),
         "augmentation": "the 8 symmetries of the square",
@@ -139,6 +222,12 @@ fn main() -> std::process::ExitCode {
                         p.mipnet.flip, p.box_filter.flip, pct(p.mipnet.flip, p.box_filter.flip),
                         p.mipnet.l1, p.box_filter.l1, pct(p.mipnet.l1, p.box_filter.l1),
                         p.mipnet.mse, p.box_filter.mse, pct(p.mipnet.mse, p.box_filter.mse)
+                    );
+                    println!(
+                        "  toksvig on the same materials: FLIP {:.4} ({:+.1} % vs box), L1 {:.5} ({:+.1} %), MSE {:.3e} ({:+.1} %)",
+                        p.toksvig.flip, pct(p.toksvig.flip, p.box_filter.flip),
+                        p.toksvig.l1, pct(p.toksvig.l1, p.box_filter.l1),
+                        p.toksvig.mse, pct(p.toksvig.mse, p.box_filter.mse)
                     );
                 }
             }
