@@ -22,8 +22,21 @@ pub use error::{Error, Result};
 /// Every kernel in `shaders/`: the mip filters and the renderers of the
 /// appearance reference (for reflection checks and `matmip info`).
 pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
-    static KERNELS: [&gpu::KernelSpec; 10] =
-        [&gpu::FMA_PEAK, &mip::DOWNSAMPLE, &mipnet::MIPNET_INPUTS, &mipnet::MIPNET_DENSE, &mipnet::MIPNET_FINISH, &mip::FILTER_ENCODE, &mip::FILTER_DECODE, &eval::RENDER_PLANE, &eval::GROUND_TRUTH, &eval::RENDER_PERSPECTIVE];
+    static KERNELS: [&gpu::KernelSpec; 13] = [
+        &gpu::FMA_PEAK,
+        &mip::DOWNSAMPLE,
+        &mipnet::MIPNET_INPUTS,
+        &mipnet::MIPNET_DENSE,
+        &mipnet::MIPNET_FINISH,
+        &mipnet::MIPNET_INPUTS_F16,
+        &mipnet::MIPNET_DENSE_F16,
+        &mipnet::MIPNET_FINISH_F16,
+        &mip::FILTER_ENCODE,
+        &mip::FILTER_DECODE,
+        &eval::RENDER_PLANE,
+        &eval::GROUND_TRUTH,
+        &eval::RENDER_PERSPECTIVE,
+    ];
     &KERNELS
 }
 pub use gpu::{Context, ContextOptions, Validation};

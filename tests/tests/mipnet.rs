@@ -2,7 +2,7 @@
 
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip::mipnet::{pyramid_cpu, pyramid_gpu, GpuOptions, Model};
+use matmip::mipnet::{pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
 use matmip::{ContextOptions, Material};
 use matmip_tests::{max_difference, test_options, with_context};
 
@@ -10,6 +10,9 @@ use matmip_tests::{max_difference, test_options, with_context};
 /// come from FMA contraction and the GPU's sqrt/division, amplified through
 /// up to four layers and carried down the cascade.
 const TOLERANCE: f32 = 1e-4;
+
+/// The f32 path, the reference.
+const F32: GpuOptions = GpuOptions { tile: None, chunk: None, precision: Some(Precision::F32) };
 
 fn gpu(options: ContextOptions, model: &Model, m: &Material, run: GpuOptions) -> Vec<Material> {
     with_context(options, |ctx| pyramid_gpu(ctx, model, m, &run, &mut |_, _| {}).expect("GPU MIPNet").levels)
@@ -27,7 +30,7 @@ fn assert_close(a: &[Material], b: &[Material], tolerance: f32, what: &str) {
 fn gpu_matches_the_cpu_reference_on_a_real_sized_material() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::Grooves, 512, 256, 7);
-    assert_close(&gpu(test_options(), &model, &m, GpuOptions::default()), &pyramid_cpu(&model, &m), TOLERANCE, "grooves 512x256");
+    assert_close(&gpu(test_options(), &model, &m, F32), &pyramid_cpu(&model, &m), TOLERANCE, "grooves 512x256");
 }
 
 #[test]
@@ -35,7 +38,7 @@ fn odd_and_thin_sizes_match_the_cpu_reference() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     for (w, h) in [(333, 171), (37, 5), (9, 1)] {
         let m = generate(Pattern::Bricks, w, h, 3);
-        assert_close(&gpu(test_options(), &model, &m, GpuOptions::default()), &pyramid_cpu(&model, &m), TOLERANCE, &format!("bricks {w}x{h}"));
+        assert_close(&gpu(test_options(), &model, &m, F32), &pyramid_cpu(&model, &m), TOLERANCE, &format!("bricks {w}x{h}"));
     }
 }
 
@@ -43,15 +46,15 @@ fn odd_and_thin_sizes_match_the_cpu_reference() {
 fn tiles_give_the_whole_map_result() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::ScratchedMetal, 300, 200, 5);
-    let whole = gpu(test_options(), &model, &m, GpuOptions::default());
+    let whole = gpu(test_options(), &model, &m, F32);
     for tile in [32, 64] {
         // The same kernels on the same texels: equal up to the last bit is expected, 1e-6 allowed.
-        assert_close(&gpu(test_options(), &model, &m, GpuOptions { tile: Some(tile), chunk: None }), &whole, 1e-6, &format!("tile {tile}"));
+        assert_close(&gpu(test_options(), &model, &m, GpuOptions { tile: Some(tile), ..F32 }), &whole, 1e-6, &format!("tile {tile}"));
     }
     // Levels in chunks of 128 texels, and a device binding limit small enough to force tiles and chunks.
-    assert_close(&gpu(test_options(), &model, &m, GpuOptions { tile: None, chunk: Some(128) }), &whole, 1e-6, "chunks of 128");
+    assert_close(&gpu(test_options(), &model, &m, GpuOptions { chunk: Some(128), ..F32 }), &whole, 1e-6, "chunks of 128");
     let small = ContextOptions { max_binding_bytes: Some(256 << 10), ..test_options() };
-    assert_close(&gpu(small, &model, &m, GpuOptions::default()), &whole, 1e-6, "256 KiB bindings");
+    assert_close(&gpu(small, &model, &m, F32), &whole, 1e-6, "256 KiB bindings");
 }
 
 #[test]
@@ -59,9 +62,23 @@ fn bad_tile_and_chunk_sizes_are_errors() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::Noise, 64, 64, 1);
     with_context(test_options(), |ctx| {
-        for run in [GpuOptions { tile: Some(48), chunk: None }, GpuOptions { tile: None, chunk: Some(100) }] {
+        for run in [GpuOptions { tile: Some(48), ..F32 }, GpuOptions { chunk: Some(100), ..F32 }] {
             let e = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}).err().expect("an error");
             assert!(matches!(e, matmip::Error::InvalidArgument(_)), "{e}");
         }
     });
 }
+
+#[test]
+fn f16_storage_stays_close_to_the_f32_reference() {
+    let model = Model::builtin(BrdfModel::Ggx).unwrap();
+    let m = generate(Pattern::Grooves, 256, 192, 7);
+    let f16 = GpuOptions { precision: Some(Precision::F16), ..F32 };
+    // Weights and activations rounded to half precision (relative 2^-11),
+    // carried through four layers and the cascade: 1e-3 absolute (measured
+    // 1.6e-4 at level 1).
+    assert_close(&gpu(test_options(), &model, &m, f16), &pyramid_cpu(&model, &m), F16_TOLERANCE, "f16 grooves 256x192");
+}
+
+/// Tolerance of the f16 storage path against the CPU reference.
+const F16_TOLERANCE: f32 = 1e-3;

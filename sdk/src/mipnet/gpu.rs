@@ -25,6 +25,36 @@ pub static MIPNET_INPUTS: KernelSpec = KernelSpec::linear("mipnet_inputs", spirv
 pub static MIPNET_DENSE: KernelSpec = KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
 /// `shaders/mipnet_finish.comp`: residual and projection into the level.
 pub static MIPNET_FINISH: KernelSpec = KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 12);
+/// The 16-bit-storage twins of the three kernels above.
+pub static MIPNET_INPUTS_F16: KernelSpec = KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 8, 40);
+pub static MIPNET_DENSE_F16: KernelSpec = KernelSpec::linear("mipnet_dense_f16", spirv::MIPNET_DENSE_F16, 3, 24);
+pub static MIPNET_FINISH_F16: KernelSpec = KernelSpec::linear("mipnet_finish_f16", spirv::MIPNET_FINISH_F16, 4, 12);
+
+/// How weights and activations are stored on the device; arithmetic is f32 in both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// 32-bit floats: the reference path.
+    F32,
+    /// 16-bit floats (half the memory traffic); needs storageBuffer16BitAccess.
+    F16,
+}
+
+impl Precision {
+    /// The default on `ctx`: F16 on GPUs with 16-bit storage, F32 on CPU
+    /// devices (lavapipe converts each half on load, which costs more than
+    /// the bandwidth it saves there).
+    pub fn default_for(ctx: &Context) -> Precision {
+        let info = ctx.device_info();
+        if info.storage_buffer_16bit && info.kind != "cpu" { Precision::F16 } else { Precision::F32 }
+    }
+
+    fn bytes(self) -> u64 {
+        match self {
+            Precision::F32 => 4,
+            Precision::F16 => 2,
+        }
+    }
+}
 
 /// Outputs per invocation of `mipnet_dense`.
 const BLOCK: usize = 16;
@@ -40,6 +70,8 @@ pub struct GpuOptions {
     /// Texels per chunk of a level (a multiple of 64); by default as many as
     /// the scratch buffers' binding limit allows, at most 65536.
     pub chunk: Option<u32>,
+    /// Storage precision; by default [`Precision::default_for`] the device.
+    pub precision: Option<Precision>,
 }
 
 /// Where one layer lives in the packed weights and how it is dispatched.
@@ -82,6 +114,7 @@ fn pack_mlp(mlp: &super::Mlp, first_rows: usize, out: &mut Vec<[f32; 4]>) -> Vec
 
 /// The uploaded networks and their pipelines.
 struct Network {
+    precision: Precision,
     weights: Buffer,
     a: Vec<LayerPlan>,
     b: Vec<LayerPlan>,
@@ -94,7 +127,14 @@ struct Network {
 }
 
 impl Network {
-    fn new(ctx: &Context, model: &Model) -> Result<Network> {
+    fn new(ctx: &Context, model: &Model, precision: Precision) -> Result<Network> {
+        if precision == Precision::F16 && !ctx.device_info().storage_buffer_16bit {
+            return Err(Error::InvalidArgument(format!("{} has no storageBuffer16BitAccess for the f16 path", ctx.device_info().name)));
+        }
+        let (dense_spec, inputs_spec, finish_spec) = match precision {
+            Precision::F32 => (&MIPNET_DENSE, &MIPNET_INPUTS, &MIPNET_FINISH),
+            Precision::F16 => (&MIPNET_DENSE_F16, &MIPNET_INPUTS_F16, &MIPNET_FINISH_F16),
+        };
         let mut packed = vec![];
         let a = pack_mlp(&model.a, super::A_INPUTS, &mut packed);
         let b = pack_mlp(&model.b, B_ROWS, &mut packed);
@@ -102,18 +142,19 @@ impl Network {
         let mut dense = HashMap::new();
         for l in a.iter().chain(&b) {
             if let std::collections::hash_map::Entry::Vacant(e) = dense.entry(l.inputs) {
-                e.insert(ctx.kernel_specialized(&MIPNET_DENSE, &[l.inputs])?);
+                e.insert(ctx.kernel_specialized(dense_spec, &[l.inputs])?);
             }
         }
-        Ok(Network {
-            weights: Buffer::upload(ctx, "mipnet weights", &packed)?,
-            a,
-            b,
-            rows,
-            inputs: ctx.kernel(&MIPNET_INPUTS)?,
-            finish: ctx.kernel(&MIPNET_FINISH)?,
-            dense,
-        })
+        let weights = match precision {
+            Precision::F32 => Buffer::upload(ctx, "mipnet weights", &packed)?,
+            Precision::F16 => {
+                // Each vec4 as four halves, two per 32-bit word (little-endian f16vec4).
+                let half = |v: f32| half::f16::from_f32(v).to_bits() as u32;
+                let words: Vec<u32> = packed.iter().flat_map(|v| [half(v[0]) | half(v[1]) << 16, half(v[2]) | half(v[3]) << 16]).collect();
+                Buffer::upload(ctx, "mipnet weights f16", &words)?
+            }
+        };
+        Ok(Network { precision, weights, a, b, rows, inputs: ctx.kernel(inputs_spec)?, finish: ctx.kernel(finish_spec)?, dense })
     }
 }
 
@@ -142,7 +183,7 @@ pub fn pyramid_gpu(ctx: &Context, model: &Model, level0: &Material, options: &Gp
         return Err(Error::InvalidArgument(format!("tile side {tile} is not a power of two >= 4")));
     }
     let clock = Instant::now();
-    let net = Network::new(ctx, model)?;
+    let net = Network::new(ctx, model, options.precision.unwrap_or_else(|| Precision::default_for(ctx)))?;
     let sizes = level_sizes(level0.width, level0.height);
     let mut out: Vec<Material> = vec![level0.clone()];
     out.extend(sizes[1..].iter().map(|&(w, h)| Material::constant(w, h, [0.0; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.0)));
@@ -229,18 +270,19 @@ struct Scratch {
 
 impl Scratch {
     fn new(ctx: &Context, net: &Network, largest: u32, chunk: Option<u32>) -> Result<Scratch> {
-        let limit = ctx.device.max_binding_bytes / (net.rows as u64 * 4);
+        let element = net.precision.bytes();
+        let limit = ctx.device.max_binding_bytes / (net.rows as u64 * element);
         let chunk = match chunk {
             Some(c) if c == 0 || c % 64 != 0 => return Err(Error::InvalidArgument(format!("chunk of {c} texels is not a positive multiple of 64"))),
             Some(c) => c as u64,
             None => (limit / 64 * 64).clamp(64, 65536),
         };
         let stride = chunk.min((largest as u64).div_ceil(64) * 64) as u32;
-        let bytes = |rows: u32| rows as u64 * stride as u64 * 4;
+        let bytes = |rows: u32, element: u64| (rows as u64 * stride as u64 * element).div_ceil(4) * 4;
         Ok(Scratch {
-            x: Buffer::new(ctx, "mipnet x", bytes(net.rows), MemoryLocation::GpuOnly)?,
-            y: Buffer::new(ctx, "mipnet y", bytes(net.rows), MemoryLocation::GpuOnly)?,
-            base: Buffer::new(ctx, "mipnet base", bytes(5), MemoryLocation::GpuOnly)?,
+            x: Buffer::new(ctx, "mipnet x", bytes(net.rows, element), MemoryLocation::GpuOnly)?,
+            y: Buffer::new(ctx, "mipnet y", bytes(net.rows, element), MemoryLocation::GpuOnly)?,
+            base: Buffer::new(ctx, "mipnet base", bytes(5, 4), MemoryLocation::GpuOnly)?,
             stride,
         })
     }

@@ -25,7 +25,7 @@ mod gpu;
 mod model;
 
 pub use cpu::pyramid_cpu;
-pub use gpu::{pyramid_gpu, GpuOptions, MIPNET_DENSE, MIPNET_FINISH, MIPNET_INPUTS};
+pub use gpu::{pyramid_gpu, GpuOptions, Precision, MIPNET_DENSE, MIPNET_DENSE_F16, MIPNET_FINISH, MIPNET_FINISH_F16, MIPNET_INPUTS, MIPNET_INPUTS_F16};
 pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
 
 use crate::material::ALPHA_EPS;

@@ -1,0 +1,101 @@
+// Body of mipnet_inputs.comp (f32 scratch) and mipnet_inputs_f16.comp (16-bit
+// scratch); ACT is the scratch element type.
+// MIPNet network inputs for a chunk of a level's texels.
+// Stage 0: the box term (disk normals averaged in 3D and renormalised,
+// (a, b, c) averaged over the footprint) into `base`, and H_A's input, the
+// 2x2 block of level k-1 (24 features), into `x`.
+// Stage 1: H_A's estimate project(base + delta) from `delta`, then H_B's
+// input into `x`: the 4x4 block of level k-2 (96), the 2x2 block of k-1
+// (24), the estimate (6), two zeros (128 features).
+#include "mipnet.glsl"
+
+layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+
+layout(std430, set = 0, binding = 0) readonly buffer K2Normal { vec4 k2_normal[]; };
+layout(std430, set = 0, binding = 1) readonly buffer K2Tensor { vec4 k2_tensor[]; };
+layout(std430, set = 0, binding = 2) readonly buffer K1Normal { vec4 k1_normal[]; };
+layout(std430, set = 0, binding = 3) readonly buffer K1Tensor { vec4 k1_tensor[]; };
+layout(std430, set = 0, binding = 4) readonly buffer DstNormal { vec4 dst_normal[]; };
+layout(std430, set = 0, binding = 5) buffer Base { float base[]; };   // 5 features
+layout(std430, set = 0, binding = 6) readonly buffer Delta { ACT delta[]; };  // H_A's output
+layout(std430, set = 0, binding = 7) writeonly buffer X { ACT x[]; };
+
+layout(push_constant) uniform Push {
+    uint k2_width;
+    uint k2_height;
+    uint k1_width;
+    uint k1_height;
+    uint width;
+    uint height;
+    uint first;   // first texel of the chunk in the level
+    uint count;   // texels in the chunk
+    uint stride;  // scratch row length
+    uint stage;
+} pc;
+
+void put_texel(uint at, uint t, vec4 normal, vec4 tensor) {
+    x[at * pc.stride + t] = ACT(normal.x);
+    x[(at + 1u) * pc.stride + t] = ACT(normal.y);
+    x[(at + 2u) * pc.stride + t] = ACT(tensor.x);
+    x[(at + 3u) * pc.stride + t] = ACT(tensor.y);
+    x[(at + 4u) * pc.stride + t] = ACT(tensor.z);
+    x[(at + 5u) * pc.stride + t] = ACT(0.01 * (normal.w - 0.5));
+}
+
+void put_block2(uint at, uint t, uvec2 p) {
+    for (uint d = 0u; d < 4u; ++d) {
+        uint i = child(p, d, pc.k1_width, pc.k1_height);
+        put_texel(at + d * CHANNELS, t, k1_normal[i], k1_tensor[i]);
+    }
+}
+
+void main() {
+    uint t = gl_GlobalInvocationID.x;
+    if (t >= pc.count) {
+        return;
+    }
+    uint index = pc.first + t;
+    uvec2 p = coords(index, pc.width);
+    if (pc.stage == 0u) {
+        uvec2 fx = footprint(p.x, pc.k1_width, pc.width);
+        uvec2 fy = footprint(p.y, pc.k1_height, pc.height);
+        vec3 n_sum = vec3(0.0);
+        vec3 t_sum = vec3(0.0);
+        for (uint sy = fy.x; sy < fy.y; ++sy) {
+            for (uint sx = fx.x; sx < fx.y; ++sx) {
+                uint i = sy * pc.k1_width + sx;
+                n_sum += disk_normal(k1_normal[i].xy);
+                t_sum += k1_tensor[i].xyz;
+            }
+        }
+        float inv = 1.0 / float((fx.y - fx.x) * (fy.y - fy.x));
+        vec3 n_mean = n_sum * inv;
+        vec2 n = n_mean.xy / sqrt(max(dot(n_mean, n_mean), 1e-20));
+        vec3 s = t_sum * inv;
+        base[t] = n.x;
+        base[pc.stride + t] = n.y;
+        base[2u * pc.stride + t] = s.x;
+        base[3u * pc.stride + t] = s.y;
+        base[4u * pc.stride + t] = s.z;
+        put_block2(0u, t, p);
+        return;
+    }
+    vec2 n = vec2(base[t], base[pc.stride + t]) + vec2(float(delta[t]), float(delta[pc.stride + t]));
+    vec3 s = vec3(base[2u * pc.stride + t], base[3u * pc.stride + t], base[4u * pc.stride + t])
+        + vec3(float(delta[2u * pc.stride + t]), float(delta[3u * pc.stride + t]), float(delta[4u * pc.stride + t]));
+    project(n, s);
+    for (uint d1 = 0u; d1 < 4u; ++d1) {
+        uvec2 c1 = coords(child(p, d1, pc.k1_width, pc.k1_height), pc.k1_width);
+        for (uint d2 = 0u; d2 < 4u; ++d2) {
+            uint i = child(c1, d2, pc.k2_width, pc.k2_height);
+            uint row = 2u * (d1 >> 1u) + (d2 >> 1u);
+            uint col = 2u * (d1 & 1u) + (d2 & 1u);
+            put_texel((row * 4u + col) * CHANNELS, t, k2_normal[i], k2_tensor[i]);
+        }
+    }
+    put_block2(96u, t, p);
+    float estimate[8] = float[8](n.x, n.y, s.x, s.y, s.z, 0.01 * (dst_normal[index].w - 0.5), 0.0, 0.0);
+    for (uint f = 0u; f < 8u; ++f) {
+        x[(120u + f) * pc.stride + t] = ACT(estimate[f]);
+    }
+}
