@@ -19,8 +19,7 @@ vec3 disk_normal(vec2 n) {
 // The spec's projection, in its order: a, b into [eps, 1], then c, then the normal.
 void project(inout vec2 n, inout vec3 t) {
     t.xy = clamp(t.xy, vec2(EPS), vec2(1.0));
-    float c2max = max(min((1.0 - t.x) * (1.0 - t.y), (t.x - EPS) * (t.y - EPS)), 0.0);
-    float cmax = sqrt(max(c2max, 1e-12));
+    float cmax = sqrt(max(min((1.0 - t.x) * (1.0 - t.y), (t.x - EPS) * (t.y - EPS)), 0.0));
     t.z = min(max(t.z, -cmax), cmax);
     n = disk_normal(n).xy;
 }

@@ -48,6 +48,9 @@ enum Command {
         /// A model file (.safetensors with its .json) instead of the built-in GGX model.
         #[arg(long)]
         model: Option<std::path::PathBuf>,
+        /// Also time the f16 storage path (needs storageBuffer16BitAccess).
+        #[arg(long)]
+        f16: bool,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -65,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ctx = Context::new(&ContextOptions { validation: Validation::Off, ..ContextOptions::default() })?;
     match Cli::parse().command {
         Command::Box { size, runs, json } => box_pyramid::run(&ctx, size, runs, json),
-        Command::Mipnet { sizes, cpu_max, runs, model, json } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), json),
+        Command::Mipnet { sizes, cpu_max, runs, model, f16, json } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), f16, json),
         Command::Peak => {
             let gflops = mipnet::peak(&ctx)?;
             println!("FMA peak on {}: {gflops:.1} GFLOP/s", ctx.device_info().name);

@@ -28,7 +28,6 @@ pub use cpu::pyramid_cpu;
 pub use gpu::{pyramid_gpu, GpuOptions, Precision, MIPNET_DENSE, MIPNET_DENSE_F16, MIPNET_FINISH, MIPNET_FINISH_F16, MIPNET_INPUTS, MIPNET_INPUTS_F16};
 pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
 
-use crate::material::ALPHA_EPS;
 
 /// Channels of a network texel: (nx, ny, a, b, c, h').
 pub const CHANNELS: usize = 6;
@@ -56,17 +55,13 @@ pub(crate) fn disk_normal(nx: f32, ny: f32) -> [f32; 3] {
     [x, y, (1.0 - x * x - y * y).max(1e-3).sqrt()]
 }
 
-/// The projection of the spec, in its order: a and b into [eps, 1], then
-/// |c| <= sqrt(min((1 - a)(1 - b), (a - eps)(b - eps))), then the normal
-/// onto the disk. Input and output are (nx, ny, a, b, c).
+/// The projection of the spec, in its order: the tensor onto its valid set
+/// ([`crate::brdf::tensor::project`]), then the normal onto the disk. Input
+/// and output are (nx, ny, a, b, c).
 pub(crate) fn project(v: [f32; OUTPUTS]) -> [f32; OUTPUTS] {
-    let a = v[2].clamp(ALPHA_EPS, 1.0);
-    let b = v[3].clamp(ALPHA_EPS, 1.0);
-    let c2max = ((1.0 - a) * (1.0 - b)).min((a - ALPHA_EPS) * (b - ALPHA_EPS)).max(0.0);
-    let cmax = c2max.max(1e-12).sqrt();
-    let c = v[4].max(-cmax).min(cmax);
+    let t = crate::brdf::tensor::project(crate::material::RoughnessTensor { a: v[2], b: v[3], c: v[4] });
     let n = disk_normal(v[0], v[1]);
-    [n[0], n[1], a, b, c]
+    [n[0], n[1], t.a, t.b, t.c]
 }
 
 /// The unit normal stored for network normal (nx, ny) (already on the disk).
@@ -79,21 +74,14 @@ pub(crate) fn stored_normal(nx: f32, ny: f32) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::material::ALPHA_EPS;
 
     #[test]
-    fn projection_keeps_tensors_valid_and_normals_on_the_disk() {
-        let mut seed = 1u32;
-        let mut next = || {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            (seed >> 8) as f32 / (1u32 << 24) as f32 * 4.0 - 2.0
-        };
-        for _ in 0..10_000 {
-            let p = project([next(), next(), next(), next(), next()]);
-            assert!((p[0] * p[0] + p[1] * p[1]).sqrt() <= DISK + 1e-6);
-            assert!((ALPHA_EPS..=1.0).contains(&p[2]) && (ALPHA_EPS..=1.0).contains(&p[3]));
-            // Eigenvalues of S within [eps, 1] (to rounding).
-            let (mean, half) = ((p[2] + p[3]) / 2.0, (((p[2] - p[3]) / 2.0).powi(2) + p[4] * p[4]).sqrt());
-            assert!(mean - half >= ALPHA_EPS - 1e-5 && mean + half <= 1.0 + 1e-5, "{p:?}");
+    fn projection_puts_normals_on_the_disk_and_keeps_valid_texels() {
+        for (nx, ny) in [(0.0, 0.0), (0.3, -0.4), (1.0, 0.0), (-2.0, 3.0), (0.7, 0.7)] {
+            let p = project([nx, ny, 2.0, -1.0, 5.0]);
+            assert!((p[0] * p[0] + p[1] * p[1]).sqrt() <= DISK + 1e-6, "{nx} {ny}: {p:?}");
+            assert_eq!((p[2], p[3], p[4]), (1.0, ALPHA_EPS, 0.0));
         }
         // Inside the valid set, projection changes nothing.
         assert_eq!(project([0.1, -0.2, 0.3, 0.2, 0.01]), [0.1, -0.2, 0.3, 0.2, 0.01]);
