@@ -107,10 +107,20 @@ fn levels_round_trip_through_exr() {
     let levels = matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, &m);
     let opts = WriteOptions { format: OutputFormat::Exr, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl };
     let files = write_levels(&levels, dir.path(), &opts, &mut |_, _| {}).unwrap();
-    assert_eq!(files.len(), levels.len() * 5);
+    assert_eq!(files.len(), levels.len() * matmip::material::LEVEL_MAP_NAMES.len());
     let back = exr::prelude::read_first_flat_layer_from_file(dir.path().join("height_mip1.exr")).unwrap();
     let values: Vec<f32> = back.layer_data.channel_data.list[0].sample_data.values_as_f32().collect();
     assert_eq!(values, levels[1].height_map, "EXR keeps f32 exactly");
+    // The tensor map holds (a, b, c) as R, G, B.
+    let tensor = exr::prelude::read_first_flat_layer_from_file(dir.path().join("tensor_mip2.exr")).unwrap();
+    let channel = |name: &str| -> Vec<f32> {
+        let c = tensor.layer_data.channel_data.list.iter().find(|c| c.name.to_string() == name).expect("channel");
+        c.sample_data.values_as_f32().collect()
+    };
+    let expected = |f: fn(&matmip::RoughnessTensor) -> f32| levels[2].roughness.iter().map(f).collect::<Vec<f32>>();
+    assert_eq!(channel("R"), expected(|t| t.a));
+    assert_eq!(channel("G"), expected(|t| t.b));
+    assert_eq!(channel("B"), expected(|t| t.c));
 }
 
 #[test]
