@@ -58,8 +58,10 @@ fn mips_of_the_bundled_sample() {
     assert_eq!(levels[7]["width"], 3);
     assert_eq!(summary["material"]["normal_convention"], "Gl");
     assert_eq!(summary["material"]["convention_source"], "height map");
+    assert_eq!(summary["filter"], "mipnet", "MIPNet is the default");
+    assert_eq!(summary["model"]["width_b"], 128);
     for k in 0..9 {
-        for map in ["basecolor", "normal", "roughness", "metallic", "height"] {
+        for map in matmip::material::LEVEL_MAP_NAMES {
             let f = out.join(format!("{map}_mip{k}.png"));
             assert!(f.exists(), "{} missing", f.display());
         }
@@ -67,6 +69,10 @@ fn mips_of_the_bundled_sample() {
     let mip1 = image::open(out.join("normal_mip1.png")).expect("readable PNG");
     assert_eq!((mip1.width(), mip1.height()), (192, 128));
     assert_eq!(mip1.color(), image::ColorType::Rgb16);
+    assert_eq!(image::open(out.join("tensor_mip3.png")).expect("tensor PNG").color(), image::ColorType::Rgb16);
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest")).expect("JSON");
+    assert_eq!(manifest["files"].as_array().map(|f| f.len()), Some(9 * matmip::material::LEVEL_MAP_NAMES.len()));
+    assert_eq!(manifest["maps"].as_array().map(|m| m.len()), Some(matmip::material::LEVEL_MAP_NAMES.len()));
     // No temporary files remain.
     assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with('.')));
 }
@@ -238,14 +244,14 @@ fn eval_writes_the_report_and_figures() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let (json, images) = (tmp.path().join("eval.json"), tmp.path().join("figures"));
     let o = matmip(
-        &["eval", sample_dir().to_str().unwrap(), "--filters", "box,toksvig,sggx-linear", "--json", json.to_str().unwrap(), "--images", images.to_str().unwrap(), "--quiet"],
+        &["eval", sample_dir().to_str().unwrap(), "--filters", "box,toksvig,sggx-linear,mipnet", "--json", json.to_str().unwrap(), "--images", images.to_str().unwrap(), "--quiet"],
         &[],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("JSON report")).expect("valid JSON");
     assert_eq!(report["brdf"], "ggx");
     let filters = &report["materials"][0]["filters"];
-    for f in ["box", "toksvig", "sggx-linear"] {
+    for f in ["box", "toksvig", "sggx-linear", "mipnet"] {
         let levels = filters[f]["levels"].as_array().expect("levels");
         assert_eq!(levels.len(), 5);
         let flip = filters[f]["flip"].as_f64().expect("flip");
@@ -257,6 +263,30 @@ fn eval_writes_the_report_and_figures() {
     }
     let plot = image::open(images.join("bricks_flip.png")).expect("plot PNG");
     assert_eq!((plot.width(), plot.height()), (720, 480));
+}
+
+#[test]
+fn unusable_model_files() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let weights = tmp.path().join("broken.safetensors");
+    std::fs::write(&weights, b"not a model").unwrap();
+    let out = tmp.path().join("out");
+    let run = || matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--model", weights.to_str().unwrap()], &[]);
+    // The metadata beside the weights is missing: not found.
+    let o = run();
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("broken.json"), "{}", stderr(&o));
+    // Metadata present, weights corrupt: a model error naming the file.
+    let meta = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../sdk/models/mipnet-ggx-fast.json")).unwrap();
+    std::fs::write(tmp.path().join("broken.json"), meta).unwrap();
+    let o = run();
+    assert_eq!(o.status.code(), Some(13), "{}", stderr(&o));
+    assert!(stderr(&o).contains("broken.safetensors") && stderr(&o).contains("not a safetensors file"), "{}", stderr(&o));
+    assert!(!out.exists(), "no output for a failed run");
+    // A model for another BRDF than asked for.
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--brdf", "beckmann"], &[]);
+    assert_eq!(o.status.code(), Some(12), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no built-in MIPNet model for the beckmann BRDF"), "{}", stderr(&o));
 }
 
 #[test]
