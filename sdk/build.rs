@@ -81,6 +81,22 @@ fn main() {
         }
         panic!("shader compilation failed:\n{}", failures.join("\n"));
     }
-    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("shaders.rs");
-    std::fs::write(out, generated).expect("OUT_DIR is writable");
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
+    std::fs::write(out_dir.join("shaders.rs"), generated).expect("OUT_DIR is writable");
+    generate_header(&manifest, &out_dir);
+}
+
+/// Generates the C header from src/capi into OUT_DIR/matmip.h (a test
+/// compares it with the committed include/matmip.h); with
+/// MATMIP_WRITE_HEADER set, also writes the committed copy.
+fn generate_header(manifest: &Path, out_dir: &Path) {
+    println!("cargo:rerun-if-changed={}", manifest.join("src/capi").display());
+    println!("cargo:rerun-if-changed={}", manifest.join("cbindgen.toml").display());
+    println!("cargo:rerun-if-env-changed=MATMIP_WRITE_HEADER");
+    let config = cbindgen::Config::from_file(manifest.join("cbindgen.toml")).expect("sdk/cbindgen.toml is valid");
+    let bindings = cbindgen::Builder::new().with_crate(manifest).with_config(config).generate().expect("cbindgen reads src/capi");
+    bindings.write_to_file(out_dir.join("matmip.h"));
+    if std::env::var_os("MATMIP_WRITE_HEADER").is_some() {
+        bindings.write_to_file(manifest.join("include/matmip.h"));
+    }
 }

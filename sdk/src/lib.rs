@@ -7,9 +7,11 @@
 //! - [`brdf`]: the tensor-form BRDFs and roughness-tensor maths;
 //! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it;
 //! - [`mipnet`]: MIPNet inference, the default filter (GPU + CPU reference);
-//! - [`eval`]: the appearance reference: renderers, ground truth, metrics.
+//! - [`eval`]: the appearance reference: renderers, ground truth, metrics;
+//! - [`capi`]: the C ABI (`include/matmip.h`).
 
 pub mod brdf;
+pub mod capi;
 pub mod error;
 pub mod eval;
 pub mod gpu;

@@ -12,6 +12,7 @@ mod write;
 pub use color::{linear_to_srgb, srgb_to_linear};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub(crate) use load::unit;
+pub(crate) use write::map_values;
 pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
 pub use write::{check_output_dir, write_atomically, write_levels, write_material, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES, OutputFormat, PngDepth, WriteOptions, WrittenFile};

@@ -167,8 +167,15 @@ fn write_set(dir: &Path, files: Vec<(&Material, &'static str, usize, String)>, o
 
 /// Per-texel values of `map`: 3 channels (colour, normal) or 1 (grey), as written.
 fn channels(level: &Material, map: &str, options: &WriteOptions) -> (usize, Vec<f32>) {
-    let srgb = options.format == OutputFormat::Png;
-    let flip = options.normal_convention == NormalConvention::Dx;
+    map_values(level, map, options.format == OutputFormat::Png, options.normal_convention)
+}
+
+/// Per-texel values of `map` (one of [`LEVEL_MAP_NAMES`]): 3 channels or 1.
+/// `encoded`: as 8/16-bit images store them (sRGB colour, 0.5 v + 0.5
+/// vectors, c + 0.5), else linear values as EXR stores them.
+pub(crate) fn map_values(level: &Material, map: &str, encoded: bool, convention: NormalConvention) -> (usize, Vec<f32>) {
+    let srgb = encoded;
+    let flip = convention == NormalConvention::Dx;
     match map {
         "basecolor" => (3, level.base_color.iter().flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v })).collect()),
         "normal" => (

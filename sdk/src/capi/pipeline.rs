@@ -1,0 +1,297 @@
+//! Contexts, models and pyramids through the C ABI.
+
+use std::ffi::{c_char, c_void, CStr};
+use std::path::Path;
+use std::sync::Arc;
+
+use super::material::{MatmipMaterial, MatmipPixelFormat};
+use super::{guard, handle_of, id, insert, lookup, write_out, Failure, MatmipStatus, Object};
+use crate::brdf::BrdfModel;
+use crate::material::{map_values, NormalConvention, LEVEL_MAP_NAMES};
+use crate::mip::{Filter, Method, ToksvigVariant};
+use crate::mipnet::Model;
+use crate::{Context, ContextOptions, Material, Validation};
+
+/// A Vulkan device matmip runs its kernels on. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+pub struct MatmipContext {
+    _private: [u8; 0],
+}
+
+/// A trained MIPNet model. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+pub struct MatmipModel {
+    _private: [u8; 0],
+}
+
+/// A mip chain: level 0 (the input) to 1x1. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+pub struct MatmipPyramid {
+    _private: [u8; 0],
+}
+
+
+/// Options of `matmip_context_create`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct MatmipContextOptions {
+    /// 0: validation layer in debug builds when installed, 1: required, 2: off.
+    pub validation: u32,
+    /// Device index or name substring (as MATMIP_DEVICE); null: the best device.
+    pub device: *const c_char,
+}
+
+/// Mip methods of `matmip_pyramid_generate`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MatmipFilter {
+    Mipnet = 0,
+    Box = 1,
+    Toksvig = 2,
+    ToksvigGodot = 3,
+    ToksvigEa = 4,
+    Lean = 5,
+    SggxLinear = 6,
+}
+
+/// BRDFs (they pick the built-in MIPNet model).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MatmipBrdf {
+    Ggx = 0,
+    Beckmann = 1,
+    AshikhminShirley = 2,
+}
+
+/// Maps of a pyramid level (see the README's table of `matmip mips` outputs).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MatmipMap {
+    BaseColor = 0,
+    Normal = 1,
+    Roughness = 2,
+    Metallic = 3,
+    Height = 4,
+    Tensor = 5,
+    Anisotropy = 6,
+    AnisotropyRoughness = 7,
+}
+
+/// Progress of a long call: `done` of `total` steps, with the caller's `user` pointer.
+pub type MatmipProgress = Option<extern "C" fn(done: u32, total: u32, user: *mut c_void)>;
+
+fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
+    if p.is_null() {
+        return Err(Failure::new(MatmipStatus::NullPointer, format!("{what} is null")));
+    }
+    // SAFETY: non-null NUL-terminated string per each function's contract.
+    unsafe { CStr::from_ptr(p) }.to_str().map_err(|_| Failure::new(MatmipStatus::InvalidArgument, format!("{what} is not UTF-8")))
+}
+
+/// Creates a context on matmip's own Vulkan instance and device.
+///
+/// # Safety
+/// `options` is null or valid (its `device` null or NUL-terminated); `out` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_context_create(options: *const MatmipContextOptions, out: *mut *mut MatmipContext) -> MatmipStatus {
+    guard("matmip_context_create", || {
+        let mut o = ContextOptions::default();
+        if !options.is_null() {
+            // SAFETY: non-null, valid per the contract.
+            let given = unsafe { *options };
+            o.validation = match given.validation {
+                0 => Validation::Auto,
+                1 => Validation::Required,
+                2 => Validation::Off,
+                v => return Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown validation mode {v}"))),
+            };
+            if !given.device.is_null() {
+                o.device = Some(text_arg(given.device, "options.device")?.to_string());
+            }
+        }
+        let ctx = Context::new(&o)?;
+        write_out(out, handle_of(insert(Object::Context(Arc::new(ctx)))?), "out")
+    })
+}
+
+/// Destroys a context (null is ignored). Pyramids made on it stay valid.
+#[no_mangle]
+pub extern "C" fn matmip_context_destroy(context: *mut MatmipContext) -> MatmipStatus {
+    super::destroy(id(context), "context")
+}
+
+/// Loads a model: `weights_path` (.safetensors) and the .json beside it.
+///
+/// # Safety
+/// `weights_path` is NUL-terminated; `out` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_model_load_file(weights_path: *const c_char, out: *mut *mut MatmipModel) -> MatmipStatus {
+    guard("matmip_model_load_file", || {
+        let model = Model::load(Path::new(text_arg(weights_path, "weights_path")?))?;
+        write_out(out, handle_of(insert(Object::Model(Arc::new(model)))?), "out")
+    })
+}
+
+/// A model from memory: the safetensors bytes and the metadata JSON text.
+///
+/// # Safety
+/// `weights` holds `weights_len` bytes; `metadata_json` is NUL-terminated; `out` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_model_from_memory(weights: *const u8, weights_len: usize, metadata_json: *const c_char, out: *mut *mut MatmipModel) -> MatmipStatus {
+    guard("matmip_model_from_memory", || {
+        if weights.is_null() {
+            return Err(Failure::new(MatmipStatus::NullPointer, "weights is null"));
+        }
+        // SAFETY: `weights_len` readable bytes per the contract.
+        let bytes = unsafe { std::slice::from_raw_parts(weights, weights_len) };
+        let model = Model::from_bytes(bytes, text_arg(metadata_json, "metadata_json")?, "model from memory")?;
+        write_out(out, handle_of(insert(Object::Model(Arc::new(model)))?), "out")
+    })
+}
+
+/// Destroys a model (null is ignored).
+#[no_mangle]
+pub extern "C" fn matmip_model_destroy(model: *mut MatmipModel) -> MatmipStatus {
+    super::destroy(id(model), "model")
+}
+
+fn method(filter: u32, brdf: BrdfModel, model: u64) -> Result<Method, Failure> {
+    let f = |f| Ok(Method::Filter(f));
+    match filter {
+        0 => {
+            let model = if model == 0 {
+                Arc::new(Model::builtin(brdf)?)
+            } else {
+                lookup(model, "model", |o| if let Object::Model(m) = o { Some(m.clone()) } else { None })?
+            };
+            if model.brdf != brdf {
+                return Err(Failure::new(MatmipStatus::InvalidArgument, format!("{} was trained for {}, not {}", model.source, model.brdf.name(), brdf.name())));
+            }
+            Ok(Method::MipNet(model))
+        }
+        1 => f(Filter::Box),
+        2 => f(Filter::Toksvig(ToksvigVariant::Filament)),
+        3 => f(Filter::Toksvig(ToksvigVariant::Godot)),
+        4 => f(Filter::Toksvig(ToksvigVariant::Ea)),
+        5 => f(Filter::Lean),
+        6 => f(Filter::SggxLinear),
+        v => Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown filter {v}"))),
+    }
+}
+
+/// Builds the mip chain of `material` on `context` down to 1x1.
+/// `filter` and `brdf` are `MatmipFilter` and `MatmipBrdf` values; `model`
+/// (null: the built-in model for `brdf`) is used by MATMIP_FILTER_MIPNET;
+/// `progress` (may be null) is called on this thread.
+///
+/// # Safety
+/// `out` is writable; `user` is passed through untouched.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_pyramid_generate(
+    context: *const MatmipContext,
+    material: *const MatmipMaterial,
+    filter: u32,
+    brdf: u32,
+    model: *const MatmipModel,
+    progress: MatmipProgress,
+    user: *mut c_void,
+    out: *mut *mut MatmipPyramid,
+) -> MatmipStatus {
+    guard("matmip_pyramid_generate", || {
+        let ctx = lookup(id(context), "context", |o| if let Object::Context(c) = o { Some(c.clone()) } else { None })?;
+        let m = lookup(id(material), "material", |o| if let Object::Material(m) = o { Some(m.clone()) } else { None })?;
+        let brdf = match brdf {
+            0 => BrdfModel::Ggx,
+            1 => BrdfModel::Beckmann,
+            2 => BrdfModel::AshikhminShirley,
+            v => return Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown BRDF {v}"))),
+        };
+        let method = method(filter, brdf, id(model))?;
+        let pyramid = method.pyramid(&ctx, &m, &mut |done, total| {
+            if let Some(cb) = progress {
+                cb(done as u32, total as u32, user);
+            }
+        })?;
+        write_out(out, handle_of(insert(Object::Pyramid(Arc::new(pyramid.levels)))?), "out")
+    })
+}
+
+fn levels(pyramid: *const MatmipPyramid) -> Result<Arc<Vec<Material>>, Failure> {
+    lookup(id(pyramid), "pyramid", |o| if let Object::Pyramid(p) = o { Some(p.clone()) } else { None })
+}
+
+/// The number of levels (level 0 included).
+///
+/// # Safety
+/// `count` is writable.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_pyramid_level_count(pyramid: *const MatmipPyramid, count: *mut u32) -> MatmipStatus {
+    guard("matmip_pyramid_level_count", || write_out(count, levels(pyramid)?.len() as u32, "count"))
+}
+
+/// The size of level `level`.
+///
+/// # Safety
+/// `width` and `height` are writable.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_pyramid_level_size(pyramid: *const MatmipPyramid, level: u32, width: *mut u32, height: *mut u32) -> MatmipStatus {
+    guard("matmip_pyramid_level_size", || {
+        let p = levels(pyramid)?;
+        let l = p.get(level as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("level {level} of {}", p.len())))?;
+        write_out(width, l.width, "width")?;
+        write_out(height, l.height, "height")
+    })
+}
+
+/// Copies map `map` (a `MatmipMap`) of level `level` into `dst` as `format`
+/// (a `MatmipPixelFormat`; normals in the GL convention): `height` rows of
+/// `row_stride` bytes, `dst_size` bytes available. Grey maps fill every
+/// colour channel; a 4th channel is 1.
+///
+/// # Safety
+/// `dst` holds `dst_size` writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_pyramid_read(pyramid: *const MatmipPyramid, level: u32, map: u32, format: u32, dst: *mut c_void, row_stride: usize, dst_size: usize) -> MatmipStatus {
+    guard("matmip_pyramid_read", || {
+        let p = levels(pyramid)?;
+        let l = p.get(level as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("level {level} of {}", p.len())))?;
+        let name = LEVEL_MAP_NAMES.get(map as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}")))?;
+        let format = MatmipPixelFormat::from_raw(format)?;
+        let (nc, cb) = (format.channels(), format.channel_bytes());
+        let (values_nc, values) = map_values(l, name, format.encoded(), NormalConvention::Gl);
+        if values_nc > nc {
+            return Err(Failure::new(MatmipStatus::InvalidArgument, format!("map {name} has {values_nc} channels, the format {nc}")));
+        }
+        let row = l.width as usize * nc * cb;
+        if row_stride < row {
+            return Err(Failure::new(MatmipStatus::InvalidArgument, format!("row stride {row_stride} is below width x pixel size = {row} bytes")));
+        }
+        let needed = row_stride * (l.height as usize - 1) + row;
+        if dst_size < needed {
+            return Err(Failure::new(MatmipStatus::BufferTooSmall, format!("level {level} needs {needed} bytes, dst has {dst_size}")));
+        }
+        if dst.is_null() {
+            return Err(Failure::new(MatmipStatus::NullPointer, "dst is null"));
+        }
+        // SAFETY: `dst_size` writable bytes per the contract, and needed <= dst_size.
+        let out = unsafe { std::slice::from_raw_parts_mut(dst as *mut u8, needed) };
+        for y in 0..l.height as usize {
+            for x in 0..l.width as usize {
+                let i = y * l.width as usize + x;
+                for c in 0..nc {
+                    let v = if c < values_nc { values[i * values_nc + c] } else if c < 3 { values[i * values_nc] } else { 1.0 };
+                    let at = y * row_stride + (x * nc + c) * cb;
+                    match cb {
+                        1 => out[at] = (v.clamp(0.0, 1.0) * 255.0).round() as u8,
+                        2 => out[at..at + 2].copy_from_slice(&((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_ne_bytes()),
+                        _ => out[at..at + 4].copy_from_slice(&v.to_ne_bytes()),
+                    }
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Destroys a pyramid (null is ignored).
+#[no_mangle]
+pub extern "C" fn matmip_pyramid_destroy(pyramid: *mut MatmipPyramid) -> MatmipStatus {
+    super::destroy(id(pyramid), "pyramid")
+}
