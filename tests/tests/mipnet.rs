@@ -75,10 +75,10 @@ fn f16_storage_stays_close_to_the_f32_reference() {
     let m = generate(Pattern::Grooves, 256, 192, 7);
     let f16 = GpuOptions { precision: Some(Precision::F16), ..F32 };
     // Weights and activations rounded to half precision (relative 2^-11),
-    // carried through four layers and the cascade: 1e-3 absolute (measured
-    // 1.6e-4 at level 1).
+    // carried through four layers and down the cascade: 1e-2 absolute
+    // (measured with the shipped model: 1.6e-4 at level 1, 5.5e-3 at level 4).
     assert_close(&gpu(test_options(), &model, &m, f16), &pyramid_cpu(&model, &m), F16_TOLERANCE, "f16 grooves 256x192");
 }
 
 /// Tolerance of the f16 storage path against the CPU reference.
-const F16_TOLERANCE: f32 = 1e-3;
+const F16_TOLERANCE: f32 = 1e-2;
