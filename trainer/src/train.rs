@@ -169,6 +169,10 @@ pub fn train(
         let b = batch(options.model, &tiles, options.pairs, &mut rng, &device);
         let loss = mipnet_loss(options.model, &net, &b, options.pairs);
         let value = scalar(loss.clone());
+        if !value.is_finite() {
+            // Stop before a NaN reaches the weights (and so the checkpoint and the export).
+            return Err(format!("step {step}: the {} loss is {value}; the last checkpoint is kept", options.model.name()));
+        }
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(options.learning_rate, net, grads);
         let rate = (step - start) as f64 / clock.elapsed().as_secs_f64().max(1e-9);
