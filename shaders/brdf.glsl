@@ -23,6 +23,10 @@ float ggx_lambda(vec3 s, vec3 w) {
 
 float beckmann_d(vec3 s, vec3 h) {
     float h2 = h.z * h.z;
+    // D -> 0 as h_n -> 0; below this h2^2 underflows (sdk/src/brdf/models.rs).
+    if (h2 < 1e-12) {
+        return 0.0;
+    }
     return exp(-sigma_inv_quad(s, h.xy) / h2) / (PI * abs(tensor_det(s)) * h2 * h2);
 }
 

@@ -116,6 +116,8 @@ fn brdf<const D: usize>(model: BrdfModel, t: &Texels<D>, l: &V3<D>, v: &V3<D>) -
                 };
                 (d, lambda(l, nl.clone()), lambda(v, nv.clone()))
             } else {
+                // As the SDK: D is 0 where h_n^2 underflows; clamping keeps the gradient finite.
+                let h2 = h2.clamp_min(matmip::brdf::BECKMANN_MIN_H2);
                 let d = (h_inv.neg() / h2.clone()).exp() / (det * h2.clone() * h2 * PI);
                 let lambda = |w: &V3<D>, wn: Tensor<D>| {
                     let (quad, _) = sigma_forms(t, w.x.clone(), w.y.clone());

@@ -79,8 +79,16 @@ pub fn ggx_lambda(sigma: &Sigma, w: Vec3) -> f32 {
 /// Beckmann normal distribution.
 pub fn beckmann_d(sigma: &Sigma, h: Vec3) -> f32 {
     let h2 = h.z * h.z;
+    // D -> 0 as h_n -> 0 (the exponential wins); below this h2^2 underflows
+    // and the quotient would be 0 / 0.
+    if h2 < BECKMANN_MIN_H2 {
+        return 0.0;
+    }
     (-sigma.inv_quad([h.x, h.y]) / h2).exp() / (std::f32::consts::PI * sigma.det().sqrt() * h2 * h2)
 }
+
+/// Smallest h_n^2 for which the Beckmann NDF is evaluated (0 below it).
+pub const BECKMANN_MIN_H2: f32 = 1e-12;
 
 /// Beckmann Smith Lambda (rational approximation).
 pub fn beckmann_lambda(sigma: &Sigma, w: Vec3) -> f32 {
