@@ -4,7 +4,7 @@ use std::ffi::{c_char, c_void, CStr};
 use std::path::Path;
 use std::sync::Arc;
 
-use super::{guard, handle_of, id, insert, lookup, write_out, Failure, MatmipStatus, Object};
+use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Object};
 use crate::material::{defaults, load_folder, srgb_to_linear, unit, LoadOptions, MAX_SIZE};
 use crate::{Material, RoughnessTensor};
 
@@ -203,7 +203,7 @@ pub unsafe extern "C" fn matmip_material_load_folder(path: *const c_char, out: *
 #[no_mangle]
 pub unsafe extern "C" fn matmip_material_size(material: *const MatmipMaterial, width: *mut u32, height: *mut u32) -> MatmipStatus {
     guard("matmip_material_size", || {
-        let m = lookup(id(material), "material", |o| if let Object::Material(m) = o { Some(m.clone()) } else { None })?;
+        let m = super::material(id(material))?;
         write_out(width, m.width, "width")?;
         write_out(height, m.height, "height")
     })

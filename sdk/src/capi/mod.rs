@@ -179,12 +179,29 @@ pub(crate) fn insert(object: Object) -> Result<u64, Failure> {
 
 
 /// Looks up handle `id` and maps it with `pick` (None: wrong kind).
-pub(crate) fn lookup<T>(id: u64, what: &str, pick: impl FnOnce(&Object) -> Option<T>) -> Result<T, Failure> {
+fn lookup<T>(id: u64, what: &str, pick: impl FnOnce(&Object) -> Option<T>) -> Result<T, Failure> {
     if id == 0 {
         return Err(Failure::new(MatmipStatus::InvalidHandle, format!("the {what} handle is null")));
     }
     let r = locked()?;
     r.objects.get(&id).and_then(pick).ok_or_else(|| Failure::new(MatmipStatus::InvalidHandle, format!("not a live {what} handle (destroyed, or another kind)")))
+}
+
+/// The object behind handle `id` of each kind.
+pub(crate) fn context(id: u64) -> Result<Arc<crate::Context>, Failure> {
+    lookup(id, "context", |o| if let Object::Context(c) = o { Some(c.clone()) } else { None })
+}
+
+pub(crate) fn material(id: u64) -> Result<Arc<crate::Material>, Failure> {
+    lookup(id, "material", |o| if let Object::Material(m) = o { Some(m.clone()) } else { None })
+}
+
+pub(crate) fn model(id: u64) -> Result<Arc<crate::mipnet::Model>, Failure> {
+    lookup(id, "model", |o| if let Object::Model(m) = o { Some(m.clone()) } else { None })
+}
+
+pub(crate) fn pyramid(id: u64) -> Result<Arc<Vec<crate::Material>>, Failure> {
+    lookup(id, "pyramid", |o| if let Object::Pyramid(p) = o { Some(p.clone()) } else { None })
 }
 
 /// Writes `value` through `out`, which must not be null.

@@ -5,10 +5,10 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::material::{MatmipMaterial, MatmipPixelFormat};
-use super::{guard, handle_of, id, insert, lookup, write_out, Failure, MatmipStatus, Object};
+use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Object};
 use crate::brdf::BrdfModel;
 use crate::material::{map_values, NormalConvention, LEVEL_MAP_NAMES};
-use crate::mip::{Filter, Method, ToksvigVariant};
+use crate::mip::{Filter, Method};
 use crate::mipnet::Model;
 use crate::{Context, ContextOptions, Material, Validation};
 
@@ -152,28 +152,15 @@ pub extern "C" fn matmip_model_destroy(model: *mut MatmipModel) -> MatmipStatus 
     super::destroy(id(model), "model")
 }
 
+/// The method of `filter` (0 MIPNet, then [`Filter::ALL`] in order, as
+/// `MatmipFilter` numbers them).
 fn method(filter: u32, brdf: BrdfModel, model: u64) -> Result<Method, Failure> {
-    let f = |f| Ok(Method::Filter(f));
-    match filter {
-        0 => {
-            let model = if model == 0 {
-                Arc::new(Model::builtin(brdf)?)
-            } else {
-                lookup(model, "model", |o| if let Object::Model(m) = o { Some(m.clone()) } else { None })?
-            };
-            if model.brdf != brdf {
-                return Err(Failure::new(MatmipStatus::InvalidArgument, format!("{} was trained for {}, not {}", model.source, model.brdf.name(), brdf.name())));
-            }
-            Ok(Method::MipNet(model))
-        }
-        1 => f(Filter::Box),
-        2 => f(Filter::Toksvig(ToksvigVariant::Filament)),
-        3 => f(Filter::Toksvig(ToksvigVariant::Godot)),
-        4 => f(Filter::Toksvig(ToksvigVariant::Ea)),
-        5 => f(Filter::Lean),
-        6 => f(Filter::SggxLinear),
-        v => Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown filter {v}"))),
+    if filter == 0 {
+        let model = if model == 0 { Arc::new(Model::builtin(brdf)?) } else { super::model(model)? };
+        return Ok(Method::mipnet(model, brdf)?);
     }
+    let f = Filter::ALL.get(filter as usize - 1).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown filter {filter}")))?;
+    Ok(Method::Filter(*f))
 }
 
 /// Builds the mip chain of `material` on `context` down to 1x1.
@@ -195,8 +182,8 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
     out: *mut *mut MatmipPyramid,
 ) -> MatmipStatus {
     guard("matmip_pyramid_generate", || {
-        let ctx = lookup(id(context), "context", |o| if let Object::Context(c) = o { Some(c.clone()) } else { None })?;
-        let m = lookup(id(material), "material", |o| if let Object::Material(m) = o { Some(m.clone()) } else { None })?;
+        let ctx = super::context(id(context))?;
+        let m = super::material(id(material))?;
         let brdf = match brdf {
             0 => BrdfModel::Ggx,
             1 => BrdfModel::Beckmann,
@@ -214,7 +201,7 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
 }
 
 fn levels(pyramid: *const MatmipPyramid) -> Result<Arc<Vec<Material>>, Failure> {
-    lookup(id(pyramid), "pyramid", |o| if let Object::Pyramid(p) = o { Some(p.clone()) } else { None })
+    super::pyramid(id(pyramid))
 }
 
 /// The number of levels (level 0 included).

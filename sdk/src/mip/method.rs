@@ -33,14 +33,19 @@ impl Method {
                 Some(path) => Model::load(path)?,
                 None => Model::builtin(brdf)?,
             };
-            if model.brdf != brdf {
-                return Err(Error::InvalidArgument(format!("{} was trained for the {} BRDF, not {}", model.source, model.brdf.name(), brdf.name())));
-            }
-            return Ok(Method::MipNet(Arc::new(model)));
+            return Method::mipnet(Arc::new(model), brdf);
         }
         Filter::from_name(name)
             .map(Method::Filter)
             .ok_or_else(|| Error::InvalidArgument(format!("unknown mip method {name:?}; methods: {}", Method::names().join(", "))))
+    }
+
+    /// MIPNet with `model`, which must have been trained for `brdf`.
+    pub fn mipnet(model: Arc<Model>, brdf: BrdfModel) -> Result<Method> {
+        if model.brdf != brdf {
+            return Err(Error::InvalidArgument(format!("{} was trained for the {} BRDF, not {}", model.source, model.brdf.name(), brdf.name())));
+        }
+        Ok(Method::MipNet(model))
     }
 
     /// The name reports use: the filter's, or "mipnet".

@@ -115,14 +115,14 @@ impl Model {
         if version != FORMAT_VERSION as f64 {
             return Err(model_error(&at, format!("format version {version}, this library reads version {FORMAT_VERSION}")));
         }
-        let expect = |name: &str, want: &str| -> Result<()> {
+        let require = |name: &str, want: &str| -> Result<()> {
             let got = text(name)?;
             if got == want { Ok(()) } else { Err(model_error(&at, format!("metadata \"{name}\" is {got:?}, expected {want:?}"))) }
         };
-        expect("model", "mipnet")?;
-        expect("input_order", INPUT_ORDER)?;
-        expect("activation", "leaky_relu 0.01")?;
-        expect("normal_convention", "gl")?;
+        require("model", "mipnet")?;
+        require("input_order", INPUT_ORDER)?;
+        require("activation", "leaky_relu 0.01")?;
+        require("normal_convention", "gl")?;
         for (name, want) in [("eps", ALPHA_EPS), ("disk_radius", DISK)] {
             let got = number(name)?;
             if (got - want as f64).abs() > 1e-6 {
