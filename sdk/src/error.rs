@@ -47,6 +47,12 @@ pub enum Error {
     /// An argument is out of its documented range.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
+    /// The contour detector found nothing to match in a material.
+    #[error("{material}: no contour found in channel(s) {channels}; the morph would be a plain cross-fade. Try --channels with one of {suggestion}")]
+    NoContours { material: String, channels: String, suggestion: String },
+    /// A transport grid file is corrupt.
+    #[error("{path}: not a usable transport grid: {reason}")]
+    Grid { path: PathBuf, reason: String },
 }
 
 /// Result with matmip's [`Error`].
@@ -67,6 +73,8 @@ impl Error {
             Error::Vulkan { .. } | Error::GpuMemory(_) => 11,
             Error::InvalidArgument(_) => 12,
             Error::Model { .. } => 13,
+            Error::NoContours { .. } => 14,
+            Error::Grid { .. } => 15,
         }
     }
 

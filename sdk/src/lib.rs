@@ -8,6 +8,7 @@
 //! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it;
 //! - [`mipnet`]: MIPNet inference, the default filter (GPU + CPU reference);
 //! - [`eval`]: the appearance reference: renderers, ground truth, metrics;
+//! - [`morph`]: MatMorpher, morphing one material into another (GPU + CPU reference);
 //! - [`capi`]: the C ABI (`include/matmip.h`).
 
 pub mod brdf;
@@ -18,13 +19,14 @@ pub mod gpu;
 pub mod material;
 pub mod mip;
 pub mod mipnet;
+pub mod morph;
 
 pub use error::{Error, Result};
 
 /// Every kernel in `shaders/`: the mip filters and the renderers of the
 /// appearance reference (for reflection checks and `matmip info`).
 pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
-    static KERNELS: [&gpu::KernelSpec; 13] = [
+    static KERNELS: [&gpu::KernelSpec; 16] = [
         &gpu::FMA_PEAK,
         &mip::DOWNSAMPLE,
         &mipnet::MIPNET_INPUTS,
@@ -38,6 +40,9 @@ pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
         &eval::RENDER_PLANE,
         &eval::GROUND_TRUTH,
         &eval::RENDER_PERSPECTIVE,
+        &morph::MORPH_BLEND,
+        &morph::MORPH_NORMAL,
+        &morph::MORPH_LINEAR,
     ];
     &KERNELS
 }

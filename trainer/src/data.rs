@@ -12,7 +12,7 @@
 use burn::prelude::*;
 use glam::Vec3;
 use matmip::brdf::{BrdfModel, PointLight};
-use matmip::eval::plane::{composed_footprints, displacement, Plane};
+use matmip::eval::plane::{composed_footprints, displacement};
 use matmip::eval::protocol::{cosine_hemisphere, radical_inverse, uniform_hemisphere, Config, LIGHT_RADIUS};
 use matmip::eval::{ground_truth_cpu, render_level_cpu};
 use matmip::mip::{pyramid_cpu, Filter};
@@ -22,20 +22,27 @@ use rayon::prelude::*;
 use crate::augment::{transform, Symmetry};
 use crate::cascade::Level;
 use crate::render::{Texels, V3};
+use crate::tiles::{placed_tiles, Placement};
 
 /// Levels the loss covers: 1..=5 of a 32x32 tile.
 pub const LEVELS: usize = 5;
 
-/// A training tile and its box pyramid (levels 0..=5).
+/// A training tile, its box pyramid (levels 0..=5) and where it is rendered.
 #[derive(Clone, Debug)]
 pub struct Tile {
     pub levels: Vec<Material>,
+    pub placement: Placement,
 }
 
 impl Tile {
-    pub fn new(level0: Material) -> Tile {
-        Tile { levels: pyramid_cpu(Filter::Box, &level0) }
+    pub fn new(level0: Material, placement: Placement) -> Tile {
+        Tile { levels: pyramid_cpu(Filter::Box, &level0), placement }
     }
+}
+
+/// Every aligned tile of `m`, placed where it lies on `m`'s plane.
+pub fn material_tiles(m: &Material) -> Vec<Tile> {
+    placed_tiles(m).into_iter().map(|(level0, placement)| Tile::new(level0, placement)).collect()
 }
 
 /// The 32 training lights and 32 training views.
@@ -124,8 +131,7 @@ pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, devi
         .zip(&configs)
         .map(|(tile, cs)| {
             let l0 = &tile.levels[0];
-            let plane = Plane::of(l0);
-            let (xs, ys) = (plane.xs(&composed_footprints(l0.width, 0)), plane.ys(&composed_footprints(l0.height, 0)));
+            let (xs, ys) = (tile.placement.xs(0, l0.width as usize), tile.placement.ys(0, l0.height as usize));
             cs.iter()
                 .map(|c| {
                     let unit = Config { light: PointLight { intensity: 1.0, ..c.light }, ..*c };
@@ -140,11 +146,10 @@ pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, devi
         .map(|k| {
             let s = tiles[0].levels[k].width as usize;
             let shape = [n, pairs, s, s];
-            let plane = Plane::of(&tiles[0].levels[0]);
-            let xs = plane.xs(&composed_footprints(plane.width0, k));
-            let ys = plane.ys(&composed_footprints(plane.height0, k));
-            let per_texel = |f: &dyn Fn(&Material, usize) -> f32| -> Tensor<4> {
-                let data = tiles.iter().flat_map(|t| (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(&t.levels[k], i)))).collect();
+            let xs: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.xs(k, s)).collect();
+            let ys: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.ys(k, s)).collect();
+            let per_texel = |f: &dyn Fn(usize, &Material, usize) -> f32| -> Tensor<4> {
+                let data = tiles.iter().enumerate().flat_map(|(j, t)| (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(j, &t.levels[k], i)))).collect();
                 t4(data, shape, device)
             };
             let per_pair = |f: &dyn Fn(&Config) -> f32| -> Tensor<4> {
@@ -156,10 +161,10 @@ pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, devi
                 t4(data, shape, device)
             };
             LevelTargets {
-                base: V3 { x: per_texel(&|m, i| m.base_color[i][0]), y: per_texel(&|m, i| m.base_color[i][1]), z: per_texel(&|m, i| m.base_color[i][2]) },
-                metallic: per_texel(&|m, i| m.metallic[i]),
-                x: per_texel(&|_, i| xs[i % s]),
-                y: per_texel(&|_, i| ys[i / s]),
+                base: V3 { x: per_texel(&|_, m, i| m.base_color[i][0]), y: per_texel(&|_, m, i| m.base_color[i][1]), z: per_texel(&|_, m, i| m.base_color[i][2]) },
+                metallic: per_texel(&|_, m, i| m.metallic[i]),
+                x: per_texel(&|j, _, i| xs[j][i % s]),
+                y: per_texel(&|j, _, i| ys[j][i / s]),
                 light: V3 { x: per_pair(&|c| c.light.position.x), y: per_pair(&|c| c.light.position.y), z: per_pair(&|c| c.light.position.z) },
                 intensity: per_pair(&|c| c.light.intensity),
                 view: V3 { x: per_pair(&|c| c.view.x), y: per_pair(&|c| c.view.y), z: per_pair(&|c| c.view.z) },
@@ -177,7 +182,7 @@ pub fn draw(pool: &[Tile], count: usize, rng: &mut Rng) -> Vec<Tile> {
         .map(|_| {
             let tile = &pool[rng.below(pool.len())];
             let sym = symmetries[rng.below(8)];
-            Tile::new(transform(&tile.levels[0], sym))
+            Tile::new(transform(&tile.levels[0], sym), tile.placement)
         })
         .collect()
 }

@@ -26,6 +26,51 @@ pub fn crop(m: &Material, x0: u32, y0: u32, w: u32, h: u32) -> Material {
     }
 }
 
+/// Where a tile's level-0 texels sit on the plane of the material it was
+/// cut from ([`matmip::eval::plane::Plane`]). Training renders a tile where
+/// the evaluation renders that part of the whole material, so light and view
+/// directions vary across a block as little as they do there; a 32x32 tile
+/// spread over the whole plane would teach the network to widen its lobes
+/// for a spatial variation of the lighting that real texels do not have.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Plane x of the tile's left edge.
+    pub left: f32,
+    /// Plane y of the tile's top edge.
+    pub top: f32,
+    /// Side of one level-0 texel on the plane.
+    pub texel: f32,
+}
+
+impl Placement {
+    /// The texels of `m` from `(x0, y0)` on `m`'s plane.
+    pub fn of_crop(m: &Material, x0: u32, y0: u32) -> Placement {
+        let texel = 2.0 / m.width.max(m.height) as f32;
+        Placement { left: texel * (x0 as f32 - 0.5 * m.width as f32), top: texel * (0.5 * m.height as f32 - y0 as f32), texel }
+    }
+
+    /// Plane x of the first `n` columns of level `k` (aligned blocks).
+    pub fn xs(&self, k: usize, n: usize) -> Vec<f32> {
+        let side = self.texel * (1u32 << k) as f32;
+        (0..n).map(|i| self.left + side * (i as f32 + 0.5)).collect()
+    }
+
+    /// Plane y of the first `n` rows of level `k` (aligned blocks).
+    pub fn ys(&self, k: usize, n: usize) -> Vec<f32> {
+        let side = self.texel * (1u32 << k) as f32;
+        (0..n).map(|i| self.top - side * (i as f32 + 0.5)).collect()
+    }
+}
+
+/// Every whole aligned tile of `m` with its placement, row by row.
+pub fn placed_tiles(m: &Material) -> Vec<(Material, Placement)> {
+    let (cols, rows) = (m.width / TILE, m.height / TILE);
+    (0..rows)
+        .flat_map(|ty| (0..cols).map(move |tx| (tx, ty)))
+        .map(|(tx, ty)| (tile(m, tx, ty), Placement::of_crop(m, tx * TILE, ty * TILE)))
+        .collect()
+}
+
 /// Every whole aligned tile of `m`, row by row (a partial last row or
 /// column of tiles is left out).
 pub fn tiles(m: &Material) -> Vec<Material> {
@@ -38,6 +83,23 @@ mod tests {
     use super::*;
     use matmip::material::procedural::bricks;
     use matmip::mip::{pyramid_cpu, Filter};
+
+    #[test]
+    fn placements_are_the_whole_planes_coordinates() {
+        use matmip::eval::plane::{composed_footprints, Plane};
+        let m = bricks(128, 64, 3);
+        let plane = Plane::of(&m);
+        let placed = placed_tiles(&m);
+        assert_eq!(placed.len(), 8);
+        for k in 0..=5 {
+            let (xs, ys) = (plane.xs(&composed_footprints(128, k)), plane.ys(&composed_footprints(64, k)));
+            let s = (TILE >> k) as usize;
+            let (_, p) = placed[5]; // tx = 1, ty = 1
+            let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+            assert!(close(&p.xs(k, s), &xs[s..2 * s]), "level {k} columns");
+            assert!(close(&p.ys(k, s), &ys[s..2 * s]), "level {k} rows");
+        }
+    }
 
     #[test]
     fn aligned_tiles_have_the_full_maps_mips() {

@@ -7,13 +7,12 @@ use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip_trainer::cascade::{box_level, cascade, EPS};
-use matmip_trainer::data::{batch, level_tensor, Rng, Tile};
+use matmip_trainer::data::{batch, level_tensor, material_tiles, Rng, Tile};
 use matmip_trainer::loss::{box_loss, mipnet_loss};
 use matmip_trainer::model::{MipNet, FAST};
-use matmip_trainer::tiles::tiles;
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
-    tiles(&generate(pattern, 64, 64, 4)).into_iter().map(Tile::new).collect()
+    material_tiles(&generate(pattern, 64, 64, 4))
 }
 
 fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {

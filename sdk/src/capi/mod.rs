@@ -65,11 +65,12 @@ impl From<&Error> for MatmipStatus {
             Error::NotFound { .. } | Error::NotAFolder { .. } | Error::NoMaps { .. } => MatmipStatus::NotFound,
             Error::Decode { .. } => MatmipStatus::Decode,
             Error::InvalidData { .. } | Error::SizeMismatch { .. } => MatmipStatus::InvalidData,
-            Error::BadSize { .. } | Error::InvalidArgument(_) => MatmipStatus::InvalidArgument,
+            Error::BadSize { .. } | Error::InvalidArgument(_) | Error::NoContours { .. } => MatmipStatus::InvalidArgument,
             Error::Output { .. } => MatmipStatus::Output,
             Error::NoDevice(_) => MatmipStatus::NoDevice,
             Error::Vulkan { .. } | Error::GpuMemory(_) => MatmipStatus::Vulkan,
             Error::Model { .. } => MatmipStatus::Model,
+            Error::Grid { .. } => MatmipStatus::InvalidData,
         }
     }
 }

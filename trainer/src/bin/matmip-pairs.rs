@@ -11,10 +11,9 @@ use std::time::Instant;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip_trainer::data::{batch, draw, Rng, Tile};
+use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
 use matmip_trainer::loss::mipnet_loss;
 use matmip_trainer::model::{MipNet, FAST};
-use matmip_trainer::tiles::tiles;
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
@@ -24,7 +23,7 @@ fn main() {
         eprintln!("matmip-pairs: {path}: {e:?}");
         std::process::exit(13);
     }
-    let pool: Vec<Tile> = Pattern::ALL.iter().flat_map(|&p| tiles(&generate(p, 128, 128, 77))).map(Tile::new).collect();
+    let pool: Vec<Tile> = Pattern::ALL.iter().flat_map(|&p| material_tiles(&generate(p, 128, 128, 77))).collect();
     let mut rng = Rng(5);
     let tiles = draw(&pool, 16, &mut rng);
     let model = BrdfModel::Ggx;

@@ -10,9 +10,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{load_folder, LoadOptions};
-use matmip_trainer::data::Tile;
+use matmip_trainer::data::{material_tiles, Tile};
 use matmip_trainer::model::{FAST, PAPER};
-use matmip_trainer::tiles::tiles;
+use matmip_trainer::tiles::crop;
 use matmip_trainer::train::{train, TrainOptions};
 
 #[derive(Parser)]
@@ -57,7 +57,7 @@ struct Args {
     /// Most training tiles taken from one data-set material (spread over it).
     #[arg(long, default_value_t = 48)]
     tiles_per_material: usize,
-    /// Data-set validation materials evaluated with the protocol (128x128 crops).
+    /// Data-set validation materials evaluated with the protocol (whole maps, sides cut to multiples of 32).
     #[arg(long, default_value_t = 16)]
     protocol_materials: usize,
     #[arg(long, default_value_t = 200)]
@@ -71,10 +71,10 @@ fn materials(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<matmip::Mat
 }
 
 fn pool(materials: &[matmip::Material]) -> Vec<Tile> {
-    materials.iter().flat_map(tiles).map(Tile::new).collect()
+    materials.iter().flat_map(material_tiles).collect()
 }
 
-/// Tiles and protocol crops of a `matmip-dataset` folder.
+/// Tiles and protocol materials of a `matmip-dataset` folder.
 struct DatasetTiles {
     train: Vec<Tile>,
     validation: Vec<Tile>,
@@ -85,9 +85,9 @@ struct DatasetTiles {
 
 /// Up to `n` tiles spread evenly over all of `m`'s aligned tiles.
 fn spread(m: &matmip::Material, n: usize) -> Vec<Tile> {
-    let all = tiles(m);
+    let all = material_tiles(m);
     let step = all.len().div_ceil(n.max(1)).max(1);
-    all.into_iter().step_by(step).take(n).map(Tile::new).collect()
+    all.into_iter().step_by(step).take(n).collect()
 }
 
 fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize) -> Result<DatasetTiles, String> {
@@ -112,8 +112,8 @@ fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize) -> 
         out.loaded += 1;
         if entry.split == "validation" {
             out.validation.extend(spread(&m, per_material / 4));
-            if validation_seen % protocol_every == 0 && m.width >= 128 && m.height >= 128 && out.protocol.len() < protocol {
-                out.protocol.push(matmip_trainer::tiles::crop(&m, 0, 0, 128, 128));
+            if validation_seen % protocol_every == 0 && out.protocol.len() < protocol {
+                out.protocol.push(crop(&m, 0, 0, m.width / 32 * 32, m.height / 32 * 32));
             }
             validation_seen += 1;
         } else {
@@ -145,7 +145,7 @@ fn main() -> std::process::ExitCode {
     let mut train_tiles = pool(&materials(args.size, 1..=args.per_pattern));
     for dir in &args.data {
         match load_folder(dir, &LoadOptions::default()) {
-            Ok((m, _)) => train_tiles.extend(tiles(&m).into_iter().map(Tile::new)),
+            Ok((m, _)) => train_tiles.extend(material_tiles(&m)),
             Err(e) => {
                 eprintln!("matmip-train: {e}");
                 return std::process::ExitCode::from(e.exit_code() as u8);
