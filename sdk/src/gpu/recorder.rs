@@ -9,7 +9,7 @@ use super::kernel::Kernel;
 use crate::error::{Error, Result, VkContext};
 
 const SETS_PER_POOL: u32 = 256;
-const BUFFERS_PER_SET: u32 = 8;
+const BUFFERS_PER_SET: u32 = 12;
 
 /// GPU time of one labelled span between two timestamps.
 #[derive(Clone, Debug, serde::Serialize)]

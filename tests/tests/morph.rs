@@ -1,0 +1,39 @@
+//! The morph passes on the GPU vs their CPU references, at real sizes, with
+//! a solved transport grid, a per-texel ratio map and both colour spaces.
+
+use matmip::material::procedural::{generate, Pattern};
+use matmip::morph::{linear_blend_cpu, linear_blend_gpu, morph_cpu, morph_gpu, warp_grid, Alpha, ColourSpace, ContourOptions, Grey, Pair, TransportOptions};
+use matmip_tests::{max_difference, test_options, with_context};
+
+/// The same f32 operations; differences come from FMA contraction and the
+/// GPU's acos/sin, above all in the 16 fixed-point steps of the inverse warp:
+/// a position that differs by 1e-6 in uv (f32 rounding) is 5e-4 texels at
+/// 512, and the procedural maps step by up to 1 from one texel to the next.
+const TOLERANCE: f32 = 2e-3;
+
+#[test]
+fn the_morph_pass_matches_its_cpu_reference() {
+    let a = generate(Pattern::Bricks, 512, 256, 3);
+    let b = generate(Pattern::Tiles, 384, 384, 4);
+    let warp = warp_grid(&a, &b, ("bricks", "tiles"), &ContourOptions::default(), &TransportOptions { n: 65, ..Default::default() }).expect("warp grid");
+    let ratio_map = Alpha::Map(Grey { width: 64, height: 32, values: (0..64 * 32).map(|i| (i % 64) as f32 / 63.0).collect() });
+    for space in [ColourSpace::Rgb, ColourSpace::YCbCr] {
+        let pair = Pair::from_warp(a.clone(), b.clone(), &warp, space);
+        for (name, alpha) in [("0", Alpha::Uniform(0.0)), ("0.5", Alpha::Uniform(0.5)), ("1", Alpha::Uniform(1.0)), ("map", ratio_map.clone())] {
+            let cpu = morph_cpu(&pair, &alpha).expect("CPU morph");
+            let gpu = with_context(test_options(), |ctx| morph_gpu(ctx, &pair, &alpha).expect("GPU morph").0);
+            let d = max_difference(&gpu, &cpu);
+            assert!(d <= TOLERANCE, "{space:?} alpha {name}: max difference {d} > {TOLERANCE}");
+        }
+    }
+}
+
+#[test]
+fn the_linear_blend_matches_its_cpu_reference() {
+    let a = generate(Pattern::Weave, 300, 200, 1);
+    let b = generate(Pattern::Noise, 150, 100, 2);
+    let cpu = linear_blend_cpu(&a, &b, 0.4);
+    let gpu = with_context(test_options(), |ctx| linear_blend_gpu(ctx, &a, &b, 0.4).expect("GPU blend").0);
+    let d = max_difference(&gpu, &cpu);
+    assert!(d <= 1e-5, "max difference {d}");
+}
