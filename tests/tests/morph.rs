@@ -18,7 +18,7 @@ fn the_morph_pass_matches_its_cpu_reference() {
     let warp = warp_grid(&a, &b, ("bricks", "tiles"), &ContourOptions::default(), &TransportOptions { n: 65, ..Default::default() }).expect("warp grid");
     let ratio_map = Alpha::Map(Grey { width: 64, height: 32, values: (0..64 * 32).map(|i| (i % 64) as f32 / 63.0).collect() });
     for space in [ColourSpace::Rgb, ColourSpace::YCbCr] {
-        let pair = Pair::from_warp(a.clone(), b.clone(), &warp, space);
+        let pair = Pair::with_grid(a.clone(), b.clone(), warp.grid.clone(), space);
         for (name, alpha) in [("0", Alpha::Uniform(0.0)), ("0.5", Alpha::Uniform(0.5)), ("1", Alpha::Uniform(1.0)), ("map", ratio_map.clone())] {
             let cpu = morph_cpu(&pair, &alpha).expect("CPU morph");
             let gpu = with_context(test_options(), |ctx| morph_gpu(ctx, &pair, &alpha).expect("GPU morph").0);

@@ -5,10 +5,12 @@
 //! Run in release:
 //! - `cargo run --release -p matmip-bench -- box --size 4096`
 //! - `cargo run --release -p matmip-bench -- mipnet --sizes 1024,2048,4096`
+//! - `cargo run --release -p matmip-bench -- morph --sizes 1024,2048`
 //! - `cargo run --release -p matmip-bench -- peak`
 
 mod box_pyramid;
 mod mipnet;
+mod morph;
 
 use clap::{Parser, Subcommand};
 use matmip::{Context, ContextOptions, Validation};
@@ -55,6 +57,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Morph precompute (contours + grids) and the morph pass vs a linear-blend pass.
+    Morph {
+        /// Side of the square pair whose grid is precomputed.
+        #[arg(long, default_value_t = 1024)]
+        precompute_size: u32,
+        /// Sides of the square materials of the pass.
+        #[arg(long, value_delimiter = ',', default_value = "1024,2048")]
+        sizes: Vec<u32>,
+        /// Repetitions of the passes; the best is reported.
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+    },
     /// The device's FMA throughput.
     Peak,
 }
@@ -69,6 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     match Cli::parse().command {
         Command::Box { size, runs, json } => box_pyramid::run(&ctx, size, runs, json),
         Command::Mipnet { sizes, cpu_max, runs, model, f16, json } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), f16, json),
+        Command::Morph { precompute_size, sizes, runs } => morph::run(&ctx, precompute_size, &sizes, runs),
         Command::Peak => {
             let gflops = mipnet::peak(&ctx)?;
             println!("FMA peak on {}: {gflops:.1} GFLOP/s", ctx.device_info().name);

@@ -11,6 +11,7 @@ mod eval;
 mod info;
 mod methods;
 mod mips;
+mod morph;
 mod render;
 mod sample;
 
@@ -37,6 +38,12 @@ enum Command {
     Render(render::RenderArgs),
     /// Write a procedural, tileable sample material (all five maps).
     Sample(sample::SampleArgs),
+    /// Compute the transport grid that moves A's contours onto B's.
+    Warpgrid(morph::WarpgridArgs),
+    /// Morph material A into B (all maps) and write a contact sheet against linear blending.
+    Morph(morph::MorphArgs),
+    /// Write the halfway morph of every pair of materials in a folder.
+    Amplify(morph::AmplifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +54,9 @@ fn main() -> ExitCode {
         Command::Info(args) => info::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Sample(args) => sample::run(&args),
+        Command::Warpgrid(args) => morph::run_warpgrid(&args),
+        Command::Morph(args) => morph::run_morph(&args),
+        Command::Amplify(args) => morph::run_amplify(&args),
     });
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,

@@ -2,10 +2,11 @@
 //! starts at (k / (N - 1), l / (N - 1)), stored at index k + l N), evaluated
 //! by bilinear interpolation, with its file formats.
 //!
-//! matmip's format: the 8 bytes `MMGRID01`, N as a little-endian u32, then
-//! N^2 (x, y) pairs as little-endian f32 in node order. The reference
-//! viewer's text format (first line N^2, then N^2 lines "x y" in the same
-//! order) is read too.
+//! matmip's format: the 8 bytes `MMGRID01`, N as a little-endian u32, the
+//! direction as a u32 (0: the first material onto the second, 1: the second
+//! onto the first), then N^2 (x, y) pairs as little-endian f32 in node order.
+//! The reference viewer's text format (first line N^2, then N^2 lines "x y"
+//! in the same order, first onto second) is read too.
 
 use std::path::Path;
 
@@ -24,6 +25,9 @@ pub struct Grid {
     pub n: usize,
     /// Node positions in the target's [0, 1]^2, index k + l n.
     pub nodes: Vec<Vec2>,
+    /// The grid maps the second material of a pair onto the first (that
+    /// direction was the less distorted one).
+    pub reversed: bool,
 }
 
 impl Grid {
@@ -31,7 +35,7 @@ impl Grid {
     pub fn identity(n: usize) -> Grid {
         let n = n.max(2);
         let s = 1.0 / (n - 1) as f32;
-        Grid { n, nodes: (0..n * n).map(|i| Vec2::new((i % n) as f32 * s, (i / n) as f32 * s)).collect() }
+        Grid { n, nodes: (0..n * n).map(|i| Vec2::new((i % n) as f32 * s, (i / n) as f32 * s)).collect(), reversed: false }
     }
 
     /// The cell of `p` and the position inside it.
@@ -60,6 +64,7 @@ impl Grid {
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = MAGIC.to_vec();
         out.extend((self.n as u32).to_le_bytes());
+        out.extend((self.reversed as u32).to_le_bytes());
         for p in &self.nodes {
             out.extend(p.x.to_le_bytes());
             out.extend(p.y.to_le_bytes());
@@ -77,16 +82,20 @@ impl Grid {
     }
 
     fn parse_binary(body: &[u8]) -> std::result::Result<Grid, String> {
-        let n = u32::from_le_bytes(body.get(..4).ok_or("truncated header")?.try_into().map_err(|_| "truncated header")?) as usize;
+        let word = |i: usize| body.get(4 * i..4 * i + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).ok_or("truncated header");
+        let (n, direction) = (word(0)? as usize, word(1)?);
         if !(2..=MAX_N).contains(&n) {
             return Err(format!("grid side {n} outside 2..={MAX_N}"));
         }
-        let data = &body[4..];
+        if direction > 1 {
+            return Err(format!("direction {direction} is neither 0 nor 1"));
+        }
+        let data = &body[8..];
         if data.len() != n * n * 8 {
             return Err(format!("{} bytes of nodes, expected {} for a {n}x{n} grid", data.len(), n * n * 8));
         }
         let f = |i: usize| f32::from_le_bytes([data[i], data[i + 1], data[i + 2], data[i + 3]]);
-        Ok(Grid { n, nodes: (0..n * n).map(|j| Vec2::new(f(8 * j), f(8 * j + 4))).collect() })
+        Ok(Grid { n, nodes: (0..n * n).map(|j| Vec2::new(f(8 * j), f(8 * j + 4))).collect(), reversed: direction == 1 })
     }
 
     fn parse_text(bytes: &[u8]) -> std::result::Result<Grid, String> {
@@ -111,7 +120,7 @@ impl Grid {
         if nodes.len() != count {
             return Err(format!("{} nodes, the first line says {count}", nodes.len()));
         }
-        Ok(Grid { n, nodes })
+        Ok(Grid { n, nodes, reversed: false })
     }
 
     /// Reads a grid file (either format).
@@ -147,7 +156,7 @@ mod tests {
 
     #[test]
     fn both_file_formats_round_trip() {
-        let g = wavy(9);
+        let g = Grid { reversed: true, ..wavy(9) };
         assert_eq!(Grid::from_bytes(&g.to_bytes()).expect("binary"), g);
         let text = format!("{}\n{}", 81, g.nodes.iter().map(|p| format!("{} {}\n", p.x, p.y)).collect::<String>());
         let t = Grid::from_bytes(text.as_bytes()).expect("text");

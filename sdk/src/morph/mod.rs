@@ -96,12 +96,12 @@ impl Pair {
         Pair { a, b, grid, space, reversed: false }
     }
 
-    /// The pair that morphs `a` into `b` with `warp`'s grid, whichever way it goes.
-    pub fn from_warp(a: Material, b: Material, warp: &WarpGrid, space: ColourSpace) -> Pair {
-        if warp.swapped {
-            Pair { reversed: true, ..Pair::new(b, a, warp.grid.clone(), space) }
+    /// The pair that morphs `a` into `b` with `grid`, whichever way it goes.
+    pub fn with_grid(a: Material, b: Material, grid: Grid, space: ColourSpace) -> Pair {
+        if grid.reversed {
+            Pair { reversed: true, ..Pair::new(b, a, grid, space) }
         } else {
-            Pair::new(a, b, warp.grid.clone(), space)
+            Pair::new(a, b, grid, space)
         }
     }
 
@@ -118,10 +118,9 @@ impl Pair {
 /// The result of [`warp_grid`].
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct WarpGrid {
+    /// The kept grid ([`Grid::reversed`]: it maps B onto A).
     #[serde(skip)]
     pub grid: Grid,
-    /// The grid maps B to A (B -> A was the less distorted direction).
-    pub swapped: bool,
     /// Contour points of A and of B.
     pub points: (usize, usize),
     /// A -> B and B -> A.
@@ -147,8 +146,8 @@ pub fn warp_grid(a: &Material, b: &Material, names: (&str, &str), contour: &Cont
     let pb = contours_of(b, names.1, contour)?;
     let (forward, backward) = rayon::join(|| transport::solve(&pa, &pb, transport), || transport::solve(&pb, &pa, transport));
     let ((fg, fr), (bg, br)) = (forward?, backward?);
-    let swapped = br.distortion < fr.distortion;
-    Ok(WarpGrid { grid: if swapped { bg } else { fg }, swapped, points: (pa.len(), pb.len()), forward: fr, backward: br })
+    let grid = if br.distortion < fr.distortion { Grid { reversed: true, ..bg } } else { fg };
+    Ok(WarpGrid { grid, points: (pa.len(), pb.len()), forward: fr, backward: br })
 }
 
 /// Checks a ratio: uniform in [0, 1], a map with values in [0, 1].

@@ -119,7 +119,7 @@ fn the_warp_grid_of_two_materials_improves_their_matching() {
     let a = generate(Pattern::Tiles, 128, 128, 1);
     let b = generate(Pattern::Tiles, 128, 128, 5);
     let w = warp_grid(&a, &b, ("a", "b"), &ContourOptions::default(), &TransportOptions { n: 33, ..Default::default() }).expect("warp");
-    let kept = if w.swapped { &w.backward } else { &w.forward };
+    let kept = if w.grid.reversed { &w.backward } else { &w.forward };
     assert!(kept.distortion <= w.forward.distortion.min(w.backward.distortion) + 1e-9);
     assert!(kept.matching_after < kept.matching_before, "{kept:?}");
     assert!(w.points.0 > 100 && w.points.1 > 100, "{:?}", w.points);

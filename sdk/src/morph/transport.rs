@@ -46,7 +46,7 @@ pub struct TransportOptions {
 
 impl Default for TransportOptions {
     fn default() -> Self {
-        TransportOptions { n: 128, neighbours: 10, sigma: 0.01, sparsity: 1.0, lambda: 1e-4, iterations: 10 }
+        TransportOptions { n: 128, neighbours: 10, sigma: 0.01, sparsity: 1.0, lambda: 1e-3, iterations: 10 }
     }
 }
 

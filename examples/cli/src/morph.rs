@@ -1,0 +1,317 @@
+//! `matmip warpgrid`, `matmip morph` and `matmip amplify`: MatMorpher's
+//! transport grid, morphs of two materials with a contact sheet, and the
+//! halfway morph of every pair of a folder of materials.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, ValueEnum};
+use glam::Vec3;
+use image::{Rgb, RgbImage};
+use matmip::brdf::{BrdfModel, PointLight};
+use matmip::eval::figures::side_by_side;
+use matmip::eval::metrics::to_rgb8;
+use matmip::eval::plane::{composed_footprints, Plane};
+use matmip::eval::protocol::Config;
+use matmip::eval::render_level_cpu;
+use matmip::material::{check_output_dir, load_folder, write_atomically, write_material, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
+use matmip::mip::{pyramid_cpu, Filter};
+use matmip::morph::{self, Alpha, Channel, ColourSpace, ContourOptions, Grey, Grid, Pair, TransportOptions};
+use matmip::{Context, ContextOptions, Error, Material, Result};
+
+fn parse_channel(c: &str) -> std::result::Result<Channel, String> {
+    Channel::from_name(c.trim()).ok_or_else(|| format!("unknown channel {c:?}; channels: {}", Channel::ALL.map(|c| c.name()).join(", ")))
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SpaceArg {
+    Rgb,
+    Ycbcr,
+}
+
+/// Contour and transport options shared by the three commands.
+#[derive(Args, Clone)]
+pub struct GridArgs {
+    /// Channels the contours come from: colour, height, metallic, normal, roughness (comma-separated).
+    #[arg(long, default_value = "height", value_delimiter = ',', value_parser = parse_channel)]
+    channels: Vec<Channel>,
+    /// Grid side N.
+    #[arg(long, default_value_t = 128)]
+    n: usize,
+    /// Transport iterations T.
+    #[arg(long, default_value_t = 10)]
+    iterations: usize,
+    /// Most contour points kept per material.
+    #[arg(long, default_value_t = 20_000)]
+    max_points: usize,
+    /// Weight of the grid's squared Laplacian against the matching term.
+    #[arg(long, default_value_t = TransportOptions::default().lambda)]
+    lambda: f64,
+}
+
+impl GridArgs {
+    fn contour(&self) -> ContourOptions {
+        ContourOptions { channels: self.channels.clone(), cap: self.max_points, ..Default::default() }
+    }
+
+    fn transport(&self) -> TransportOptions {
+        TransportOptions { n: self.n, iterations: self.iterations, lambda: self.lambda, ..Default::default() }
+    }
+}
+
+#[derive(Args)]
+pub struct WarpgridArgs {
+    /// First material folder (A).
+    a: PathBuf,
+    /// Second material folder (B).
+    b: PathBuf,
+    /// Grid file to write.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    grid: GridArgs,
+    /// Write each material's contour points over its source image into this folder.
+    #[arg(long)]
+    debug_images: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct MorphArgs {
+    /// First material folder (alpha = 0).
+    a: PathBuf,
+    /// Second material folder (alpha = 1).
+    b: PathBuf,
+    /// Output folder: one material folder per ratio, contact-sheet.png, morph.json.
+    #[arg(long)]
+    out: PathBuf,
+    /// Uniform ratio.
+    #[arg(long, default_value_t = 0.5)]
+    alpha: f32,
+    /// Per-texel ratio: a greyscale image over A (black = A, white = B); overrides --alpha and --steps.
+    #[arg(long)]
+    alpha_map: Option<PathBuf>,
+    /// Ratios to write (comma-separated), e.g. 0,0.25,0.5,0.75,1 (default: --alpha).
+    #[arg(long, value_delimiter = ',')]
+    steps: Vec<f32>,
+    /// Transport grid file (from `matmip warpgrid`, or the reference viewer's text format); computed if absent.
+    #[arg(long)]
+    grid: Option<PathBuf>,
+    #[command(flatten)]
+    grid_options: GridArgs,
+    /// Colour space of the histogram blend.
+    #[arg(long, value_enum, default_value = "rgb")]
+    colour_space: SpaceArg,
+    /// Run the pass on the CPU reference instead of the GPU.
+    #[arg(long)]
+    cpu: bool,
+}
+
+#[derive(Args)]
+pub struct AmplifyArgs {
+    /// Folder whose subfolders are materials.
+    materials: PathBuf,
+    /// Output folder: one material folder per pair, `<a>+<b>`.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    grid: GridArgs,
+    /// Run the pass on the CPU reference instead of the GPU.
+    #[arg(long)]
+    cpu: bool,
+}
+
+fn load(dir: &Path) -> Result<Material> {
+    Ok(load_folder(dir, &LoadOptions::default())?.0)
+}
+
+fn name(dir: &Path) -> String {
+    dir.display().to_string()
+}
+
+fn write_options() -> WriteOptions {
+    WriteOptions { format: OutputFormat::Png, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl }
+}
+
+fn warp(a: &Material, b: &Material, names: (&str, &str), args: &GridArgs) -> Result<morph::WarpGrid> {
+    let clock = Instant::now();
+    let w = morph::warp_grid(a, b, names, &args.contour(), &args.transport())?;
+    let kept = if w.grid.reversed { &w.backward } else { &w.forward };
+    eprintln!(
+        "warp grid {n}x{n}: {} + {} contour points, distortion A->B {:.5} B->A {:.5} (kept {}), mean contour distance {:.5} -> {:.5}, {:.2} s",
+        w.points.0,
+        w.points.1,
+        w.forward.distortion,
+        w.backward.distortion,
+        if w.grid.reversed { "B->A" } else { "A->B" },
+        kept.matching_before,
+        kept.matching_after,
+        clock.elapsed().as_secs_f64(),
+        n = w.grid.n
+    );
+    Ok(w)
+}
+
+/// The contour points of `m` drawn in red over its first channel's greyscale.
+fn debug_image(m: &Material, options: &ContourOptions) -> RgbImage {
+    let channel = options.channels[0];
+    let grey = Grey { width: m.width as usize, height: m.height as usize, values: channel.greyscale(m) }.resampled(options.max_side);
+    let mut img = RgbImage::from_fn(grey.width as u32, grey.height as u32, |x, y| {
+        let v = (grey.values[y as usize * grey.width + x as usize].clamp(0.0, 1.0) * 255.0) as u8;
+        Rgb([v, v, v])
+    });
+    for p in morph::contours::contour_points(m, options) {
+        let (x, y) = ((p.x * grey.width as f32) as u32, (p.y * grey.height as f32) as u32);
+        img.put_pixel(x.min(img.width() - 1), y.min(img.height() - 1), Rgb([255, 32, 32]));
+    }
+    img
+}
+
+fn write_png(img: &RgbImage, path: &Path) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.to_path_buf(), reason: e.to_string() })?;
+    }
+    let mut bytes = vec![];
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).map_err(|e| Error::Output { path: path.to_path_buf(), reason: e.to_string() })?;
+    write_atomically(path, &bytes)
+}
+
+pub fn run_warpgrid(args: &WarpgridArgs) -> Result<()> {
+    let (a, b) = (load(&args.a)?, load(&args.b)?);
+    if let Some(dir) = &args.debug_images {
+        check_output_dir(dir)?;
+        write_png(&debug_image(&a, &args.grid.contour()), &dir.join("contours-a.png"))?;
+        write_png(&debug_image(&b, &args.grid.contour()), &dir.join("contours-b.png"))?;
+    }
+    let w = warp(&a, &b, (&name(&args.a), &name(&args.b)), &args.grid)?;
+    w.grid.save(&args.out)?;
+    println!("{}", args.out.display());
+    Ok(())
+}
+
+/// Runs the pass on the GPU or the CPU reference.
+struct Runner {
+    ctx: Option<Context>,
+}
+
+impl Runner {
+    fn new(cpu: bool) -> Result<Runner> {
+        Ok(Runner { ctx: if cpu { None } else { Some(Context::new(&ContextOptions::default())?) } })
+    }
+
+    fn morph(&self, pair: &Pair, alpha: &Alpha) -> Result<Material> {
+        match &self.ctx {
+            Some(ctx) => Ok(morph::morph_gpu(ctx, pair, alpha)?.0),
+            None => morph::morph_cpu(pair, alpha),
+        }
+    }
+
+    fn linear(&self, a: &Material, b: &Material, t: f32) -> Result<Material> {
+        match &self.ctx {
+            Some(ctx) => Ok(morph::linear_blend_gpu(ctx, a, b, t)?.0),
+            None => Ok(morph::linear_blend_cpu(a, b, t)),
+        }
+    }
+}
+
+/// `m` rendered under one point light, at most 192 texels tall.
+fn rendering(m: &Material) -> (u32, u32, Vec<u8>) {
+    let levels = pyramid_cpu(Filter::Box, m);
+    let level = levels.iter().find(|l| l.height <= 192).unwrap_or(&levels[levels.len() - 1]);
+    let plane = Plane::of(level);
+    let (xs, ys) = (plane.xs(&composed_footprints(level.width, 0)), plane.ys(&composed_footprints(level.height, 0)));
+    let config = Config { light: PointLight { position: Vec3::new(0.9, 0.7, 1.0), intensity: 4.0 }, view: Vec3::Z };
+    (level.width, level.height, to_rgb8(&render_level_cpu(BrdfModel::Ggx, level, &xs, &ys, &config)))
+}
+
+/// Rows of renderings (linear blend, morph) over the ratios, stacked.
+fn contact_sheet(rows: &[(&str, Vec<(String, Material)>)]) -> RgbImage {
+    let images: Vec<RgbImage> = rows
+        .iter()
+        .map(|(title, cells)| {
+            let rendered: Vec<(String, u32, u32, Vec<u8>)> = cells.iter().map(|(label, m)| {
+                let (w, h, px) = rendering(m);
+                (label.clone(), w, h, px)
+            }).collect();
+            let (w, h) = (rendered[0].1, rendered[0].2);
+            side_by_side(title, w, h, &rendered.into_iter().map(|(l, _, _, px)| (l, px)).collect::<Vec<_>>(), &[])
+        })
+        .collect();
+    let width = images.iter().map(|i| i.width()).max().unwrap_or(1);
+    let mut sheet = RgbImage::from_pixel(width, images.iter().map(|i| i.height()).sum(), Rgb([255, 255, 255]));
+    let mut y = 0;
+    for img in &images {
+        image::imageops::replace(&mut sheet, img, 0, y as i64);
+        y += img.height();
+    }
+    sheet
+}
+
+fn load_alpha_map(path: &Path) -> Result<Alpha> {
+    let img = image::open(path).map_err(|e| Error::Decode { path: path.to_path_buf(), reason: e.to_string() })?.into_luma16();
+    let values = img.pixels().map(|p| p.0[0] as f32 / 65535.0).collect();
+    Ok(Alpha::Map(Grey { width: img.width() as usize, height: img.height() as usize, values }))
+}
+
+pub fn run_morph(args: &MorphArgs) -> Result<()> {
+    check_output_dir(&args.out)?;
+    let (a, b) = (load(&args.a)?, load(&args.b)?);
+    let clock = Instant::now();
+    let grid = match &args.grid {
+        Some(path) => Grid::load(path)?,
+        None => warp(&a, &b, (&name(&args.a), &name(&args.b)), &args.grid_options)?.grid,
+    };
+    let space = match args.colour_space {
+        SpaceArg::Rgb => ColourSpace::Rgb,
+        SpaceArg::Ycbcr => ColourSpace::YCbCr,
+    };
+    let pair = Pair::with_grid(a.clone(), b.clone(), grid, space);
+    eprintln!("prepared (height factors {:.4} and {:.4}) in {:.2} s", pair.a.height_factor, pair.b.height_factor, clock.elapsed().as_secs_f64());
+    let runner = Runner::new(args.cpu)?;
+    let ratios: Vec<(String, Alpha, f32)> = match &args.alpha_map {
+        Some(path) => vec![("alpha-map".into(), load_alpha_map(path)?, 0.5)],
+        None => {
+            let steps = if args.steps.is_empty() { vec![args.alpha] } else { args.steps.clone() };
+            steps.into_iter().map(|t| (format!("alpha-{t:.2}"), Alpha::Uniform(t), t)).collect()
+        }
+    };
+    let (mut linear_row, mut morph_row) = (vec![], vec![]);
+    for (label, alpha, t) in &ratios {
+        let clock = Instant::now();
+        let m = runner.morph(&pair, alpha)?;
+        let files = write_material(&m, &args.out.join(label), "morph", &write_options())?;
+        eprintln!("{label}: {} files in {:.2} s", files.len(), clock.elapsed().as_secs_f64());
+        linear_row.push((label.clone(), runner.linear(&a, &b, *t)?));
+        morph_row.push((label.clone(), m));
+    }
+    let sheet = contact_sheet(&[("linear blend", linear_row), ("morph", morph_row)]);
+    write_png(&sheet, &args.out.join("contact-sheet.png"))?;
+    println!("{}", args.out.display());
+    Ok(())
+}
+
+pub fn run_amplify(args: &AmplifyArgs) -> Result<()> {
+    check_output_dir(&args.out)?;
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&args.materials)
+        .map_err(|_| Error::NotFound { path: args.materials.clone() })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    let materials: Vec<(String, Material)> = dirs.iter().map(|d| Ok((d.file_name().unwrap_or_default().to_string_lossy().into_owned(), load(d)?))).collect::<Result<_>>()?;
+    if materials.len() < 2 {
+        return Err(Error::InvalidArgument(format!("{}: amplify needs at least two material folders", args.materials.display())));
+    }
+    let runner = Runner::new(args.cpu)?;
+    for i in 0..materials.len() {
+        for j in i + 1..materials.len() {
+            let ((na, a), (nb, b)) = (&materials[i], &materials[j]);
+            let w = warp(a, b, (na, nb), &args.grid)?;
+            let pair = Pair::with_grid(a.clone(), b.clone(), w.grid, ColourSpace::Rgb);
+            let m = runner.morph(&pair, &Alpha::Uniform(0.5))?;
+            let dir = args.out.join(format!("{na}+{nb}"));
+            write_material(&m, &dir, "morph", &write_options())?;
+            println!("{}", dir.display());
+        }
+    }
+    Ok(())
+}
