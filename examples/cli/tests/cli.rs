@@ -93,7 +93,7 @@ fn exr_output_holds_linear_floats() {
 
 #[test]
 fn every_command_has_help() {
-    for args in [vec!["--help"], vec!["mips", "--help"], vec!["info", "--help"], vec!["sample", "--help"]] {
+    for args in [vec!["--help"], vec!["mips", "--help"], vec!["info", "--help"], vec!["sample", "--help"], vec!["warpgrid", "--help"], vec!["morph", "--help"], vec!["amplify", "--help"]] {
         let o = matmip(&args, &[]);
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
@@ -315,4 +315,52 @@ fn render_writes_images_and_a_report() {
     assert!(report["convergence"]["flip"].as_f64().is_some_and(|c| c < report["filters"]["box"]["flip"].as_f64().unwrap()));
     let sheet = image::open(out.join("light0.png")).expect("side-by-side PNG");
     assert!(sheet.width() > 3 * 96);
+}
+
+/// Writes a procedural sample of `pattern` into `dir`.
+fn sample_of(dir: &Path, pattern: &str, seed: &str) {
+    let o = matmip(&["sample", "--out", dir.to_str().unwrap(), "--pattern", pattern, "--size", "96", "--seed", seed], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn warpgrid_and_morph_write_the_grid_every_ratio_and_the_contact_sheet() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    sample_of(&a, "tiles", "1");
+    sample_of(&b, "bricks", "2");
+    let grid = tmp.path().join("pair.grid");
+    let o = matmip(&["warpgrid", a.to_str().unwrap(), b.to_str().unwrap(), "--out", grid.to_str().unwrap(), "--n", "17", "--debug-images", tmp.path().join("dbg").to_str().unwrap()], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("contour points") && grid.exists() && tmp.path().join("dbg/contours-a.png").exists());
+    let out = tmp.path().join("morph");
+    let o = matmip(&["morph", a.to_str().unwrap(), b.to_str().unwrap(), "--grid", grid.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "0,0.5,1"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for step in ["alpha-0.00", "alpha-0.50", "alpha-1.00"] {
+        for map in ["basecolor", "normal", "roughness", "metallic", "height"] {
+            assert!(out.join(step).join(format!("morph_{map}.png")).exists(), "{step} {map}");
+        }
+    }
+    assert!(out.join("contact-sheet.png").exists());
+}
+
+#[test]
+fn morph_errors_name_the_material_or_the_grid_file() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (flat, b) = (tmp.path().join("flat"), tmp.path().join("b"));
+    sample_of(&b, "bricks", "2");
+    std::fs::create_dir(&flat).unwrap();
+    image::GrayImage::from_pixel(32, 32, image::Luma([128])).save(flat.join("flat_height.png")).unwrap();
+    let out = tmp.path().join("out");
+    let o = matmip(&["morph", flat.to_str().unwrap(), b.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(14), "{err}");
+    assert!(err.contains("flat") && err.contains("no contour") && err.contains("--channels"), "{err}");
+    let bad = tmp.path().join("bad.grid");
+    std::fs::write(&bad, "9\n0 0\n").unwrap();
+    let o = matmip(&["morph", b.to_str().unwrap(), b.to_str().unwrap(), "--grid", bad.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(15), "{err}");
+    assert!(err.contains("bad.grid") && err.contains("nodes"), "{err}");
+    assert!(!out.exists(), "an output folder was left behind");
 }
