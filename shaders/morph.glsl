@@ -4,10 +4,20 @@
 // Samples per colour LUT (sdk/src/morph/colour.rs LUT_SIZE).
 const uint LUT_SIZE = 16385u;
 
-// The four texels and weights of a bilinear, wrapping sample at p in [0, 1]^2.
+// The four texels and weights of a bilinear sample at p in [0, 1]^2 of a
+// w x h plane, wrapping. Columns wrap by index; rows come from a bound
+// window of `rows` rows whose first is unwrapped row `origin` (the plane is
+// stored with wrapped copies of its rows above and below) and whose first
+// texel is element `base` of the binding.
 struct Taps {
     uint i00, i10, i01, i11;
     vec2 t;
+};
+
+struct Window {
+    int origin;
+    uint base;
+    uint rows;
 };
 
 uint wrap_index(float x, uint n) {
@@ -15,7 +25,22 @@ uint wrap_index(float x, uint n) {
     return uint(i < 0 ? i + int(n) : i);
 }
 
-Taps taps(uint w, uint h, vec2 p) {
+uint window_row(Window win, float y) {
+    return uint(clamp(int(y) - win.origin, 0, int(win.rows) - 1));
+}
+
+Taps taps(uint w, Window win, vec2 p, uint h) {
+    float u = p.x * float(w) - 0.5;
+    float v = p.y * float(h) - 0.5;
+    float x0 = floor(u);
+    float y0 = floor(v);
+    uint xa = wrap_index(x0, w), xb = wrap_index(x0 + 1.0, w);
+    uint ya = win.base + window_row(win, y0) * w, yb = win.base + window_row(win, y0 + 1.0) * w;
+    return Taps(ya + xa, ya + xb, yb + xa, yb + xb, vec2(u - x0, v - y0));
+}
+
+// The same sample of a whole, unpadded plane, its rows wrapping by index.
+Taps taps_wrap(uint w, uint h, vec2 p) {
     float u = p.x * float(w) - 0.5;
     float v = p.y * float(h) - 0.5;
     float x0 = floor(u);

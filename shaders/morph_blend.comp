@@ -3,6 +3,10 @@
 // invert f_S by fixed-point iterations, fetch both materials, blend colour
 // (histogram-aware), metallic, height, roughness tensor and details.
 // Writes colour + metallic, detail + height, tensor + the texel's ratio.
+// Runs in bands of output rows: each input plane is bound as a window of
+// the rows the band can reach (the planes carry wrapped copies of their rows
+// above and below), the outputs as the band's rows; the detail output has
+// one padding row above (see morph_normal.comp).
 
 #extension GL_GOOGLE_include_directive : require
 #include "morph.glsl"
@@ -30,11 +34,18 @@ layout(push_constant) uniform Push {
     uint grid_n;
     uint alpha_w, alpha_h; // 0 x 0: uniform ratio
     uint ycbcr;            // 0: RGB through the histograms, 1: only Y
-    uint first;            // first texel of this dispatch
+    uint first;            // first output texel of this dispatch
     float alpha;
+    float reach;           // the grid's largest node displacement
+    int a_origin; uint a_base, a_rows;
+    int b_origin; uint b_base, b_rows;
+    uint out_first;        // output texel at element out_base of the output windows
+    uint out_base;
 } pc;
 
-const uint INVERSE_ITERATIONS = 16u;
+// sdk/src/morph/mod.rs INVERSE_ITERATIONS and INVERSE_STEP.
+const uint INVERSE_ITERATIONS = 12u;
+const float INVERSE_STEP = 1e-6;
 
 vec2 grid_eval(vec2 p) {
     uint n = pc.grid_n;
@@ -47,11 +58,27 @@ vec2 grid_eval(vec2 p) {
     return top + t.y * (bottom - top);
 }
 
+// f(p) and its Jacobian columns in p's cell (zero outside [0, 1]^2).
+vec2 grid_eval_jacobian(vec2 p, out vec2 dx, out vec2 dy) {
+    uint n = pc.grid_n;
+    vec2 u = clamp(p, vec2(0.0), vec2(1.0)) * float(n - 1u);
+    uint k = min(uint(u.x), n - 2u), l = min(uint(u.y), n - 2u);
+    vec2 t = u - vec2(float(k), float(l));
+    uint i = k + l * n;
+    vec2 n00 = nodes[i], n10 = nodes[i + 1u], n01 = nodes[i + n], n11 = nodes[i + n + 1u];
+    vec2 top = n00 + t.x * (n10 - n00);
+    vec2 bottom = n01 + t.x * (n11 - n01);
+    float scale = float(n - 1u);
+    dx = ((n10 - n00) * (1.0 - t.y) + (n11 - n01) * t.y) * (p.x >= 0.0 && p.x <= 1.0 ? scale : 0.0);
+    dy = ((n01 - n00) * (1.0 - t.x) + (n11 - n10) * t.x) * (p.y >= 0.0 && p.y <= 1.0 ? scale : 0.0);
+    return top + t.y * (bottom - top);
+}
+
 float alpha_at(vec2 p) {
     if (pc.alpha_w == 0u) {
         return pc.alpha;
     }
-    Taps k = taps(pc.alpha_w, pc.alpha_h, p);
+    Taps k = taps_wrap(pc.alpha_w, pc.alpha_h, p);
     float top = alpha_map[k.i00] + k.t.x * (alpha_map[k.i10] - alpha_map[k.i00]);
     float bottom = alpha_map[k.i01] + k.t.x * (alpha_map[k.i11] - alpha_map[k.i01]);
     return clamp(top + k.t.y * (bottom - top), 0.0, 1.0);
@@ -119,13 +146,25 @@ void main() {
         return;
     }
     vec2 q = vec2((float(i % pc.out_w) + 0.5) / float(pc.out_w), (float(i / pc.out_w) + 0.5) / float(pc.out_h));
+    // Newton steps on f_S(p) = q (sdk/src/morph/pass_cpu.rs inverse_warp).
     vec2 p = q;
     for (uint it = 0u; it < INVERSE_ITERATIONS; ++it) {
-        p = q - alpha_at(p) * (grid_eval(p) - p);
+        float a = alpha_at(p);
+        vec2 dx, dy;
+        vec2 f = grid_eval_jacobian(p, dx, dy);
+        vec2 residual = p + a * (f - p) - q;
+        vec2 jx = (1.0 - a) * vec2(1.0, 0.0) + a * dx;
+        vec2 jy = (1.0 - a) * vec2(0.0, 1.0) + a * dy;
+        float det = jx.x * jy.y - jy.x * jx.y;
+        vec2 step = abs(det) > 1e-6 ? vec2(jy.y * residual.x - jy.x * residual.y, jx.x * residual.y - jx.y * residual.x) / det : residual;
+        p = clamp(p - step, q - vec2(pc.reach), q + vec2(pc.reach));
+        if (length(step) < INVERSE_STEP) {
+            break;
+        }
     }
     float t = alpha_at(p);
-    Taps ka = taps(pc.a_w, pc.a_h, p);
-    Taps kb = taps(pc.b_w, pc.b_h, grid_eval(p));
+    Taps ka = taps(pc.a_w, Window(pc.a_origin, pc.a_base, pc.a_rows), p, pc.a_h);
+    Taps kb = taps(pc.b_w, Window(pc.b_origin, pc.b_base, pc.b_rows), grid_eval(p), pc.b_h);
     vec4 sa = SAMPLE(a_surface, ka), sb = SAMPLE(b_surface, kb);
     vec4 da = SAMPLE(a_detail, ka), db = SAMPLE(b_detail, kb);
     vec4 ta = SAMPLE(a_tensor, ka), tb = SAMPLE(b_tensor, kb);
@@ -137,7 +176,8 @@ void main() {
         colour = from_ycbcr(vec3(blend_channel(0u, 1u, y1.x, y2.x, t), y1.yz + t * (y2.yz - y1.yz)));
     }
     vec3 detail = slerp(normalize_or_z(da.xyz), normalize_or_z(db.xyz), t);
-    out_surface[i] = vec4(max(colour, vec3(0.0)), sa.a + t * (sb.a - sa.a));
-    out_detail[i] = vec4(detail, da.w + t * (db.w - da.w));
-    out_tensor[i] = vec4(ta.xyz + t * (tb.xyz - ta.xyz), t);
+    uint o = pc.out_base + (i - pc.out_first);
+    out_surface[o] = vec4(max(colour, vec3(0.0)), sa.a + t * (sb.a - sa.a));
+    out_detail[o + pc.out_w] = vec4(detail, da.w + t * (db.w - da.w));
+    out_tensor[o] = vec4(ta.xyz + t * (tb.xyz - ta.xyz), t);
 }

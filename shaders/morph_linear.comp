@@ -32,8 +32,8 @@ void main() {
         return;
     }
     vec2 q = vec2((float(i % pc.out_w) + 0.5) / float(pc.out_w), (float(i / pc.out_w) + 0.5) / float(pc.out_h));
-    Taps ka = taps(pc.a_w, pc.a_h, q);
-    Taps kb = taps(pc.b_w, pc.b_h, q);
+    Taps ka = taps_wrap(pc.a_w, pc.a_h, q);
+    Taps kb = taps_wrap(pc.b_w, pc.b_h, q);
     vec4 s1 = SAMPLE(a_surface, ka), s2 = SAMPLE(b_surface, kb);
     vec4 n1 = SAMPLE(a_normal, ka), n2 = SAMPLE(b_normal, kb);
     vec4 t1 = SAMPLE(a_tensor, ka), t2 = SAMPLE(b_tensor, kb);

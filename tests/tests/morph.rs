@@ -37,3 +37,20 @@ fn the_linear_blend_matches_its_cpu_reference() {
     let d = max_difference(&gpu, &cpu);
     assert!(d <= 1e-5, "max difference {d}");
 }
+
+#[test]
+fn bands_under_a_small_binding_limit_give_the_whole_map_result() {
+    let a = generate(Pattern::Weave, 256, 192, 3);
+    let b = generate(Pattern::Cellular, 200, 200, 4);
+    let warp = warp_grid(&a, &b, ("weave", "cellular"), &ContourOptions::default(), &TransportOptions { n: 33, ..Default::default() }).expect("warp grid");
+    let pair = Pair::with_grid(a, b, warp.grid, ColourSpace::Rgb);
+    let alpha = Alpha::Uniform(0.6);
+    let whole = with_context(test_options(), |ctx| morph_gpu(ctx, &pair, &alpha).expect("GPU morph").0);
+    // 64 KiB: 4096 texels per binding, so bands of a few rows.
+    let small = matmip::ContextOptions { max_binding_bytes: Some(64 << 10), ..test_options() };
+    let banded = with_context(small, |ctx| morph_gpu(ctx, &pair, &alpha).expect("banded GPU morph").0);
+    let d = max_difference(&banded, &whole);
+    assert!(d <= 1e-6, "banded vs whole: max difference {d}");
+    let d = max_difference(&whole, &morph_cpu(&pair, &alpha).expect("CPU morph"));
+    assert!(d <= TOLERANCE, "GPU vs CPU: max difference {d}");
+}

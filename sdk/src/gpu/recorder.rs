@@ -156,6 +156,13 @@ impl<'c> Batch<'c> {
         unsafe { self.ctx.device.raw.cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region]) };
     }
 
+    /// Copies `bytes` of `src` from `src_offset` into `dst` at `dst_offset`.
+    pub fn copy_region(&mut self, src: &Buffer, src_offset: u64, dst: &Buffer, dst_offset: u64, bytes: u64) {
+        let region = vk::BufferCopy::default().src_offset(src_offset).dst_offset(dst_offset).size(bytes);
+        // SAFETY: recording state; ranges were checked by the callers.
+        unsafe { self.ctx.device.raw.cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region]) };
+    }
+
     /// Submits, waits for completion and returns the spans between consecutive marks.
     pub fn submit_and_wait(self) -> Result<Vec<GpuSpan>> {
         let device = &self.ctx.device;

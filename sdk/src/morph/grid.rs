@@ -54,6 +54,27 @@ impl Grid {
         top.lerp(bottom, t.y)
     }
 
+    /// f(p) and its Jacobian columns (df/dx, df/dy) in p's cell (zero
+    /// outside [0, 1]^2, where f is clamped).
+    pub fn eval_with_jacobian(&self, p: Vec2) -> (Vec2, Vec2, Vec2) {
+        let (k, l, t) = self.cell(p);
+        let at = |dk: usize, dl: usize| self.nodes[k + dk + (l + dl) * self.n];
+        let (n00, n10, n01, n11) = (at(0, 0), at(1, 0), at(0, 1), at(1, 1));
+        let top = n00.lerp(n10, t.x);
+        let bottom = n01.lerp(n11, t.x);
+        let scale = (self.n - 1) as f32;
+        let inside = |v: f32| if (0.0..=1.0).contains(&v) { scale } else { 0.0 };
+        let dx = ((n10 - n00) * (1.0 - t.y) + (n11 - n01) * t.y) * inside(p.x);
+        let dy = ((n01 - n00) * (1.0 - t.x) + (n11 - n10) * t.x) * inside(p.y);
+        (top.lerp(bottom, t.y), dx, dy)
+    }
+
+    /// The largest distance of a node from its identity position.
+    pub fn max_displacement(&self) -> f32 {
+        let id = Grid::identity(self.n);
+        self.nodes.iter().zip(&id.nodes).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max)
+    }
+
     /// Mean distance of the nodes from their identity positions.
     pub fn distortion(&self) -> f32 {
         let id = Grid::identity(self.n);

@@ -30,8 +30,10 @@ pub use transport::{TransportOptions, TransportReport};
 use crate::error::{Error, Result};
 use crate::material::Material;
 
-/// Fixed-point iterations that invert f_S per texel (CPU and GPU alike).
-pub const INVERSE_ITERATIONS: usize = 16;
+/// Most Newton iterations that invert f_S per texel (CPU and GPU alike).
+pub const INVERSE_ITERATIONS: usize = 12;
+/// The inversion stops once a step is shorter than this (in uv).
+pub const INVERSE_STEP: f32 = 1e-6;
 
 /// The morph ratio: one value, or a per-texel map over the source domain
 /// (sampled bilinearly, wrapping).

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::colour::{self, ColourSpace};
 use super::detail::{height_gradient, height_normal, rotate_from_z, slerp};
-use super::{Alpha, Pair, Prepared, INVERSE_ITERATIONS};
+use super::{Alpha, Pair, Prepared, INVERSE_ITERATIONS, INVERSE_STEP};
 use crate::material::{Material, RoughnessTensor};
 
 /// Bilinear sample of a `w x h` plane at `p` in [0, 1]^2, wrapping.
@@ -32,12 +32,25 @@ pub(crate) fn alpha_at(alpha: &Alpha, p: Vec2) -> f32 {
     }
 }
 
-/// p with f_S(p) = q, f_S(p) = p + alpha_S(p) (f(p) - p), by fixed-point
-/// iterations p <- q - alpha_S(p) (f(p) - p).
-pub(crate) fn inverse_warp(pair: &Pair, alpha: &Alpha, q: Vec2) -> Vec2 {
+/// p with f_S(p) = q, f_S(p) = p + alpha_S(p) (f(p) - p), by Newton steps
+/// with the Jacobian (1 - alpha) I + alpha df (the ratio's own gradient left
+/// out), kept within `reach` of q (no solution lies further: |f - id| is at
+/// most the grid's largest node displacement), stopping once a step is
+/// shorter than [`INVERSE_STEP`]. Where the Jacobian is singular the step
+/// is the fixed-point one, p <- q - alpha (f(p) - p).
+pub(crate) fn inverse_warp(pair: &Pair, alpha: &Alpha, q: Vec2, reach: f32) -> Vec2 {
     let mut p = q;
     for _ in 0..INVERSE_ITERATIONS {
-        p = q - alpha_at(alpha, p) * (pair.grid.eval(p) - p);
+        let t = alpha_at(alpha, p);
+        let (f, dx, dy) = pair.grid.eval_with_jacobian(p);
+        let residual = p + t * (f - p) - q;
+        let (jx, jy) = ((1.0 - t) * Vec2::X + t * dx, (1.0 - t) * Vec2::Y + t * dy);
+        let det = jx.x * jy.y - jy.x * jx.y;
+        let step = if det.abs() > 1e-6 { Vec2::new(jy.y * residual.x - jy.x * residual.y, jx.x * residual.y - jx.y * residual.x) / det } else { residual };
+        p = (p - step).clamp(q - Vec2::splat(reach), q + Vec2::splat(reach));
+        if step.length() < INVERSE_STEP {
+            break;
+        }
     }
     p
 }
@@ -92,12 +105,13 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
     let alpha = &pair.ratio(alpha);
     let (w, h) = (pair.a.material.width, pair.a.material.height);
     let n = w as usize * h as usize;
+    let reach = pair.grid.max_displacement();
     // Pass 1: everything but the normal, plus the detail and the ratio.
     let texels: Vec<(Fetched, f32)> = (0..n)
         .into_par_iter()
         .map(|i| {
             let q = Vec2::new(((i % w as usize) as f32 + 0.5) / w as f32, ((i / w as usize) as f32 + 0.5) / h as f32);
-            let p1 = inverse_warp(pair, alpha, q);
+            let p1 = inverse_warp(pair, alpha, q, reach);
             let t = alpha_at(alpha, p1);
             let (a, b) = (fetch(&pair.a, p1), fetch(&pair.b, pair.grid.eval(p1)));
             let out = Fetched {

@@ -1,19 +1,19 @@
 //! The morph pass and the linear-blend baseline as Vulkan compute
-//! (shaders/morph_blend.comp, morph_normal.comp, morph_linear.comp). Each
-//! input plane is bound whole (the pass reads anywhere the warp points), so
-//! a plane must fit the device's binding limit.
+//! (shaders/morph_blend.comp, morph_normal.comp, morph_linear.comp). The
+//! morph runs in bands of output rows, each binding the input rows its warp
+//! can reach; the linear blend binds its planes whole.
 
 use super::colour::ColourSpace;
 use super::{Alpha, Pair, Prepared};
 use crate::error::{Error, Result};
 use crate::gpu::{push_words, spirv, Batch, Buffer, BufferRange, Context, KernelSpec};
 use crate::material::{Material, RoughnessTensor};
-use crate::mip::planes::TEXEL_BYTES;
+use crate::mip::planes::{self, TEXEL_BYTES};
 
 /// `shaders/morph_blend.comp`.
-pub static MORPH_BLEND: KernelSpec = KernelSpec::linear("morph_blend", spirv::MORPH_BLEND, 12, 48);
+pub static MORPH_BLEND: KernelSpec = KernelSpec::linear("morph_blend", spirv::MORPH_BLEND, 12, 84);
 /// `shaders/morph_normal.comp`.
-pub static MORPH_NORMAL: KernelSpec = KernelSpec::linear("morph_normal", spirv::MORPH_NORMAL, 3, 20);
+pub static MORPH_NORMAL: KernelSpec = KernelSpec::linear("morph_normal", spirv::MORPH_NORMAL, 3, 32);
 /// `shaders/morph_linear.comp`.
 pub static MORPH_LINEAR: KernelSpec = KernelSpec::linear("morph_linear", spirv::MORPH_LINEAR, 9, 32);
 
@@ -42,13 +42,87 @@ fn upload_planes(ctx: &Context, n: usize, texel: impl Fn(usize) -> [[f32; 4]; 3]
     Ok([plane(0, "morph surface")?, plane(1, "morph normal")?, plane(2, "morph tensor")?])
 }
 
-/// Colour + metallic, detail + height, tensor.
-fn prepared_planes(ctx: &Context, p: &Prepared) -> Result<Planes> {
-    let m = &p.material;
-    upload_planes(ctx, m.texels(), |i| {
-        let (c, d, t) = (m.base_color[i], p.detail[i], m.roughness[i]);
-        [[c[0], c[1], c[2], m.metallic[i]], [d.x, d.y, d.z, m.height_map[i]], [t.a, t.b, t.c, 0.0]]
-    })
+/// A prepared material's planes (colour + metallic, detail + height,
+/// tensor) stored with `pad` wrapped copies of its rows above and below,
+/// so that any window of rows is contiguous.
+struct Padded {
+    planes: Planes,
+    width: u32,
+    height: u32,
+    pad: u32,
+}
+
+impl Padded {
+    fn new(ctx: &Context, p: &Prepared, pad: u32) -> Result<Padded> {
+        let m = &p.material;
+        let (w, h) = (m.width as usize, m.height as usize);
+        let rows = h + 2 * pad as usize;
+        let planes = upload_planes(ctx, rows * w, |i| {
+            let y = (i / w) as i64 - pad as i64;
+            let j = y.rem_euclid(h as i64) as usize * w + i % w;
+            let (c, d, t) = (m.base_color[j], p.detail[j], m.roughness[j]);
+            [[c[0], c[1], c[2], m.metallic[j]], [d.x, d.y, d.z, m.height_map[j]], [t.a, t.b, t.c, 0.0]]
+        })?;
+        Ok(Padded { planes, width: m.width, height: m.height, pad })
+    }
+
+    /// Unwrapped rows `[first, end)` a band of output rows `[r0, r1)` (of
+    /// `out_h`) reads when samples lie within `reach` (uv) of the texel.
+    fn rows_for(&self, (r0, r1): (u32, u32), out_h: u32, reach: f32) -> (i64, i64) {
+        let h = self.height as f32;
+        let lo = (((r0 as f32 + 0.5) / out_h as f32 - reach) * h - 0.5).floor() as i64 - 1;
+        let hi = (((r1 as f32 - 0.5) / out_h as f32 + reach) * h - 0.5).floor() as i64 + 2;
+        (lo.max(-(self.pad as i64)), (hi + 1).min(self.height as i64 + self.pad as i64))
+    }
+
+    fn window_bytes(&self, rows: (i64, i64)) -> u64 {
+        (rows.1 - rows.0) as u64 * self.width as u64 * TEXEL_BYTES
+    }
+
+    /// The bound windows of the three planes over `rows`, and the element of
+    /// the first row's first texel.
+    fn windows(&self, ctx: &Context, rows: (i64, i64)) -> ([BufferRange<'_>; 3], u32) {
+        let first = (rows.0 + self.pad as i64) as u64 * self.width as u64;
+        let count = (rows.1 - rows.0) as u64 * self.width as u64;
+        let w = |j: usize| planes::window(ctx, &self.planes[j], first, count);
+        let ((s, base), (d, _), (t, _)) = (w(0), w(1), w(2));
+        ([s, d, t], base)
+    }
+}
+
+/// Padding rows that cover a reach of `reach` (uv) in a plane of `h` rows.
+fn pad_rows(reach: f32, h: u32) -> u32 {
+    ((reach * h as f32).ceil() as u32 + 2).min(4 * h)
+}
+
+/// Splits `h` output rows into bands whose every window fits a binding.
+fn morph_bands(ctx: &Context, a: &Padded, b: &Padded, (w, h): (u32, u32), reach: f32) -> Result<Vec<(u32, u32)>> {
+    let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
+    let limit = ctx.device.max_binding_bytes.saturating_sub(align);
+    let fits = |r0: u32, r1: u32| {
+        let out = (r1 - r0 + 2) as u64 * w as u64 * TEXEL_BYTES;
+        out <= limit && a.window_bytes(a.rows_for((r0, r1), h, reach)) <= limit && b.window_bytes(b.rows_for((r0, r1), h, 2.0 * reach)) <= limit
+    };
+    let mut bands = vec![];
+    let mut r0 = 0;
+    while r0 < h {
+        if !fits(r0, r0 + 1) {
+            return Err(Error::GpuMemory(format!("one output row of the morph reads more than the device's binding limit of {} MiB", limit >> 20)));
+        }
+        // The largest band from r0 that fits (fits is monotone in r1).
+        let (mut lo, mut hi) = (r0 + 1, h);
+        while lo < hi {
+            let mid = (lo + hi).div_ceil(2);
+            if fits(r0, mid) {
+                lo = mid;
+            } else {
+                hi = mid - 1;
+            }
+        }
+        bands.push((r0, lo));
+        r0 = lo;
+    }
+    Ok(bands)
 }
 
 /// Colour + metallic, normal + height, tensor.
@@ -63,11 +137,11 @@ fn output_planes(ctx: &Context, n: usize, count: usize) -> Result<Vec<Buffer>> {
     (0..count).map(|_| Buffer::upload(ctx, "morph output", &vec![[0.0f32; 4]; n])).collect()
 }
 
-/// Dispatches `kernel` over `texels` in chunks, `push` getting the first texel.
-fn dispatch_texels(batch: &mut Batch, kernel: &crate::gpu::Kernel, bindings: &[BufferRange<'_>], texels: u32, push: impl Fn(u32) -> Vec<u8>) -> Result<()> {
-    let mut first = 0;
-    while first < texels {
-        let count = TEXELS_PER_DISPATCH.min(texels - first);
+/// Dispatches `kernel` over texels `[first, end)` in chunks, `push` getting
+/// the first texel of each.
+fn dispatch_texels(batch: &mut Batch, kernel: &crate::gpu::Kernel, bindings: &[BufferRange<'_>], mut first: u32, end: u32, push: impl Fn(u32) -> Vec<u8>) -> Result<()> {
+    while first < end {
+        let count = TEXELS_PER_DISPATCH.min(end - first);
         batch.dispatch(kernel, bindings, &push(first), [count.div_ceil(64), 1, 1])?;
         first += count;
     }
@@ -95,13 +169,15 @@ fn assemble(w: u32, h: u32, surface: Vec<[f32; 4]>, normal: Vec<[f32; 4]>, heigh
 }
 
 /// The morph of `pair` at the user's ratio `alpha` on the GPU, and the GPU
-/// milliseconds of its two passes.
+/// milliseconds of its two passes. Maps larger than a binding run in bands
+/// of output rows.
 pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material, f64)> {
     super::check_alpha(alpha)?;
     let alpha = pair.ratio(alpha);
-    check_fits(ctx, &pair.a.material)?;
-    check_fits(ctx, &pair.b.material)?;
-    let (a, b) = (prepared_planes(ctx, &pair.a)?, prepared_planes(ctx, &pair.b)?);
+    let reach = pair.grid.max_displacement();
+    let (am, bm) = (&pair.a.material, &pair.b.material);
+    let a = Padded::new(ctx, &pair.a, pad_rows(reach, am.height))?;
+    let b = Padded::new(ctx, &pair.b, pad_rows(2.0 * reach, bm.height))?;
     let luts: Vec<f32> = pair.a.luts.iter().chain(&pair.b.luts).flat_map(|l| l.gaussianise.iter().chain(&l.inverse).copied()).collect();
     let luts = Buffer::upload(ctx, "morph luts", &luts)?;
     let nodes = Buffer::upload(ctx, "morph grid", &pair.grid.nodes.iter().flat_map(|p| [p.x, p.y]).collect::<Vec<f32>>())?;
@@ -110,36 +186,61 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
         Alpha::Map(g) => (0.0, (g.width as u32, g.height as u32), g.values.clone()),
     };
     let alpha_map = Buffer::upload(ctx, "morph alpha map", &alpha_values)?;
-    let (am, bm) = (&pair.a.material, &pair.b.material);
     let (w, h) = (am.width, am.height);
-    let texels = w * h;
-    let mut out = output_planes(ctx, texels as usize, 4)?;
-    let blend = ctx.kernel(&MORPH_BLEND)?;
-    let normal = ctx.kernel(&MORPH_NORMAL)?;
+    let (n, row) = ((w * h) as usize, w as u64);
+    // Surface, detail + height (one padding row above and below), tensor + ratio, normal.
+    let mut out = output_planes(ctx, n, 4)?;
+    out[1] = Buffer::upload(ctx, "morph detail out", &vec![[0.0f32; 4]; n + 2 * w as usize])?;
+    let bands = morph_bands(ctx, &a, &b, (w, h), reach)?;
+    let (blend, normal) = (ctx.kernel(&MORPH_BLEND)?, ctx.kernel(&MORPH_NORMAL)?);
+    let ycbcr = (pair.space == ColourSpace::YCbCr) as u32;
     let mut batch = Batch::new(ctx, 3)?;
     batch.mark("start");
-    {
-        let bindings: Vec<BufferRange> = a.iter().chain(&b).chain([&luts, &nodes, &alpha_map]).chain(&out[..3]).map(BufferRange::whole).collect();
-        let ycbcr = (pair.space == ColourSpace::YCbCr) as u32;
-        dispatch_texels(&mut batch, &blend, &bindings, texels, |first| {
-            push_words(&[w, h, am.width, am.height, bm.width, bm.height, pair.grid.n as u32, alpha_size.0, alpha_size.1, ycbcr, first, alpha_value.to_bits()])
+    for &(r0, r1) in &bands {
+        let (ra, rb) = (a.rows_for((r0, r1), h, reach), b.rows_for((r0, r1), h, 2.0 * reach));
+        let ((wa, a_base), (wb, b_base)) = (a.windows(ctx, ra), b.windows(ctx, rb));
+        let band = (r1 - r0) as u64 * row;
+        let (surface, out_base) = planes::window(ctx, &out[0], r0 as u64 * row, band);
+        let (detail, _) = planes::window(ctx, &out[1], r0 as u64 * row, band + row);
+        let (tensor, _) = planes::window(ctx, &out[2], r0 as u64 * row, band);
+        let fixed = [BufferRange::whole(&luts), BufferRange::whole(&nodes), BufferRange::whole(&alpha_map), surface, detail, tensor];
+        let bindings: Vec<BufferRange> = wa.into_iter().chain(wb).chain(fixed).collect();
+        let out_first = r0 * w;
+        dispatch_texels(&mut batch, &blend, &bindings, out_first, r1 * w, |first| {
+            push_words(&[
+                w, h, am.width, am.height, bm.width, bm.height, pair.grid.n as u32, alpha_size.0, alpha_size.1, ycbcr, first,
+                alpha_value.to_bits(), reach.to_bits(), ra.0 as i32 as u32, a_base, (ra.1 - ra.0) as u32, rb.0 as i32 as u32, b_base,
+                (rb.1 - rb.0) as u32, out_first, out_base,
+            ])
         })?;
-        batch.mark("blend");
-        batch.barrier();
-        let bindings = [BufferRange::whole(&out[1]), BufferRange::whole(&out[2]), BufferRange::whole(&out[3])];
-        let (ka, kb) = (pair.a.height_factor, pair.b.height_factor);
-        dispatch_texels(&mut batch, &normal, &bindings, texels, |first| push_words(&[w, h, first, ka.to_bits(), kb.to_bits()]))?;
-        batch.mark("normal");
     }
+    batch.mark("blend");
+    batch.barrier();
+    // The wrapped padding rows of the detail plane: row h - 1 above row 0, row 0 below row h - 1.
+    let bytes = row * TEXEL_BYTES;
+    batch.copy_region(&out[1], h as u64 * bytes, &out[1], 0, bytes);
+    batch.copy_region(&out[1], bytes, &out[1], (h as u64 + 1) * bytes, bytes);
+    batch.barrier();
+    let (ka, kb) = (pair.a.height_factor, pair.b.height_factor);
+    for &(r0, r1) in &bands {
+        let band = (r1 - r0) as u64 * row;
+        let (detail, detail_base) = planes::window(ctx, &out[1], r0 as u64 * row, band + 2 * row);
+        let (tensor, out_base) = planes::window(ctx, &out[2], r0 as u64 * row, band);
+        let (normals, _) = planes::window(ctx, &out[3], r0 as u64 * row, band);
+        let band_first = r0 * w;
+        dispatch_texels(&mut batch, &normal, &[detail, tensor, normals], band_first, r1 * w, |first| {
+            push_words(&[w, h, first, ka.to_bits(), kb.to_bits(), band_first, detail_base, out_base])
+        })?;
+    }
+    batch.mark("normal");
     let clock = std::time::Instant::now();
     let spans = batch.submit_and_wait()?;
     let ms = milliseconds(&spans, clock);
-    let n = texels as usize;
     let normals = out[3].download::<[f32; 4]>(ctx, n)?;
     let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
-    let detail = out[1].download::<[f32; 4]>(ctx, n)?;
+    let detail = out[1].download::<[f32; 4]>(ctx, n + w as usize)?;
     let surface = out[0].download::<[f32; 4]>(ctx, n)?;
-    Ok((assemble(w, h, surface, normals, &detail, tensor), ms))
+    Ok((assemble(w, h, surface, normals, &detail[w as usize..], tensor), ms))
 }
 
 /// The linear blend of `a` and `b` at `t` on the GPU (on `a`'s texel grid),
@@ -155,7 +256,7 @@ pub fn linear_blend_gpu(ctx: &Context, a: &Material, b: &Material, t: f32) -> Re
     batch.mark("start");
     {
         let bindings: Vec<BufferRange> = pa.iter().chain(&pb).chain(&out).map(BufferRange::whole).collect();
-        dispatch_texels(&mut batch, &kernel, &bindings, texels, |first| push_words(&[a.width, a.height, a.width, a.height, b.width, b.height, first, t.to_bits()]))?;
+        dispatch_texels(&mut batch, &kernel, &bindings, 0, texels, |first| push_words(&[a.width, a.height, a.width, a.height, b.width, b.height, first, t.to_bits()]))?;
         batch.mark("linear");
     }
     let clock = std::time::Instant::now();

@@ -95,7 +95,7 @@ fn the_inverse_warp_is_within_half_a_texel() {
         for y in 0..64 {
             for x in 0..64 {
                 let q = Vec2::new((x as f32 + 0.5) / 64.0, (y as f32 + 0.5) / 64.0);
-                let p1 = pass_cpu::inverse_warp(&p, &alpha, q);
+                let p1 = pass_cpu::inverse_warp(&p, &alpha, q, p.grid.max_displacement());
                 let forward = p1 + pass_cpu::alpha_at(&alpha, p1) * (p.grid.eval(p1) - p1);
                 worst = worst.max(forward.distance(q) * 64.0);
             }
