@@ -17,6 +17,8 @@ use crate::methods::parse_method_name;
 enum FormatArg {
     Png,
     Exr,
+    /// KTX 2.0: one file per map with the whole chain.
+    Ktx2,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -69,6 +71,9 @@ pub struct MipsArgs {
     /// Output file format.
     #[arg(long, value_enum, default_value = "png")]
     format: FormatArg,
+    /// Zstandard-supercompress the levels (KTX2 only).
+    #[arg(long)]
+    zstd: bool,
     /// Normal-map convention of the input (auto: from the file name, else from the height map).
     #[arg(long, value_enum, default_value = "auto")]
     normal_convention: ConventionArg,
@@ -100,6 +105,9 @@ fn bar(args: &MipsArgs, len: u64, message: &'static str) -> ProgressBar {
 
 pub fn run(args: &MipsArgs) -> Result<()> {
     let started = Instant::now();
+    if args.zstd && !matches!(args.format, FormatArg::Ktx2) {
+        return Err(matmip::Error::InvalidArgument("--zstd applies to --format ktx2 only".into()));
+    }
     check_output_dir(&args.out)?;
     let options = LoadOptions {
         normal_convention: match args.normal_convention {
@@ -146,6 +154,7 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         format: match args.format {
             FormatArg::Png => OutputFormat::Png,
             FormatArg::Exr => OutputFormat::Exr,
+            FormatArg::Ktx2 => OutputFormat::Ktx2 { zstd: args.zstd },
         },
         png_depth: match args.png_depth {
             DepthArg::Auto => PngDepth::Auto,
@@ -158,7 +167,11 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             OutConventionArg::Dx => NormalConvention::Dx,
         },
     };
-    let writing = bar(args, (pyramid.levels.len() * matmip::material::LEVEL_MAP_NAMES.len()) as u64, "writing");
+    let file_count = match args.format {
+        FormatArg::Ktx2 => 1,
+        _ => pyramid.levels.len(),
+    } * matmip::material::LEVEL_MAP_NAMES.len();
+    let writing = bar(args, file_count as u64, "writing");
     let files = write_levels(&pyramid.levels, &args.out, &write, &mut |done, _| writing.set_position(done as u64))?;
     writing.finish_and_clear();
     let manifest = serde_json::json!({
@@ -169,7 +182,9 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         "brdf": args.brdf.model().name(),
         "device": ctx.device_info().name,
         "normal_convention": write.normal_convention.name(),
-        "format": match args.format { FormatArg::Png => "png", FormatArg::Exr => "exr" },
+        "format": match args.format { FormatArg::Png => "png", FormatArg::Exr => "exr", FormatArg::Ktx2 => "ktx2" },
+        "supercompression": if args.zstd { "zstd" } else { "none" },
+        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| matmip::material::LEVEL_MAP_NAMES.iter().map(|m| serde_json::json!({"map": m, "vk_format": matmip::material::ktx2::Ktx2Format::of_map(m).name()})).collect::<Vec<_>>()),
         "maps": MAP_ENCODINGS.iter().map(|(map, encoding)| serde_json::json!({"map": map, "encoding": encoding})).collect::<Vec<_>>(),
         "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
         "files": files,

@@ -364,3 +364,24 @@ fn morph_errors_name_the_material_or_the_grid_file() {
     assert!(err.contains("bad.grid") && err.contains("nodes"), "{err}");
     assert!(!out.exists(), "an output folder was left behind");
 }
+
+#[test]
+fn ktx2_output_holds_each_map_s_chain_with_its_vulkan_format() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("ktx2");
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--filter", "box", "--format", "ktx2", "--zstd"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (map, vk_format) in [("basecolor", 43), ("normal", 97), ("tensor", 97), ("roughness", 70), ("metallic", 9), ("height", 70), ("anisotropy", 37), ("anisotropy-roughness", 70)] {
+        let bytes = std::fs::read(out.join(format!("{map}.ktx2"))).unwrap_or_else(|e| panic!("{map}: {e}"));
+        let reader = ktx2::Reader::new(&bytes[..]).unwrap_or_else(|e| panic!("{map}: {e:?}"));
+        let header = reader.header();
+        assert_eq!(header.format.map(|f| f.value()), Some(vk_format), "{map}");
+        assert_eq!((header.pixel_width, header.pixel_height, header.level_count), (384, 256, 9), "{map}");
+        assert_eq!(header.supercompression_scheme, Some(ktx2::SupercompressionScheme::Zstandard), "{map}");
+    }
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest")).expect("JSON");
+    assert_eq!(manifest["format"], "ktx2");
+    assert_eq!(manifest["supercompression"], "zstd");
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", tmp.path().join("png").to_str().unwrap(), "--zstd"], &[]);
+    assert_eq!(o.status.code(), Some(12), "--zstd without ktx2: {}", stderr(&o));
+}

@@ -3,6 +3,7 @@
 
 mod color;
 mod convention;
+pub mod ktx2;
 mod load;
 mod naming;
 pub mod procedural;

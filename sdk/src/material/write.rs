@@ -1,4 +1,5 @@
-//! Writes mip levels as per-level PNG or EXR files, `<map>_mip<k>.<ext>`.
+//! Writes mip levels as per-level PNG or EXR files, `<map>_mip<k>.<ext>`, or
+//! as one KTX2 file per map holding the whole chain, `<map>.ktx2`.
 //! Each file is written under a temporary name and renamed; if any file
 //! fails, the files of this call are removed again, so no partial set remains.
 
@@ -20,6 +21,9 @@ pub enum OutputFormat {
     Png,
     /// 32-bit float, linear colour, normals as vectors in [-1, 1].
     Exr,
+    /// KTX 2.0, one file per map with every level ([`super::ktx2`]);
+    /// `zstd`: Zstandard supercompression.
+    Ktx2 { zstd: bool },
 }
 
 /// Bit depth of PNG output.
@@ -118,6 +122,7 @@ fn extension(format: OutputFormat) -> &'static str {
     match format {
         OutputFormat::Png => "png",
         OutputFormat::Exr => "exr",
+        OutputFormat::Ktx2 { .. } => "ktx2",
     }
 }
 
@@ -126,11 +131,11 @@ fn extension(format: OutputFormat) -> &'static str {
 /// so far and the total.
 pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
-    let files = levels
-        .iter()
-        .enumerate()
-        .flat_map(|(k, level)| LEVEL_MAP_NAMES.map(|map| (level, map, k, format!("{map}_mip{k}.{ext}"))))
-        .collect();
+    let files = if matches!(options.format, OutputFormat::Ktx2 { .. }) {
+        LEVEL_MAP_NAMES.iter().map(|&map| (levels, map, 0, format!("{map}.{ext}"))).collect()
+    } else {
+        (0..levels.len()).flat_map(|k| LEVEL_MAP_NAMES.map(|map| (&levels[k..=k], map, k, format!("{map}_mip{k}.{ext}")))).collect()
+    };
     write_set(dir, files, options, on_file)
 }
 
@@ -138,27 +143,32 @@ pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_
 /// Substance-style names matmip reads back).
 pub fn write_material(material: &Material, dir: &Path, prefix: &str, options: &WriteOptions) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
-    let files = MAP_NAMES.map(|map| (material, map, 0, format!("{prefix}_{map}.{ext}"))).into_iter().collect();
+    let levels = std::slice::from_ref(material);
+    let files = MAP_NAMES.map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}"))).into_iter().collect();
     write_set(dir, files, options, &mut |_, _| {})
 }
 
-fn write_set(dir: &Path, files: Vec<(&Material, &'static str, usize, String)>, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
+/// Files to write: the levels each holds (one, or the chain for KTX2), the
+/// map, the first level's index and the file name.
+type FileSet<'a> = Vec<(&'a [Material], &'static str, usize, String)>;
+
+fn write_set(dir: &Path, files: FileSet<'_>, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
     check_output_dir(dir)?;
     let created = !dir.exists();
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
     let mut rollback = Rollback { paths: vec![], created: created.then(|| dir.to_path_buf()), done: false };
     let total = files.len();
     let mut written = vec![];
-    for (level, map, k, name) in files {
+    for (levels, map, k, name) in files {
         let path = dir.join(&name);
         let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-        let result = write_one(level, map, &tmp, options).and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
+        let result = write_one(levels, map, &tmp, options).and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
         if let Err(e) = result {
             let _ = std::fs::remove_file(&tmp);
             return Err(e);
         }
         rollback.paths.push(path.clone());
-        written.push(WrittenFile { map, level: k, width: level.width, height: level.height, path });
+        written.push(WrittenFile { map, level: k, width: levels[0].width, height: levels[0].height, path });
         on_file(written.len(), total);
     }
     rollback.done = true;
@@ -210,39 +220,48 @@ pub(crate) fn map_values(level: &Material, map: &str, encoded: bool, convention:
     }
 }
 
-fn write_one(level: &Material, map: &str, tmp: &Path, options: &WriteOptions) -> Result<()> {
-    let (nc, values) = channels(level, map, options);
+fn write_one(levels: &[Material], map: &str, tmp: &Path, options: &WriteOptions) -> Result<()> {
     let file = File::create(tmp).map_err(|e| Error::output(tmp, e))?;
     let mut out = BufWriter::new(file);
+    let level = &levels[0];
     let (w, h) = (level.width, level.height);
     match options.format {
         OutputFormat::Png => {
-            let sixteen = match options.png_depth {
-                PngDepth::Sixteen => true,
-                PngDepth::Eight => false,
-                PngDepth::Auto => !matches!(map, "basecolor" | "metallic"),
-            };
-            let encoded = if sixteen {
-                let data: Vec<u16> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
-                if nc == 3 {
-                    ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
-                } else {
-                    ImageBuffer::<Luma<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
-                }
-            } else {
-                let data: Vec<u8> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
-                if nc == 3 {
-                    ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
-                } else {
-                    ImageBuffer::<Luma<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(&mut out, ImageFormat::Png))
-                }
-            };
-            encoded.ok_or_else(|| Error::output(tmp, "level size does not match its data"))?.map_err(|e| Error::output(tmp, e))?;
+            let (nc, values) = channels(level, map, options);
+            write_png(&mut out, w, h, nc, &values, map, options.png_depth).ok_or_else(|| Error::output(tmp, "level size does not match its data"))?.map_err(|e| Error::output(tmp, e))?
         }
-        OutputFormat::Exr => write_exr(&mut out, w, h, nc, &values).map_err(|e| Error::output(tmp, e))?,
+        OutputFormat::Exr => {
+            let (nc, values) = channels(level, map, options);
+            write_exr(&mut out, w, h, nc, &values).map_err(|e| Error::output(tmp, e))?
+        }
+        OutputFormat::Ktx2 { zstd } => out.write_all(&super::ktx2::encode_ktx2(levels, map, options.normal_convention, zstd)).map_err(|e| Error::output(tmp, e))?,
     }
     out.flush().map_err(|e| Error::output(tmp, e))?;
     out.get_ref().sync_all().map_err(|e| Error::output(tmp, e))
+}
+
+/// 8-bit or 16-bit PNG of `values` (`nc` per texel); None if the size is wrong.
+fn write_png(out: &mut BufWriter<File>, w: u32, h: u32, nc: usize, values: &[f32], map: &str, depth: PngDepth) -> Option<image::ImageResult<()>> {
+    let sixteen = match depth {
+        PngDepth::Sixteen => true,
+        PngDepth::Eight => false,
+        PngDepth::Auto => !matches!(map, "basecolor" | "metallic"),
+    };
+    if sixteen {
+        let data: Vec<u16> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
+        if nc == 3 {
+            ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+        } else {
+            ImageBuffer::<Luma<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+        }
+    } else {
+        let data: Vec<u8> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+        if nc == 3 {
+            ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+        } else {
+            ImageBuffer::<Luma<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+        }
+    }
 }
 
 fn write_exr(out: &mut BufWriter<File>, w: u32, h: u32, nc: usize, values: &[f32]) -> exr::error::Result<()> {
