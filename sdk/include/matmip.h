@@ -100,8 +100,14 @@ typedef enum MatmipMap {
   MATMIP_MAP_ANISOTROPY_ROUGHNESS = 7,
 } MatmipMap;
 
+// Where contour points are taken from (shared/design/morph.md section 1).
+typedef struct Channel Channel;
+
 // A Vulkan device matmip runs its kernels on. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 typedef struct MatmipContext MatmipContext;
+
+// Levels staged for an engine's image. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+typedef struct MatmipImageUpload MatmipImageUpload;
 
 // A material (level 0): base colour, normal, roughness, metallic and height. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 typedef struct MatmipMaterial MatmipMaterial;
@@ -112,12 +118,33 @@ typedef struct MatmipModel MatmipModel;
 // A mip chain: level 0 (the input) to 1x1. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 typedef struct MatmipPyramid MatmipPyramid;
 
+// A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+typedef struct MatmipWarpGrid MatmipWarpGrid;
+
 // The procedural patterns.
 typedef struct Pattern Pattern;
 
 // The plane: level 0 has square texels, its longer side spans [-1, 1];
 // +x to the right, +y up the image, z = 0.01 (h - 0.5).
 typedef struct Plane Plane;
+
+// The engine's Vulkan objects for `matmip_context_create_from_vulkan`.
+// Dispatchable handles are passed as pointers (VkInstance, VkPhysicalDevice,
+// VkDevice as `void*`), so this header needs no vulkan.h.
+typedef struct MatmipVulkanDevice {
+  // The loader's `vkGetInstanceProcAddr` (a `PFN_vkGetInstanceProcAddr`).
+  const void *get_instance_proc_addr;
+  void *instance;
+  void *physical_device;
+  void *device;
+  // A queue family with compute support, and the queue in it matmip submits to.
+  uint32_t queue_family;
+  uint32_t queue_index;
+  // 1 if the engine enabled storageBuffer16BitAccess on `device` (MIPNet then stores f16).
+  uint32_t storage_buffer_16bit;
+  // 1 if the engine enabled shaderFloat16.
+  uint32_t shader_float16;
+} MatmipVulkanDevice;
 
 // One caller image: `height` rows of `row_stride` bytes from `data`.
 // A null `data` means "not given" (the documented default is used).
@@ -165,6 +192,62 @@ const char *matmip_last_error_message(void);
 // The library version, e.g. "0.1.0" (static storage).
 const char *matmip_version(void);
 
+// Creates a context on the engine's Vulkan device. The engine keeps
+// ownership: destroy the context before the device and instance. The
+// device must support Vulkan 1.2 and the queue compute (else
+// MATMIP_STATUS_NO_DEVICE). matmip submits to that queue inside its calls
+// and waits for its own work; the engine must not submit to the same
+// queue from another thread during a matmip call (Vulkan's external
+// synchronisation rule for vkQueueSubmit).
+//
+// # Safety
+// `device` points to live handles of one instance, `get_instance_proc_addr`
+// is the loader's; `out` is writable.
+enum MatmipStatus matmip_context_create_from_vulkan(const struct MatmipVulkanDevice *device,
+                                                    struct MatmipContext **out);
+
+// The VkFormat matmip records map `map` (a `MatmipMap`) in:
+// VK_FORMAT_R8G8B8A8_SRGB (43) for base colour, R16G16B16A16_SFLOAT (97) for
+// normal (unit vector, GL convention) and tensor (a, b, c), R8G8B8A8_UNORM
+// (37) for anisotropy, R16_UNORM (70) for roughness, height and anisotropy
+// roughness, R8_UNORM (9) for metallic (the KTX2 formats of `matmip mips`).
+//
+// # Safety
+// `vk_format` is writable.
+enum MatmipStatus matmip_map_vk_format(uint32_t map, uint32_t *vk_format);
+
+// Records copies of levels `first_level .. first_level + level_count` of
+// map `map` of `pyramid` into mip levels `first_level ..` of the engine's
+// `image` on its `command_buffer` (a VkCommandBuffer in the recording
+// state, from the context's device). The data is staged now, in a buffer
+// that `*out` owns: destroy it only after the command buffer has finished
+// executing.
+//
+// Requirements: the context was made by `matmip_context_create_from_vulkan`
+// on the image's device; `image` (a VkImage handle as uint64_t) is 2D, has
+// TRANSFER_DST usage, format `vk_format` equal to `matmip_map_vk_format(map)`
+// (else MATMIP_STATUS_INVALID_ARGUMENT), the pyramid's level sizes at those
+// mip levels, and is in VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL when the
+// copies execute. Synchronisation is the engine's: transition the image to
+// TRANSFER_DST_OPTIMAL before, and put a barrier from
+// VK_PIPELINE_STAGE_TRANSFER / VK_ACCESS_TRANSFER_WRITE to its readers after.
+//
+// # Safety
+// `command_buffer` and `image` are live objects of the context's device as
+// stated; `out` is writable.
+enum MatmipStatus matmip_pyramid_record_image(const struct MatmipContext *context,
+                                              const struct MatmipPyramid *pyramid,
+                                              uint32_t map,
+                                              uint32_t first_level,
+                                              uint32_t level_count,
+                                              uint32_t vk_format,
+                                              void *command_buffer,
+                                              uint64_t image,
+                                              struct MatmipImageUpload **out);
+
+// Destroys an image upload (null is ignored), after its command buffer finished.
+enum MatmipStatus matmip_image_upload_destroy(struct MatmipImageUpload *upload);
+
 // A material from caller memory (copied; the caller keeps its buffers).
 //
 // # Safety
@@ -189,6 +272,59 @@ enum MatmipStatus matmip_material_size(const struct MatmipMaterial *material,
 
 // Destroys a material (null is ignored).
 enum MatmipStatus matmip_material_destroy(struct MatmipMaterial *material);
+
+// Computes the transport grid between materials `a` and `b` from the
+// contours of `channels` (`MatmipChannel` bits; 0: height) on an `n x n`
+// grid (0: 128), both directions solved and the less distorted kept. A
+// material without contours in those channels is
+// MATMIP_STATUS_INVALID_ARGUMENT, with a message that suggests others.
+//
+// # Safety
+// `out` is writable.
+enum MatmipStatus matmip_warp_grid_compute(const struct MatmipMaterial *a,
+                                           const struct MatmipMaterial *b,
+                                           uint32_t channel_mask,
+                                           uint32_t n,
+                                           struct MatmipWarpGrid **out);
+
+// Loads a grid file (matmip's, or the reference viewer's text format).
+//
+// # Safety
+// `path` is NUL-terminated; `out` is writable.
+enum MatmipStatus matmip_warp_grid_load(const char *path, struct MatmipWarpGrid **out);
+
+// Saves a grid in matmip's format.
+//
+// # Safety
+// `path` is NUL-terminated.
+enum MatmipStatus matmip_warp_grid_save(const struct MatmipWarpGrid *grid, const char *path);
+
+// Destroys a grid (null is ignored).
+enum MatmipStatus matmip_warp_grid_destroy(struct MatmipWarpGrid *grid);
+
+// Morphs `a` into `b` at ratio `alpha` in [0, 1] (0: a, 1: b) with `grid`
+// on `context`'s GPU, making a new material (all maps, RGB histogram
+// blending) on the texel grid of the material the grid starts from.
+//
+// # Safety
+// `out` is writable.
+enum MatmipStatus matmip_morph(const struct MatmipContext *context,
+                               const struct MatmipMaterial *a,
+                               const struct MatmipMaterial *b,
+                               const struct MatmipWarpGrid *grid,
+                               float alpha,
+                               struct MatmipMaterial **out);
+
+// Copies map `map` of `material` into `dst`, as `matmip_pyramid_read` does for a level.
+//
+// # Safety
+// `dst` holds `dst_size` writable bytes.
+enum MatmipStatus matmip_material_read(const struct MatmipMaterial *material,
+                                       uint32_t map,
+                                       uint32_t format,
+                                       void *dst,
+                                       uintptr_t row_stride,
+                                       uintptr_t dst_size);
 
 // Creates a context on matmip's own Vulkan instance and device.
 //

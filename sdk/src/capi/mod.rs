@@ -13,7 +13,9 @@
 //! working on one context wait for each other, and separate contexts run in
 //! parallel.
 
+mod engine;
 mod material;
+mod morph;
 mod pipeline;
 
 use std::cell::RefCell;
@@ -24,7 +26,9 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::error::Error;
 
+pub use engine::*;
 pub use material::*;
+pub use morph::*;
 pub use pipeline::*;
 
 /// What a call returned: 0 on success, else the kind of failure; the text
@@ -141,6 +145,9 @@ pub(crate) enum Object {
     Material(Arc<crate::Material>),
     Model(Arc<crate::mipnet::Model>),
     Pyramid(Arc<Vec<crate::Material>>),
+    /// Held only to keep the staged buffer alive until the caller destroys it.
+    ImageUpload(#[expect(dead_code, reason = "kept alive, never read")] Arc<crate::gpu::ImageUpload>),
+    Grid(Arc<crate::morph::Grid>),
 }
 
 impl Object {
@@ -150,6 +157,8 @@ impl Object {
             Object::Material(_) => "material",
             Object::Model(_) => "model",
             Object::Pyramid(_) => "pyramid",
+            Object::ImageUpload(_) => "image_upload",
+            Object::Grid(_) => "warp_grid",
         }
     }
 }
@@ -203,6 +212,10 @@ pub(crate) fn model(id: u64) -> Result<Arc<crate::mipnet::Model>, Failure> {
 
 pub(crate) fn pyramid(id: u64) -> Result<Arc<Vec<crate::Material>>, Failure> {
     lookup(id, "pyramid", |o| if let Object::Pyramid(p) = o { Some(p.clone()) } else { None })
+}
+
+pub(crate) fn grid(id: u64) -> Result<Arc<crate::morph::Grid>, Failure> {
+    lookup(id, "warp_grid", |o| if let Object::Grid(g) = o { Some(g.clone()) } else { None })
 }
 
 /// Writes `value` through `out`, which must not be null.

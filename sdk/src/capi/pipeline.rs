@@ -77,7 +77,7 @@ pub enum MatmipMap {
 /// Progress of a long call: `done` of `total` steps, with the caller's `user` pointer.
 pub type MatmipProgress = Option<extern "C" fn(done: u32, total: u32, user: *mut c_void)>;
 
-fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
+pub(crate) fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
     if p.is_null() {
         return Err(Failure::new(MatmipStatus::NullPointer, format!("{what} is null")));
     }
@@ -239,6 +239,17 @@ pub unsafe extern "C" fn matmip_pyramid_read(pyramid: *const MatmipPyramid, leve
     guard("matmip_pyramid_read", || {
         let p = levels(pyramid)?;
         let l = p.get(level as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("level {level} of {}", p.len())))?;
+        // SAFETY: forwarded contract.
+        unsafe { read_map(l, map, format, dst, row_stride, dst_size) }
+    })
+}
+
+/// Writes map `map` of `l` into `dst` as `format` (see `matmip_pyramid_read`).
+///
+/// # Safety
+/// `dst` holds `dst_size` writable bytes.
+pub(crate) unsafe fn read_map(l: &Material, map: u32, format: u32, dst: *mut c_void, row_stride: usize, dst_size: usize) -> Result<(), Failure> {
+    {
         let name = LEVEL_MAP_NAMES.get(map as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}")))?;
         let format = MatmipPixelFormat::from_raw(format)?;
         let (nc, cb) = (format.channels(), format.channel_bytes());
@@ -252,7 +263,7 @@ pub unsafe extern "C" fn matmip_pyramid_read(pyramid: *const MatmipPyramid, leve
         }
         let needed = row_stride * (l.height as usize - 1) + row;
         if dst_size < needed {
-            return Err(Failure::new(MatmipStatus::BufferTooSmall, format!("level {level} needs {needed} bytes, dst has {dst_size}")));
+            return Err(Failure::new(MatmipStatus::BufferTooSmall, format!("the {}x{} map needs {needed} bytes, dst has {dst_size}", l.width, l.height)));
         }
         if dst.is_null() {
             return Err(Failure::new(MatmipStatus::NullPointer, "dst is null"));
@@ -274,7 +285,7 @@ pub unsafe extern "C" fn matmip_pyramid_read(pyramid: *const MatmipPyramid, leve
             }
         }
         Ok(())
-    })
+    }
 }
 
 /// Destroys a pyramid (null is ignored).

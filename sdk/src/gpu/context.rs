@@ -55,6 +55,8 @@ pub(crate) struct Device {
     pub(crate) info: DeviceInfo,
     pub(crate) max_binding_bytes: u64,
     pub(crate) force_staging: bool,
+    /// matmip created the VkDevice and VkInstance (else an engine owns them).
+    owned: bool,
 }
 
 impl Drop for Device {
@@ -73,11 +75,13 @@ impl Drop for Device {
             }
             self.raw.destroy_pipeline_cache(self.pipeline_cache, None);
             ManuallyDrop::drop(&mut self.allocator);
-            self.raw.destroy_device(None);
-            if let Some((loader, messenger)) = self.messenger.take() {
-                loader.destroy_debug_utils_messenger(messenger, None);
+            if self.owned {
+                self.raw.destroy_device(None);
+                if let Some((loader, messenger)) = self.messenger.take() {
+                    loader.destroy_debug_utils_messenger(messenger, None);
+                }
+                self.instance.destroy_instance(None);
             }
-            self.instance.destroy_instance(None);
         }
     }
 }
@@ -152,9 +156,60 @@ impl Context {
         let queue_family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
         let raw = create_device(&guard.instance, physical, queue_family, &info)?;
         let (instance, messenger) = guard.release();
-        // SAFETY: family and index 0 were requested at device creation.
-        let queue = unsafe { raw.get_device_queue(queue_family, 0) };
-        let allocator = Allocator::new(&AllocatorCreateDesc {
+        let parts = Parts { entry, instance, messenger, raw, physical, info, queue_family, queue_index: 0, owned: true };
+        Self::assemble(parts, options, log)
+    }
+
+    /// A context on an engine's Vulkan device: matmip borrows the instance,
+    /// device and queue (the engine keeps ownership and must outlive the
+    /// context) and creates only its own allocator, pipeline cache, command
+    /// pool and buffers. No other thread may submit to that queue while a
+    /// matmip call runs.
+    ///
+    /// # Safety
+    /// The handles are live, `device` was created from `physical_device` of
+    /// `instance` with `queue_family` holding at least `queue_index + 1`
+    /// queues, and `get_instance_proc_addr` is the loader's.
+    pub unsafe fn from_external(external: &ExternalDevice, options: &ContextOptions) -> Result<Context> {
+        let static_fn = ash::StaticFn { get_instance_proc_addr: external.get_instance_proc_addr };
+        // SAFETY: the caller's loader entry point and live handles, per the contract.
+        let (entry, instance) = unsafe {
+            let entry = ash::Entry::from_static_fn(static_fn);
+            let instance = ash::Instance::load(entry.static_fn(), external.instance);
+            (entry, instance)
+        };
+        let devices = device::enumerate(&instance)?;
+        let (physical, mut info) = devices
+            .into_iter()
+            .find(|(pd, _)| *pd == external.physical_device)
+            .ok_or_else(|| Error::NoDevice("the engine's physical device is not one of its instance's devices".into()))?;
+        if let Some(reason) = info.unusable_reason() {
+            return Err(Error::NoDevice(format!("the engine's device {} cannot run matmip: {reason}", info.name)));
+        }
+        // SAFETY: a physical device of `instance`.
+        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+        let family = families.get(external.queue_family as usize);
+        if !family.is_some_and(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE) && external.queue_index < f.queue_count) {
+            return Err(Error::NoDevice(format!(
+                "queue {} of family {} of the engine's device {} is not a compute queue",
+                external.queue_index, external.queue_family, info.name
+            )));
+        }
+        // Only what the engine enabled may be used.
+        info.storage_buffer_16bit &= external.storage_buffer_16bit;
+        info.shader_float16 &= external.shader_float16;
+        info.compute_queue_family = Some(external.queue_family);
+        // SAFETY: `external.device` was created from `instance`, per the contract.
+        let raw = unsafe { ash::Device::load(instance.fp_v1_0(), external.device) };
+        let parts = Parts { entry, instance, messenger: None, raw, physical, info, queue_family: external.queue_family, queue_index: external.queue_index, owned: false };
+        Self::assemble(parts, options, ValidationLog::default())
+    }
+
+    /// The allocator, pipeline cache and command pool around a device.
+    fn assemble(parts: Parts, options: &ContextOptions, log: ValidationLog) -> Result<Context> {
+        let Parts { entry, instance, messenger, raw, physical, info, queue_family, queue_index, owned } = parts;
+        // SAFETY: family and index were requested at device creation.
+        let queue = unsafe { raw.get_device_queue(queue_family, queue_index) };        let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: raw.clone(),
             physical_device: physical,
@@ -165,12 +220,15 @@ impl Context {
         let allocator = match allocator {
             Ok(a) => a,
             Err(e) => {
-                unsafe {
-                    raw.destroy_device(None);
-                    if let Some((l, m)) = messenger {
-                        l.destroy_debug_utils_messenger(m, None);
+                if owned {
+                    // SAFETY: nothing else was created from them yet.
+                    unsafe {
+                        raw.destroy_device(None);
+                        if let Some((l, m)) = messenger {
+                            l.destroy_debug_utils_messenger(m, None);
+                        }
+                        instance.destroy_instance(None);
                     }
-                    instance.destroy_instance(None);
                 }
                 return Err(Error::GpuMemory(format!("allocator: {e}")));
             }
@@ -194,6 +252,7 @@ impl Context {
             info,
             max_binding_bytes,
             force_staging: options.force_staging,
+            owned,
         };
         // From here `device`'s Drop cleans up on failure.
         device.pipeline_cache = create_pipeline_cache(&device.raw, &initial)?;
@@ -261,6 +320,34 @@ impl Drop for Context {
 }
 
 /// Destroys the instance (and messenger) on a failure path unless released.
+/// The raw pieces a [`Context`] is assembled from.
+struct Parts {
+    entry: ash::Entry,
+    instance: ash::Instance,
+    messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    raw: ash::Device,
+    physical: vk::PhysicalDevice,
+    info: DeviceInfo,
+    queue_family: u32,
+    queue_index: u32,
+    owned: bool,
+}
+
+/// An engine's Vulkan device for [`Context::from_external`].
+#[derive(Clone, Copy, Debug)]
+pub struct ExternalDevice {
+    pub get_instance_proc_addr: vk::PFN_vkGetInstanceProcAddr,
+    pub instance: vk::Instance,
+    pub physical_device: vk::PhysicalDevice,
+    pub device: vk::Device,
+    pub queue_family: u32,
+    pub queue_index: u32,
+    /// The engine enabled storageBuffer16BitAccess (lets MIPNet store f16).
+    pub storage_buffer_16bit: bool,
+    /// The engine enabled shaderFloat16.
+    pub shader_float16: bool,
+}
+
 struct InstanceGuard {
     instance: ash::Instance,
     messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,

@@ -4,13 +4,15 @@
 mod buffer;
 mod context;
 mod device;
+mod image_upload;
 mod kernel;
 mod peak;
 mod recorder;
 mod validation;
 
 pub use buffer::{Buffer, BufferRange, Plain};
-pub use context::{Context, ContextOptions};
+pub use context::{Context, ContextOptions, ExternalDevice};
+pub use image_upload::ImageUpload;
 pub use device::DeviceInfo;
 pub use kernel::{Kernel, KernelSpec};
 pub use peak::{fma_peak_cpu, fma_peak_gpu, measure_fma_peak, FMA_PEAK};

@@ -77,7 +77,8 @@ impl Ktx2Format {
         }
     }
 
-    fn texel_bytes(self) -> usize {
+    /// Bytes per texel.
+    pub fn texel_bytes(self) -> usize {
         self.channels() * self.channel_bytes()
     }
 
@@ -147,6 +148,13 @@ fn pad_to(out: &mut Vec<u8>, align: usize) {
     }
 }
 
+/// The texels of `map` of `level` in its format (normals in `convention`).
+pub fn level_bytes(level: &Material, map: &str, convention: NormalConvention) -> Vec<u8> {
+    let format = Ktx2Format::of_map(map);
+    let (nc, values) = map_values(level, map, format.encoded(), convention);
+    format.pack(nc, &values)
+}
+
 /// The KTX2 file of `map` over all `levels` (level 0 first), normals in
 /// `convention`, each level Zstandard-compressed when `zstd`.
 pub fn encode_ktx2(levels: &[Material], map: &str, convention: NormalConvention, zstd: bool) -> Vec<u8> {
@@ -154,8 +162,7 @@ pub fn encode_ktx2(levels: &[Material], map: &str, convention: NormalConvention,
     let payloads: Vec<(Vec<u8>, u64)> = levels
         .iter()
         .map(|level| {
-            let (nc, values) = map_values(level, map, format.encoded(), convention);
-            let raw = format.pack(nc, &values);
+            let raw = level_bytes(level, map, convention);
             let length = raw.len() as u64;
             let stored = if zstd { ruzstd::encoding::compress_to_vec(&raw[..], ruzstd::encoding::CompressionLevel::Fastest) } else { raw };
             (stored, length)
