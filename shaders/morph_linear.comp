@@ -2,6 +2,8 @@
 // The plain linear blend the morph is compared with
 // (sdk/src/morph/pass_cpu.rs linear_blend_cpu): both materials sampled at
 // the output texel, every plane mixed at ratio t, normals renormalised.
+// Runs in bands of rows with windowed, padded input planes like
+// morph_blend.comp.
 
 #extension GL_GOOGLE_include_directive : require
 #include "morph.glsl"
@@ -24,6 +26,10 @@ layout(push_constant) uniform Push {
     uint b_w, b_h;
     uint first;
     float t;
+    int a_origin; uint a_base, a_rows;
+    int b_origin; uint b_base, b_rows;
+    uint out_first;
+    uint out_base;
 } pc;
 
 void main() {
@@ -32,13 +38,14 @@ void main() {
         return;
     }
     vec2 q = vec2((float(i % pc.out_w) + 0.5) / float(pc.out_w), (float(i / pc.out_w) + 0.5) / float(pc.out_h));
-    Taps ka = taps_wrap(pc.a_w, pc.a_h, q);
-    Taps kb = taps_wrap(pc.b_w, pc.b_h, q);
+    Taps ka = taps(pc.a_w, Window(pc.a_origin, pc.a_base, pc.a_rows), q, pc.a_h);
+    Taps kb = taps(pc.b_w, Window(pc.b_origin, pc.b_base, pc.b_rows), q, pc.b_h);
     vec4 s1 = SAMPLE(a_surface, ka), s2 = SAMPLE(b_surface, kb);
     vec4 n1 = SAMPLE(a_normal, ka), n2 = SAMPLE(b_normal, kb);
     vec4 t1 = SAMPLE(a_tensor, ka), t2 = SAMPLE(b_tensor, kb);
-    out_surface[i] = s1 + pc.t * (s2 - s1);
+    uint o = pc.out_base + (i - pc.out_first);
+    out_surface[o] = s1 + pc.t * (s2 - s1);
     vec4 n = n1 + pc.t * (n2 - n1);
-    out_normal[i] = vec4(normalize_or_z(n.xyz), n.w);
-    out_tensor[i] = vec4((t1 + pc.t * (t2 - t1)).xyz, 0.0);
+    out_normal[o] = vec4(normalize_or_z(n.xyz), n.w);
+    out_tensor[o] = vec4((t1 + pc.t * (t2 - t1)).xyz, 0.0);
 }

@@ -53,4 +53,8 @@ fn bands_under_a_small_binding_limit_give_the_whole_map_result() {
     assert!(d <= 1e-6, "banded vs whole: max difference {d}");
     let d = max_difference(&whole, &morph_cpu(&pair, &alpha).expect("CPU morph"));
     assert!(d <= TOLERANCE, "GPU vs CPU: max difference {d}");
+    let (a, b) = (&pair.a.material, &pair.b.material);
+    let banded = with_context(matmip::ContextOptions { max_binding_bytes: Some(64 << 10), ..test_options() }, |ctx| linear_blend_gpu(ctx, a, b, 0.3).expect("banded blend").0);
+    let d = max_difference(&banded, &linear_blend_cpu(a, b, 0.3));
+    assert!(d <= 1e-5, "banded linear blend vs CPU: max difference {d}");
 }

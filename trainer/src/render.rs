@@ -118,7 +118,11 @@ fn brdf<const D: usize>(model: BrdfModel, t: &Texels<D>, l: &V3<D>, v: &V3<D>) -
             } else {
                 // As the SDK: D is 0 where h_n^2 underflows; clamping keeps the gradient finite.
                 let h2 = h2.clamp_min(matmip::brdf::BECKMANN_MIN_H2);
-                let d = (h_inv.neg() / h2.clone()).exp() / (det * h2.clone() * h2 * PI);
+                // D as one exponential, exp(-q / h_n^2 - ln(pi det h_n^4)): the
+                // quotient exp(..) / (pi det h_n^4) overflowed in the backward
+                // pass (1 / (det h_n^4 n.l n.v) past f32's range times exp = 0
+                // gave NaN) where the lobe is far from h.
+                let d = (h_inv.neg() / h2.clone() - (det.clamp_min(1e-12) * h2.clone() * h2 * PI).log()).exp();
                 let lambda = |w: &V3<D>, wn: Tensor<D>| {
                     let (quad, _) = sigma_forms(t, w.x.clone(), w.y.clone());
                     let a = wn / quad.clamp_min(1e-12).sqrt();

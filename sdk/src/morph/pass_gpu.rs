@@ -1,7 +1,7 @@
 //! The morph pass and the linear-blend baseline as Vulkan compute
 //! (shaders/morph_blend.comp, morph_normal.comp, morph_linear.comp). The
-//! morph runs in bands of output rows, each binding the input rows its warp
-//! can reach; the linear blend binds its planes whole.
+//! passes run in bands of output rows, each binding the input rows it can
+//! reach (the morph: within the warp's largest displacement).
 
 use super::colour::ColourSpace;
 use super::{Alpha, Pair, Prepared};
@@ -15,26 +15,12 @@ pub static MORPH_BLEND: KernelSpec = KernelSpec::linear("morph_blend", spirv::MO
 /// `shaders/morph_normal.comp`.
 pub static MORPH_NORMAL: KernelSpec = KernelSpec::linear("morph_normal", spirv::MORPH_NORMAL, 3, 32);
 /// `shaders/morph_linear.comp`.
-pub static MORPH_LINEAR: KernelSpec = KernelSpec::linear("morph_linear", spirv::MORPH_LINEAR, 9, 32);
+pub static MORPH_LINEAR: KernelSpec = KernelSpec::linear("morph_linear", spirv::MORPH_LINEAR, 9, 64);
 
 /// Texels per dispatch (65535 workgroups of 64).
 const TEXELS_PER_DISPATCH: u32 = 65_535 * 64;
 
 type Planes = [Buffer; 3];
-
-fn check_fits(ctx: &Context, m: &Material) -> Result<()> {
-    let bytes = m.texels() as u64 * TEXEL_BYTES;
-    if bytes > ctx.device.max_binding_bytes {
-        return Err(Error::GpuMemory(format!(
-            "a {}x{} plane takes {} MiB, more than the {} MiB this device binds at once; morph it on the CPU or at a smaller size",
-            m.width,
-            m.height,
-            bytes >> 20,
-            ctx.device.max_binding_bytes >> 20
-        )));
-    }
-    Ok(())
-}
 
 fn upload_planes(ctx: &Context, n: usize, texel: impl Fn(usize) -> [[f32; 4]; 3]) -> Result<Planes> {
     let texels: Vec<[[f32; 4]; 3]> = (0..n).map(texel).collect();
@@ -53,17 +39,32 @@ struct Padded {
 }
 
 impl Padded {
-    fn new(ctx: &Context, p: &Prepared, pad: u32) -> Result<Padded> {
-        let m = &p.material;
+    /// The planes of `m`, `texel(j)` giving texel j's three plane values.
+    fn of(ctx: &Context, m: &Material, pad: u32, texel: impl Fn(usize) -> [[f32; 4]; 3]) -> Result<Padded> {
         let (w, h) = (m.width as usize, m.height as usize);
         let rows = h + 2 * pad as usize;
         let planes = upload_planes(ctx, rows * w, |i| {
             let y = (i / w) as i64 - pad as i64;
-            let j = y.rem_euclid(h as i64) as usize * w + i % w;
-            let (c, d, t) = (m.base_color[j], p.detail[j], m.roughness[j]);
-            [[c[0], c[1], c[2], m.metallic[j]], [d.x, d.y, d.z, m.height_map[j]], [t.a, t.b, t.c, 0.0]]
+            texel(y.rem_euclid(h as i64) as usize * w + i % w)
         })?;
         Ok(Padded { planes, width: m.width, height: m.height, pad })
+    }
+
+    /// Colour + metallic, detail + height, tensor of a prepared material.
+    fn prepared(ctx: &Context, p: &Prepared, pad: u32) -> Result<Padded> {
+        let m = &p.material;
+        Padded::of(ctx, m, pad, |j| {
+            let (c, d, t) = (m.base_color[j], p.detail[j], m.roughness[j]);
+            [[c[0], c[1], c[2], m.metallic[j]], [d.x, d.y, d.z, m.height_map[j]], [t.a, t.b, t.c, 0.0]]
+        })
+    }
+
+    /// Colour + metallic, normal + height, tensor of a material.
+    fn material(ctx: &Context, m: &Material, pad: u32) -> Result<Padded> {
+        Padded::of(ctx, m, pad, |j| {
+            let (c, n, t) = (m.base_color[j], m.normal[j], m.roughness[j]);
+            [[c[0], c[1], c[2], m.metallic[j]], [n[0], n[1], n[2], m.height_map[j]], [t.a, t.b, t.c, 0.0]]
+        })
     }
 
     /// Unwrapped rows `[first, end)` a band of output rows `[r0, r1)` (of
@@ -125,14 +126,6 @@ fn morph_bands(ctx: &Context, a: &Padded, b: &Padded, (w, h): (u32, u32), reach:
     Ok(bands)
 }
 
-/// Colour + metallic, normal + height, tensor.
-fn material_planes(ctx: &Context, m: &Material) -> Result<Planes> {
-    upload_planes(ctx, m.texels(), |i| {
-        let (c, n, t) = (m.base_color[i], m.normal[i], m.roughness[i]);
-        [[c[0], c[1], c[2], m.metallic[i]], [n[0], n[1], n[2], m.height_map[i]], [t.a, t.b, t.c, 0.0]]
-    })
-}
-
 fn output_planes(ctx: &Context, n: usize, count: usize) -> Result<Vec<Buffer>> {
     (0..count).map(|_| Buffer::upload(ctx, "morph output", &vec![[0.0f32; 4]; n])).collect()
 }
@@ -176,8 +169,8 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
     let alpha = pair.ratio(alpha);
     let reach = pair.grid.max_displacement();
     let (am, bm) = (&pair.a.material, &pair.b.material);
-    let a = Padded::new(ctx, &pair.a, pad_rows(reach, am.height))?;
-    let b = Padded::new(ctx, &pair.b, pad_rows(2.0 * reach, bm.height))?;
+    let a = Padded::prepared(ctx, &pair.a, pad_rows(reach, am.height))?;
+    let b = Padded::prepared(ctx, &pair.b, pad_rows(2.0 * reach, bm.height))?;
     let luts: Vec<f32> = pair.a.luts.iter().chain(&pair.b.luts).flat_map(|l| l.gaussianise.iter().chain(&l.inverse).copied()).collect();
     let luts = Buffer::upload(ctx, "morph luts", &luts)?;
     let nodes = Buffer::upload(ctx, "morph grid", &pair.grid.nodes.iter().flat_map(|p| [p.x, p.y]).collect::<Vec<f32>>())?;
@@ -244,27 +237,37 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
 }
 
 /// The linear blend of `a` and `b` at `t` on the GPU (on `a`'s texel grid),
-/// and the GPU milliseconds of its pass.
+/// and the GPU milliseconds of its pass; in bands of rows like the morph.
 pub fn linear_blend_gpu(ctx: &Context, a: &Material, b: &Material, t: f32) -> Result<(Material, f64)> {
-    check_fits(ctx, a)?;
-    check_fits(ctx, b)?;
-    let (pa, pb) = (material_planes(ctx, a)?, material_planes(ctx, b)?);
-    let texels = a.width * a.height;
-    let mut out = output_planes(ctx, texels as usize, 3)?;
+    let (pa, pb) = (Padded::material(ctx, a, pad_rows(0.0, a.height))?, Padded::material(ctx, b, pad_rows(0.0, b.height))?);
+    let (w, h) = (a.width, a.height);
+    let (n, row) = ((w * h) as usize, w as u64);
+    let mut out = output_planes(ctx, n, 3)?;
     let kernel = ctx.kernel(&MORPH_LINEAR)?;
     let mut batch = Batch::new(ctx, 2)?;
     batch.mark("start");
-    {
-        let bindings: Vec<BufferRange> = pa.iter().chain(&pb).chain(&out).map(BufferRange::whole).collect();
-        dispatch_texels(&mut batch, &kernel, &bindings, 0, texels, |first| push_words(&[a.width, a.height, a.width, a.height, b.width, b.height, first, t.to_bits()]))?;
-        batch.mark("linear");
+    for (r0, r1) in morph_bands(ctx, &pa, &pb, (w, h), 0.0)? {
+        let (ra, rb) = (pa.rows_for((r0, r1), h, 0.0), pb.rows_for((r0, r1), h, 0.0));
+        let ((wa, a_base), (wb, b_base)) = (pa.windows(ctx, ra), pb.windows(ctx, rb));
+        let band = (r1 - r0) as u64 * row;
+        let (surface, out_base) = planes::window(ctx, &out[0], r0 as u64 * row, band);
+        let (normal, _) = planes::window(ctx, &out[1], r0 as u64 * row, band);
+        let (tensor, _) = planes::window(ctx, &out[2], r0 as u64 * row, band);
+        let bindings: Vec<BufferRange> = wa.into_iter().chain(wb).chain([surface, normal, tensor]).collect();
+        let out_first = r0 * w;
+        dispatch_texels(&mut batch, &kernel, &bindings, out_first, r1 * w, |first| {
+            push_words(&[
+                w, h, a.width, a.height, b.width, b.height, first, t.to_bits(), ra.0 as i32 as u32, a_base, (ra.1 - ra.0) as u32, rb.0 as i32 as u32, b_base,
+                (rb.1 - rb.0) as u32, out_first, out_base,
+            ])
+        })?;
     }
+    batch.mark("linear");
     let clock = std::time::Instant::now();
     let spans = batch.submit_and_wait()?;
     let ms = milliseconds(&spans, clock);
-    let n = texels as usize;
     let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
     let normal = out[1].download::<[f32; 4]>(ctx, n)?;
     let surface = out[0].download::<[f32; 4]>(ctx, n)?;
-    Ok((assemble(a.width, a.height, surface, normal.clone(), &normal, tensor), ms))
+    Ok((assemble(w, h, surface, normal.clone(), &normal, tensor), ms))
 }
