@@ -246,6 +246,18 @@ fn contact_sheet(rows: &[(&str, Vec<(String, Material)>)]) -> RgbImage {
     sheet
 }
 
+/// Mean over R, G, B of the albedo's standard deviation.
+fn albedo_contrast(m: &Material) -> f64 {
+    (0..3)
+        .map(|c| {
+            let n = m.base_color.len() as f64;
+            let mean = m.base_color.iter().map(|v| v[c] as f64).sum::<f64>() / n;
+            (m.base_color.iter().map(|v| (v[c] as f64 - mean).powi(2)).sum::<f64>() / n).sqrt()
+        })
+        .sum::<f64>()
+        / 3.0
+}
+
 fn load_alpha_map(path: &Path) -> Result<Alpha> {
     let img = image::open(path).map_err(|e| Error::Decode { path: path.to_path_buf(), reason: e.to_string() })?.into_luma16();
     let values = img.pixels().map(|p| p.0[0] as f32 / 65535.0).collect();
@@ -274,17 +286,29 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
             steps.into_iter().map(|t| (format!("alpha-{t:.2}"), Alpha::Uniform(t), t)).collect()
         }
     };
-    let (mut linear_row, mut morph_row) = (vec![], vec![]);
+    let (mut linear_row, mut morph_row, mut report) = (vec![], vec![], vec![]);
+    let inputs = 0.5 * (albedo_contrast(&a) + albedo_contrast(&b));
     for (label, alpha, t) in &ratios {
         let clock = Instant::now();
         let m = runner.morph(&pair, alpha)?;
+        let seconds = clock.elapsed().as_secs_f64();
         let files = write_material(&m, &args.out.join(label), "morph", &write_options())?;
-        eprintln!("{label}: {} files in {:.2} s", files.len(), clock.elapsed().as_secs_f64());
-        linear_row.push((label.clone(), runner.linear(&a, &b, *t)?));
+        let linear = runner.linear(&a, &b, *t)?;
+        let (cm, cl) = (albedo_contrast(&m) / inputs, albedo_contrast(&linear) / inputs);
+        eprintln!("{label}: {} files, albedo contrast {:.0} % of the inputs' mean (linear blend {:.0} %), {seconds:.2} s", files.len(), 100.0 * cm, 100.0 * cl);
+        report.push(serde_json::json!({"step": label, "files": files, "albedo_contrast": cm, "linear_albedo_contrast": cl, "seconds": seconds}));
+        linear_row.push((label.clone(), linear));
         morph_row.push((label.clone(), m));
     }
     let sheet = contact_sheet(&[("linear blend", linear_row), ("morph", morph_row)]);
     write_png(&sheet, &args.out.join("contact-sheet.png"))?;
+    let json = serde_json::json!({
+        "a": args.a, "b": args.b, "grid_reversed": pair.reversed, "grid_n": pair.grid.n, "grid_distortion": pair.grid.distortion(),
+        "device": runner.ctx.as_ref().map_or("CPU reference".to_string(), |c| c.device_info().name.clone()),
+        "albedo_contrast": "mean over R, G, B of the albedo's standard deviation, relative to the mean of the two inputs'",
+        "steps": report,
+    });
+    write_atomically(&args.out.join("morph.json"), serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes())?;
     println!("{}", args.out.display());
     Ok(())
 }
