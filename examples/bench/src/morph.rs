@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use matmip::material::procedural::{generate, Pattern};
-use matmip::morph::{linear_blend_gpu, morph_gpu, warp_grid, Alpha, ColourSpace, ContourOptions, Pair, TransportOptions};
+use matmip::morph::{contours_of, linear_blend_gpu, morph_gpu, warp_grid, Alpha, ColourSpace, ContourOptions, Pair, TransportOptions};
 use matmip::Context;
 
 use crate::best_ms;
@@ -16,8 +16,19 @@ pub fn run(ctx: &Context, precompute_size: u32, sizes: &[u32], runs: usize) -> R
     let clock = Instant::now();
     let w = warp_grid(&a, &b, ("tiles", "bricks"), &ContourOptions::default(), &TransportOptions::default())?;
     let seconds = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
+    let options = ContourOptions::default();
+    let _ = (contours_of(&a, "tiles", &options)?, contours_of(&b, "bricks", &options)?);
+    let contours = clock.elapsed().as_secs_f64();
     println!("precompute, {precompute_size}^2 tiles -> bricks (contours + A->B and B->A grids, 128^2, T = 10), on the CPU:");
-    println!("  {seconds:.2} s, {} + {} points, distortion A->B {:.5} B->A {:.5}, kept {}", w.points.0, w.points.1, w.forward.distortion, w.backward.distortion, if w.grid.reversed { "B->A" } else { "A->B" });
+    println!(
+        "  {seconds:.2} s ({contours:.2} s of it contours), {} + {} points, distortion A->B {:.5} B->A {:.5}, kept {}",
+        w.points.0,
+        w.points.1,
+        w.forward.distortion,
+        w.backward.distortion,
+        if w.grid.reversed { "B->A" } else { "A->B" }
+    );
     println!("\nmorph pass vs linear blend at alpha 0.5 on {device} (GPU ms, best of {runs}):");
     println!("| size | linear ms | morph ms | ratio |");
     println!("|---|---|---|---|");

@@ -141,12 +141,12 @@ fn dispatch_texels(batch: &mut Batch, kernel: &crate::gpu::Kernel, bindings: &[B
     Ok(())
 }
 
-fn milliseconds(spans: &[crate::gpu::GpuSpan], clock: std::time::Instant) -> f64 {
-    if spans.is_empty() {
-        clock.elapsed().as_secs_f64() * 1e3
-    } else {
-        spans.iter().map(|s| s.milliseconds).sum()
-    }
+/// Submits `batch`, waits, and returns the GPU milliseconds between its
+/// marks (the wall clock of the submission where there are no timestamps).
+fn submit(batch: Batch) -> Result<f64> {
+    let clock = std::time::Instant::now();
+    let spans = batch.submit_and_wait()?;
+    Ok(if spans.is_empty() { clock.elapsed().as_secs_f64() * 1e3 } else { spans.iter().map(|s| s.milliseconds).sum() })
 }
 
 fn assemble(w: u32, h: u32, surface: Vec<[f32; 4]>, normal: Vec<[f32; 4]>, height: &[[f32; 4]], tensor: Vec<[f32; 4]>) -> Material {
@@ -226,9 +226,7 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
         })?;
     }
     batch.mark("normal");
-    let clock = std::time::Instant::now();
-    let spans = batch.submit_and_wait()?;
-    let ms = milliseconds(&spans, clock);
+    let ms = submit(batch)?;
     let normals = out[3].download::<[f32; 4]>(ctx, n)?;
     let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
     let detail = out[1].download::<[f32; 4]>(ctx, n + w as usize)?;
@@ -263,9 +261,7 @@ pub fn linear_blend_gpu(ctx: &Context, a: &Material, b: &Material, t: f32) -> Re
         })?;
     }
     batch.mark("linear");
-    let clock = std::time::Instant::now();
-    let spans = batch.submit_and_wait()?;
-    let ms = milliseconds(&spans, clock);
+    let ms = submit(batch)?;
     let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
     let normal = out[1].download::<[f32; 4]>(ctx, n)?;
     let surface = out[0].download::<[f32; 4]>(ctx, n)?;

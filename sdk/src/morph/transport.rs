@@ -15,11 +15,12 @@
 //! solves the two sparse systems (x and y) with a sparse Cholesky (faer), and
 //! advects the current grid by t / T toward the solution.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::num::NonZero;
 
 use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use faer::{Mat, Side};
 use glam::Vec2;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -120,18 +121,25 @@ fn laplacian_squared(m: usize, lambda: f64) -> BTreeMap<(usize, usize), f64> {
     out
 }
 
-/// One coordinate's system with the fixed nodes removed.
+/// One coordinate's system with the fixed nodes removed: the pattern of
+/// the regulariser (which holds every coupling a grid cell makes), its
+/// values, and its symbolic Cholesky factorisation, built once; each
+/// iteration adds the matching term's values and refactors numerically.
 struct System {
     /// Torus node -> unknown index (None: fixed at 0).
     unknown: Vec<Option<usize>>,
     count: usize,
+    matrix: SparseColMat<usize, f64>,
+    /// (row, column) unknowns of the lower triangle -> index into the values.
+    position: HashMap<(usize, usize), usize>,
+    symbolic: SymbolicLlt<usize>,
 }
 
 impl System {
     /// Coordinate 0 (x) fixes the column k = 0, coordinate 1 (y) the row l = 0.
-    fn new(m: usize, axis: usize) -> System {
+    fn new(m: usize, axis: usize, regular: &BTreeMap<(usize, usize), f64>) -> Result<System> {
         let mut count = 0;
-        let unknown = (0..m * m)
+        let unknown: Vec<Option<usize>> = (0..m * m)
             .map(|i| {
                 let fixed = if axis == 0 { i % m == 0 } else { i / m == 0 };
                 (!fixed).then(|| {
@@ -140,22 +148,42 @@ impl System {
                 })
             })
             .collect();
-        System { unknown, count }
-    }
-
-    fn solve(&self, regular: &BTreeMap<(usize, usize), f64>, data: &BTreeMap<(usize, usize), f64>, rhs: &[f64]) -> Result<Vec<f64>> {
         let mut entries: BTreeMap<(usize, usize), f64> = BTreeMap::new();
-        for (&(i, j), &v) in regular.iter().chain(data) {
-            if let (Some(a), Some(b)) = (self.unknown[i], self.unknown[j]) {
+        for (&(i, j), &v) in regular {
+            if let (Some(a), Some(b)) = (unknown[i], unknown[j]) {
                 if a >= b {
                     *entries.entry((a, b)).or_insert(0.0) += v;
                 }
             }
         }
         let triplets: Vec<Triplet<usize, usize, f64>> = entries.into_iter().map(|((a, b), v)| Triplet::new(a, b, v)).collect();
-        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(self.count, self.count, &triplets)
-            .map_err(|e| Error::InvalidArgument(format!("transport system: {e:?}")))?;
-        let llt = matrix.sp_cholesky(Side::Lower).map_err(|e| Error::InvalidArgument(format!("transport system is not positive definite: {e:?}")))?;
+        let failed = |e: String| Error::InvalidArgument(format!("transport system: {e}"));
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(count, count, &triplets).map_err(|e| failed(format!("{e:?}")))?;
+        let mut position = HashMap::with_capacity(triplets.len());
+        let (col_ptr, row_idx) = (matrix.symbolic().col_ptr(), matrix.symbolic().row_idx());
+        for col in 0..count {
+            for (k, &row) in row_idx.iter().enumerate().take(col_ptr[col + 1]).skip(col_ptr[col]) {
+                position.insert((row, col), k);
+            }
+        }
+        let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower).map_err(|e| failed(format!("{e:?}")))?;
+        Ok(System { unknown, count, matrix, position, symbolic })
+    }
+
+    /// Solves (regulariser + `data`) d = `rhs`, `data` as (node, node, value).
+    fn solve(&self, data: &[(usize, usize, f64)], rhs: &[f64]) -> Result<Vec<f64>> {
+        let mut values = self.matrix.val().to_vec();
+        for &(i, j, v) in data {
+            if let (Some(a), Some(b)) = (self.unknown[i], self.unknown[j]) {
+                if a >= b {
+                    let k = self.position.get(&(a, b)).ok_or_else(|| Error::InvalidArgument("transport system: a coupling outside the pattern".into()))?;
+                    values[*k] += v;
+                }
+            }
+        }
+        let matrix = SparseColMatRef::new(self.matrix.symbolic(), &values);
+        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), matrix, Side::Lower)
+            .map_err(|e| Error::InvalidArgument(format!("transport system is not positive definite: {e:?}")))?;
         let mut b = Mat::<f64>::zeros(self.count, 1);
         for (i, u) in self.unknown.iter().enumerate() {
             if let Some(a) = u {
@@ -202,13 +230,13 @@ pub fn solve(from: &[Vec2], to: &[Vec2], options: &TransportOptions) -> Result<(
         ImmutableKdTree::new_from_slice(&entries).map_err(|e| Error::InvalidArgument(format!("kd-tree of the target contours: {e:?}")))?;
     let stencils: Vec<Stencil> = from.iter().map(|&p| Stencil::of(p, n)).collect();
     let regular = laplacian_squared(m, options.lambda);
-    let systems = [System::new(m, 0), System::new(m, 1)];
+    let systems = [System::new(m, 0, &regular)?, System::new(m, 1, &regular)?];
     let k = NonZero::new(options.neighbours.min(to.len())).unwrap_or(NonZero::<usize>::MIN);
     let reach = (5.0 * options.sigma).powi(2);
     let mut current = vec![[0.0f64; 2]; m * m];
     for t in 1..=options.iterations {
         // Matching: per point, the weighted mean target of its neighbours.
-        let mut data: BTreeMap<(usize, usize), f64> = BTreeMap::new();
+        let mut data: Vec<(usize, usize, f64)> = Vec::with_capacity(16 * from.len());
         let mut rhs = [vec![0.0f64; m * m], vec![0.0f64; m * m]];
         let mut total = 0.0;
         let mut terms: Vec<(usize, f64, Vec2)> = Vec::with_capacity(from.len());
@@ -235,13 +263,13 @@ pub fn solve(from: &[Vec2], to: &[Vec2], options: &TransportOptions) -> Result<(
             let (s, w) = (&stencils[i], weight / total);
             for a in 0..4 {
                 for b in 0..4 {
-                    *data.entry((s.nodes[a], s.nodes[b])).or_insert(0.0) += w * s.weights[a] * s.weights[b];
+                    data.push((s.nodes[a], s.nodes[b], w * s.weights[a] * s.weights[b]));
                 }
                 rhs[0][s.nodes[a]] += w * s.weights[a] * goal.x as f64;
                 rhs[1][s.nodes[a]] += w * s.weights[a] * goal.y as f64;
             }
         }
-        let solved = [systems[0].solve(&regular, &data, &rhs[0])?, systems[1].solve(&regular, &data, &rhs[1])?];
+        let solved = [systems[0].solve(&data, &rhs[0])?, systems[1].solve(&data, &rhs[1])?];
         let step = t as f64 / options.iterations as f64;
         for (j, d) in current.iter_mut().enumerate() {
             for (axis, v) in d.iter_mut().enumerate() {
