@@ -284,9 +284,10 @@ fn unusable_model_files() {
     assert!(stderr(&o).contains("broken.safetensors") && stderr(&o).contains("not a safetensors file"), "{}", stderr(&o));
     assert!(!out.exists(), "no output for a failed run");
     // A model for another BRDF than asked for.
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--brdf", "as"], &[]);
+    let ggx = concat!(env!("CARGO_MANIFEST_DIR"), "/../../sdk/models/mipnet-ggx-fast.safetensors");
+    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--model", ggx, "--brdf", "beckmann"], &[]);
     assert_eq!(o.status.code(), Some(12), "{}", stderr(&o));
-    assert!(stderr(&o).contains("no built-in MIPNet model for the as BRDF"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("was trained for the ggx BRDF, not beckmann"), "{}", stderr(&o));
 }
 
 #[test]

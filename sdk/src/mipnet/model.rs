@@ -23,6 +23,8 @@ const DEFAULT_GGX_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-ggx-fast.
 const DEFAULT_GGX_METADATA: &str = include_str!("../../models/mipnet-ggx-fast.json");
 const DEFAULT_BECKMANN_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-beckmann-fast.safetensors");
 const DEFAULT_BECKMANN_METADATA: &str = include_str!("../../models/mipnet-beckmann-fast.json");
+const DEFAULT_AS_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-as-fast.safetensors");
+const DEFAULT_AS_METADATA: &str = include_str!("../../models/mipnet-as-fast.json");
 
 /// One fully connected layer: `y = x W + bias`, `W` stored `[inputs][outputs]`
 /// row-major (as burn stores a Linear).
@@ -87,11 +89,7 @@ impl Model {
         match brdf {
             BrdfModel::Ggx => Model::from_bytes(DEFAULT_GGX_WEIGHTS, DEFAULT_GGX_METADATA, "built-in mipnet-ggx-fast"),
             BrdfModel::Beckmann => Model::from_bytes(DEFAULT_BECKMANN_WEIGHTS, DEFAULT_BECKMANN_METADATA, "built-in mipnet-beckmann-fast"),
-            other => Err(Error::InvalidArgument(format!(
-                "no built-in MIPNet model for the {} BRDF; train one (matmip-train --brdf {}) and pass it with --model",
-                other.name(),
-                other.name()
-            ))),
+            BrdfModel::AshikhminShirley => Model::from_bytes(DEFAULT_AS_WEIGHTS, DEFAULT_AS_METADATA, "built-in mipnet-as-fast"),
         }
     }
 
@@ -218,8 +216,9 @@ mod tests {
         assert_eq!(m.a.layers.len(), 3);
         assert_eq!(m.b.layers.len(), 4);
         assert_eq!(m.macs_per_texel(), (24 * 64 + 64 * 64 + 64 * 5) + (126 * 128 + 2 * 128 * 128 + 128 * 5));
-        assert_eq!(Model::builtin(BrdfModel::Beckmann).unwrap().brdf, BrdfModel::Beckmann);
-        assert!(Model::builtin(BrdfModel::AshikhminShirley).is_err());
+        for brdf in [BrdfModel::Beckmann, BrdfModel::AshikhminShirley] {
+            assert_eq!(Model::builtin(brdf).unwrap().brdf, brdf);
+        }
     }
 
     #[test]
