@@ -19,6 +19,8 @@ use matmip::mip::{pyramid_cpu, Filter};
 use matmip::morph::{self, Alpha, Channel, ColourSpace, ContourOptions, Grey, Grid, Pair, TransportOptions};
 use matmip::{Context, ContextOptions, Error, Material, Result};
 
+use crate::eval::write_png;
+
 fn parse_channel(c: &str) -> std::result::Result<Channel, String> {
     Channel::from_name(c.trim()).ok_or_else(|| format!("unknown channel {c:?}; channels: {}", Channel::ALL.map(|c| c.name()).join(", ")))
 }
@@ -166,21 +168,13 @@ fn debug_image(m: &Material, options: &ContourOptions) -> RgbImage {
     img
 }
 
-fn write_png(img: &RgbImage, path: &Path) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.to_path_buf(), reason: e.to_string() })?;
-    }
-    let mut bytes = vec![];
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).map_err(|e| Error::Output { path: path.to_path_buf(), reason: e.to_string() })?;
-    write_atomically(path, &bytes)
-}
-
 pub fn run_warpgrid(args: &WarpgridArgs) -> Result<()> {
     let (a, b) = (load(&args.a)?, load(&args.b)?);
     if let Some(dir) = &args.debug_images {
         check_output_dir(dir)?;
-        write_png(&debug_image(&a, &args.grid.contour()), &dir.join("contours-a.png"))?;
-        write_png(&debug_image(&b, &args.grid.contour()), &dir.join("contours-b.png"))?;
+        std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.clone(), reason: e.to_string() })?;
+        write_png(&dir.join("contours-a.png"), &debug_image(&a, &args.grid.contour()))?;
+        write_png(&dir.join("contours-b.png"), &debug_image(&b, &args.grid.contour()))?;
     }
     let w = warp(&a, &b, (&name(&args.a), &name(&args.b)), &args.grid)?;
     w.grid.save(&args.out)?;
@@ -301,7 +295,7 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         morph_row.push((label.clone(), m));
     }
     let sheet = contact_sheet(&[("linear blend", linear_row), ("morph", morph_row)]);
-    write_png(&sheet, &args.out.join("contact-sheet.png"))?;
+    write_png(&args.out.join("contact-sheet.png"), &sheet)?;
     let json = serde_json::json!({
         "a": args.a, "b": args.b, "grid_reversed": pair.reversed, "grid_n": pair.grid.n, "grid_distortion": pair.grid.distortion(),
         "device": runner.ctx.as_ref().map_or("CPU reference".to_string(), |c| c.device_info().name.clone()),

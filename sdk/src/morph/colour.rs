@@ -39,9 +39,14 @@ impl ColourSpace {
     }
 }
 
+/// Luminance of linear RGB (BT.709 weights).
+pub fn luminance(c: [f32; 3]) -> f32 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+}
+
 /// Linear RGB to Y'CbCr (BT.709 weights, Cb and Cr offset by 0.5).
 pub fn to_ycbcr(c: [f32; 3]) -> [f32; 3] {
-    let y = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    let y = luminance(c);
     [y, (c[2] - y) / 1.8556 + 0.5, (c[0] - y) / 1.5748 + 0.5]
 }
 

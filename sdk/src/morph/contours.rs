@@ -52,7 +52,7 @@ impl Channel {
     /// The greyscale source of this channel, one value per texel.
     pub fn greyscale(self, m: &Material) -> Vec<f32> {
         match self {
-            Channel::Colour => m.base_color.iter().map(|c| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]).collect(),
+            Channel::Colour => m.base_color.iter().map(|c| super::colour::luminance(*c)).collect(),
             Channel::Height => m.height_map.clone(),
             Channel::Metallic => m.metallic.clone(),
             Channel::Normal => m.normal.iter().map(|n| n[2]).collect(),

@@ -19,6 +19,11 @@ const MAGIC: &[u8; 8] = b"MMGRID01";
 /// Largest grid side accepted from a file.
 pub const MAX_N: usize = 4096;
 
+/// Where node `i` of an `n x n` grid sits under the identity map.
+fn identity_node(n: usize, i: usize) -> Vec2 {
+    Vec2::new((i % n) as f32, (i / n) as f32) / (n - 1) as f32
+}
+
 /// The transport grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
@@ -34,8 +39,7 @@ impl Grid {
     /// The identity map on an `n x n` grid (n >= 2).
     pub fn identity(n: usize) -> Grid {
         let n = n.max(2);
-        let s = 1.0 / (n - 1) as f32;
-        Grid { n, nodes: (0..n * n).map(|i| Vec2::new((i % n) as f32 * s, (i / n) as f32 * s)).collect(), reversed: false }
+        Grid { n, nodes: (0..n * n).map(|i| identity_node(n, i)).collect(), reversed: false }
     }
 
     /// The cell of `p` and the position inside it.
@@ -69,16 +73,19 @@ impl Grid {
         (top.lerp(bottom, t.y), dx, dy)
     }
 
+    /// Each node's distance from its identity position.
+    fn displacements(&self) -> impl Iterator<Item = f32> + '_ {
+        self.nodes.iter().enumerate().map(|(i, p)| p.distance(identity_node(self.n, i)))
+    }
+
     /// The largest distance of a node from its identity position.
     pub fn max_displacement(&self) -> f32 {
-        let id = Grid::identity(self.n);
-        self.nodes.iter().zip(&id.nodes).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max)
+        self.displacements().fold(0.0, f32::max)
     }
 
     /// Mean distance of the nodes from their identity positions.
     pub fn distortion(&self) -> f32 {
-        let id = Grid::identity(self.n);
-        self.nodes.iter().zip(&id.nodes).map(|(a, b)| a.distance(*b)).sum::<f32>() / self.nodes.len() as f32
+        self.displacements().sum::<f32>() / self.nodes.len() as f32
     }
 
     /// The grid in matmip's binary format.

@@ -69,7 +69,7 @@ impl Prepared {
         let luts = (0..space.histogram_channels())
             .map(|c| match space {
                 ColourSpace::Rgb => ChannelLuts::of(material.base_color.iter().map(|v| v[c])),
-                ColourSpace::YCbCr => ChannelLuts::of(material.base_color.iter().map(|v| colour::to_ycbcr(*v)[0])),
+                ColourSpace::YCbCr => ChannelLuts::of(material.base_color.iter().map(|v| colour::luminance(*v))),
             })
             .collect();
         let height_factor = detail::fit_height_factor(&material);
