@@ -1,12 +1,13 @@
 // Body of mipnet_inputs.comp (f32 scratch) and mipnet_inputs_f16.comp (16-bit
 // scratch); ACT is the scratch element type.
-// MIPNet network inputs for a chunk of a level's texels.
-// Stage 0: the box term (disk normals averaged in 3D and renormalised,
-// (a, b, c) averaged over the footprint) into `base`, and H_A's input, the
-// 2x2 block of level k-1 (24 features), into `x`.
+// MIPNet network inputs for a chunk of a level's texels (CPU twin:
+// texel_step in sdk/src/mipnet/cpu.rs).
+// Stage 0: the base filter's texel of level k, (nx, ny, a, b, c), into
+// `base`, and H_A's input into `x`: the 2x2 block of level k-1 (24
+// features), the base texel (6), two zeros (32 rows).
 // Stage 1: H_A's estimate project(base + delta) from `delta`, then H_B's
 // input into `x`: the 4x4 block of level k-2 (96), the 2x2 block of k-1
-// (24), the estimate (6), two zeros (128 features).
+// (24), the estimate (6), the base texel (6): 132 features.
 #include "mipnet.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -15,10 +16,11 @@ layout(std430, set = 0, binding = 0) readonly buffer K2Normal { vec4 k2_normal[]
 layout(std430, set = 0, binding = 1) readonly buffer K2Tensor { vec4 k2_tensor[]; };
 layout(std430, set = 0, binding = 2) readonly buffer K1Normal { vec4 k1_normal[]; };
 layout(std430, set = 0, binding = 3) readonly buffer K1Tensor { vec4 k1_tensor[]; };
-layout(std430, set = 0, binding = 4) readonly buffer DstNormal { vec4 dst_normal[]; };
-layout(std430, set = 0, binding = 5) buffer Base { float base[]; };   // 5 features
-layout(std430, set = 0, binding = 6) readonly buffer Delta { ACT delta[]; };  // H_A's output
-layout(std430, set = 0, binding = 7) writeonly buffer X { ACT x[]; };
+layout(std430, set = 0, binding = 4) readonly buffer BaseNormal { vec4 base_normal[]; };  // level k of the base filter
+layout(std430, set = 0, binding = 5) readonly buffer BaseTensor { vec4 base_tensor[]; };
+layout(std430, set = 0, binding = 6) buffer Base { float base[]; };   // 5 features
+layout(std430, set = 0, binding = 7) readonly buffer Delta { ACT delta[]; };  // H_A's output
+layout(std430, set = 0, binding = 8) writeonly buffer X { ACT x[]; };
 
 layout(push_constant) uniform Push {
     uint k2_width;
@@ -56,28 +58,18 @@ void main() {
     }
     uint index = pc.first + t;
     uvec2 p = coords(index, pc.width);
+    vec4 bn = base_normal[index];
+    vec4 bt = base_tensor[index];
     if (pc.stage == 0u) {
-        uvec2 fx = footprint(p.x, pc.k1_width, pc.width);
-        uvec2 fy = footprint(p.y, pc.k1_height, pc.height);
-        vec3 n_sum = vec3(0.0);
-        vec3 t_sum = vec3(0.0);
-        for (uint sy = fy.x; sy < fy.y; ++sy) {
-            for (uint sx = fx.x; sx < fx.y; ++sx) {
-                uint i = sy * pc.k1_width + sx;
-                n_sum += disk_normal(k1_normal[i].xy);
-                t_sum += k1_tensor[i].xyz;
-            }
-        }
-        float inv = 1.0 / float((fx.y - fx.x) * (fy.y - fy.x));
-        vec3 n_mean = n_sum * inv;
-        vec2 n = n_mean.xy / sqrt(max(dot(n_mean, n_mean), 1e-20));
-        vec3 s = t_sum * inv;
-        base[t] = n.x;
-        base[pc.stride + t] = n.y;
-        base[2u * pc.stride + t] = s.x;
-        base[3u * pc.stride + t] = s.y;
-        base[4u * pc.stride + t] = s.z;
+        base[t] = bn.x;
+        base[pc.stride + t] = bn.y;
+        base[2u * pc.stride + t] = bt.x;
+        base[3u * pc.stride + t] = bt.y;
+        base[4u * pc.stride + t] = bt.z;
         put_block2(0u, t, p);
+        put_texel(4u * CHANNELS, t, bn, bt);
+        x[30u * pc.stride + t] = ACT(0.0);
+        x[31u * pc.stride + t] = ACT(0.0);
         return;
     }
     vec2 n = vec2(base[t], base[pc.stride + t]) + vec2(float(delta[t]), float(delta[pc.stride + t]));
@@ -94,8 +86,6 @@ void main() {
         }
     }
     put_block2(96u, t, p);
-    float estimate[8] = float[8](n.x, n.y, s.x, s.y, s.z, 0.01 * (dst_normal[index].w - 0.5), 0.0, 0.0);
-    for (uint f = 0u; f < 8u; ++f) {
-        x[(120u + f) * pc.stride + t] = ACT(estimate[f]);
-    }
+    put_texel(120u, t, vec4(n, 0.0, bn.w), vec4(s, 0.0));
+    put_texel(126u, t, bn, bt);
 }

@@ -224,7 +224,8 @@ enum MatmipStatus matmip_map_vk_format(uint32_t map, uint32_t *vk_format);
 // executing.
 //
 // Requirements: the context was made by `matmip_context_create_from_vulkan`
-// on the image's device; `image` (a VkImage handle as uint64_t) is 2D, has
+// on the image's device (a context of `matmip_context_create` gives
+// MATMIP_STATUS_INVALID_ARGUMENT); `image` (a VkImage handle as uint64_t) is 2D, has
 // TRANSFER_DST usage, format `vk_format` equal to `matmip_map_vk_format(map)`
 // (else MATMIP_STATUS_INVALID_ARGUMENT), the pyramid's level sizes at those
 // mip levels, and is in VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL when the

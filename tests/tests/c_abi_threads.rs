@@ -77,3 +77,26 @@ fn separate_and_shared_contexts_across_threads() {
     ok(matmip_context_destroy(ctx as *mut MatmipContext), "destroy context");
     assert_eq!(matmip_context_destroy(ctx as *mut MatmipContext), MatmipStatus::InvalidHandle);
 }
+
+#[test]
+fn recording_into_an_image_needs_an_engines_context() {
+    let ctx = context();
+    let normal = vec![128u8; (SIZE * SIZE * 3) as usize];
+    let none = MatmipImage { data: std::ptr::null(), row_stride: 0, format: 0 };
+    let image = MatmipImage { data: normal.as_ptr().cast(), row_stride: SIZE as usize * 3, format: MatmipPixelFormat::Rgb8Unorm as u32 };
+    let desc = MatmipMaterialDesc { width: SIZE, height: SIZE, base_color: none, normal: image, roughness: none, metallic: none, height_map: none, normal_convention: 0 };
+    let (mut material, mut pyramid, mut upload) = (std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut());
+    // SAFETY: valid descriptor and out pointers; the command buffer and image
+    // are dangling on purpose: the call must refuse before touching them.
+    unsafe {
+        ok(matmip_material_create(&desc, &mut material), "material");
+        ok(matmip_pyramid_generate(ctx as *const MatmipContext, material, MatmipFilter::Box as u32, MatmipBrdf::Ggx as u32, std::ptr::null(), None, std::ptr::null_mut::<c_void>(), &mut pyramid), "pyramid");
+        let mut format = 0;
+        ok(matmip_map_vk_format(MatmipMap::Roughness as u32, &mut format), "format");
+        let status = matmip_pyramid_record_image(ctx as *const MatmipContext, pyramid, MatmipMap::Roughness as u32, 0, 1, format, 0x10 as *mut c_void, 0x20, &mut upload);
+        assert_eq!(status, MatmipStatus::InvalidArgument);
+    }
+    ok(matmip_pyramid_destroy(pyramid), "destroy pyramid");
+    ok(matmip_material_destroy(material), "destroy material");
+    ok(matmip_context_destroy(ctx as *mut MatmipContext), "destroy context");
+}

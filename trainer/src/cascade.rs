@@ -1,17 +1,19 @@
 //! The MIPNet cascade on batches of tiles, unrolled over five levels of a
-//! 32x32 tile: L1 = A(L0); then L~(k+2) = A(L(k+1)) and
-//! L(k+2) = B(L(k), L(k+1), L~(k+2)). Every level is
-//! project(box2x2(previous) + delta): the network only changes the normal
+//! 32x32 tile, on top of the base filter's levels B1..B5 (computed from
+//! level 0 by the SDK, constants here): L1 = A(L0, B1); then
+//! L~(k+2) = A(L(k+1), B(k+2)) and L(k+2) = B(L(k), L(k+1), L~(k+2), B(k+2)).
+//! Every level is project(base + delta): the network only changes the normal
 //! and the tensor; height is box filtered.
 //!
-//! Flattening order of a block (part of the weights format): texels
-//! row-major (top row first, left to right), and within a texel the
-//! channels (nx, ny, a, b, c, h'). H_B's input is the 4x4 block of level
-//! k-2, then the 2x2 block of level k-1, then the one texel of H_A's estimate.
+//! Flattening order (part of the weights format, `matmip::mipnet::INPUT_ORDER`):
+//! block texels row-major (top row first, left to right), and within a texel
+//! the channels (nx, ny, a, b, c, h'). H_A's input is the 2x2 block of level
+//! k-1, then the base texel; H_B's the 4x4 block of level k-2, the 2x2 block
+//! of level k-1, H_A's estimate, then the base texel.
 
 use burn::prelude::*;
 
-use crate::model::{MipNet, CHANNELS, OUTPUTS};
+use crate::model::{MipNet, OUTPUTS};
 
 /// Smallest linear roughness, as in the SDK.
 pub const EPS: f32 = matmip::material::ALPHA_EPS;
@@ -45,19 +47,6 @@ pub fn normal_xyz(level: &Level) -> (Level, Level, Level) {
     (nx, ny, nz)
 }
 
-/// The box filter of the SDK on the network's channels: normals averaged
-/// in 3D then renormalised, the rest averaged.
-pub fn box_level(level: &Level) -> Level {
-    let [n, h, w, _] = level.dims();
-    let mean = |t: Level| t.reshape([n, h / 2, 2, w / 2, 2, 1]).mean_dim(2).mean_dim(4).reshape([n, h / 2, w / 2, 1]);
-    let (nx, ny, nz) = normal_xyz(level);
-    let (sx, sy, sz) = (mean(nx), mean(ny), mean(nz));
-    let inv = (sx.clone() * sx.clone() + sy.clone() * sy.clone() + sz.clone() * sz).clamp_min(1e-20).sqrt().recip();
-    let mut parts = vec![sx * inv.clone(), sy * inv];
-    parts.extend((2..CHANNELS).map(|c| mean(channel(level, c))));
-    Tensor::cat(parts, 3)
-}
-
 /// Projection onto the valid set, in the order of the spec: a and b into
 /// [eps, 1], then |c| <= sqrt(min((1 - a)(1 - b), (a - eps)(b - eps))), then
 /// the normal onto the disk of radius 0.999.
@@ -80,25 +69,31 @@ fn residual(base: Level, delta: Tensor<2>) -> Level {
     project(Tensor::cat(vec![changed, channel(&base, 5)], 3))
 }
 
-/// H_A: level k from level k-1.
-pub fn step_a(net: &MipNet, prev: &Level) -> Level {
-    residual(box_level(prev), net.a.forward(blocks(prev.clone(), 2)))
+/// One texel per row.
+fn texel_rows(level: &Level) -> Tensor<2> {
+    let [n, h, w, c] = level.dims();
+    level.clone().reshape([n * h * w, c])
 }
 
-/// H_B: level k from levels k-2, k-1 and H_A's estimate of level k.
-pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level) -> Level {
-    let [n, h, w, c] = estimate.dims();
-    let x = Tensor::cat(vec![blocks(k2.clone(), 4), blocks(k1.clone(), 2), estimate.clone().reshape([n * h * w, c])], 1);
-    residual(box_level(k1), net.b.forward(x))
+/// H_A: level k from level k-1 and the base filter's level k.
+pub fn step_a(net: &MipNet, prev: &Level, base: &Level) -> Level {
+    let x = Tensor::cat(vec![blocks(prev.clone(), 2), texel_rows(base)], 1);
+    residual(base.clone(), net.a.forward(x))
 }
 
-/// Levels 1..=`count` of the cascade from level 0.
-pub fn cascade(net: &MipNet, level0: &Level, count: usize) -> Vec<Level> {
-    let mut levels = vec![level0.clone(), step_a(net, level0)];
-    while levels.len() <= count {
-        let k = levels.len();
-        let estimate = step_a(net, &levels[k - 1]);
-        let next = step_b(net, &levels[k - 2], &levels[k - 1], &estimate);
+/// H_B: level k from levels k-2, k-1, H_A's estimate and the base filter's level k.
+pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level, base: &Level) -> Level {
+    let x = Tensor::cat(vec![blocks(k2.clone(), 4), blocks(k1.clone(), 2), texel_rows(estimate), texel_rows(base)], 1);
+    residual(base.clone(), net.b.forward(x))
+}
+
+/// Levels 1..=`bases.len()` of the cascade from level 0 on top of the base
+/// filter's levels 1.. (`bases[k - 1]` is level k).
+pub fn cascade(net: &MipNet, level0: &Level, bases: &[Level]) -> Vec<Level> {
+    let mut levels = vec![level0.clone()];
+    for (i, base) in bases.iter().enumerate() {
+        let estimate = step_a(net, &levels[i], base);
+        let next = if i == 0 { estimate } else { step_b(net, &levels[i - 1], &levels[i], &estimate, base) };
         levels.push(next);
     }
     levels.split_off(1)

@@ -90,11 +90,14 @@ pub fn level_tensor(levels: &[&Material], device: &Device) -> Level {
     Tensor::from_data(TensorData::new(data, [levels.len(), h, w, 6]), device)
 }
 
-/// One batch: the input level 0, and per level k = 1..=5 the texels' colour,
+/// One batch: the input level 0, the base filter's levels 1..=5, and per
+/// level k = 1..=5 the texels' colour,
 /// metallic and positions, the lights, views and intensities, and the
 /// ground truth radiance, all as [tiles, pairs, rows, columns].
 pub struct Batch {
     pub level0: Level,
+    /// The base filter's levels 1..=5 of the tiles (constants of the cascade).
+    pub bases: Vec<Level>,
     pub levels: Vec<LevelTargets>,
 }
 
@@ -114,9 +117,15 @@ fn t4(data: Vec<f32>, shape: [usize; 4], device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data, shape), device)
 }
 
+/// The levels 1..=5 of `base`'s pyramid of each of `tiles`, as network levels.
+pub fn base_levels(base: Filter, tiles: &[&Material], device: &Device) -> Vec<Level> {
+    let pyramids: Vec<Vec<Material>> = tiles.par_iter().map(|t| pyramid_cpu(base, t)).collect();
+    (1..=LEVELS).map(|k| level_tensor(&pyramids.iter().map(|p| &p[k]).collect::<Vec<_>>(), device)).collect()
+}
+
 /// Assembles a batch of `tiles` (each already augmented) with `pairs`
-/// random light-view pairs per tile.
-pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, device: &Device) -> Batch {
+/// random light-view pairs per tile, on top of the `base` filter.
+pub fn batch(model: BrdfModel, base: Filter, tiles: &[Tile], pairs: usize, rng: &mut Rng, device: &Device) -> Batch {
     let (lights, views) = training_directions();
     let n = tiles.len();
     let configs: Vec<Vec<Config>> = (0..n)
@@ -141,7 +150,9 @@ pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, devi
                 .collect()
         })
         .collect();
-    let level0 = level_tensor(&tiles.iter().map(|t| &t.levels[0]).collect::<Vec<_>>(), device);
+    let inputs: Vec<&Material> = tiles.iter().map(|t| &t.levels[0]).collect();
+    let level0 = level_tensor(&inputs, device);
+    let bases = base_levels(base, &inputs, device);
     let levels = (1..=LEVELS)
         .map(|k| {
             let s = tiles[0].levels[k].width as usize;
@@ -172,7 +183,7 @@ pub fn batch(model: BrdfModel, tiles: &[Tile], pairs: usize, rng: &mut Rng, devi
             }
         })
         .collect();
-    Batch { level0, levels }
+    Batch { level0, bases, levels }
 }
 
 /// `count` tiles drawn from `pool`, each under a random symmetry.

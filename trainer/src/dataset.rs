@@ -39,6 +39,9 @@ pub struct IndexEntry {
     pub pack: String,
     pub split: String,
     pub set: TextureSet,
+    /// The set's licence, as its source states it.
+    #[serde(default)]
+    pub licence: Option<String>,
 }
 
 /// The texture sets listed in one cfg file's text; paths are relative to
@@ -146,7 +149,8 @@ pub fn build(sets: &[TextureSet], out: &Path, every: usize) -> std::io::Result<I
             link(h, "height")?;
         }
         let split = if validation.contains(&set.pack) { "validation" } else { "train" };
-        materials.push(IndexEntry { folder, pack: set.pack.clone(), split: split.to_string(), set: set.clone() });
+        let licence = Some("as the Debian package's copyright file states for this pack (mostly CC-BY-SA 3.0)".to_string());
+        materials.push(IndexEntry { folder, pack: set.pack.clone(), split: split.to_string(), set: set.clone(), licence });
     }
     let index = Index {
         roughness: "derived: r = 1 - specular level (the packs have no roughness maps); 0.5 where a set has no specular map".into(),

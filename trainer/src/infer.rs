@@ -9,20 +9,20 @@ use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
 
 use crate::cascade::cascade;
-use crate::data::{level_tensor, LEVELS};
+use crate::data::{base_levels, level_tensor, LEVELS};
 use crate::model::MipNet;
 use crate::tiles::{tiles, TILE};
 
 /// Levels 0..=5 of `m` (sides multiples of 32): level 0 as given, levels 1..5
-/// with MIPNet's normals and tensors and the box filter's colour, metallic
+/// with MIPNet's (on top of `base`) normals and tensors and the box filter's colour, metallic
 /// and height.
-pub fn mipnet_levels(net: &MipNet, m: &Material, device: &Device) -> Vec<Material> {
+pub fn mipnet_levels(net: &MipNet, base: Filter, m: &Material, device: &Device) -> Vec<Material> {
     let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m).into_iter().take(LEVELS + 1).collect();
     let all = tiles(m);
     let cols = (m.width / TILE) as usize;
     for (chunk_index, chunk) in all.chunks(64).enumerate() {
-        let input = level_tensor(&chunk.iter().collect::<Vec<_>>(), device);
-        let predicted = cascade(net, &input, LEVELS);
+        let tiles: Vec<&Material> = chunk.iter().collect();
+        let predicted = cascade(net, &level_tensor(&tiles, device), &base_levels(base, &tiles, device));
         for (k, level) in predicted.into_iter().enumerate() {
             let [n, s, _, _] = level.dims();
             let values = level.into_data().try_to_vec::<f32>().unwrap_or_default();

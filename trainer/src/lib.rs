@@ -10,6 +10,7 @@ pub mod export;
 pub mod infer;
 pub mod loss;
 pub mod model;
+pub mod perceptual;
 pub mod render;
 pub mod tiles;
 pub mod train;

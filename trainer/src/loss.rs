@@ -1,5 +1,8 @@
 //! The training loss: L1 between tone-mapped renderings of the predicted
-//! levels and of the ground truth, averaged over levels 1..=5.
+//! levels and of the ground truth, averaged over levels 1..=5, plus two
+//! optional terms: the same L1 after 2x2 average pooling of both images (the
+//! local mean a viewer sees rather than each texel's peak), and FLIP's
+//! colour error ([`crate::perceptual`]).
 
 use burn::prelude::*;
 use matmip::brdf::BrdfModel;
@@ -7,32 +10,73 @@ use matmip::brdf::BrdfModel;
 use crate::cascade::{cascade, Level};
 use crate::data::{level_tensor, texels, Batch, Tile, LEVELS};
 use crate::model::MipNet;
-use crate::render::{radiance, tone_map};
+use crate::perceptual::colour_error;
+use crate::render::{radiance, reinhard, tone_map, V3};
 
-/// Mean L1 of tone-mapped radiance of `levels` (1..=5) against the batch's truth.
-pub fn levels_loss(model: BrdfModel, levels: &[Level], batch: &Batch, pairs: usize) -> Tensor<1> {
+/// What the loss compares.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Objective {
+    pub brdf: BrdfModel,
+    /// Weight of the pooled L1 term beside the per-texel one (0: none).
+    pub pooled: f32,
+    /// Weight of the FLIP-like colour term (0: none).
+    pub perceptual: f32,
+}
+
+impl Objective {
+    /// The objective a model was trained with, from its metadata's "loss".
+    pub fn of_model(brdf: BrdfModel, metadata: &serde_json::Value) -> Objective {
+        let weight = |name: &str| metadata["loss"][name].as_f64().unwrap_or(0.0) as f32;
+        Objective { brdf, pooled: weight("pooled_l1"), perceptual: weight("flip_colour") }
+    }
+}
+
+/// Mean of |p - g| after 2x2 average pooling of [tiles, pairs, s, s] images.
+fn pooled_l1(p: Tensor<4>, g: Tensor<4>) -> Tensor<1> {
+    let [n, q, h, w] = p.dims();
+    let pool = |t: Tensor<4>| t.reshape([n, q, h / 2, 2, w / 2, 2]).mean_dim(3).mean_dim(5);
+    (pool(p) - pool(g)).abs().mean()
+}
+
+/// The objective on `levels` (1..=5) against the batch's truth.
+pub fn levels_loss(objective: Objective, levels: &[Level], batch: &Batch, pairs: usize) -> Tensor<1> {
     let mut total: Option<Tensor<1>> = None;
     for (level, targets) in levels.iter().zip(&batch.levels) {
         let t = texels(level, targets, pairs);
-        let r = radiance(model, &t, &targets.light, targets.intensity.clone(), &targets.view);
-        let d = |p: Tensor<4>, g: Tensor<4>| (tone_map(p) - tone_map(g)).abs().mean();
-        let l1 = (d(r.x, targets.truth.x.clone()) + d(r.y, targets.truth.y.clone()) + d(r.z, targets.truth.z.clone())) / 3.0;
+        let r = radiance(objective.brdf, &t, &targets.light, targets.intensity.clone(), &targets.view);
+        let side = level.dims()[1];
+        let term = |p: Tensor<4>, g: Tensor<4>| {
+            let (p, g) = (tone_map(p), tone_map(g));
+            let l1 = (p.clone() - g.clone()).abs().mean();
+            if objective.pooled > 0.0 && side >= 2 { l1 + pooled_l1(p, g) * objective.pooled } else { l1 }
+        };
+        let mut loss = (term(r.x.clone(), targets.truth.x.clone()) + term(r.y.clone(), targets.truth.y.clone()) + term(r.z.clone(), targets.truth.z.clone())) / 3.0;
+        if objective.perceptual > 0.0 {
+            let linear = |c: &V3<4>| V3 { x: reinhard(c.x.clone()), y: reinhard(c.y.clone()), z: reinhard(c.z.clone()) };
+            loss = loss + colour_error(&linear(&r), &linear(&targets.truth)) * objective.perceptual;
+        }
         total = Some(match total {
-            Some(t) => t + l1,
-            None => l1,
+            Some(t) => t + loss,
+            None => loss,
         });
     }
     total.unwrap_or_else(|| Tensor::zeros([1], &batch.level0.device())) / levels.len().max(1) as f32
 }
 
 /// The loss of MIPNet's cascade on a batch.
-pub fn mipnet_loss(model: BrdfModel, net: &MipNet, batch: &Batch, pairs: usize) -> Tensor<1> {
-    levels_loss(model, &cascade(net, &batch.level0, LEVELS), batch, pairs)
+pub fn mipnet_loss(objective: Objective, net: &MipNet, batch: &Batch, pairs: usize) -> Tensor<1> {
+    levels_loss(objective, &cascade(net, &batch.level0, &batch.bases), batch, pairs)
+}
+
+/// The same loss for the base filter's levels of the batch (what an
+/// untrained network gives).
+pub fn base_loss(objective: Objective, batch: &Batch, pairs: usize) -> Tensor<1> {
+    levels_loss(objective, &batch.bases, batch, pairs)
 }
 
 /// The same loss for the box pyramids of the batch's tiles (the baseline).
-pub fn box_loss(model: BrdfModel, tiles: &[Tile], batch: &Batch, pairs: usize) -> Tensor<1> {
+pub fn box_loss(objective: Objective, tiles: &[Tile], batch: &Batch, pairs: usize) -> Tensor<1> {
     let device = batch.level0.device();
     let levels: Vec<Level> = (1..=LEVELS).map(|k| level_tensor(&tiles.iter().map(|t| &t.levels[k]).collect::<Vec<_>>(), &device)).collect();
-    levels_loss(model, &levels, batch, pairs)
+    levels_loss(objective, &levels, batch, pairs)
 }

@@ -1,20 +1,15 @@
-//! The two MLPs of MIPNet (shared/design/mipnet.md section 2): H_A maps a
-//! 2x2 block of level k-1 (24 inputs) to a residual of level k, H_B the 4x4
-//! block of level k-2, the 2x2 block of level k-1 and H_A's estimate of
-//! level k (126 inputs). LeakyReLU 0.01 between layers, none on the output.
+//! The two MLPs of MIPNet (docs/mipnet.md): H_A maps a 2x2 block of level
+//! k-1 and the base filter's texel of level k (30 inputs) to a residual of
+//! level k, H_B the 4x4 block of level k-2, the 2x2 block of level k-1, H_A's
+//! estimate and the base texel of level k (132 inputs). LeakyReLU between
+//! layers (the SDK's slope), none on the output.
 
 use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::leaky_relu;
 
-/// Per-texel channels the network sees: (nx, ny, a, b, c, h').
-pub const CHANNELS: usize = 6;
-/// Channels it changes: (nx, ny, a, b, c).
-pub const OUTPUTS: usize = 5;
-/// H_A inputs: a 2x2 block.
-pub const A_INPUTS: usize = 4 * CHANNELS;
-/// H_B inputs: a 4x4 block, a 2x2 block and one texel.
-pub const B_INPUTS: usize = 16 * CHANNELS + 4 * CHANNELS + CHANNELS;
+// The network's shape is the SDK's: it checks the weights against it on load.
+pub use matmip::mipnet::{A_INPUTS, B_INPUTS, CHANNELS, LEAKY_SLOPE, OUTPUTS};
 
 /// Widths of the hidden layers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -26,6 +21,8 @@ pub struct Preset {
 
 /// Chapter V's widths: W_A 64, W_B 128.
 pub const FAST: Preset = Preset { name: "fast", width_a: 64, width_b: 128 };
+/// Twice chapter V's widths: W_A 128, W_B 256 (about 4x the multiply-adds).
+pub const WIDE: Preset = Preset { name: "wide", width_a: 128, width_b: 256 };
 /// The paper's widths: W_A 512, W_B 1024.
 pub const PAPER: Preset = Preset { name: "paper", width_a: 512, width_b: 1024 };
 
@@ -37,7 +34,7 @@ pub struct Mlp {
 
 impl Mlp {
     /// Layers of sizes `dims[0] -> dims[1] -> ... -> dims[n]`; the output
-    /// layer starts at zero, so an untrained cascade is exactly the box filter.
+    /// layer starts at zero, so an untrained cascade is exactly its base filter.
     pub fn new(dims: &[usize], device: &Device) -> Mlp {
         let last = dims.len().saturating_sub(2);
         let layers = dims
@@ -57,7 +54,7 @@ impl Mlp {
         for (i, layer) in self.layers.iter().enumerate() {
             x = layer.forward(x);
             if i < last {
-                x = leaky_relu(x, 0.01);
+                x = leaky_relu(x, LEAKY_SLOPE as f64);
             }
         }
         x

@@ -168,10 +168,16 @@ pub fn radiance<const D: usize>(model: BrdfModel, t: &Texels<D>, light: &V3<D>, 
     f.scale(intensity / d2 * ll.z.clone().clamp_min(0.0) * visible)
 }
 
+/// Reinhard x / (1 + x) of non-negative x: the linear values the tone-mapped
+/// 8-bit image encodes.
+pub fn reinhard<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    let x = x.clamp_min(0.0);
+    x.clone() / (x + 1.0)
+}
+
 /// Reinhard x / (1 + x) then the exact sRGB curve.
 pub fn tone_map<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    let x = x.clamp_min(0.0);
-    let r = x.clone() / (x + 1.0);
+    let r = reinhard(x);
     let low = r.clone() * 12.92;
     let high = (r.clone().clamp_min(0.0031308).powf_scalar(1.0 / 2.4)) * 1.055 - 0.055;
     high.mask_where(r.lower_equal_elem(0.0031308), low)

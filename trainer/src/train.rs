@@ -10,9 +10,10 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
+use matmip::mip::Filter;
 
 use crate::data::{batch, draw, Rng, Tile};
-use crate::loss::{box_loss, mipnet_loss};
+use crate::loss::{box_loss, mipnet_loss, Objective};
 use crate::model::{MipNet, Preset};
 
 /// How to train.
@@ -20,6 +21,12 @@ use crate::model::{MipNet, Preset};
 pub struct TrainOptions {
     pub preset: Preset,
     pub model: BrdfModel,
+    /// The analytic filter the residuals sit on.
+    pub base: Filter,
+    /// Weight of the loss's pooled (low-pass) L1 term.
+    pub pooled: f32,
+    /// Weight of the loss's FLIP-like colour term.
+    pub perceptual: f32,
     pub steps: usize,
     /// Tiles per batch.
     pub batch: usize,
@@ -33,6 +40,13 @@ pub struct TrainOptions {
     pub validate_every: usize,
 }
 
+impl TrainOptions {
+    /// What the loss compares.
+    pub fn objective(&self) -> Objective {
+        Objective { brdf: self.model, pooled: self.pooled, perceptual: self.perceptual }
+    }
+}
+
 /// What a validation pass measured: the training loss of MIPNet and of box
 /// on the validation tiles, and at the end of a run the evaluation protocol
 /// (FLIP, L1, MSE over levels 1-5 of `matmip eval`) on the validation materials.
@@ -41,35 +55,64 @@ pub struct Validation {
     pub step: usize,
     pub mipnet: f32,
     pub box_filter: f32,
-    pub protocol: Option<ProtocolValidation>,
+    /// Per validation group (name, figures); only at the last step.
+    pub protocol: Vec<(String, ProtocolValidation)>,
 }
 
-/// The evaluation protocol's means over the validation materials.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+/// The evaluation protocol over the validation materials: per method
+/// (MIPNet and every analytic filter), the mean of levels 1-5 and each
+/// level's metrics, averaged over the materials.
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct ProtocolValidation {
-    pub mipnet: matmip::eval::Metrics,
-    pub box_filter: matmip::eval::Metrics,
-    /// The Toksvig baseline (Filament form), for reference.
-    pub toksvig: matmip::eval::Metrics,
+    pub materials: usize,
+    pub methods: Vec<MethodValidation>,
 }
 
-/// MIPNet against box on whole `materials` with the evaluation protocol of
-/// `matmip eval` (CPU reference renderer).
-pub fn validate_protocol(model: BrdfModel, net: &MipNet, materials: &[matmip::Material], device: &Device) -> ProtocolValidation {
+/// One method's protocol figures.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct MethodValidation {
+    pub method: String,
+    pub mean: matmip::eval::Metrics,
+    pub levels: Vec<matmip::eval::Metrics>,
+    /// Materials on which this method has the lowest FLIP.
+    pub best_flip: usize,
+}
+
+/// The analytic filters the protocol compares MIPNet with (Toksvig in its
+/// Filament form, as `matmip eval` names it).
+const COMPARED: [&str; 4] = ["box", "toksvig", "lean", "sggx-linear"];
+
+/// MIPNet against the analytic filters on whole `materials` with the
+/// evaluation protocol of `matmip eval` (CPU reference renderer).
+pub fn validate_protocol(model: BrdfModel, base: Filter, net: &MipNet, materials: &[matmip::Material], device: &Device) -> ProtocolValidation {
     use matmip::eval::{evaluate, protocol::evaluation_configs, Backend, Metrics};
     let configs = evaluation_configs();
-    use matmip::mip::{pyramid_cpu, Filter, ToksvigVariant};
-    let names = ["box".to_string(), "mipnet".to_string(), "toksvig".to_string()];
-    let (mut ours, mut boxed, mut toksvig) = (vec![], vec![], vec![]);
+    let mut names: Vec<String> = COMPARED.iter().map(|s| s.to_string()).collect();
+    names.push("mipnet".into());
+    let mut per_method: Vec<Vec<Vec<Metrics>>> = vec![vec![]; names.len()];
+    let mut best = vec![0; names.len()];
     for m in materials {
-        let pyramids = vec![pyramid_cpu(Filter::Box, m), crate::infer::mipnet_levels(net, m, device), pyramid_cpu(Filter::Toksvig(ToksvigVariant::Filament), m)];
-        if let Ok(e) = evaluate(Backend::Cpu, model, m, &names, &pyramids, &configs, None, &mut |_, _| {}) {
-            boxed.push(e.reports[0].mean);
-            ours.push(e.reports[1].mean);
-            toksvig.push(e.reports[2].mean);
+        let mut pyramids: Vec<Vec<matmip::Material>> = COMPARED.iter().filter_map(|n| Filter::from_name(n)).map(|f| matmip::mip::pyramid_cpu(f, m)).collect();
+        pyramids.push(crate::infer::mipnet_levels(net, base, m, device));
+        let Ok(e) = evaluate(Backend::Cpu, model, m, &names, &pyramids, &configs, None, &mut |_, _| {}) else { continue };
+        for (i, r) in e.reports.iter().enumerate() {
+            per_method[i].push(std::iter::once(r.mean).chain(r.levels.iter().map(|l| l.metrics)).collect());
+        }
+        if let Some(i) = (0..e.reports.len()).min_by(|&a, &b| e.reports[a].mean.flip.total_cmp(&e.reports[b].mean.flip)) {
+            best[i] += 1;
         }
     }
-    ProtocolValidation { mipnet: Metrics::mean(&ours), box_filter: Metrics::mean(&boxed), toksvig: Metrics::mean(&toksvig) }
+    let methods = names
+        .iter()
+        .zip(&per_method)
+        .zip(&best)
+        .map(|((name, rows), &best_flip)| {
+            let column = |c: usize| Metrics::mean(&rows.iter().filter_map(|r| r.get(c).copied()).collect::<Vec<_>>());
+            let levels = rows.first().map_or(0, |r| r.len() - 1);
+            MethodValidation { method: name.clone(), mean: column(0), levels: (1..=levels).map(column).collect(), best_flip }
+        })
+        .collect();
+    ProtocolValidation { materials: per_method[0].len(), methods }
 }
 
 fn scalar(t: Tensor<1>) -> f32 {
@@ -81,9 +124,9 @@ pub fn validate(options: &TrainOptions, net: &MipNet, tiles: &[Tile], device: &D
     let mut rng = Rng(0x5eed);
     let (mut ours, mut boxed, mut n) = (0.0, 0.0, 0);
     for chunk in tiles.chunks(options.batch) {
-        let b = batch(options.model, chunk, options.pairs, &mut rng, device);
-        ours += scalar(mipnet_loss(options.model, net, &b, options.pairs));
-        boxed += scalar(box_loss(options.model, chunk, &b, options.pairs));
+        let b = batch(options.model, options.base, chunk, options.pairs, &mut rng, device);
+        ours += scalar(mipnet_loss(options.objective(), net, &b, options.pairs));
+        boxed += scalar(box_loss(options.objective(), chunk, &b, options.pairs));
         n += 1;
     }
     (ours / n.max(1) as f32, boxed / n.max(1) as f32)
@@ -136,12 +179,13 @@ fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
 /// Trains, resuming from a checkpoint in `options.out` if one is there, and
 /// exports the model at the end. `on_step(step, loss, steps_per_second)`
 /// reports progress; `data` describes the training set for the metadata;
-/// `val_materials` get the evaluation protocol at the last step.
+/// each group of `val_groups` (name, whole materials) gets the evaluation
+/// protocol at the last step.
 pub fn train(
     options: &TrainOptions,
     train_tiles: &[Tile],
     val_tiles: &[Tile],
-    val_materials: &[matmip::Material],
+    val_groups: &[(String, Vec<matmip::Material>)],
     data: serde_json::Value,
     on_step: &mut dyn FnMut(usize, f32, f64),
 ) -> Result<Vec<Validation>, String> {
@@ -166,8 +210,8 @@ pub fn train(
     let clock = Instant::now();
     for step in start + 1..=options.steps {
         let tiles = draw(train_tiles, options.batch, &mut rng);
-        let b = batch(options.model, &tiles, options.pairs, &mut rng, &device);
-        let loss = mipnet_loss(options.model, &net, &b, options.pairs);
+        let b = batch(options.model, options.base, &tiles, options.pairs, &mut rng, &device);
+        let loss = mipnet_loss(options.objective(), &net, &b, options.pairs);
         let value = scalar(loss.clone());
         if !value.is_finite() {
             // Stop before a NaN reaches the weights (and so the checkpoint and the export).
@@ -180,8 +224,12 @@ pub fn train(
         let validated = step % options.validate_every == 0 || step == options.steps;
         let columns = if validated {
             let (m, bx) = validate(options, &net.valid(), val_tiles, &crate::cpu_device());
-            let protocol = (step == options.steps && !val_materials.is_empty())
-                .then(|| validate_protocol(options.model, &net.valid(), val_materials, &crate::cpu_device()));
+            let last = step == options.steps;
+            let protocol = val_groups
+                .iter()
+                .filter(|(_, ms)| last && !ms.is_empty())
+                .map(|(name, ms)| (name.clone(), validate_protocol(options.model, options.base, &net.valid(), ms, &crate::cpu_device())))
+                .collect();
             validations.push(Validation { step, mipnet: m, box_filter: bx, protocol });
             format!("{m},{bx}")
         } else {

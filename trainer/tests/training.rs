@@ -6,9 +6,13 @@ use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip_trainer::cascade::{box_level, cascade, EPS};
-use matmip_trainer::data::{batch, level_tensor, material_tiles, Rng, Tile};
-use matmip_trainer::loss::{box_loss, mipnet_loss};
+use matmip::mip::{Filter, ToksvigVariant};
+use matmip_trainer::cascade::{cascade, EPS};
+use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Rng, Tile};
+use matmip_trainer::loss::{base_loss, mipnet_loss, Objective};
+
+const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
+const GGX: Objective = Objective { brdf: BrdfModel::Ggx, pooled: 0.5, perceptual: 0.5 };
 use matmip_trainer::model::{MipNet, FAST};
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
@@ -24,8 +28,8 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let device = matmip_trainer::cpu_device();
     let tiles = training_tiles(Pattern::Grooves);
     let net = MipNet::new(FAST, &device);
-    let l0 = level_tensor(&tiles.iter().map(|t| &t.levels[0]).collect::<Vec<_>>(), &device);
-    let levels = cascade(&net, &l0, 5);
+    let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
+    let levels = cascade(&net, &level_tensor(&inputs, &device), &base_levels(TOKSVIG, &inputs, &device));
     for (k, level) in levels.iter().enumerate() {
         let s = 32 >> (k + 1);
         assert_eq!(level.dims(), [4, s, s, 6]);
@@ -39,46 +43,35 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
 }
 
 #[test]
-fn box_level_matches_the_sdk_box_filter() {
-    let device = matmip_trainer::cpu_device();
-    let tiles = training_tiles(Pattern::Bricks);
-    let l0 = level_tensor(&[&tiles[0].levels[0]], &device);
-    let ours = values(box_level(&l0));
-    let sdk = values(level_tensor(&[&tiles[0].levels[1]], &device));
-    let worst = ours.iter().zip(&sdk).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
-    assert!(worst < 1e-5, "max difference {worst}");
-}
-
-#[test]
 fn a_tiny_run_lowers_the_loss() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Grooves);
-    let b = batch(BrdfModel::Ggx, &tiles, 4, &mut Rng(3), &device);
+    let b = batch(BrdfModel::Ggx, TOKSVIG, &tiles, 4, &mut Rng(3), &device);
     let mut net = MipNet::new(FAST, &device);
     let mut optim = AdamConfig::new().init();
-    let first = values(mipnet_loss(BrdfModel::Ggx, &net, &b, 4))[0];
-    let baseline = values(box_loss(BrdfModel::Ggx, &tiles, &b, 4))[0];
+    let first = values(mipnet_loss(GGX, &net, &b, 4))[0];
+    let baseline = values(base_loss(GGX, &b, 4))[0];
     for _ in 0..40 {
-        let loss = mipnet_loss(BrdfModel::Ggx, &net, &b, 4);
+        let loss = mipnet_loss(GGX, &net, &b, 4);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(1e-3, net, grads);
     }
-    let last = values(mipnet_loss(BrdfModel::Ggx, &net, &b, 4))[0];
-    // The output layers start at zero: the untrained cascade is the box filter.
-    assert!((first - baseline).abs() < 1e-6, "untrained {first} vs box {baseline}");
-    assert!(last < 0.95 * first, "loss {first} -> {last} (box {baseline})");
+    let last = values(mipnet_loss(GGX, &net, &b, 4))[0];
+    // The output layers start at zero: the untrained cascade is its base filter.
+    assert!((first - baseline).abs() < 1e-6, "untrained {first} vs Toksvig {baseline}");
+    assert!(last < 0.95 * first, "loss {first} -> {last} (Toksvig {baseline})");
 }
 
 #[test]
 fn export_and_reload_give_the_same_outputs() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Noise);
-    let b = batch(BrdfModel::Ggx, &tiles, 2, &mut Rng(9), &device);
+    let b = batch(BrdfModel::Ggx, TOKSVIG, &tiles, 2, &mut Rng(9), &device);
     // A few steps, so the weights (and the output layer) are no longer their init.
     let mut net = MipNet::new(FAST, &device);
     let mut optim = AdamConfig::new().init();
     for _ in 0..5 {
-        let grads = GradientsParams::from_grads(mipnet_loss(BrdfModel::Ggx, &net, &b, 2).backward(), &net);
+        let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
         net = optim.step(1e-3, net, grads);
     }
     let tmp = std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
@@ -87,7 +80,7 @@ fn export_and_reload_give_the_same_outputs() {
     let mut loaded = MipNet::new(FAST, &device);
     loaded.load_from(&mut SafetensorsStore::from_file(&tmp)).expect("load");
     let _ = std::fs::remove_file(&tmp);
-    let out = |n: &MipNet| values(cascade(n, &b.level0, 5)[2].clone());
+    let out = |n: &MipNet| values(cascade(n, &b.level0, &b.bases)[2].clone());
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(out(&net), out(&MipNet::new(FAST, &device)), "trained weights change the output");
 }
@@ -101,6 +94,9 @@ fn training_checkpoints_resumes_and_exports() {
     let mut options = TrainOptions {
         preset: FAST,
         model: BrdfModel::Ggx,
+        base: TOKSVIG,
+        pooled: 0.5,
+        perceptual: 0.5,
         steps: 3,
         batch: 2,
         pairs: 2,
@@ -119,25 +115,26 @@ fn training_checkpoints_resumes_and_exports() {
     let csv = std::fs::read_to_string(out.join("loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 5);
     let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap()).unwrap();
-    assert_eq!(meta["format_version"], 1);
+    assert_eq!(meta["format_version"], matmip::mipnet::FORMAT_VERSION);
+    assert_eq!(meta["base_filter"], "toksvig");
     assert_eq!((meta["width_a"].as_u64(), meta["width_b"].as_u64()), (Some(64), Some(128)));
     assert!(meta["input_order"].as_str().is_some_and(|s| s.contains("row-major")));
     let weights = std::fs::read(out.join("mipnet-ggx-fast.safetensors")).unwrap();
     let n = u64::from_le_bytes(weights[..8].try_into().unwrap()) as usize;
     let header: serde_json::Value = serde_json::from_slice(&weights[8..8 + n]).unwrap();
-    // Linear weights are stored [in, out]: H_A's first layer is 24 x 64.
+    // Linear weights are stored [in, out]: H_A's first layer is 30 x 64.
     let first = header.as_object().unwrap().iter().find(|(k, _)| k.contains("a.layers.0.weight")).expect("H_A first layer").1;
-    assert_eq!(first["shape"], serde_json::json!([24, 64]));
+    assert_eq!(first["shape"], serde_json::json!([30, 64]));
     let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
-fn untrained_whole_material_inference_is_the_box_filter() {
+fn untrained_whole_material_inference_is_the_base_filter() {
     use matmip_trainer::infer::mipnet_levels;
     let device = matmip_trainer::cpu_device();
     let m = generate(Pattern::Cellular, 96, 64, 2);
-    let levels = mipnet_levels(&MipNet::new(FAST, &device), &m, &device);
-    let boxed = matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, &m);
+    let levels = mipnet_levels(&MipNet::new(FAST, &device), TOKSVIG, &m, &device);
+    let boxed = matmip::mip::pyramid_cpu(TOKSVIG, &m);
     for k in 1..=5 {
         let worst = levels[k].normal.iter().zip(&boxed[k].normal).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f32::max)).fold(0.0, f32::max);
         assert!(worst < 1e-5, "level {k}: {worst}");

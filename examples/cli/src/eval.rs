@@ -72,6 +72,13 @@ struct MaterialReport {
     filters: Vec<FilterReport>,
 }
 
+impl MaterialReport {
+    /// The filter with the lowest mean FLIP.
+    fn best(&self) -> Option<&FilterReport> {
+        self.filters.iter().min_by(|a, b| a.mean.flip.total_cmp(&b.mean.flip))
+    }
+}
+
 fn metrics_json(m: &Metrics) -> serde_json::Value {
     serde_json::json!({"flip": m.flip, "l1": m.l1, "mse": m.mse})
 }
@@ -91,11 +98,12 @@ fn report_json(args: &EvalArgs, materials: &[MaterialReport]) -> serde_json::Val
                     (f.filter.clone(), v)
                 })
                 .collect();
-            serde_json::json!({"name": m.name, "filters": filters})
+            serde_json::json!({"name": m.name, "best": m.best().map(|b| b.filter.clone()), "filters": filters})
         })
         .collect();
     let mean: serde_json::Map<String, serde_json::Value> = mean.iter().map(|(k, v)| (k.clone(), metrics_json(&Metrics::mean(v)))).collect();
-    serde_json::json!({"protocol": PROTOCOL, "brdf": args.brdf.model().name(), "materials": mats, "mean": mean})
+    let wins: serde_json::Map<String, serde_json::Value> = summary(materials).into_iter().map(|s| (s.filter, s.lowest_flip.into())).collect();
+    serde_json::json!({"protocol": PROTOCOL, "brdf": args.brdf.model().name(), "materials": mats, "mean": mean, "lowest_flip_count": wins})
 }
 
 fn print_table(m: &MaterialReport) {
@@ -106,11 +114,63 @@ fn print_table(m: &MaterialReport) {
         print!(" {:>24}", format!("level {k}"));
     }
     println!();
-    let cell = |x: &Metrics| format!("{:.2} / {:.2} / {:.3}", 1e3 * x.flip, 1e3 * x.l1, 1e3 * x.mse);
     for f in &m.filters {
         print!("{:<14} {:>24}", f.filter, cell(&f.mean));
         for l in &f.levels {
             print!(" {:>24}", cell(&l.metrics));
+        }
+        println!();
+    }
+    if let Some(best) = m.best() {
+        println!("lowest FLIP on {}: {} ({:.2} x 1e-3)", m.name, best.filter, 1e3 * best.mean.flip);
+    }
+}
+
+/// `cell` of a report's metrics, in units of 1e-3.
+fn cell(x: &Metrics) -> String {
+    format!("{:.2} / {:.2} / {:.3}", 1e3 * x.flip, 1e3 * x.l1, 1e3 * x.mse)
+}
+
+/// One filter over all materials: the per-material means of levels 1.. and
+/// of each level, and on how many materials it has the lowest FLIP.
+struct FilterSummary {
+    filter: String,
+    mean: Metrics,
+    levels: Vec<Metrics>,
+    lowest_flip: usize,
+}
+
+fn summary(materials: &[MaterialReport]) -> Vec<FilterSummary> {
+    let Some(first) = materials.first() else { return vec![] };
+    first
+        .filters
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let reports: Vec<&FilterReport> = materials.iter().filter_map(|m| m.filters.get(i)).collect();
+            let levels = (0..f.levels.len()).map(|k| Metrics::mean(&reports.iter().filter_map(|r| r.levels.get(k).map(|l| l.metrics)).collect::<Vec<_>>())).collect();
+            let lowest_flip = materials.iter().filter(|m| m.best().is_some_and(|b| b.filter == f.filter)).count();
+            FilterSummary { filter: f.filter.clone(), mean: Metrics::mean(&reports.iter().map(|r| r.mean).collect::<Vec<_>>()), levels, lowest_flip }
+        })
+        .collect()
+}
+
+/// The table over all materials, with each filter's change against box.
+fn print_summary(materials: &[MaterialReport]) {
+    let rows = summary(materials);
+    let boxed = rows.iter().find(|r| r.filter == "box").map(|r| r.mean);
+    println!("all {} materials: mean of the per-material means (errors x 1e-3; FLIP / L1 / MSE)", materials.len());
+    print!("{:<14} {:>24} {:>26} {:>8}", "filter", "mean", "vs box (FLIP / L1 / MSE)", "lowest");
+    for k in 1..=rows.first().map_or(0, |r| r.levels.len()) {
+        print!(" {:>24}", format!("level {k}"));
+    }
+    println!();
+    for r in &rows {
+        let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+        let change = boxed.map_or(String::new(), |b| format!("{:+.1} / {:+.1} / {:+.1} %", pct(r.mean.flip, b.flip), pct(r.mean.l1, b.l1), pct(r.mean.mse, b.mse)));
+        print!("{:<14} {:>24} {:>26} {:>8}", r.filter, cell(&r.mean), change, format!("{}/{}", r.lowest_flip, materials.len()));
+        for l in &r.levels {
+            print!(" {:>24}", cell(l));
         }
         println!();
     }
@@ -178,6 +238,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         }
         print_table(&m);
         reports.push(m);
+    }
+    if reports.len() > 1 {
+        print_summary(&reports);
     }
     let device = if args.cpu { "CPU reference".to_string() } else { ctx.device_info().name.clone() };
     println!("{} material(s), {} configurations, {} BRDF, on {device}, {:.1} s", reports.len(), configs.len(), args.brdf.model().name(), started.elapsed().as_secs_f64());

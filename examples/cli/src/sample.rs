@@ -17,7 +17,8 @@ pub struct SampleArgs {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u32,
-    /// Pattern: bricks, tiles, grooves, brushed-metal, scratched-metal, weave, cellular, noise.
+    /// Pattern: bricks, tiles, grooves, brushed-metal, scratched-metal, weave, cellular, noise,
+    /// or the scan-like rock, gravel, pebbles.
     #[arg(long, default_value = "bricks", value_parser = parse_pattern)]
     pattern: procedural::Pattern,
 }

@@ -244,13 +244,20 @@ fn eval_writes_the_report_and_figures() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let (json, images) = (tmp.path().join("eval.json"), tmp.path().join("figures"));
     let o = matmip(
-        &["eval", sample_dir().to_str().unwrap(), "--filters", "box,toksvig,sggx-linear,mipnet", "--json", json.to_str().unwrap(), "--images", images.to_str().unwrap(), "--quiet"],
+        &["eval", sample_dir().to_str().unwrap(), sample_dir().to_str().unwrap(), "--filters", "box,toksvig,sggx-linear,mipnet", "--json", json.to_str().unwrap(), "--images", images.to_str().unwrap(), "--quiet"],
         &[],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("JSON report")).expect("valid JSON");
     assert_eq!(report["brdf"], "ggx");
     let filters = &report["materials"][0]["filters"];
+    // Who wins: the filter of lowest mean FLIP, named per material and counted over both.
+    let names = ["box", "toksvig", "sggx-linear", "mipnet"];
+    let lowest = names.into_iter().min_by(|a, b| filters[*a]["flip"].as_f64().unwrap().total_cmp(&filters[*b]["flip"].as_f64().unwrap())).unwrap();
+    assert_eq!(report["materials"][0]["best"], lowest);
+    assert_eq!(report["lowest_flip_count"][lowest], 2);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains(&format!("lowest FLIP on bricks: {lowest}")) && text.contains("all 2 materials"), "{text}");
     for f in ["box", "toksvig", "sggx-linear", "mipnet"] {
         let levels = filters[f]["levels"].as_array().expect("levels");
         assert_eq!(levels.len(), 5);

@@ -104,7 +104,8 @@ pub unsafe extern "C" fn matmip_map_vk_format(map: u32, vk_format: *mut u32) -> 
 /// executing.
 ///
 /// Requirements: the context was made by `matmip_context_create_from_vulkan`
-/// on the image's device; `image` (a VkImage handle as uint64_t) is 2D, has
+/// on the image's device (a context of `matmip_context_create` gives
+/// MATMIP_STATUS_INVALID_ARGUMENT); `image` (a VkImage handle as uint64_t) is 2D, has
 /// TRANSFER_DST usage, format `vk_format` equal to `matmip_map_vk_format(map)`
 /// (else MATMIP_STATUS_INVALID_ARGUMENT), the pyramid's level sizes at those
 /// mip levels, and is in VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL when the
@@ -129,6 +130,9 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
 ) -> MatmipStatus {
     guard("matmip_pyramid_record_image", || {
         let ctx = super::context(id(context))?;
+        if !ctx.is_borrowed() {
+            return Err(Failure::new(MatmipStatus::InvalidArgument, "the context was made by matmip_context_create; recording into an engine's image needs one from matmip_context_create_from_vulkan"));
+        }
         let levels = super::pyramid(id(pyramid))?;
         let name = map_name(map)?;
         let format = Ktx2Format::of_map(name);

@@ -101,10 +101,7 @@ fn read_pixels(image: &MatmipImage, width: u32, height: u32, what: &str) -> Resu
     let format = MatmipPixelFormat::from_raw(image.format).map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
     let (nc, cb) = (format.channels(), format.channel_bytes());
     let row = width as usize * nc * cb;
-    if image.row_stride < row {
-        return Err(Failure::new(MatmipStatus::InvalidArgument, format!("{what}: row stride {} is below width x pixel size = {row} bytes", image.row_stride)));
-    }
-    let bytes = image.row_stride * (height as usize - 1) + row;
+    let bytes = super::image_span(image.row_stride, height, row).map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
     // SAFETY: the caller promises `height` rows of `row_stride` bytes at `data`.
     let data = unsafe { std::slice::from_raw_parts(image.data as *const u8, bytes) };
     let mut out = Vec::with_capacity(width as usize * height as usize * nc);

@@ -88,6 +88,19 @@ impl Failure {
     }
 }
 
+/// Bytes spanned by `height` rows of `row` bytes each `row_stride` apart,
+/// checked: the stride holds a row, and the span fits a Rust slice (isize::MAX).
+pub(crate) fn image_span(row_stride: usize, height: u32, row: usize) -> Result<usize, Failure> {
+    if row_stride < row {
+        return Err(Failure::new(MatmipStatus::InvalidArgument, format!("row stride {row_stride} is below width x pixel size = {row} bytes")));
+    }
+    row_stride
+        .checked_mul((height as usize).saturating_sub(1))
+        .and_then(|b| b.checked_add(row))
+        .filter(|&b| b <= isize::MAX as usize)
+        .ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("{height} rows of stride {row_stride} overflow the address space")))
+}
+
 impl From<Error> for Failure {
     fn from(e: Error) -> Failure {
         Failure((&e).into(), e.to_string())
@@ -297,6 +310,9 @@ mod tests {
         assert_eq!(status(desc(100_000, 4, none, 0), &mut out), MatmipStatus::InvalidArgument, "huge");
         assert_eq!(status(desc(4, 4, rgb(4, MatmipPixelFormat::Rgb8Unorm as u32), 0), &mut out), MatmipStatus::InvalidArgument, "stride below a row");
         assert_eq!(status(desc(4, 4, rgb(12, 99), 0), &mut out), MatmipStatus::InvalidArgument, "unknown format");
+        for stride in [usize::MAX / 2 + 1, usize::MAX] {
+            assert_eq!(status(desc(4, 4, rgb(stride, MatmipPixelFormat::Rgb8Unorm as u32), 0), &mut out), MatmipStatus::InvalidArgument, "stride {stride} overflows");
+        }
         assert_eq!(status(desc(4, 4, none, 7), &mut out), MatmipStatus::InvalidArgument, "unknown convention");
         // SAFETY: a null descriptor.
         assert_eq!(unsafe { matmip_material_create(std::ptr::null(), &mut out) }, MatmipStatus::NullPointer);

@@ -258,10 +258,7 @@ pub(crate) unsafe fn read_map(l: &Material, map: u32, format: u32, dst: *mut c_v
             return Err(Failure::new(MatmipStatus::InvalidArgument, format!("map {name} has {values_nc} channels, the format {nc}")));
         }
         let row = l.width as usize * nc * cb;
-        if row_stride < row {
-            return Err(Failure::new(MatmipStatus::InvalidArgument, format!("row stride {row_stride} is below width x pixel size = {row} bytes")));
-        }
-        let needed = row_stride * (l.height as usize - 1) + row;
+        let needed = super::image_span(row_stride, l.height, row)?;
         if dst_size < needed {
             return Err(Failure::new(MatmipStatus::BufferTooSmall, format!("the {}x{} map needs {needed} bytes, dst has {dst_size}", l.width, l.height)));
         }

@@ -268,6 +268,12 @@ impl Context {
         Ok(Context { device: Arc::new(device), command_pool: Mutex::new(command_pool), kernels: Mutex::default(), log })
     }
 
+    /// Whether the context runs on an engine's device ([`Context::from_external`]),
+    /// whose command buffers and images callers may hand to matmip.
+    pub fn is_borrowed(&self) -> bool {
+        !self.device.owned
+    }
+
     /// The chosen device.
     pub fn device_info(&self) -> &DeviceInfo {
         &self.device.info

@@ -1,5 +1,7 @@
 //! Procedural, tileable materials with exact maps (seeded): bricks, tiles,
-//! grooves, brushed and scratched metal, weave, cellular, noise. The bundled
+//! grooves, brushed and scratched metal, weave, cellular, noise, and a
+//! scan-like family (rock, gravel, pebbles: multi-octave relief down to the
+//! texel with strong slopes, roughness following the height). The bundled
 //! sample is made here (`matmip sample`), so a checkout runs offline.
 
 use super::color::srgb_to_linear;
@@ -41,7 +43,19 @@ fn stretched_noise(u: f32, v: f32, px: i64, py: i64, seed: u32) -> f32 {
 
 /// Four octaves of tileable value noise in [0, 1).
 fn fbm(u: f32, v: f32, period: i64, seed: u32) -> f32 {
-    (0..4).map(|o| value_noise(u, v, period << o, seed.wrapping_add(o as u32)) / (1 << o) as f32).sum::<f32>() / 1.875
+    octaves(u, v, period, 4, seed)
+}
+
+/// `count` octaves of tileable value noise from `period` cells, amplitudes
+/// halving, normalised to [0, 1).
+fn octaves(u: f32, v: f32, period: i64, count: u32, seed: u32) -> f32 {
+    let sum: f32 = (0..count).map(|o| value_noise(u, v, period << o, seed.wrapping_add(o)) / (1 << o) as f32).sum();
+    sum / (2.0 - 1.0 / (1 << (count - 1)) as f32)
+}
+
+/// Ridged octaves: sharp crests where the noise crosses its middle.
+fn ridged(u: f32, v: f32, period: i64, count: u32, seed: u32) -> f32 {
+    1.0 - (2.0 * octaves(u, v, period, count, seed) - 1.0).abs()
 }
 
 fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
@@ -112,11 +126,17 @@ pub enum Pattern {
     Weave,
     Cellular,
     Noise,
+    /// Scan-like: fractured rock with ridged multi-octave relief and cracks.
+    Rock,
+    /// Scan-like: fine gravel, many small stones in grit.
+    Gravel,
+    /// Scan-like: rounded pebbles of mixed sizes half sunk in gravel.
+    Pebbles,
 }
 
 impl Pattern {
     /// Every pattern.
-    pub const ALL: [Pattern; 8] = [
+    pub const ALL: [Pattern; 11] = [
         Pattern::Bricks,
         Pattern::Tiles,
         Pattern::Grooves,
@@ -125,7 +145,13 @@ impl Pattern {
         Pattern::Weave,
         Pattern::Cellular,
         Pattern::Noise,
+        Pattern::Rock,
+        Pattern::Gravel,
+        Pattern::Pebbles,
     ];
+
+    /// The scan-like family: what photographed ground and stone look like.
+    pub const SCAN_LIKE: [Pattern; 3] = [Pattern::Rock, Pattern::Gravel, Pattern::Pebbles];
 
     /// The name the CLI takes.
     pub fn name(self) -> &'static str {
@@ -138,6 +164,9 @@ impl Pattern {
             Pattern::Weave => "weave",
             Pattern::Cellular => "cellular",
             Pattern::Noise => "noise",
+            Pattern::Rock => "rock",
+            Pattern::Gravel => "gravel",
+            Pattern::Pebbles => "pebbles",
         }
     }
 
@@ -158,6 +187,8 @@ fn relief(pattern: Pattern) -> f32 {
         Pattern::Grooves => 24.0,
         Pattern::BrushedMetal | Pattern::ScratchedMetal => 6.0,
         Pattern::Bricks => 8.0,
+        Pattern::Rock | Pattern::Pebbles => 20.0,
+        Pattern::Gravel => 14.0,
         _ => 10.0,
     }
 }
@@ -277,6 +308,41 @@ fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -
             let h = fbm(u, v, 6, seed ^ 21);
             let r = 0.2 + 0.7 * fbm(u, v, 4, seed ^ 5);
             (h, [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain], iso(r), (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32)
+        }
+        Pattern::Rock => {
+            // Ridged relief from 4 cells down to the texel, cut by cracks;
+            // crests are worn smoother, hollows and cracks dusty and rough.
+            let relief = 0.65 * ridged(u, v, 4, 7, seed ^ 31) + 0.35 * octaves(u, v, 16, 5, seed ^ 32);
+            let (f1, f2) = worley(u, v, 6, seed ^ 33);
+            let crack = 1.0 - smoothstep(0.0, 0.04, f2 - f1);
+            let h = (0.15 + 0.8 * relief - 0.45 * crack).clamp(0.0, 1.0);
+            let tone = 0.3 + 0.35 * h + 0.1 * grain;
+            let r = (0.9 - 0.55 * h + 0.1 * grain).clamp(0.2, 1.0);
+            (h, [tone * 1.05, tone, tone * 0.9], iso(r), 0.0)
+        }
+        Pattern::Gravel => {
+            // Stones a few texels wide (48 cells at 256^2) over finer grit.
+            let (f1, f2) = worley(u, v, 48, seed ^ 41);
+            let stone = smoothstep(0.0, 0.25, f2 - f1) * (1.0 - f1 * f1).max(0.0).sqrt();
+            let grit = octaves(u, v, 64, 3, seed ^ 42);
+            let h = 0.2 + 0.6 * stone + 0.2 * grit;
+            let (cx, cy) = ((u * 48.0).floor() as i64, (v * 48.0).floor() as i64);
+            let tint = hash3(cx, cy, seed ^ 43);
+            let tone = 0.35 + 0.3 * tint * stone + 0.1 * grit;
+            let r = 0.85 - 0.4 * stone * tint;
+            (h, [tone, tone * 0.92, tone * 0.82], iso(r), 0.0)
+        }
+        Pattern::Pebbles => {
+            // Rounded pebbles (7 cells) with ridged wear, half sunk in gravel.
+            let (f1, f2) = worley(u, v, 7, seed ^ 51);
+            let dome = smoothstep(0.0, 0.2, f2 - f1) * (1.0 - (1.6 * f1).powi(2)).max(0.0).sqrt();
+            let wear = ridged(u, v, 32, 4, seed ^ 52);
+            let (g1, g2) = worley(u, v, 64, seed ^ 53);
+            let gravel = smoothstep(0.0, 0.3, g2 - g1) * (1.0 - g1);
+            let h = (0.15 + 0.7 * dome + 0.05 * wear * dome + 0.15 * gravel * (1.0 - dome)).clamp(0.0, 1.0);
+            let tone = 0.3 + 0.4 * dome + 0.05 * wear;
+            let r = (0.8 - 0.5 * dome + 0.1 * wear).clamp(0.15, 1.0);
+            (h, [tone * 0.95, tone * 0.93, tone], iso(r), 0.0)
         }
     }
 }

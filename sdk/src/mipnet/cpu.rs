@@ -1,11 +1,11 @@
-//! CPU reference of MIPNet inference (rayon over rows), the twin of
-//! `shaders/mipnet.comp`.
+//! CPU twin of MIPNet inference (rayon over rows); the GPU kernels are
+//! `shaders/mipnet_{inputs,dense,finish}.comp`.
 
 use rayon::prelude::*;
 
-use super::{disk_normal, network_texel, project, stored_normal, Model, A_INPUTS, B_INPUTS, CHANNELS, OUTPUTS};
+use super::{network_texel, project, stored_normal, Model, A_INPUTS, B_INPUTS, CHANNELS, OUTPUTS};
 use crate::material::{level_sizes, Material};
-use crate::mip::{downsample_cpu, footprint, to_material, to_planes, Planes};
+use crate::mip::{downsample_cpu, pyramid_cpu as filter_pyramid, to_material, to_planes, Planes};
 
 /// The normal and tensor planes of one level.
 #[derive(Clone, Copy)]
@@ -55,54 +55,40 @@ fn block4(k2: &LevelRef, k1: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
     }
 }
 
-/// The box filter on the network's channels over the footprint of output
-/// (x, y): disk normals averaged in 3D and renormalised, (a, b, c) averaged.
-fn box_base(k1: &LevelRef, x: u32, y: u32, (w, h): (u32, u32)) -> [f32; OUTPUTS] {
-    let (x0, x1) = footprint(x, k1.width, w);
-    let (y0, y1) = footprint(y, k1.height, h);
-    let mut sum = [0.0f32; 6];
-    for sy in y0..y1 {
-        for sx in x0..x1 {
-            let i = (sy * k1.width + sx) as usize;
-            let (n, t) = (k1.normal[i], k1.tensor[i]);
-            let d = disk_normal(n[0], n[1]);
-            for (s, v) in sum.iter_mut().zip([d[0], d[1], d[2], t[0], t[1], t[2]]) {
-                *s += v;
-            }
-        }
-    }
-    let inv = 1.0 / ((x1 - x0) * (y1 - y0)) as f32;
-    let mean = sum.map(|s| s * inv);
-    let len = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).max(1e-20).sqrt();
-    [mean[0] / len, mean[1] / len, mean[3], mean[4], mean[5]]
-}
-
 fn residual(base: [f32; OUTPUTS], delta: &[f32]) -> [f32; OUTPUTS] {
     project(std::array::from_fn(|i| base[i] + delta[i]))
 }
 
-/// Output texel (x, y) of level k from level k-1 (`k1`) and, past level 1,
-/// level k-2 (`k2`); `height` is its box-filtered height. Returns (nx, ny, a, b, c).
-pub(crate) fn texel_step(model: &Model, k2: Option<&LevelRef>, k1: &LevelRef, x: u32, y: u32, size: (u32, u32), height: f32) -> [f32; OUTPUTS] {
-    let base = box_base(k1, x, y, size);
+/// Output texel (x, y) of level k from level k-1 (`k1`), past level 1
+/// level k-2 (`k2`), and the base filter's texel of level k (`base`, a
+/// network texel). Returns (nx, ny, a, b, c).
+pub(crate) fn texel_step(model: &Model, k2: Option<&LevelRef>, k1: &LevelRef, x: u32, y: u32, base: [f32; CHANNELS]) -> [f32; OUTPUTS] {
+    let base5: [f32; OUTPUTS] = std::array::from_fn(|i| base[i]);
     let mut input = [0.0f32; B_INPUTS];
     let (blocks, rest) = input.split_at_mut(16 * CHANNELS);
-    block2(k1, x, y, &mut rest[..A_INPUTS]);
-    let estimate = residual(base, &model.a.forward(&rest[..A_INPUTS]));
+    block2(k1, x, y, &mut rest[..4 * CHANNELS]);
+    rest[4 * CHANNELS..A_INPUTS].copy_from_slice(&base);
+    let estimate = residual(base5, &model.a.forward(&rest[..A_INPUTS]));
     let Some(k2) = k2 else { return estimate };
     block4(k2, k1, x, y, blocks);
-    rest[A_INPUTS..A_INPUTS + OUTPUTS].copy_from_slice(&estimate);
-    rest[A_INPUTS + OUTPUTS] = 0.01 * (height - 0.5);
-    residual(base, &model.b.forward(&input))
+    rest[4 * CHANNELS..5 * CHANNELS - 1].copy_from_slice(&estimate);
+    rest[5 * CHANNELS - 1] = base[CHANNELS - 1];
+    rest[5 * CHANNELS..].copy_from_slice(&base);
+    residual(base5, &model.b.forward(&input))
 }
 
-/// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's.
-fn mipnet_level(model: &Model, k2: Option<LevelRef>, k1: LevelRef, next: &mut Planes, size: (u32, u32)) {
+/// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
+/// on top of `base` (the base filter's level k).
+fn mipnet_level(model: &Model, k2: Option<LevelRef>, k1: LevelRef, base: &Material, next: &mut Planes, size: (u32, u32)) {
     let [_, normal, tensor] = next;
     let w = size.0 as usize;
     normal.par_chunks_mut(w).zip(tensor.par_chunks_mut(w)).enumerate().for_each(|(y, (nrow, trow))| {
         for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
-            let v = texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, size, n[3]);
+            let i = y * w + x;
+            let b = base.normal[i];
+            let bt = base.roughness[i];
+            let base_texel = network_texel([b[0], b[1], b[2], base.height_map[i]], [bt.a, bt.b, bt.c, 0.0]);
+            let v = texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, base_texel);
             let s = stored_normal(v[0], v[1]);
             *n = [s[0], s[1], s[2], n[3]];
             *t = [v[2], v[3], v[4], 0.0];
@@ -113,12 +99,13 @@ fn mipnet_level(model: &Model, k2: Option<LevelRef>, k1: LevelRef, next: &mut Pl
 /// The MIPNet chain of `level0` down to 1x1, level 0 included.
 pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
     let sizes = level_sizes(level0.width, level0.height);
+    let base = filter_pyramid(model.base, level0);
     let mut planes = vec![to_planes(level0)];
     for k in 1..sizes.len() {
         let (w, h) = sizes[k - 1];
         let mut next = downsample_cpu(&planes[k - 1], w, h, true);
         let k2 = (k >= 2).then(|| LevelRef::of(&planes[k - 2], sizes[k - 2]));
-        mipnet_level(model, k2, LevelRef::of(&planes[k - 1], sizes[k - 1]), &mut next, sizes[k]);
+        mipnet_level(model, k2, LevelRef::of(&planes[k - 1], sizes[k - 1]), &base[k], &mut next, sizes[k]);
         planes.push(next);
     }
     let mut levels = vec![level0.clone()];
@@ -145,11 +132,12 @@ mod tests {
     }
 
     #[test]
-    fn zero_deltas_give_the_box_filter_at_any_size() {
+    fn zero_deltas_give_the_base_filter_at_any_size() {
         for (w, h) in [(64, 64), (37, 21), (9, 1)] {
             let m = generate(Pattern::Bricks, w, h, 3);
-            let mipnet = pyramid_cpu(&untrained(), &m);
-            let boxed = box_pyramid(Filter::Box, &m);
+            let model = untrained();
+            let mipnet = pyramid_cpu(&model, &m);
+            let boxed = box_pyramid(model.base, &m);
             assert_eq!(mipnet.len(), boxed.len());
             for (k, (a, b)) in mipnet.iter().zip(&boxed).enumerate().skip(1) {
                 for i in 0..a.texels() {

@@ -1,5 +1,7 @@
-//! MIPNet on the GPU: per level, `downsample` writes the box level, then
-//! `mipnet` rewrites its normal and tensor. Maps larger than a tile run tile
+//! MIPNet on the GPU (CPU twin: [`super::pyramid_cpu`]): the base filter's
+//! pyramid first (its own kernels), then per level `downsample` writes the
+//! box level (colour, metallic, height) and the `mipnet_*` kernels rewrite
+//! its normal and tensor on top of the base level. Maps larger than a tile run tile
 //! by tile (aligned power-of-two tiles, the last one in a row or column
 //! taking the remainder) down to each tile's 1x1, then the stitched coarse
 //! levels continue as one map; the module docs of [`crate::mipnet`] say why
@@ -19,14 +21,14 @@ use crate::material::{level_sizes, Material, RoughnessTensor};
 use crate::mip::planes::{self, Rect, TEXEL_BYTES};
 use crate::mip::{record_level, Pyramid, WallTimes};
 
-/// `shaders/mipnet_inputs.comp`: box term and network inputs of a chunk.
-pub static MIPNET_INPUTS: KernelSpec = KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 8, 40);
+/// `shaders/mipnet_inputs.comp`: base term and network inputs of a chunk.
+pub static MIPNET_INPUTS: KernelSpec = KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 40);
 /// `shaders/mipnet_dense.comp`: 16 outputs of a dense layer, specialised on its input count.
 pub static MIPNET_DENSE: KernelSpec = KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
 /// `shaders/mipnet_finish.comp`: residual and projection into the level.
 pub static MIPNET_FINISH: KernelSpec = KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 12);
 /// The 16-bit-storage twins of the three kernels above.
-pub static MIPNET_INPUTS_F16: KernelSpec = KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 8, 40);
+pub static MIPNET_INPUTS_F16: KernelSpec = KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 40);
 pub static MIPNET_DENSE_F16: KernelSpec = KernelSpec::linear("mipnet_dense_f16", spirv::MIPNET_DENSE_F16, 3, 24);
 pub static MIPNET_FINISH_F16: KernelSpec = KernelSpec::linear("mipnet_finish_f16", spirv::MIPNET_FINISH_F16, 4, 12);
 
@@ -58,8 +60,10 @@ impl Precision {
 
 /// Outputs per invocation of `mipnet_dense`.
 const BLOCK: usize = 16;
-/// Feature rows of H_B's input in the scratch buffers (126 used).
-const B_ROWS: usize = 128;
+/// Feature rows of H_A's input in the scratch buffers (30 used, a multiple of 4).
+const A_ROWS: usize = 32;
+/// Feature rows of H_B's input in the scratch buffers.
+const B_ROWS: usize = super::B_INPUTS;
 
 /// How [`pyramid_gpu`] runs.
 #[derive(Clone, Copy, Debug, Default)]
@@ -136,7 +140,7 @@ impl Network {
             Precision::F16 => (&MIPNET_DENSE_F16, &MIPNET_INPUTS_F16, &MIPNET_FINISH_F16),
         };
         let mut packed = vec![];
-        let a = pack_mlp(&model.a, super::A_INPUTS, &mut packed);
+        let a = pack_mlp(&model.a, A_ROWS, &mut packed);
         let b = pack_mlp(&model.b, B_ROWS, &mut packed);
         let rows = a.iter().chain(&b).map(|l| l.inputs.max(l.blocks * BLOCK as u32)).max().unwrap_or(B_ROWS as u32).max(B_ROWS as u32);
         let mut dense = HashMap::new();
@@ -184,6 +188,7 @@ pub fn pyramid_gpu(ctx: &Context, model: &Model, level0: &Material, options: &Gp
     }
     let clock = Instant::now();
     let net = Network::new(ctx, model, options.precision.unwrap_or_else(|| Precision::default_for(ctx)))?;
+    let base = crate::mip::pyramid_gpu(ctx, model.base, level0)?;
     let sizes = level_sizes(level0.width, level0.height);
     let mut out: Vec<Material> = vec![level0.clone()];
     out.extend(sizes[1..].iter().map(|&(w, h)| Material::constant(w, h, [0.0; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.0)));
@@ -194,14 +199,14 @@ pub fn pyramid_gpu(ctx: &Context, model: &Model, level0: &Material, options: &Gp
     let tiled = xs.len() > 1 || ys.len() > 1;
     let tile_levels = if tiled { tile.trailing_zeros() as usize } else { sizes.len() - 1 };
     let total = xs.len() * ys.len() + tiled as usize;
-    let mut gpu_spans = vec![];
+    let mut gpu_spans = base.gpu_spans;
     for (t, (&(y, h), &(x, w))) in ys.iter().flat_map(|y| xs.iter().map(move |x| (y, x))).enumerate() {
-        gpu_spans.extend(run_chain(ctx, &net, &mut out, 0, tile_levels, Rect { x, y, w, h }, options.chunk)?);
+        gpu_spans.extend(run_chain(ctx, &net, &base.levels, &mut out, 0, tile_levels, Rect { x, y, w, h }, options.chunk)?);
         progress(t + 1, total);
     }
     if tiled && tile_levels + 1 < sizes.len() {
         let whole = Rect { x: 0, y: 0, w: level0.width, h: level0.height };
-        gpu_spans.extend(run_chain(ctx, &net, &mut out, tile_levels, sizes.len() - 1, whole, options.chunk)?);
+        gpu_spans.extend(run_chain(ctx, &net, &base.levels, &mut out, tile_levels, sizes.len() - 1, whole, options.chunk)?);
     }
     progress(total, total);
     let wall = WallTimes { upload_ms, execute_ms: ms(clock), download_ms: 0.0 };
@@ -221,18 +226,22 @@ fn upload_rect(ctx: &Context, m: &Material, rect: Rect) -> Result<Planes> {
 }
 
 /// Levels `first + 1..=last` of `rect` (level-0 coordinates) from levels
-/// `first - 1` (past level 0) and `first` of `out`, written back into `out`.
-fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, last: usize, rect: Rect, chunk: Option<u32>) -> Result<Vec<GpuSpan>> {
+/// `first - 1` (past level 0) and `first` of `out` and the base filter's
+/// levels `base`, written back into `out`.
+#[allow(clippy::too_many_arguments)]
+fn run_chain(ctx: &Context, net: &Network, base: &[Material], out: &mut [Material], first: usize, last: usize, rect: Rect, chunk: Option<u32>) -> Result<Vec<GpuSpan>> {
     let sizes = level_sizes(rect.w, rect.h);
     let at = |k: usize| Rect { x: rect.x >> k, y: rect.y >> k, w: sizes[k].0, h: sizes[k].1 };
     let mut levels: Vec<Option<Planes>> = (0..=last).map(|_| None).collect();
     for k in first.saturating_sub(1)..=first {
         levels[k] = Some(upload_rect(ctx, &out[k], at(k))?);
     }
+    let mut bases = vec![];
     for k in first + 1..=last {
         let bytes = at(k).texels() as u64 * TEXEL_BYTES;
         let alloc = |name| Buffer::new(ctx, name, bytes, MemoryLocation::GpuOnly);
         levels[k] = Some([alloc("surface")?, alloc("normal")?, alloc("tensor")?]);
+        bases.push(upload_rect(ctx, &base[k], at(k))?);
     }
     let missing = || Error::GpuMemory("mipnet level planes missing".into());
     let largest = (first + 1..=last).map(|k| at(k).texels() as u32).max().unwrap_or(1);
@@ -245,7 +254,8 @@ fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, l
         batch.barrier();
         let k2 = if k >= 2 { levels[k - 2].as_ref() } else { None };
         let size = Sizes { k2: if k >= 2 { sizes[k - 2] } else { sizes[k - 1] }, k1: sizes[k - 1], dst: sizes[k] };
-        record_mipnet_level(&mut batch, net, &scratch, LevelPlanes { k2: k2.unwrap_or(src), k1: src, dst, has_b: k2.is_some() }, size)?;
+        let planes = LevelPlanes { k2: k2.unwrap_or(src), k1: src, base: &bases[k - first - 1], dst, has_b: k2.is_some() };
+        record_mipnet_level(&mut batch, net, &scratch, planes, size)?;
         batch.mark(format!("level {k}"));
     }
     let spans = batch.submit_and_wait()?;
@@ -259,7 +269,7 @@ fn run_chain(ctx: &Context, net: &Network, out: &mut [Material], first: usize, l
     Ok(spans)
 }
 
-/// The scratch buffers of a chain: activations ping-pong (x, y) and the box
+/// The scratch buffers of a chain: activations ping-pong (x, y) and the base
 /// term, feature-major with `stride` texels per row.
 struct Scratch {
     x: Buffer,
@@ -295,10 +305,12 @@ struct Sizes {
     dst: (u32, u32),
 }
 
-/// Planes of one MIPNet step (k2 = k1 at level 1, where H_B does not run).
+/// Planes of one MIPNet step (k2 = k1 at level 1, where H_B does not run);
+/// `base` is the base filter's level.
 struct LevelPlanes<'a> {
     k2: &'a Planes,
     k1: &'a Planes,
+    base: &'a Planes,
     dst: &'a Planes,
     has_b: bool,
 }
@@ -331,7 +343,8 @@ fn record_mipnet_level(batch: &mut Batch, net: &Network, scratch: &Scratch, plan
         whole(&planes.k2[2]),
         whole(&planes.k1[1]),
         whole(&planes.k1[2]),
-        whole(&planes.dst[1]),
+        whole(&planes.base[1]),
+        whole(&planes.base[2]),
         whole(&scratch.base),
         whole(&scratch.y),
         whole(&scratch.x),

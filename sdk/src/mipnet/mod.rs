@@ -1,21 +1,25 @@
-//! MIPNet inference (shared/design/mipnet.md section 2): normal-map detail
-//! lost in coarse mips becomes anisotropic roughness.
+//! MIPNet inference (docs/mipnet.md): normal-map detail lost in coarse
+//! mips becomes anisotropic roughness.
 //!
-//! Level 1 = H_A(level 0); every later level k = H_B(level k-2, level k-1,
-//! H_A(level k-1)). Each step is `project(box(level k-1) + delta)` on the
+//! Every step is a residual on top of an analytic filter, the model's
+//! *base* (Toksvig, SGGX-linear, LEAN or box, named in its metadata): the
+//! base filter's pyramid of level 0 is built first, then level 1 =
+//! project(base_1 + H_A(level 0, base_1)) and every later level k =
+//! project(base_k + H_B(level k-2, level k-1, H_A's estimate, base_k)) on the
 //! normal and the tensor; base colour, metallic and height are box filtered.
-//! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`], `shaders/mipnet.comp`)
-//! with a CPU reference beside it ([`pyramid_cpu`]): per level and chunk of
-//! texels, `mipnet_inputs` gathers the blocks, `mipnet_dense` runs each layer
-//! (16 outputs per invocation, inputs unrolled), `mipnet_finish` projects.
+//! A network whose output layer is zero is therefore exactly its base filter.
+//! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`]) with a CPU twin beside
+//! it ([`pyramid_cpu`]): per level and chunk of texels, `mipnet_inputs.comp`
+//! gathers the blocks, `mipnet_dense.comp` runs each layer (16 outputs per
+//! invocation, inputs unrolled), `mipnet_finish.comp` projects.
 //!
 //! A network texel is (nx, ny, a, b, c, h' = 0.01 (h - 0.5)) (see
-//! [`INPUT_ORDER`]). Odd sizes: the box part follows the foundation's
-//! footprint rule (the last column/row takes the odd remainder, see
+//! [`INPUT_ORDER`]). Odd sizes: the base follows the foundation's footprint
+//! rule (the last column/row takes the odd remainder, see
 //! [`crate::mip::footprint`]); the networks see the aligned blocks
 //! [2x, 2x + 2) x [2y, 2y + 2) of level k-1 and [4x, 4x + 4) x [4y, 4y + 4)
 //! of level k-2, indices clamped to the level where a side is 1. So the
-//! odd last column reaches the result through the box term only, and a
+//! odd last column reaches the result through the base term only, and a
 //! level-k texel depends on its aligned 2^k block of level 0 (plus the odd
 //! remainder at the last row/column): aligned tiles give the same result
 //! as the whole map, which is how maps larger than the device's buffers run.
@@ -33,18 +37,18 @@ pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
 pub const CHANNELS: usize = 6;
 /// Channels the networks change: (nx, ny, a, b, c).
 pub const OUTPUTS: usize = 5;
-/// H_A's inputs: a 2x2 block.
-pub const A_INPUTS: usize = 4 * CHANNELS;
-/// H_B's inputs: a 4x4 block, a 2x2 block and one texel.
-pub const B_INPUTS: usize = 16 * CHANNELS + 4 * CHANNELS + CHANNELS;
+/// H_A's inputs: a 2x2 block and the base filter's texel.
+pub const A_INPUTS: usize = 4 * CHANNELS + CHANNELS;
+/// H_B's inputs: a 4x4 block, a 2x2 block, H_A's estimate and the base filter's texel.
+pub const B_INPUTS: usize = 16 * CHANNELS + 4 * CHANNELS + CHANNELS + CHANNELS;
 
 /// The flattening order of the networks' inputs; part of the weights format,
 /// written by the trainer into the metadata and checked on load.
-pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k";
+pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then the base filter's texel of level k; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then the base filter's texel of level k";
 
 /// The network texel of a normal plane texel (xyz, height) and a tensor texel.
 pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {
-    [normal[0], normal[1], tensor[0], tensor[1], tensor[2], 0.01 * (normal[3] - 0.5)]
+    [normal[0], normal[1], tensor[0], tensor[1], tensor[2], crate::eval::plane::displacement(normal[3])]
 }
 
 /// (nx, ny) scaled onto the disk of radius [`DISK`], and nz = sqrt(max(1 - nx^2 - ny^2, 1e-3)).

@@ -9,9 +9,12 @@ use super::{A_INPUTS, B_INPUTS, INPUT_ORDER, OUTPUTS};
 use crate::brdf::BrdfModel;
 use crate::error::{Error, Result};
 use crate::material::ALPHA_EPS;
+use crate::mip::Filter;
 
-/// Version of the weights format this library reads.
-pub const FORMAT_VERSION: u64 = 1;
+/// Version of the weights format this library reads. Version 2: residuals
+/// on top of a base filter named in the metadata, whose texel both networks
+/// also take as input.
+pub const FORMAT_VERSION: u64 = 2;
 
 /// Network normals live on the disk of this radius (shared/design/mipnet.md).
 pub const DISK: f32 = 0.999;
@@ -77,6 +80,8 @@ pub struct Model {
     pub preset: String,
     pub width_a: usize,
     pub width_b: usize,
+    /// The analytic filter the networks' residuals sit on.
+    pub base: Filter,
     pub a: Mlp,
     pub b: Mlp,
     /// The metadata file as written by the trainer.
@@ -122,7 +127,7 @@ impl Model {
         };
         require("model", "mipnet")?;
         require("input_order", INPUT_ORDER)?;
-        require("activation", "leaky_relu 0.01")?;
+        require("activation", &format!("leaky_relu {LEAKY_SLOPE}"))?;
         require("normal_convention", "gl")?;
         for (name, want) in [("eps", ALPHA_EPS), ("disk_radius", DISK)] {
             let got = number(name)?;
@@ -140,6 +145,8 @@ impl Model {
             if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 { Ok(w as usize) } else { Err(model_error(&at, format!("metadata \"{name}\" = {w} is not a width in 1..=4096"))) }
         };
         let (width_a, width_b) = (width("width_a")?, width("width_b")?);
+        let base_name = text("base_filter")?;
+        let base = Filter::from_name(&base_name).ok_or_else(|| model_error(&at, format!("unknown base filter {base_name:?}")))?;
 
         let tensors = SafeTensors::deserialize(weights).map_err(|e| model_error(&at, format!("not a safetensors file: {e}")))?;
         let a = read_mlp(&tensors, &at, "a", &[A_INPUTS, width_a, width_a, OUTPUTS])?;
@@ -150,7 +157,7 @@ impl Model {
             names.sort();
             return Err(model_error(&at, format!("{} tensors, expected {expected} for widths {width_a}/{width_b}: {names:?}", tensors.len())));
         }
-        Ok(Model { source: source.to_string(), brdf, preset: text("preset")?, width_a, width_b, a, b, metadata: meta })
+        Ok(Model { source: source.to_string(), brdf, preset: text("preset")?, width_a, width_b, base, a, b, metadata: meta })
     }
 
     /// Multiply-adds per texel of a level k >= 2 (H_A's estimate, then H_B).
@@ -215,7 +222,7 @@ mod tests {
         assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, BrdfModel::Ggx));
         assert_eq!(m.a.layers.len(), 3);
         assert_eq!(m.b.layers.len(), 4);
-        assert_eq!(m.macs_per_texel(), (24 * 64 + 64 * 64 + 64 * 5) + (126 * 128 + 2 * 128 * 128 + 128 * 5));
+        assert_eq!(m.macs_per_texel(), (30 * 64 + 64 * 64 + 64 * 5) + (132 * 128 + 2 * 128 * 128 + 128 * 5));
         for brdf in [BrdfModel::Beckmann, BrdfModel::AshikhminShirley] {
             assert_eq!(Model::builtin(brdf).unwrap().brdf, brdf);
         }
@@ -229,9 +236,10 @@ mod tests {
             m[key] = value;
             Model::from_bytes(weights, &m.to_string(), "test.safetensors")
         };
-        assert!(reason(with("format_version", 2.into())).contains("format version 2"));
+        assert!(reason(with("format_version", 1.into())).contains("format version 1"));
+        assert!(reason(with("base_filter", "median".into())).contains("unknown base filter"));
         assert!(reason(with("input_order", "columns first".into())).contains("input_order"));
-        assert!(reason(with("width_b", 64.into())).contains("b.layers.0.weight has shape [126, 128], expected [126, 64]"));
+        assert!(reason(with("width_b", 64.into())).contains("b.layers.0.weight has shape [132, 128], expected [132, 64]"));
         assert!(reason(with("brdf", "phong".into())).contains("unknown BRDF"));
         assert!(reason(Model::from_bytes(weights, "{", "x")).contains("not JSON"));
         assert!(reason(Model::from_bytes(&weights[..1000], DEFAULT_GGX_METADATA, "x")).contains("not a safetensors file"));

@@ -12,7 +12,7 @@ use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
-use matmip_trainer::loss::mipnet_loss;
+use matmip_trainer::loss::{mipnet_loss, Objective};
 use matmip_trainer::model::{MipNet, FAST};
 
 fn main() {
@@ -27,10 +27,18 @@ fn main() {
     let mut rng = Rng(5);
     let tiles = draw(&pool, 16, &mut rng);
     let model = BrdfModel::Ggx;
+    let shipped = match matmip::mipnet::Model::builtin(model) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("matmip-pairs: {e}");
+            std::process::exit(13);
+        }
+    };
+    let objective = Objective::of_model(model, &shipped.metadata);
     let loss_of = |pairs: usize, rng: &mut Rng| -> (f64, f64) {
         let t = Instant::now();
-        let b = batch(model, &tiles, pairs, rng, &device);
-        let loss = mipnet_loss(model, &net, &b, pairs);
+        let b = batch(model, shipped.base, &tiles, pairs, rng, &device);
+        let loss = mipnet_loss(objective, &net, &b, pairs);
         let value = loss.clone().into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN) as f64;
         let _ = loss.backward();
         (value, t.elapsed().as_secs_f64())

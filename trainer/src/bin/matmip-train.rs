@@ -11,9 +11,24 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{load_folder, LoadOptions};
 use matmip_trainer::data::{material_tiles, Tile};
-use matmip_trainer::model::{FAST, PAPER};
+use matmip_trainer::model::{FAST, PAPER, WIDE};
 use matmip_trainer::tiles::crop;
-use matmip_trainer::train::{train, TrainOptions};
+use matmip::mip::Filter;
+use matmip_trainer::train::{train, ProtocolValidation, TrainOptions};
+
+/// One validation group's table: every method's mean of levels 1-5, its
+/// change against box, and on how many materials it has the lowest FLIP.
+fn print_protocol(group: &str, p: &ProtocolValidation) {
+    println!("  protocol, {group} ({} materials): FLIP / L1 / MSE, mean of levels 1-5", p.materials);
+    let Some(boxed) = p.methods.iter().find(|m| m.method == "box") else { return };
+    let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+    for m in &p.methods {
+        println!(
+            "    {:<12} {:.4} ({:+5.1} %)  {:.5} ({:+5.1} %)  {:.3e} ({:+5.1} %)  lowest FLIP on {}",
+            m.method, m.mean.flip, pct(m.mean.flip, boxed.mean.flip), m.mean.l1, pct(m.mean.l1, boxed.mean.l1), m.mean.mse, pct(m.mean.mse, boxed.mean.mse), m.best_flip
+        );
+    }
+}
 
 #[derive(Parser)]
 #[command(name = "matmip-train", about = "Train MIPNet (burn, ndarray backend, CPU)")]
@@ -21,7 +36,7 @@ struct Args {
     /// Output folder: checkpoint, loss.csv.
     #[arg(long)]
     out: PathBuf,
-    /// Network widths: fast (64/128) or paper (512/1024).
+    /// Network widths: fast (64/128), wide (128/256) or paper (512/1024).
     #[arg(long, default_value = "fast")]
     preset: String,
     /// BRDF of the loss: ggx, beckmann or as.
@@ -49,15 +64,30 @@ struct Args {
     /// Extra training material folders.
     #[arg(long)]
     data: Vec<PathBuf>,
-    /// A data set made by `matmip-dataset` (its folder, holding index.json):
-    /// train-split materials join the training set, validation-split
-    /// materials the validation set.
+    /// A data set (a folder holding index.json, from `matmip-dataset` or
+    /// `scripts/fetch-training-data`), repeatable, as DIR[:TILES[:PROTOCOL]]:
+    /// at most TILES training tiles per material (default
+    /// --tiles-per-material) and PROTOCOL validation materials evaluated
+    /// with the protocol (default --protocol-materials). Train-split
+    /// materials join the training set, validation-split ones the validation set.
     #[arg(long)]
-    dataset: Option<PathBuf>,
+    dataset: Vec<String>,
+    /// The analytic filter the networks' residuals sit on.
+    #[arg(long, default_value = "toksvig")]
+    base: String,
+    /// Weight of the loss's pooled (2x2 low-pass) L1 term beside the per-texel L1.
+    #[arg(long, default_value_t = 0.0)]
+    pooled: f32,
+    /// Weight of the loss's FLIP-like colour term (HyAB^0.7 of low-passed Hunt-adjusted CIELAB).
+    #[arg(long, default_value_t = 0.0)]
+    perceptual: f32,
+    /// Side the protocol's validation materials are cut to (whole when larger than the map).
+    #[arg(long, default_value_t = 1024)]
+    protocol_size: u32,
     /// Most training tiles taken from one data-set material (spread over it).
     #[arg(long, default_value_t = 48)]
     tiles_per_material: usize,
-    /// Data-set validation materials evaluated with the protocol (whole maps, sides cut to multiples of 32).
+    /// Validation materials of each data set evaluated with the protocol (sides cut to multiples of 32).
     #[arg(long, default_value_t = 16)]
     protocol_materials: usize,
     #[arg(long, default_value_t = 200)]
@@ -65,6 +95,22 @@ struct Args {
     #[arg(long, default_value_t = 1000)]
     validate_every: usize,
 }
+
+/// (folder, tiles per material, protocol materials) of a `--dataset` value.
+fn dataset_spec(spec: &str, tiles: usize, protocol: usize) -> Option<(PathBuf, usize, usize)> {
+    let mut parts = spec.rsplitn(3, ':').collect::<Vec<_>>();
+    parts.reverse();
+    let numbers: Vec<Option<usize>> = parts[1..].iter().map(|p| p.parse().ok()).collect();
+    match (parts.len(), numbers.as_slice()) {
+        (1, []) => Some((PathBuf::from(spec), tiles, protocol)),
+        (2, [Some(t)]) => Some((PathBuf::from(parts[0]), *t, protocol)),
+        (3, [Some(t), Some(p)]) => Some((PathBuf::from(parts[0]), *t, *p)),
+        _ => None,
+    }
+}
+
+/// Seeds of the scan-like validation materials (four of each pattern).
+const SCAN_LIKE_VALIDATION_SEEDS: std::ops::RangeInclusive<u32> = 1001..=1004;
 
 fn materials(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<matmip::Material> {
     Pattern::ALL.iter().flat_map(|&p| seeds.clone().map(move |s| generate(p, size, size, s))).collect()
@@ -90,7 +136,7 @@ fn spread(m: &matmip::Material, n: usize) -> Vec<Tile> {
     all.into_iter().step_by(step).take(n).collect()
 }
 
-fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize) -> Result<DatasetTiles, String> {
+fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize, protocol_size: u32) -> Result<DatasetTiles, String> {
     let text = std::fs::read_to_string(dir.join("index.json")).map_err(|e| e.to_string())?;
     let index: matmip_trainer::dataset::Index = serde_json::from_str(&text).map_err(|e| format!("index.json: {e}"))?;
     let mut out = DatasetTiles { train: vec![], validation: vec![], protocol: vec![], loaded: 0, skipped: vec![] };
@@ -113,7 +159,8 @@ fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize) -> 
         if entry.split == "validation" {
             out.validation.extend(spread(&m, per_material / 4));
             if validation_seen % protocol_every == 0 && out.protocol.len() < protocol {
-                out.protocol.push(crop(&m, 0, 0, m.width / 32 * 32, m.height / 32 * 32));
+                let side = |s: u32| s.min(protocol_size) / 32 * 32;
+                out.protocol.push(crop(&m, 0, 0, side(m.width), side(m.height)));
             }
             validation_seen += 1;
         } else {
@@ -127,9 +174,10 @@ fn main() -> std::process::ExitCode {
     let args = Args::parse();
     let preset = match args.preset.as_str() {
         "fast" => FAST,
+        "wide" => WIDE,
         "paper" => PAPER,
         other => {
-            eprintln!("matmip-train: unknown preset {other:?} (fast, paper)");
+            eprintln!("matmip-train: unknown preset {other:?} (fast, wide, paper)");
             return std::process::ExitCode::from(2);
         }
     };
@@ -152,10 +200,29 @@ fn main() -> std::process::ExitCode {
             }
         }
     }
-    let mut val_materials = materials(args.size, 1001..=1001);
-    let mut val_tiles = pool(&val_materials);
-    if let Some(dir) = &args.dataset {
-        match load_dataset(dir, args.tiles_per_material, args.protocol_materials) {
+    let Some(base) = Filter::from_name(&args.base) else {
+        eprintln!("matmip-train: unknown base filter {:?} ({})", args.base, Filter::ALL.map(|f| f.name()).join(", "));
+        return std::process::ExitCode::from(2);
+    };
+    let (scan_like, classic): (Vec<Pattern>, Vec<Pattern>) = Pattern::ALL.into_iter().partition(|p| Pattern::SCAN_LIKE.contains(p));
+    let validation_of = |patterns: &[Pattern], seeds: std::ops::RangeInclusive<u32>| {
+        patterns.iter().flat_map(|&p| seeds.clone().map(move |s| generate(p, args.size, args.size, s))).collect::<Vec<_>>()
+    };
+    let mut val_groups = vec![
+        ("procedural".to_string(), validation_of(&classic, 1001..=1001)),
+        ("scan-like procedural".to_string(), validation_of(&scan_like, SCAN_LIKE_VALIDATION_SEEDS)),
+    ];
+    let mut val_tiles: Vec<Tile> = val_groups.iter().flat_map(|(_, ms)| pool(ms)).collect();
+    for spec in &args.dataset {
+        let (dir, per_material, protocol) = match dataset_spec(spec, args.tiles_per_material, args.protocol_materials) {
+            Some(parsed) => parsed,
+            None => {
+                eprintln!("matmip-train: --dataset {spec:?}: expected DIR, DIR:TILES or DIR:TILES:PROTOCOL");
+                return std::process::ExitCode::from(2);
+            }
+        };
+        let dir = &dir;
+        match load_dataset(dir, per_material, protocol, args.protocol_size) {
             Ok(set) => {
                 eprintln!("{}: {} materials loaded ({} skipped), {} training and {} validation tiles", dir.display(), set.loaded, set.skipped.len(), set.train.len(), set.validation.len());
                 for (folder, why) in set.skipped.iter().take(5) {
@@ -163,7 +230,7 @@ fn main() -> std::process::ExitCode {
                 }
                 train_tiles.extend(set.train);
                 val_tiles.extend(set.validation);
-                val_materials.extend(set.protocol);
+                val_groups.push((dir.display().to_string(), set.protocol));
             }
             Err(e) => {
                 eprintln!("matmip-train: {}: {e}", dir.display());
@@ -175,6 +242,9 @@ fn main() -> std::process::ExitCode {
     let options = TrainOptions {
         preset,
         model,
+        base,
+        pooled: args.pooled,
+        perceptual: args.perceptual,
         steps: args.steps,
         batch: args.batch,
         pairs: args.pairs,
@@ -190,19 +260,18 @@ fn main() -> std::process::ExitCode {
     let bar = if terminal { ProgressBar::new(args.steps as u64) } else { ProgressBar::hidden() };
     bar.set_style(ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
     let data = serde_json::json!({
-        "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001"},
+        "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001 (scan-like: 1001..=1004)"},
         "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
-        "dataset": args.dataset.as_ref().map(|d| serde_json::json!({
-            "index": d.join("index.json").display().to_string(),
-            "sources": "cube2-data 1.3, redeclipse-data 1.6.0 (Debian); roughness derived from specular; split by pack",
-            "tiles_per_material": args.tiles_per_material,
-            "protocol_materials": args.protocol_materials,
-        })),
+        "datasets": &args.dataset,
+        "sources": "cube2-data 1.3, redeclipse-data 1.6.0 (Debian; roughness derived from specular; split by pack); threejs-materials 1.2.5 (PyPI; measured roughness; split by set)",
+        "tiles_per_material": args.tiles_per_material,
+        "protocol_materials": args.protocol_materials,
+        "protocol_size": args.protocol_size,
         "train_tiles": train_tiles.len(),
         "validation_tiles": val_tiles.len(),
         "augmentation": "the 8 symmetries of the square",
     });
-    let result = train(&options, &train_tiles, &val_tiles, &val_materials, data, &mut |step, loss, rate| {
+    let result = train(&options, &train_tiles, &val_tiles, &val_groups, data, &mut |step, loss, rate| {
         bar.set_position(step as u64);
         bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
         if !terminal && step % 100 == 0 {
@@ -215,20 +284,8 @@ fn main() -> std::process::ExitCode {
         Ok(validations) => {
             for v in validations {
                 println!("step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)", v.step, v.mipnet, v.box_filter, 100.0 * (v.mipnet / v.box_filter - 1.0));
-                if let Some(p) = v.protocol {
-                    let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
-                    println!(
-                        "  evaluation protocol, validation materials: FLIP {:.4} vs box {:.4} ({:+.1} %), L1 {:.5} vs {:.5} ({:+.1} %), MSE {:.3e} vs {:.3e} ({:+.1} %)",
-                        p.mipnet.flip, p.box_filter.flip, pct(p.mipnet.flip, p.box_filter.flip),
-                        p.mipnet.l1, p.box_filter.l1, pct(p.mipnet.l1, p.box_filter.l1),
-                        p.mipnet.mse, p.box_filter.mse, pct(p.mipnet.mse, p.box_filter.mse)
-                    );
-                    println!(
-                        "  toksvig on the same materials: FLIP {:.4} ({:+.1} % vs box), L1 {:.5} ({:+.1} %), MSE {:.3e} ({:+.1} %)",
-                        p.toksvig.flip, pct(p.toksvig.flip, p.box_filter.flip),
-                        p.toksvig.l1, pct(p.toksvig.l1, p.box_filter.l1),
-                        p.toksvig.mse, pct(p.toksvig.mse, p.box_filter.mse)
-                    );
+                for (group, p) in &v.protocol {
+                    print_protocol(group, p);
                 }
             }
             std::process::ExitCode::SUCCESS
