@@ -34,7 +34,7 @@ pub fn export(net: &MipNet, options: &TrainOptions, data: serde_json::Value, val
         "width_b": options.preset.width_b,
         "brdf": options.model.name(),
         "base_filter": options.base.name(),
-        "loss": {"l1": 1.0, "pooled_l1": options.pooled, "flip_colour": options.perceptual},
+        "loss": {"l1": 1.0, "flip_colour": options.perceptual},
         "input_order": INPUT_ORDER,
         "activation": format!("leaky_relu {}", matmip::mipnet::LEAKY_SLOPE),
         "normal_convention": "gl",

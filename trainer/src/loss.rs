@@ -1,8 +1,6 @@
 //! The training loss: L1 between tone-mapped renderings of the predicted
-//! levels and of the ground truth, averaged over levels 1..=5, plus two
-//! optional terms: the same L1 after 2x2 average pooling of both images (the
-//! local mean a viewer sees rather than each texel's peak), and FLIP's
-//! colour error ([`crate::perceptual`]).
+//! levels and of the ground truth, averaged over levels 1..=5, plus an
+//! optional FLIP-like colour term ([`crate::perceptual`]).
 
 use burn::prelude::*;
 use matmip::brdf::BrdfModel;
@@ -17,8 +15,6 @@ use crate::render::{radiance, reinhard, tone_map, V3};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Objective {
     pub brdf: BrdfModel,
-    /// Weight of the pooled L1 term beside the per-texel one (0: none).
-    pub pooled: f32,
     /// Weight of the FLIP-like colour term (0: none).
     pub perceptual: f32,
 }
@@ -27,15 +23,8 @@ impl Objective {
     /// The objective a model was trained with, from its metadata's "loss".
     pub fn of_model(brdf: BrdfModel, metadata: &serde_json::Value) -> Objective {
         let weight = |name: &str| metadata["loss"][name].as_f64().unwrap_or(0.0) as f32;
-        Objective { brdf, pooled: weight("pooled_l1"), perceptual: weight("flip_colour") }
+        Objective { brdf, perceptual: weight("flip_colour") }
     }
-}
-
-/// Mean of |p - g| after 2x2 average pooling of [tiles, pairs, s, s] images.
-fn pooled_l1(p: Tensor<4>, g: Tensor<4>) -> Tensor<1> {
-    let [n, q, h, w] = p.dims();
-    let pool = |t: Tensor<4>| t.reshape([n, q, h / 2, 2, w / 2, 2]).mean_dim(3).mean_dim(5);
-    (pool(p) - pool(g)).abs().mean()
 }
 
 /// The objective on `levels` (1..=5) against the batch's truth.
@@ -44,12 +33,7 @@ pub fn levels_loss(objective: Objective, levels: &[Level], batch: &Batch, pairs:
     for (level, targets) in levels.iter().zip(&batch.levels) {
         let t = texels(level, targets, pairs);
         let r = radiance(objective.brdf, &t, &targets.light, targets.intensity.clone(), &targets.view);
-        let side = level.dims()[1];
-        let term = |p: Tensor<4>, g: Tensor<4>| {
-            let (p, g) = (tone_map(p), tone_map(g));
-            let l1 = (p.clone() - g.clone()).abs().mean();
-            if objective.pooled > 0.0 && side >= 2 { l1 + pooled_l1(p, g) * objective.pooled } else { l1 }
-        };
+        let term = |p: Tensor<4>, g: Tensor<4>| (tone_map(p) - tone_map(g)).abs().mean();
         let mut loss = (term(r.x.clone(), targets.truth.x.clone()) + term(r.y.clone(), targets.truth.y.clone()) + term(r.z.clone(), targets.truth.z.clone())) / 3.0;
         if objective.perceptual > 0.0 {
             let linear = |c: &V3<4>| V3 { x: reinhard(c.x.clone()), y: reinhard(c.y.clone()), z: reinhard(c.z.clone()) };

@@ -23,8 +23,6 @@ pub struct TrainOptions {
     pub model: BrdfModel,
     /// The analytic filter the residuals sit on.
     pub base: Filter,
-    /// Weight of the loss's pooled (low-pass) L1 term.
-    pub pooled: f32,
     /// Weight of the loss's FLIP-like colour term.
     pub perceptual: f32,
     pub steps: usize,
@@ -43,7 +41,7 @@ pub struct TrainOptions {
 impl TrainOptions {
     /// What the loss compares.
     pub fn objective(&self) -> Objective {
-        Objective { brdf: self.model, pooled: self.pooled, perceptual: self.perceptual }
+        Objective { brdf: self.model, perceptual: self.perceptual }
     }
 }
 

@@ -46,7 +46,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     let _ = std::fs::remove_dir_all(&out);
     let tiles: Vec<_> = matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2));
     let base = matmip::mip::Filter::SggxLinear;
-    let options = TrainOptions { preset: FAST, model: BrdfModel::Ggx, base, pooled: 0.0, perceptual: 0.0, steps: 3, batch: 2, pairs: 2, learning_rate: 1e-2, seed: 3, out: out.clone(), checkpoint_every: 10, validate_every: 10 };
+    let options = TrainOptions { preset: FAST, model: BrdfModel::Ggx, base, perceptual: 0.0, steps: 3, batch: 2, pairs: 2, learning_rate: 1e-2, seed: 3, out: out.clone(), checkpoint_every: 10, validate_every: 10 };
     train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
     let weights = out.join("mipnet-ggx-fast.safetensors");
     let model = Model::load(&weights).expect("the SDK loads the trainer's export");

@@ -12,7 +12,7 @@ use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Rng
 use matmip_trainer::loss::{base_loss, mipnet_loss, Objective};
 
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
-const GGX: Objective = Objective { brdf: BrdfModel::Ggx, pooled: 0.5, perceptual: 0.5 };
+const GGX: Objective = Objective { brdf: BrdfModel::Ggx, perceptual: 0.5 };
 use matmip_trainer::model::{MipNet, FAST};
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
@@ -95,7 +95,6 @@ fn training_checkpoints_resumes_and_exports() {
         preset: FAST,
         model: BrdfModel::Ggx,
         base: TOKSVIG,
-        pooled: 0.5,
         perceptual: 0.5,
         steps: 3,
         batch: 2,

@@ -75,9 +75,6 @@ struct Args {
     /// The analytic filter the networks' residuals sit on.
     #[arg(long, default_value = "toksvig")]
     base: String,
-    /// Weight of the loss's pooled (2x2 low-pass) L1 term beside the per-texel L1.
-    #[arg(long, default_value_t = 0.0)]
-    pooled: f32,
     /// Weight of the loss's FLIP-like colour term (HyAB^0.7 of low-passed Hunt-adjusted CIELAB).
     #[arg(long, default_value_t = 0.0)]
     perceptual: f32,
@@ -243,7 +240,6 @@ fn main() -> std::process::ExitCode {
         preset,
         model,
         base,
-        pooled: args.pooled,
         perceptual: args.perceptual,
         steps: args.steps,
         batch: args.batch,
