@@ -118,7 +118,7 @@ mod tests {
     use super::*;
     use crate::brdf::BrdfModel;
     use crate::material::procedural::{generate, Pattern};
-    use crate::mip::{pyramid_cpu as box_pyramid, Filter};
+    use crate::mip::pyramid_cpu as filter_pyramid;
 
     /// The built-in model with its output layers zeroed: deltas of 0.
     fn untrained() -> Model {
@@ -137,9 +137,9 @@ mod tests {
             let m = generate(Pattern::Bricks, w, h, 3);
             let model = untrained();
             let mipnet = pyramid_cpu(&model, &m);
-            let boxed = box_pyramid(model.base, &m);
-            assert_eq!(mipnet.len(), boxed.len());
-            for (k, (a, b)) in mipnet.iter().zip(&boxed).enumerate().skip(1) {
+            let base = filter_pyramid(model.base, &m);
+            assert_eq!(mipnet.len(), base.len());
+            for (k, (a, b)) in mipnet.iter().zip(&base).enumerate().skip(1) {
                 for i in 0..a.texels() {
                     for c in 0..3 {
                         assert!((a.normal[i][c] - b.normal[i][c]).abs() < 1e-5, "{w}x{h} level {k} texel {i}");
@@ -152,12 +152,16 @@ mod tests {
     }
 
     #[test]
-    fn trained_model_changes_roughness_where_normals_vary() {
+    fn trained_model_corrects_its_base_where_normals_vary() {
         let m = generate(Pattern::Grooves, 64, 64, 1);
-        let mipnet = pyramid_cpu(&Model::builtin(BrdfModel::Ggx).unwrap(), &m);
-        let boxed = box_pyramid(Filter::Box, &m);
-        let diff: f32 = mipnet[3].roughness.iter().zip(&boxed[3].roughness).map(|(a, b)| (a.a - b.a).abs() + (a.b - b.b).abs()).sum();
-        assert!(diff / mipnet[3].texels() as f32 > 1e-3, "mean tensor change {}", diff / mipnet[3].texels() as f32);
+        let model = Model::builtin(BrdfModel::Ggx).unwrap();
+        let mipnet = pyramid_cpu(&model, &m);
+        let base = filter_pyramid(model.base, &m);
+        let diff: f32 = mipnet[3].roughness.iter().zip(&base[3].roughness).map(|(a, b)| (a.a - b.a).abs() + (a.b - b.b).abs()).sum();
+        let mean = diff / mipnet[3].texels() as f32;
+        // An untrained model gives 0; the shipped one measures 7.9e-5: a
+        // small correction of Toksvig (sdk/models/README.md).
+        assert!(mean > 2e-5, "mean tensor change against the base filter {mean}");
         for level in &mipnet[1..] {
             for (n, t) in level.normal.iter().zip(&level.roughness) {
                 assert!(((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5);
