@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
-    Compiler, CompilerOptions, ShaderInput, ShaderSource, ShaderStage, SourceLanguage, SpirvVersion, Target,
-    VulkanVersion,
+    Compiler, CompilerOptions, ShaderInput, ShaderSource, ShaderStage, SourceLanguage,
+    SpirvVersion, Target, VulkanVersion,
 };
 
 /// Resolves `#include "x.glsl"` against the shaders folder.
@@ -17,10 +17,19 @@ struct ShaderIncludes {
 }
 
 impl IncludeHandler for ShaderIncludes {
-    fn include(&mut self, _: IncludeType, header: &str, _: &str, _: usize) -> Option<IncludeResult> {
+    fn include(
+        &mut self,
+        _: IncludeType,
+        header: &str,
+        _: &str,
+        _: usize,
+    ) -> Option<IncludeResult> {
         let path = self.dir.join(header);
         let data = std::fs::read_to_string(&path).ok()?;
-        Some(IncludeResult { name: path.display().to_string(), data })
+        Some(IncludeResult {
+            name: path.display().to_string(),
+            data,
+        })
     }
 }
 
@@ -29,13 +38,24 @@ fn compile(compiler: &Compiler, dir: &Path, path: &Path) -> Result<Vec<u32>, Str
     let source = ShaderSource::from(text);
     let options = CompilerOptions {
         source_language: SourceLanguage::GLSL,
-        target: Target::Vulkan { version: VulkanVersion::Vulkan1_2, spirv_version: SpirvVersion::SPIRV1_5 },
+        target: Target::Vulkan {
+            version: VulkanVersion::Vulkan1_2,
+            spirv_version: SpirvVersion::SPIRV1_5,
+        },
         version_profile: None,
         ..Default::default()
     };
-    let mut includes = ShaderIncludes { dir: dir.to_path_buf() };
-    let input = ShaderInput::new(&source, ShaderStage::Compute, &options, None::<&[(&str, Option<&str>)]>, Some(&mut includes))
-        .map_err(|e| e.to_string())?;
+    let mut includes = ShaderIncludes {
+        dir: dir.to_path_buf(),
+    };
+    let input = ShaderInput::new(
+        &source,
+        ShaderStage::Compute,
+        &options,
+        None::<&[(&str, Option<&str>)]>,
+        Some(&mut includes),
+    )
+    .map_err(|e| e.to_string())?;
     let shader = compiler.create_shader(input).map_err(|e| e.to_string())?;
     shader.compile().map_err(|e| e.to_string())
 }
@@ -47,8 +67,12 @@ fn with_file_names(log: &str, path: &Path) -> String {
 }
 
 fn main() {
-    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-    let dir = manifest.join("../shaders").canonicalize().expect("the shaders/ folder exists beside sdk/");
+    let manifest =
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let dir = manifest
+        .join("../shaders")
+        .canonicalize()
+        .expect("the shaders/ folder exists beside sdk/");
     println!("cargo:rerun-if-changed={}", dir.display());
     let compiler = Compiler::acquire().expect("glslang initialises");
 
@@ -64,11 +88,18 @@ fn main() {
         if path.extension().and_then(|e| e.to_str()) != Some("comp") {
             continue;
         }
-        let stem = path.file_stem().and_then(|s| s.to_str()).expect("shader file names are UTF-8");
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .expect("shader file names are UTF-8");
         match compile(compiler, &dir, path) {
             Ok(words) => {
                 let _ = writeln!(generated, "/// SPIR-V of `shaders/{stem}.comp`.");
-                let _ = writeln!(generated, "pub static {}: &[u32] = &{words:?};", stem.to_uppercase());
+                let _ = writeln!(
+                    generated,
+                    "pub static {}: &[u32] = &{words:?};",
+                    stem.to_uppercase()
+                );
             }
             Err(log) => failures.push(with_file_names(&log, path)),
         }
@@ -90,11 +121,22 @@ fn main() {
 /// compares it with the committed include/matmip.h); with
 /// MATMIP_WRITE_HEADER set, also writes the committed copy.
 fn generate_header(manifest: &Path, out_dir: &Path) {
-    println!("cargo:rerun-if-changed={}", manifest.join("src/capi").display());
-    println!("cargo:rerun-if-changed={}", manifest.join("cbindgen.toml").display());
+    println!(
+        "cargo:rerun-if-changed={}",
+        manifest.join("src/capi").display()
+    );
+    println!(
+        "cargo:rerun-if-changed={}",
+        manifest.join("cbindgen.toml").display()
+    );
     println!("cargo:rerun-if-env-changed=MATMIP_WRITE_HEADER");
-    let config = cbindgen::Config::from_file(manifest.join("cbindgen.toml")).expect("sdk/cbindgen.toml is valid");
-    let bindings = cbindgen::Builder::new().with_crate(manifest).with_config(config).generate().expect("cbindgen reads src/capi");
+    let config = cbindgen::Config::from_file(manifest.join("cbindgen.toml"))
+        .expect("sdk/cbindgen.toml is valid");
+    let bindings = cbindgen::Builder::new()
+        .with_crate(manifest)
+        .with_config(config)
+        .generate()
+        .expect("cbindgen reads src/capi");
     bindings.write_to_file(out_dir.join("matmip.h"));
     if std::env::var_os("MATMIP_WRITE_HEADER").is_some() {
         bindings.write_to_file(manifest.join("include/matmip.h"));

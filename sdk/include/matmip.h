@@ -100,7 +100,7 @@ typedef enum MatmipMap {
   MATMIP_MAP_ANISOTROPY_ROUGHNESS = 7,
 } MatmipMap;
 
-// Where contour points are taken from (shared/design/morph.md section 1).
+// Where contour points are taken from (docs/morph.md).
 typedef struct Channel Channel;
 
 // A Vulkan device matmip runs its kernels on. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.

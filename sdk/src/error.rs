@@ -25,10 +25,22 @@ pub enum Error {
     InvalidData { path: PathBuf, reason: String },
     /// Two maps of one material have different sizes.
     #[error("{path}: size {width}x{height} differs from {reference} ({ref_width}x{ref_height}); all maps of a material must share one size")]
-    SizeMismatch { path: PathBuf, width: u32, height: u32, reference: PathBuf, ref_width: u32, ref_height: u32 },
+    SizeMismatch {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+        reference: PathBuf,
+        ref_width: u32,
+        ref_height: u32,
+    },
     /// A map is empty or larger than matmip accepts.
     #[error("{path}: size {width}x{height} is outside the supported range 1..={max} per side")]
-    BadSize { path: PathBuf, width: u32, height: u32, max: u32 },
+    BadSize {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+        max: u32,
+    },
     /// An output file or folder cannot be created or written.
     #[error("{path}: cannot write: {reason}")]
     Output { path: PathBuf, reason: String },
@@ -37,7 +49,10 @@ pub enum Error {
     NoDevice(String),
     /// A Vulkan call failed.
     #[error("Vulkan error in {call}: {result}")]
-    Vulkan { call: &'static str, result: vk::Result },
+    Vulkan {
+        call: &'static str,
+        result: vk::Result,
+    },
     /// GPU memory could not be allocated or the input exceeds a device limit.
     #[error("GPU memory: {0}")]
     GpuMemory(String),
@@ -49,7 +64,11 @@ pub enum Error {
     InvalidArgument(String),
     /// The contour detector found nothing to match in a material.
     #[error("{material}: no contour found in channel(s) {channels}; the morph would be a plain cross-fade. Try --channels with one of {suggestion}")]
-    NoContours { material: String, channels: String, suggestion: String },
+    NoContours {
+        material: String,
+        channels: String,
+        suggestion: String,
+    },
     /// A transport grid file is corrupt.
     #[error("{path}: not a usable transport grid: {reason}")]
     Grid { path: PathBuf, reason: String },
@@ -79,11 +98,17 @@ impl Error {
     }
 
     pub(crate) fn output(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
-        Error::Output { path: path.into(), reason: reason.to_string() }
+        Error::Output {
+            path: path.into(),
+            reason: reason.to_string(),
+        }
     }
 
     pub(crate) fn decode(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
-        Error::Decode { path: path.into(), reason: reason.to_string() }
+        Error::Decode {
+            path: path.into(),
+            reason: reason.to_string(),
+        }
     }
 }
 

@@ -11,27 +11,45 @@ const SIZE: u32 = 64;
 
 fn ok(status: MatmipStatus, what: &str) {
     // SAFETY: the last error is a valid C string.
-    let message = unsafe { std::ffi::CStr::from_ptr(matmip_last_error_message()) }.to_string_lossy().into_owned();
+    let message = unsafe { std::ffi::CStr::from_ptr(matmip_last_error_message()) }
+        .to_string_lossy()
+        .into_owned();
     assert_eq!(status, MatmipStatus::Success, "{what}: {message}");
 }
 
 fn context() -> usize {
-    let options = MatmipContextOptions { validation: 1, device: std::ptr::null() };
+    let options = MatmipContextOptions {
+        validation: 1,
+        device: std::ptr::null(),
+    };
     let mut ctx = std::ptr::null_mut();
     // SAFETY: valid options and out pointer.
-    ok(unsafe { matmip_context_create(&options, &mut ctx) }, "context");
+    ok(
+        unsafe { matmip_context_create(&options, &mut ctx) },
+        "context",
+    );
     ctx as usize
 }
 
 /// A material from memory, MIPNet mips, and level 1's tensor as floats.
 fn run(ctx: usize, seed: u8) -> Vec<f32> {
-    let normal: Vec<u8> = (0..SIZE * SIZE).flat_map(|i| [(i as u8).wrapping_mul(seed), 128, 220]).collect();
-    let none = MatmipImage { data: std::ptr::null(), row_stride: 0, format: 0 };
+    let normal: Vec<u8> = (0..SIZE * SIZE)
+        .flat_map(|i| [(i as u8).wrapping_mul(seed), 128, 220])
+        .collect();
+    let none = MatmipImage {
+        data: std::ptr::null(),
+        row_stride: 0,
+        format: 0,
+    };
     let desc = MatmipMaterialDesc {
         width: SIZE,
         height: SIZE,
         base_color: none,
-        normal: MatmipImage { data: normal.as_ptr().cast(), row_stride: SIZE as usize * 3, format: MatmipPixelFormat::Rgb8Unorm as u32 },
+        normal: MatmipImage {
+            data: normal.as_ptr().cast(),
+            row_stride: SIZE as usize * 3,
+            format: MatmipPixelFormat::Rgb8Unorm as u32,
+        },
         roughness: none,
         metallic: none,
         height_map: none,
@@ -41,13 +59,38 @@ fn run(ctx: usize, seed: u8) -> Vec<f32> {
     // SAFETY: the descriptor's image holds SIZE rows of its stride; out pointers are valid.
     unsafe {
         ok(matmip_material_create(&desc, &mut material), "material");
-        ok(matmip_pyramid_generate(ctx as *const MatmipContext, material, MatmipFilter::Mipnet as u32, MatmipBrdf::Ggx as u32, std::ptr::null(), None, std::ptr::null_mut::<c_void>(), &mut pyramid), "pyramid");
+        ok(
+            matmip_pyramid_generate(
+                ctx as *const MatmipContext,
+                material,
+                MatmipFilter::Mipnet as u32,
+                MatmipBrdf::Ggx as u32,
+                std::ptr::null(),
+                None,
+                std::ptr::null_mut::<c_void>(),
+                &mut pyramid,
+            ),
+            "pyramid",
+        );
     }
     let n = (SIZE / 2 * SIZE / 2) as usize;
     let mut tensor = vec![0.0f32; n * 3];
     let stride = (SIZE / 2) as usize * 12;
     // SAFETY: `tensor` holds n * 12 bytes.
-    ok(unsafe { matmip_pyramid_read(pyramid, 1, MatmipMap::Tensor as u32, MatmipPixelFormat::Rgb32Float as u32, tensor.as_mut_ptr().cast(), stride, n * 12) }, "read");
+    ok(
+        unsafe {
+            matmip_pyramid_read(
+                pyramid,
+                1,
+                MatmipMap::Tensor as u32,
+                MatmipPixelFormat::Rgb32Float as u32,
+                tensor.as_mut_ptr().cast(),
+                stride,
+                n * 12,
+            )
+        },
+        "read",
+    );
     ok(matmip_pyramid_destroy(pyramid), "destroy pyramid");
     ok(matmip_material_destroy(material), "destroy material");
     tensor
@@ -59,44 +102,114 @@ fn separate_and_shared_contexts_across_threads() {
     let expected: Vec<Vec<f32>> = (1..=2).map(|s| run(ctx, s)).collect();
     // Separate contexts, in parallel.
     let separate: Vec<Vec<f32>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (1..=2u8).map(|s| scope.spawn(move || {
-            let own = context();
-            let out = run(own, s);
-            ok(matmip_context_destroy(own as *mut MatmipContext), "destroy context");
-            out
-        })).collect();
-        handles.into_iter().map(|h| h.join().expect("thread")).collect()
+        let handles: Vec<_> = (1..=2u8)
+            .map(|s| {
+                scope.spawn(move || {
+                    let own = context();
+                    let out = run(own, s);
+                    ok(
+                        matmip_context_destroy(own as *mut MatmipContext),
+                        "destroy context",
+                    );
+                    out
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("thread"))
+            .collect()
     });
     assert_eq!(separate, expected, "separate contexts on two threads");
     // One context shared by two threads.
     let shared: Vec<Vec<f32>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (1..=2u8).map(|s| scope.spawn(move || run(ctx, s))).collect();
-        handles.into_iter().map(|h| h.join().expect("thread")).collect()
+        let handles: Vec<_> = (1..=2u8)
+            .map(|s| scope.spawn(move || run(ctx, s)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("thread"))
+            .collect()
     });
     assert_eq!(shared, expected, "one context shared by two threads");
-    ok(matmip_context_destroy(ctx as *mut MatmipContext), "destroy context");
-    assert_eq!(matmip_context_destroy(ctx as *mut MatmipContext), MatmipStatus::InvalidHandle);
+    ok(
+        matmip_context_destroy(ctx as *mut MatmipContext),
+        "destroy context",
+    );
+    assert_eq!(
+        matmip_context_destroy(ctx as *mut MatmipContext),
+        MatmipStatus::InvalidHandle
+    );
 }
 
 #[test]
 fn recording_into_an_image_needs_an_engines_context() {
     let ctx = context();
     let normal = vec![128u8; (SIZE * SIZE * 3) as usize];
-    let none = MatmipImage { data: std::ptr::null(), row_stride: 0, format: 0 };
-    let image = MatmipImage { data: normal.as_ptr().cast(), row_stride: SIZE as usize * 3, format: MatmipPixelFormat::Rgb8Unorm as u32 };
-    let desc = MatmipMaterialDesc { width: SIZE, height: SIZE, base_color: none, normal: image, roughness: none, metallic: none, height_map: none, normal_convention: 0 };
-    let (mut material, mut pyramid, mut upload) = (std::ptr::null_mut(), std::ptr::null_mut(), std::ptr::null_mut());
+    let none = MatmipImage {
+        data: std::ptr::null(),
+        row_stride: 0,
+        format: 0,
+    };
+    let image = MatmipImage {
+        data: normal.as_ptr().cast(),
+        row_stride: SIZE as usize * 3,
+        format: MatmipPixelFormat::Rgb8Unorm as u32,
+    };
+    let desc = MatmipMaterialDesc {
+        width: SIZE,
+        height: SIZE,
+        base_color: none,
+        normal: image,
+        roughness: none,
+        metallic: none,
+        height_map: none,
+        normal_convention: 0,
+    };
+    let (mut material, mut pyramid, mut upload) = (
+        std::ptr::null_mut(),
+        std::ptr::null_mut(),
+        std::ptr::null_mut(),
+    );
     // SAFETY: valid descriptor and out pointers; the command buffer and image
     // are dangling on purpose: the call must refuse before touching them.
     unsafe {
         ok(matmip_material_create(&desc, &mut material), "material");
-        ok(matmip_pyramid_generate(ctx as *const MatmipContext, material, MatmipFilter::Box as u32, MatmipBrdf::Ggx as u32, std::ptr::null(), None, std::ptr::null_mut::<c_void>(), &mut pyramid), "pyramid");
+        ok(
+            matmip_pyramid_generate(
+                ctx as *const MatmipContext,
+                material,
+                MatmipFilter::Box as u32,
+                MatmipBrdf::Ggx as u32,
+                std::ptr::null(),
+                None,
+                std::ptr::null_mut::<c_void>(),
+                &mut pyramid,
+            ),
+            "pyramid",
+        );
         let mut format = 0;
-        ok(matmip_map_vk_format(MatmipMap::Roughness as u32, &mut format), "format");
-        let status = matmip_pyramid_record_image(ctx as *const MatmipContext, pyramid, MatmipMap::Roughness as u32, 0, 1, format, 0x10 as *mut c_void, 0x20, &mut upload);
+        ok(
+            matmip_map_vk_format(MatmipMap::Roughness as u32, &mut format),
+            "format",
+        );
+        let status = matmip_pyramid_record_image(
+            ctx as *const MatmipContext,
+            pyramid,
+            MatmipMap::Roughness as u32,
+            0,
+            1,
+            format,
+            0x10 as *mut c_void,
+            0x20,
+            &mut upload,
+        );
         assert_eq!(status, MatmipStatus::InvalidArgument);
     }
     ok(matmip_pyramid_destroy(pyramid), "destroy pyramid");
     ok(matmip_material_destroy(material), "destroy material");
-    ok(matmip_context_destroy(ctx as *mut MatmipContext), "destroy context");
+    ok(
+        matmip_context_destroy(ctx as *mut MatmipContext),
+        "destroy context",
+    );
 }

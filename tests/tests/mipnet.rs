@@ -12,17 +12,30 @@ use matmip_tests::{max_difference, test_options, with_context};
 const TOLERANCE: f32 = 1e-4;
 
 /// The f32 path, the reference.
-const F32: GpuOptions = GpuOptions { tile: None, chunk: None, precision: Some(Precision::F32) };
+const F32: GpuOptions = GpuOptions {
+    tile: None,
+    chunk: None,
+    precision: Some(Precision::F32),
+};
 
 fn gpu(options: ContextOptions, model: &Model, m: &Material, run: GpuOptions) -> Vec<Material> {
-    with_context(options, |ctx| pyramid_gpu(ctx, model, m, &run, &mut |_, _| {}).expect("GPU MIPNet").levels)
+    with_context(options, |ctx| {
+        pyramid_gpu(ctx, model, m, &run, &mut |_, _| {})
+            .expect("GPU MIPNet")
+            .levels
+    })
 }
 
 fn assert_close(a: &[Material], b: &[Material], tolerance: f32, what: &str) {
     assert_eq!(a.len(), b.len(), "{what}: level count");
     for (k, (x, y)) in a.iter().zip(b).enumerate() {
         let d = max_difference(x, y);
-        assert!(d <= tolerance, "{what}: level {k} ({}x{}): max difference {d} > {tolerance}", x.width, x.height);
+        assert!(
+            d <= tolerance,
+            "{what}: level {k} ({}x{}): max difference {d} > {tolerance}",
+            x.width,
+            x.height
+        );
     }
 }
 
@@ -30,7 +43,12 @@ fn assert_close(a: &[Material], b: &[Material], tolerance: f32, what: &str) {
 fn gpu_matches_the_cpu_reference_on_a_real_sized_material() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::Grooves, 512, 256, 7);
-    assert_close(&gpu(test_options(), &model, &m, F32), &pyramid_cpu(&model, &m), TOLERANCE, "grooves 512x256");
+    assert_close(
+        &gpu(test_options(), &model, &m, F32),
+        &pyramid_cpu(&model, &m),
+        TOLERANCE,
+        "grooves 512x256",
+    );
 }
 
 #[test]
@@ -38,7 +56,12 @@ fn odd_and_thin_sizes_match_the_cpu_reference() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     for (w, h) in [(333, 171), (37, 5), (9, 1)] {
         let m = generate(Pattern::Bricks, w, h, 3);
-        assert_close(&gpu(test_options(), &model, &m, F32), &pyramid_cpu(&model, &m), TOLERANCE, &format!("bricks {w}x{h}"));
+        assert_close(
+            &gpu(test_options(), &model, &m, F32),
+            &pyramid_cpu(&model, &m),
+            TOLERANCE,
+            &format!("bricks {w}x{h}"),
+        );
     }
 }
 
@@ -49,12 +72,46 @@ fn tiles_give_the_whole_map_result() {
     let whole = gpu(test_options(), &model, &m, F32);
     for tile in [32, 64] {
         // The same kernels on the same texels: equal up to the last bit is expected, 1e-6 allowed.
-        assert_close(&gpu(test_options(), &model, &m, GpuOptions { tile: Some(tile), ..F32 }), &whole, 1e-6, &format!("tile {tile}"));
+        assert_close(
+            &gpu(
+                test_options(),
+                &model,
+                &m,
+                GpuOptions {
+                    tile: Some(tile),
+                    ..F32
+                },
+            ),
+            &whole,
+            1e-6,
+            &format!("tile {tile}"),
+        );
     }
     // Levels in chunks of 128 texels, and a device binding limit small enough to force tiles and chunks.
-    assert_close(&gpu(test_options(), &model, &m, GpuOptions { chunk: Some(128), ..F32 }), &whole, 1e-6, "chunks of 128");
-    let small = ContextOptions { max_binding_bytes: Some(256 << 10), ..test_options() };
-    assert_close(&gpu(small, &model, &m, F32), &whole, 1e-6, "256 KiB bindings");
+    assert_close(
+        &gpu(
+            test_options(),
+            &model,
+            &m,
+            GpuOptions {
+                chunk: Some(128),
+                ..F32
+            },
+        ),
+        &whole,
+        1e-6,
+        "chunks of 128",
+    );
+    let small = ContextOptions {
+        max_binding_bytes: Some(256 << 10),
+        ..test_options()
+    };
+    assert_close(
+        &gpu(small, &model, &m, F32),
+        &whole,
+        1e-6,
+        "256 KiB bindings",
+    );
 }
 
 #[test]
@@ -62,8 +119,19 @@ fn bad_tile_and_chunk_sizes_are_errors() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::Noise, 64, 64, 1);
     with_context(test_options(), |ctx| {
-        for run in [GpuOptions { tile: Some(48), ..F32 }, GpuOptions { chunk: Some(100), ..F32 }] {
-            let e = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}).err().expect("an error");
+        for run in [
+            GpuOptions {
+                tile: Some(48),
+                ..F32
+            },
+            GpuOptions {
+                chunk: Some(100),
+                ..F32
+            },
+        ] {
+            let e = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {})
+                .err()
+                .expect("an error");
             assert!(matches!(e, matmip::Error::InvalidArgument(_)), "{e}");
         }
     });
@@ -73,11 +141,19 @@ fn bad_tile_and_chunk_sizes_are_errors() {
 fn f16_storage_stays_close_to_the_f32_reference() {
     let model = Model::builtin(BrdfModel::Ggx).unwrap();
     let m = generate(Pattern::Grooves, 256, 192, 7);
-    let f16 = GpuOptions { precision: Some(Precision::F16), ..F32 };
+    let f16 = GpuOptions {
+        precision: Some(Precision::F16),
+        ..F32
+    };
     // Weights and activations rounded to half precision (relative 2^-11),
     // carried through four layers and down the cascade: 1e-2 absolute
     // (measured with the shipped model: 1.6e-4 at level 1, 5.5e-3 at level 4).
-    assert_close(&gpu(test_options(), &model, &m, f16), &pyramid_cpu(&model, &m), F16_TOLERANCE, "f16 grooves 256x192");
+    assert_close(
+        &gpu(test_options(), &model, &m, f16),
+        &pyramid_cpu(&model, &m),
+        F16_TOLERANCE,
+        "f16 grooves 256x192",
+    );
 }
 
 /// Tolerance of the f16 storage path against the CPU reference.

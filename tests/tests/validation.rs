@@ -13,16 +13,27 @@ fn a_deliberate_misuse_is_reported() {
     let buffer = Buffer::upload(&ctx, "small", &[[0.0f32; 4]; 4]).expect("upload");
     let kernel = ctx.kernel(&DOWNSAMPLE).expect("kernel");
     // A descriptor range past the end of the buffer: invalid usage the layer must catch.
-    let bad = BufferRange { buffer: &buffer, offset: 0, size: 1 << 20 };
+    let bad = BufferRange {
+        buffer: &buffer,
+        offset: 0,
+        size: 1 << 20,
+    };
     let mut batch = Batch::new(&ctx, 0).expect("batch");
     let push = push_words(&[2, 2, 1, 1, 0, 1, 0, 0, 0, 1]);
-    batch.dispatch(&kernel, &[bad; 6], &push, [1, 1, 1]).expect("recording succeeds; validation reports");
+    batch
+        .dispatch(&kernel, &[bad; 6], &push, [1, 1, 1])
+        .expect("recording succeeds; validation reports");
     drop(batch);
     drop(kernel);
     drop(buffer);
     drop(ctx);
     let messages = log.messages();
-    assert!(messages.iter().any(|m| m.contains("VUID-VkDescriptorBufferInfo-range")), "expected a range VUID, got {messages:?}");
+    assert!(
+        messages
+            .iter()
+            .any(|m| m.contains("VUID-VkDescriptorBufferInfo-range")),
+        "expected a range VUID, got {messages:?}"
+    );
 }
 
 #[test]

@@ -17,16 +17,26 @@ pub struct Symmetry {
 impl Symmetry {
     /// All eight, identity first.
     pub fn all() -> [Symmetry; 8] {
-        let mut out = [Symmetry { mirror: false, quarter_turns: 0 }; 8];
+        let mut out = [Symmetry {
+            mirror: false,
+            quarter_turns: 0,
+        }; 8];
         for (i, s) in out.iter_mut().enumerate() {
-            *s = Symmetry { mirror: i >= 4, quarter_turns: (i % 4) as u8 };
+            *s = Symmetry {
+                mirror: i >= 4,
+                quarter_turns: (i % 4) as u8,
+            };
         }
         out
     }
 
     /// The matrix M (row-major) acting on tangent-space (X, Y).
     pub fn matrix(self) -> [[i32; 2]; 2] {
-        let mirror = if self.mirror { [[-1, 0], [0, 1]] } else { [[1, 0], [0, 1]] };
+        let mirror = if self.mirror {
+            [[-1, 0], [0, 1]]
+        } else {
+            [[1, 0], [0, 1]]
+        };
         let mut m = mirror;
         for _ in 0..self.quarter_turns % 4 {
             // R = [[0, -1], [1, 0]]; m = R m.
@@ -37,20 +47,35 @@ impl Symmetry {
 }
 
 fn apply(m: [[i32; 2]; 2], v: [f32; 2]) -> [f32; 2] {
-    [m[0][0] as f32 * v[0] + m[0][1] as f32 * v[1], m[1][0] as f32 * v[0] + m[1][1] as f32 * v[1]]
+    [
+        m[0][0] as f32 * v[0] + m[0][1] as f32 * v[1],
+        m[1][0] as f32 * v[0] + m[1][1] as f32 * v[1],
+    ]
 }
 
 /// S' = M S M^T.
 pub fn transform_tensor(m: [[i32; 2]; 2], s: RoughnessTensor) -> RoughnessTensor {
-    let ms = |row: [i32; 2]| [row[0] as f32 * s.a + row[1] as f32 * s.c, row[0] as f32 * s.c + row[1] as f32 * s.b];
+    let ms = |row: [i32; 2]| {
+        [
+            row[0] as f32 * s.a + row[1] as f32 * s.c,
+            row[0] as f32 * s.c + row[1] as f32 * s.b,
+        ]
+    };
     let (r0, r1) = (ms(m[0]), ms(m[1]));
     let dot = |r: [f32; 2], row: [i32; 2]| r[0] * row[0] as f32 + r[1] * row[1] as f32;
-    RoughnessTensor { a: dot(r0, m[0]), b: dot(r1, m[1]), c: dot(r0, m[1]) }
+    RoughnessTensor {
+        a: dot(r0, m[0]),
+        b: dot(r1, m[1]),
+        c: dot(r0, m[1]),
+    }
 }
 
 /// `tile` (square) transformed by `sym`.
 pub fn transform(tile: &Material, sym: Symmetry) -> Material {
-    assert_eq!(tile.width, tile.height, "symmetries of the square need a square tile");
+    assert_eq!(
+        tile.width, tile.height,
+        "symmetries of the square need a square tile"
+    );
     let n = tile.width as i64;
     let m = sym.matrix();
     let mut out = tile.clone();
@@ -58,7 +83,10 @@ pub fn transform(tile: &Material, sym: Symmetry) -> Material {
         for x in 0..n {
             // Texel centre in doubled coordinates (integers), Y up.
             let p = [2 * x + 1 - n, n - 2 * row - 1];
-            let q = [m[0][0] as i64 * p[0] + m[0][1] as i64 * p[1], m[1][0] as i64 * p[0] + m[1][1] as i64 * p[1]];
+            let q = [
+                m[0][0] as i64 * p[0] + m[0][1] as i64 * p[1],
+                m[1][0] as i64 * p[0] + m[1][1] as i64 * p[1],
+            ];
             let (x2, row2) = ((q[0] + n - 1) / 2, (n - 1 - q[1]) / 2);
             let (src, dst) = ((row * n + x) as usize, (row2 * n + x2) as usize);
             let v = tile.normal[src];
@@ -103,23 +131,62 @@ mod tests {
         let t = bricks(32, 32, 5);
         for s in Symmetry::all() {
             let x = transform(&t, s);
-            let fresh = normals_from_height(32, 32, &x.height_map, 8.0 * 32.0 / 512.0, EdgeMode::Repeat);
+            let fresh =
+                normals_from_height(32, 32, &x.height_map, 8.0 * 32.0 / 512.0, EdgeMode::Repeat);
             for (a, b) in fresh.iter().zip(&x.normal) {
-                assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-5), "{s:?}: {a:?} vs {b:?}");
+                assert!(
+                    (0..3).all(|k| (a[k] - b[k]).abs() < 1e-5),
+                    "{s:?}: {a:?} vs {b:?}"
+                );
             }
         }
     }
 
     #[test]
     fn tensors_follow_the_spec_and_keep_their_eigenvalues() {
-        let s = RoughnessTensor { a: 0.3, b: 0.1, c: 0.05 };
-        let mirror = transform_tensor(Symmetry { mirror: true, quarter_turns: 0 }.matrix(), s);
-        assert_eq!(mirror, RoughnessTensor { a: 0.3, b: 0.1, c: -0.05 });
-        let quarter = transform_tensor(Symmetry { mirror: false, quarter_turns: 1 }.matrix(), s);
-        assert_eq!(quarter, RoughnessTensor { a: 0.1, b: 0.3, c: -0.05 });
+        let s = RoughnessTensor {
+            a: 0.3,
+            b: 0.1,
+            c: 0.05,
+        };
+        let mirror = transform_tensor(
+            Symmetry {
+                mirror: true,
+                quarter_turns: 0,
+            }
+            .matrix(),
+            s,
+        );
+        assert_eq!(
+            mirror,
+            RoughnessTensor {
+                a: 0.3,
+                b: 0.1,
+                c: -0.05
+            }
+        );
+        let quarter = transform_tensor(
+            Symmetry {
+                mirror: false,
+                quarter_turns: 1,
+            }
+            .matrix(),
+            s,
+        );
+        assert_eq!(
+            quarter,
+            RoughnessTensor {
+                a: 0.1,
+                b: 0.3,
+                c: -0.05
+            }
+        );
         for sym in Symmetry::all() {
             let t = transform_tensor(sym.matrix(), s);
-            assert!((t.a + t.b - (s.a + s.b)).abs() < 1e-7 && ((t.a * t.b - t.c * t.c) - (s.a * s.b - s.c * s.c)).abs() < 1e-7);
+            assert!(
+                (t.a + t.b - (s.a + s.b)).abs() < 1e-7
+                    && ((t.a * t.b - t.c * t.c) - (s.a * s.b - s.c * s.c)).abs() < 1e-7
+            );
         }
     }
 }

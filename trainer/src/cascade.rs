@@ -40,10 +40,16 @@ fn channel(level: &Level, c: usize) -> Level {
 pub fn normal_xyz(level: &Level) -> (Level, Level, Level) {
     let (nx, ny) = (channel(level, 0), channel(level, 1));
     // The epsilon keeps the gradient of the length finite at the pole.
-    let r = (nx.clone() * nx.clone() + ny.clone() * ny.clone()).add_scalar(1e-12).sqrt();
+    let r = (nx.clone() * nx.clone() + ny.clone() * ny.clone())
+        .add_scalar(1e-12)
+        .sqrt();
     let scale = (r.clamp_min(DISK) / DISK).recip();
     let (nx, ny) = (nx * scale.clone(), ny * scale);
-    let nz = (nx.clone() * nx.clone() + ny.clone() * ny.clone()).neg().add_scalar(1.0).clamp_min(1e-3).sqrt();
+    let nz = (nx.clone() * nx.clone() + ny.clone() * ny.clone())
+        .neg()
+        .add_scalar(1.0)
+        .clamp_min(1e-3)
+        .sqrt();
     (nx, ny, nz)
 }
 
@@ -53,10 +59,14 @@ pub fn normal_xyz(level: &Level) -> (Level, Level, Level) {
 pub fn project(level: Level) -> Level {
     let a = channel(&level, 2).clamp(EPS, 1.0);
     let b = channel(&level, 3).clamp(EPS, 1.0);
-    let c2max = ((a.clone().neg() + 1.0) * (b.clone().neg() + 1.0)).min_pair((a.clone() - EPS) * (b.clone() - EPS)).clamp_min(0.0);
+    let c2max = ((a.clone().neg() + 1.0) * (b.clone().neg() + 1.0))
+        .min_pair((a.clone() - EPS) * (b.clone() - EPS))
+        .clamp_min(0.0);
     // Clamped away from 0 so the bound's gradient stays finite.
     let cmax = c2max.clamp_min(1e-12).sqrt();
-    let c = channel(&level, 4).max_pair(cmax.clone().neg()).min_pair(cmax);
+    let c = channel(&level, 4)
+        .max_pair(cmax.clone().neg())
+        .min_pair(cmax);
     let (nx, ny, _) = normal_xyz(&level);
     Tensor::cat(vec![nx, ny, a, b, c, channel(&level, 5)], 3)
 }
@@ -83,7 +93,15 @@ pub fn step_a(net: &MipNet, prev: &Level, base: &Level) -> Level {
 
 /// H_B: level k from levels k-2, k-1, H_A's estimate and the base filter's level k.
 pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level, base: &Level) -> Level {
-    let x = Tensor::cat(vec![blocks(k2.clone(), 4), blocks(k1.clone(), 2), texel_rows(estimate), texel_rows(base)], 1);
+    let x = Tensor::cat(
+        vec![
+            blocks(k2.clone(), 4),
+            blocks(k1.clone(), 2),
+            texel_rows(estimate),
+            texel_rows(base),
+        ],
+        1,
+    );
     residual(base.clone(), net.b.forward(x))
 }
 
@@ -93,7 +111,11 @@ pub fn cascade(net: &MipNet, level0: &Level, bases: &[Level]) -> Vec<Level> {
     let mut levels = vec![level0.clone()];
     for (i, base) in bases.iter().enumerate() {
         let estimate = step_a(net, &levels[i], base);
-        let next = if i == 0 { estimate } else { step_b(net, &levels[i - 1], &levels[i], &estimate, base) };
+        let next = if i == 0 {
+            estimate
+        } else {
+            step_b(net, &levels[i - 1], &levels[i], &estimate, base)
+        };
         levels.push(next);
     }
     levels.split_off(1)

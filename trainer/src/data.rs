@@ -2,7 +2,7 @@
 //! from the training set, and the ground truth rendered by the SDK's own
 //! renderer (the one `matmip eval` uses).
 //!
-//! Training directions (fixed, shared/design/mipnet.md section 3): 32 lights
+//! Training directions (fixed, docs/evaluation.md): 32 lights
 //! uniform on the hemisphere of radius 1.5 at the Hammersley points
 //! (i / 32, radical inverse base 2), 32 cosine-weighted views at the same
 //! points; z < 0.1 pushed up. Each tile of a batch gets its own random
@@ -13,7 +13,9 @@ use burn::prelude::*;
 use glam::Vec3;
 use matmip::brdf::{BrdfModel, PointLight};
 use matmip::eval::plane::{composed_footprints, displacement};
-use matmip::eval::protocol::{cosine_hemisphere, radical_inverse, uniform_hemisphere, Config, LIGHT_RADIUS};
+use matmip::eval::protocol::{
+    cosine_hemisphere, radical_inverse, uniform_hemisphere, Config, LIGHT_RADIUS,
+};
 use matmip::eval::{ground_truth_cpu, render_level_cpu};
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
@@ -36,20 +38,30 @@ pub struct Tile {
 
 impl Tile {
     pub fn new(level0: Material, placement: Placement) -> Tile {
-        Tile { levels: pyramid_cpu(Filter::Box, &level0), placement }
+        Tile {
+            levels: pyramid_cpu(Filter::Box, &level0),
+            placement,
+        }
     }
 }
 
 /// Every aligned tile of `m`, placed where it lies on `m`'s plane.
 pub fn material_tiles(m: &Material) -> Vec<Tile> {
-    placed_tiles(m).into_iter().map(|(level0, placement)| Tile::new(level0, placement)).collect()
+    placed_tiles(m)
+        .into_iter()
+        .map(|(level0, placement)| Tile::new(level0, placement))
+        .collect()
 }
 
 /// The 32 training lights and 32 training views.
 pub fn training_directions() -> (Vec<Vec3>, Vec<Vec3>) {
     let n = 32;
-    let lights = (0..n).map(|i| uniform_hemisphere(i as f32 / n as f32, radical_inverse(i, 2)) * LIGHT_RADIUS).collect();
-    let views = (0..n).map(|i| cosine_hemisphere(i as f32 / n as f32, radical_inverse(i, 2))).collect();
+    let lights = (0..n)
+        .map(|i| uniform_hemisphere(i as f32 / n as f32, radical_inverse(i, 2)) * LIGHT_RADIUS)
+        .collect();
+    let views = (0..n)
+        .map(|i| cosine_hemisphere(i as f32 / n as f32, radical_inverse(i, 2)))
+        .collect();
     (lights, views)
 }
 
@@ -120,18 +132,35 @@ fn t4(data: Vec<f32>, shape: [usize; 4], device: &Device) -> Tensor<4> {
 /// The levels 1..=5 of `base`'s pyramid of each of `tiles`, as network levels.
 pub fn base_levels(base: Filter, tiles: &[&Material], device: &Device) -> Vec<Level> {
     let pyramids: Vec<Vec<Material>> = tiles.par_iter().map(|t| pyramid_cpu(base, t)).collect();
-    (1..=LEVELS).map(|k| level_tensor(&pyramids.iter().map(|p| &p[k]).collect::<Vec<_>>(), device)).collect()
+    (1..=LEVELS)
+        .map(|k| level_tensor(&pyramids.iter().map(|p| &p[k]).collect::<Vec<_>>(), device))
+        .collect()
 }
 
 /// Assembles a batch of `tiles` (each already augmented) with `pairs`
 /// random light-view pairs per tile, on top of the `base` filter.
-pub fn batch(model: BrdfModel, base: Filter, tiles: &[Tile], pairs: usize, rng: &mut Rng, device: &Device) -> Batch {
+pub fn batch(
+    model: BrdfModel,
+    base: Filter,
+    tiles: &[Tile],
+    pairs: usize,
+    rng: &mut Rng,
+    device: &Device,
+) -> Batch {
     let (lights, views) = training_directions();
     let n = tiles.len();
     let configs: Vec<Vec<Config>> = (0..n)
         .map(|_| {
             let intensity = 1.0 + 9.0 * rng.uniform();
-            (0..pairs).map(|_| Config { light: PointLight { position: lights[rng.below(32)], intensity }, view: views[rng.below(32)] }).collect()
+            (0..pairs)
+                .map(|_| Config {
+                    light: PointLight {
+                        position: lights[rng.below(32)],
+                        intensity,
+                    },
+                    view: views[rng.below(32)],
+                })
+                .collect()
         })
         .collect();
     // Ground truth at intensity 1, per tile, pair and level.
@@ -140,12 +169,30 @@ pub fn batch(model: BrdfModel, base: Filter, tiles: &[Tile], pairs: usize, rng: 
         .zip(&configs)
         .map(|(tile, cs)| {
             let l0 = &tile.levels[0];
-            let (xs, ys) = (tile.placement.xs(0, l0.width as usize), tile.placement.ys(0, l0.height as usize));
+            let (xs, ys) = (
+                tile.placement.xs(0, l0.width as usize),
+                tile.placement.ys(0, l0.height as usize),
+            );
             cs.iter()
                 .map(|c| {
-                    let unit = Config { light: PointLight { intensity: 1.0, ..c.light }, ..*c };
+                    let unit = Config {
+                        light: PointLight {
+                            intensity: 1.0,
+                            ..c.light
+                        },
+                        ..*c
+                    };
                     let r0 = render_level_cpu(model, l0, &xs, &ys, &unit);
-                    (1..=LEVELS).map(|k| ground_truth_cpu(&r0, l0.width, &composed_footprints(l0.width, k), &composed_footprints(l0.height, k))).collect()
+                    (1..=LEVELS)
+                        .map(|k| {
+                            ground_truth_cpu(
+                                &r0,
+                                l0.width,
+                                &composed_footprints(l0.width, k),
+                                &composed_footprints(l0.height, k),
+                            )
+                        })
+                        .collect()
                 })
                 .collect()
         })
@@ -160,30 +207,70 @@ pub fn batch(model: BrdfModel, base: Filter, tiles: &[Tile], pairs: usize, rng: 
             let xs: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.xs(k, s)).collect();
             let ys: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.ys(k, s)).collect();
             let per_texel = |f: &dyn Fn(usize, &Material, usize) -> f32| -> Tensor<4> {
-                let data = tiles.iter().enumerate().flat_map(|(j, t)| (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(j, &t.levels[k], i)))).collect();
+                let data = tiles
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(j, t)| {
+                        (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(j, &t.levels[k], i)))
+                    })
+                    .collect();
                 t4(data, shape, device)
             };
             let per_pair = |f: &dyn Fn(&Config) -> f32| -> Tensor<4> {
-                let data = configs.iter().flat_map(|cs| cs.iter().flat_map(move |c| std::iter::repeat_n(f(c), s * s))).collect();
+                let data = configs
+                    .iter()
+                    .flat_map(|cs| {
+                        cs.iter()
+                            .flat_map(move |c| std::iter::repeat_n(f(c), s * s))
+                    })
+                    .collect();
                 t4(data, shape, device)
             };
             let truth = |ch: usize| -> Tensor<4> {
-                let data = truths.iter().zip(&configs).flat_map(|(tp, cs)| tp.iter().zip(cs).flat_map(move |(levels, c)| levels[k - 1].iter().map(move |v| v[ch] * c.light.intensity))).collect();
+                let data = truths
+                    .iter()
+                    .zip(&configs)
+                    .flat_map(|(tp, cs)| {
+                        tp.iter().zip(cs).flat_map(move |(levels, c)| {
+                            levels[k - 1].iter().map(move |v| v[ch] * c.light.intensity)
+                        })
+                    })
+                    .collect();
                 t4(data, shape, device)
             };
             LevelTargets {
-                base: V3 { x: per_texel(&|_, m, i| m.base_color[i][0]), y: per_texel(&|_, m, i| m.base_color[i][1]), z: per_texel(&|_, m, i| m.base_color[i][2]) },
+                base: V3 {
+                    x: per_texel(&|_, m, i| m.base_color[i][0]),
+                    y: per_texel(&|_, m, i| m.base_color[i][1]),
+                    z: per_texel(&|_, m, i| m.base_color[i][2]),
+                },
                 metallic: per_texel(&|_, m, i| m.metallic[i]),
                 x: per_texel(&|j, _, i| xs[j][i % s]),
                 y: per_texel(&|j, _, i| ys[j][i / s]),
-                light: V3 { x: per_pair(&|c| c.light.position.x), y: per_pair(&|c| c.light.position.y), z: per_pair(&|c| c.light.position.z) },
+                light: V3 {
+                    x: per_pair(&|c| c.light.position.x),
+                    y: per_pair(&|c| c.light.position.y),
+                    z: per_pair(&|c| c.light.position.z),
+                },
                 intensity: per_pair(&|c| c.light.intensity),
-                view: V3 { x: per_pair(&|c| c.view.x), y: per_pair(&|c| c.view.y), z: per_pair(&|c| c.view.z) },
-                truth: V3 { x: truth(0), y: truth(1), z: truth(2) },
+                view: V3 {
+                    x: per_pair(&|c| c.view.x),
+                    y: per_pair(&|c| c.view.y),
+                    z: per_pair(&|c| c.view.z),
+                },
+                truth: V3 {
+                    x: truth(0),
+                    y: truth(1),
+                    z: truth(2),
+                },
             }
         })
         .collect();
-    Batch { level0, bases, levels }
+    Batch {
+        level0,
+        bases,
+        levels,
+    }
 }
 
 /// `count` tiles drawn from `pool`, each under a random symmetry.
@@ -202,12 +289,21 @@ pub fn draw(pool: &[Tile], count: usize, rng: &mut Rng) -> Vec<Tile> {
 pub fn texels(level: &Level, targets: &LevelTargets, pairs: usize) -> Texels<4> {
     let expand = |c: usize| -> Tensor<4> {
         let [n, h, w, _] = level.dims();
-        level.clone().narrow(3, c, 1).reshape([n, 1, h, w]).repeat_dim(1, pairs)
+        level
+            .clone()
+            .narrow(3, c, 1)
+            .reshape([n, 1, h, w])
+            .repeat_dim(1, pairs)
     };
     let (nx, ny, nz) = crate::cascade::normal_xyz(level);
     let [n, h, w, _] = level.dims();
     let rep = |t: Level| t.reshape([n, 1, h, w]).repeat_dim(1, pairs);
-    let normal = V3 { x: rep(nx), y: rep(ny), z: rep(nz) }.normalize();
+    let normal = V3 {
+        x: rep(nx),
+        y: rep(ny),
+        z: rep(nz),
+    }
+    .normalize();
     Texels {
         normal,
         a: expand(2),
@@ -215,6 +311,10 @@ pub fn texels(level: &Level, targets: &LevelTargets, pairs: usize) -> Texels<4> 
         c: expand(4),
         base: targets.base.clone(),
         metallic: targets.metallic.clone(),
-        position: V3 { x: targets.x.clone(), y: targets.y.clone(), z: expand(5) },
+        position: V3 {
+            x: targets.x.clone(),
+            y: targets.y.clone(),
+            z: expand(5),
+        },
     }
 }

@@ -1,5 +1,5 @@
 //! A training set from the texture packs of Cube 2 and Red Eclipse (the
-//! Debian packages cube2-data and redeclipse-data, shared/design/data.md),
+//! Debian packages cube2-data and redeclipse-data, docs/training.md),
 //! built on the user's machine: the packs' `*.cfg` files list texture sets
 //! (`texture 0|c` colour, `n` normal, `s` specular, `z` height); each set
 //! with a normal map becomes a material folder of renamed links that
@@ -51,10 +51,25 @@ pub fn parse_cfg(text: &str, data_root: &Path) -> Vec<TextureSet> {
     let mut current: Option<BTreeMap<String, PathBuf>> = None;
     let flush = |slots: Option<BTreeMap<String, PathBuf>>, sets: &mut Vec<TextureSet>| {
         let Some(slots) = slots else { return };
-        let Some(normal) = slots.get("n").cloned() else { return };
-        let rel = normal.strip_prefix(data_root).unwrap_or(&normal).to_path_buf();
-        let pack = rel.components().next().map(|c| c.as_os_str().to_string_lossy().into_owned()).unwrap_or_default();
-        let name = slots.get("0").or(slots.get("c")).unwrap_or(&normal).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let Some(normal) = slots.get("n").cloned() else {
+            return;
+        };
+        let rel = normal
+            .strip_prefix(data_root)
+            .unwrap_or(&normal)
+            .to_path_buf();
+        let pack = rel
+            .components()
+            .next()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let name = slots
+            .get("0")
+            .or(slots.get("c"))
+            .unwrap_or(&normal)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         sets.push(TextureSet {
             pack,
             name,
@@ -70,14 +85,18 @@ pub fn parse_cfg(text: &str, data_root: &Path) -> Vec<TextureSet> {
         match words.next() {
             Some("setshader") => flush(current.take(), &mut sets),
             Some("texture") => {
-                let (Some(slot), Some(path)) = (words.next(), words.next()) else { continue };
+                let (Some(slot), Some(path)) = (words.next(), words.next()) else {
+                    continue;
+                };
                 // Paths may carry loader options such as "<dds>" in front.
                 let path = path.trim_matches('"');
                 let path = path.rsplit('>').next().unwrap_or(path);
                 if slot == "0" || slot == "c" {
                     flush(current.take(), &mut sets);
                 }
-                current.get_or_insert_with(BTreeMap::new).insert(slot.to_string(), data_root.join(path));
+                current
+                    .get_or_insert_with(BTreeMap::new)
+                    .insert(slot.to_string(), data_root.join(path));
             }
             _ => {}
         }
@@ -92,7 +111,9 @@ pub fn scan(data_root: &Path) -> Vec<TextureSet> {
     let mut cfgs = vec![];
     let mut stack = vec![data_root.to_path_buf()];
     while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for e in entries.flatten() {
             let p = e.path();
             if p.is_dir() {
@@ -106,11 +127,29 @@ pub fn scan(data_root: &Path) -> Vec<TextureSet> {
     let mut seen = BTreeSet::new();
     let mut out = vec![];
     for cfg in cfgs {
-        let Ok(text) = std::fs::read_to_string(&cfg) else { continue };
+        let Ok(text) = std::fs::read_to_string(&cfg) else {
+            continue;
+        };
         for set in parse_cfg(&text, data_root) {
-            let files = [Some(&set.normal), set.color.as_ref(), set.specular.as_ref(), set.height.as_ref()];
-            let readable = |p: &PathBuf| p.extension().is_some_and(|x| x == "png" || x == "jpg" || x == "jpeg") && p.is_file();
-            if files.iter().flatten().all(|p| readable(p)) && seen.insert((set.color.clone(), set.normal.clone(), set.specular.clone(), set.height.clone())) {
+            let files = [
+                Some(&set.normal),
+                set.color.as_ref(),
+                set.specular.as_ref(),
+                set.height.as_ref(),
+            ];
+            let readable = |p: &PathBuf| {
+                p.extension()
+                    .is_some_and(|x| x == "png" || x == "jpg" || x == "jpeg")
+                    && p.is_file()
+            };
+            if files.iter().flatten().all(|p| readable(p))
+                && seen.insert((
+                    set.color.clone(),
+                    set.normal.clone(),
+                    set.specular.clone(),
+                    set.height.clone(),
+                ))
+            {
                 out.push(set);
             }
         }
@@ -121,7 +160,12 @@ pub fn scan(data_root: &Path) -> Vec<TextureSet> {
 /// Every `every`-th pack (sorted by name, starting with the second) is a validation pack.
 pub fn validation_packs(sets: &[TextureSet], every: usize) -> Vec<String> {
     let packs: BTreeSet<&str> = sets.iter().map(|s| s.pack.as_str()).collect();
-    packs.into_iter().enumerate().filter(|(i, _)| i % every.max(1) == 1).map(|(_, p)| p.to_string()).collect()
+    packs
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| i % every.max(1) == 1)
+        .map(|(_, p)| p.to_string())
+        .collect()
 }
 
 /// Makes one folder per set under `out` (links named as matmip reads them)
@@ -133,7 +177,10 @@ pub fn build(sets: &[TextureSet], out: &Path, every: usize) -> std::io::Result<I
         let folder = out.join(&set.pack).join(format!("{:04}-{}", i, set.name));
         std::fs::create_dir_all(&folder)?;
         let link = |src: &Path, kind: &str| -> std::io::Result<()> {
-            let ext = src.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
+            let ext = src
+                .extension()
+                .map(|e| e.to_string_lossy().into_owned())
+                .unwrap_or_default();
             let dst = folder.join(format!("{}_{kind}.{ext}", set.name));
             let _ = std::fs::remove_file(&dst);
             std::os::unix::fs::symlink(src, dst)
@@ -148,9 +195,22 @@ pub fn build(sets: &[TextureSet], out: &Path, every: usize) -> std::io::Result<I
         if let Some(h) = &set.height {
             link(h, "height")?;
         }
-        let split = if validation.contains(&set.pack) { "validation" } else { "train" };
-        let licence = Some("as the Debian package's copyright file states for this pack (mostly CC-BY-SA 3.0)".to_string());
-        materials.push(IndexEntry { folder, pack: set.pack.clone(), split: split.to_string(), set: set.clone(), licence });
+        let split = if validation.contains(&set.pack) {
+            "validation"
+        } else {
+            "train"
+        };
+        let licence = Some(
+            "as the Debian package's copyright file states for this pack (mostly CC-BY-SA 3.0)"
+                .to_string(),
+        );
+        materials.push(IndexEntry {
+            folder,
+            pack: set.pack.clone(),
+            split: split.to_string(),
+            set: set.clone(),
+            licence,
+        });
     }
     let index = Index {
         roughness: "derived: r = 1 - specular level (the packs have no roughness maps); 0.5 where a set has no specular map".into(),
@@ -158,7 +218,10 @@ pub fn build(sets: &[TextureSet], out: &Path, every: usize) -> std::io::Result<I
         validation_packs: validation,
         materials,
     };
-    std::fs::write(out.join("index.json"), serde_json::to_string_pretty(&index).unwrap_or_default())?;
+    std::fs::write(
+        out.join("index.json"),
+        serde_json::to_string_pretty(&index).unwrap_or_default(),
+    )?;
     Ok(index)
 }
 
@@ -172,9 +235,18 @@ mod tests {
         let sets = parse_cfg(text, Path::new("/d"));
         assert_eq!(sets.len(), 3, "{sets:?}");
         assert_eq!(sets[0].pack, "wicked");
-        assert_eq!(sets[0].specular.as_deref(), Some(Path::new("/d/wicked/as.jpg")));
-        assert_eq!((sets[1].name.as_str(), sets[1].normal.as_path()), ("b", Path::new("/d/wicked/an.jpg")));
-        assert_eq!((sets[2].pack.as_str(), sets[2].normal.as_path()), ("gk", Path::new("/d/gk/p/x_nm.png")));
+        assert_eq!(
+            sets[0].specular.as_deref(),
+            Some(Path::new("/d/wicked/as.jpg"))
+        );
+        assert_eq!(
+            (sets[1].name.as_str(), sets[1].normal.as_path()),
+            ("b", Path::new("/d/wicked/an.jpg"))
+        );
+        assert_eq!(
+            (sets[2].pack.as_str(), sets[2].normal.as_path()),
+            ("gk", Path::new("/d/gk/p/x_nm.png"))
+        );
         assert_eq!(validation_packs(&sets, 2), vec!["wicked".to_string()]);
     }
 }

@@ -14,17 +14,29 @@ use crate::train::{TrainOptions, Validation};
 use matmip::mipnet::{FORMAT_VERSION, INPUT_ORDER};
 
 fn git_commit() -> Option<String> {
-    let out = std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()?;
-    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
 /// Writes `<out>/mipnet-<brdf>-<preset>.safetensors` and `.json`; returns both paths.
-pub fn export(net: &MipNet, options: &TrainOptions, data: serde_json::Value, validations: &[Validation], out: &Path) -> Result<(PathBuf, PathBuf), String> {
+pub fn export(
+    net: &MipNet,
+    options: &TrainOptions,
+    data: serde_json::Value,
+    validations: &[Validation],
+    out: &Path,
+) -> Result<(PathBuf, PathBuf), String> {
     let stem = format!("mipnet-{}-{}", options.model.name(), options.preset.name);
     let weights = out.join(format!("{stem}.safetensors"));
     let tmp = weights.with_extension("tmp");
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
-    net.save_into(&mut store).map_err(|e| format!("{}: {e:?}", tmp.display()))?;
+    net.save_into(&mut store)
+        .map_err(|e| format!("{}: {e:?}", tmp.display()))?;
     std::fs::rename(&tmp, &weights).map_err(|e| format!("{}: {e}", weights.display()))?;
     let meta = serde_json::json!({
         "format_version": FORMAT_VERSION,
@@ -46,6 +58,10 @@ pub fn export(net: &MipNet, options: &TrainOptions, data: serde_json::Value, val
         "git_commit": git_commit(),
     });
     let json = out.join(format!("{stem}.json"));
-    std::fs::write(&json, serde_json::to_string_pretty(&meta).unwrap_or_default()).map_err(|e| format!("{}: {e}", json.display()))?;
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&meta).unwrap_or_default(),
+    )
+    .map_err(|e| format!("{}: {e}", json.display()))?;
     Ok((weights, json))
 }

@@ -17,12 +17,19 @@ use crate::tiles::{tiles, TILE};
 /// with MIPNet's (on top of `base`) normals and tensors and the box filter's colour, metallic
 /// and height.
 pub fn mipnet_levels(net: &MipNet, base: Filter, m: &Material, device: &Device) -> Vec<Material> {
-    let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m).into_iter().take(LEVELS + 1).collect();
+    let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m)
+        .into_iter()
+        .take(LEVELS + 1)
+        .collect();
     let all = tiles(m);
     let cols = (m.width / TILE) as usize;
     for (chunk_index, chunk) in all.chunks(64).enumerate() {
         let tiles: Vec<&Material> = chunk.iter().collect();
-        let predicted = cascade(net, &level_tensor(&tiles, device), &base_levels(base, &tiles, device));
+        let predicted = cascade(
+            net,
+            &level_tensor(&tiles, device),
+            &base_levels(base, &tiles, device),
+        );
         for (k, level) in predicted.into_iter().enumerate() {
             let [n, s, _, _] = level.dims();
             let values = level.into_data().try_to_vec::<f32>().unwrap_or_default();
@@ -37,7 +44,11 @@ pub fn mipnet_levels(net: &MipNet, base: Filter, m: &Material, device: &Device) 
                     let len = (v[0] * v[0] + v[1] * v[1] + nz * nz).sqrt();
                     let j = y * target.width as usize + x;
                     target.normal[j] = [v[0] / len, v[1] / len, nz / len];
-                    target.roughness[j] = RoughnessTensor { a: v[2], b: v[3], c: v[4] };
+                    target.roughness[j] = RoughnessTensor {
+                        a: v[2],
+                        b: v[3],
+                        c: v[4],
+                    };
                 }
             }
         }

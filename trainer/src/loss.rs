@@ -23,20 +23,41 @@ impl Objective {
     /// The objective a model was trained with, from its metadata's "loss".
     pub fn of_model(brdf: BrdfModel, metadata: &serde_json::Value) -> Objective {
         let weight = |name: &str| metadata["loss"][name].as_f64().unwrap_or(0.0) as f32;
-        Objective { brdf, perceptual: weight("flip_colour") }
+        Objective {
+            brdf,
+            perceptual: weight("flip_colour"),
+        }
     }
 }
 
 /// The objective on `levels` (1..=5) against the batch's truth.
-pub fn levels_loss(objective: Objective, levels: &[Level], batch: &Batch, pairs: usize) -> Tensor<1> {
+pub fn levels_loss(
+    objective: Objective,
+    levels: &[Level],
+    batch: &Batch,
+    pairs: usize,
+) -> Tensor<1> {
     let mut total: Option<Tensor<1>> = None;
     for (level, targets) in levels.iter().zip(&batch.levels) {
         let t = texels(level, targets, pairs);
-        let r = radiance(objective.brdf, &t, &targets.light, targets.intensity.clone(), &targets.view);
+        let r = radiance(
+            objective.brdf,
+            &t,
+            &targets.light,
+            targets.intensity.clone(),
+            &targets.view,
+        );
         let term = |p: Tensor<4>, g: Tensor<4>| (tone_map(p) - tone_map(g)).abs().mean();
-        let mut loss = (term(r.x.clone(), targets.truth.x.clone()) + term(r.y.clone(), targets.truth.y.clone()) + term(r.z.clone(), targets.truth.z.clone())) / 3.0;
+        let mut loss = (term(r.x.clone(), targets.truth.x.clone())
+            + term(r.y.clone(), targets.truth.y.clone())
+            + term(r.z.clone(), targets.truth.z.clone()))
+            / 3.0;
         if objective.perceptual > 0.0 {
-            let linear = |c: &V3<4>| V3 { x: reinhard(c.x.clone()), y: reinhard(c.y.clone()), z: reinhard(c.z.clone()) };
+            let linear = |c: &V3<4>| V3 {
+                x: reinhard(c.x.clone()),
+                y: reinhard(c.y.clone()),
+                z: reinhard(c.z.clone()),
+            };
             loss = loss + colour_error(&linear(&r), &linear(&targets.truth)) * objective.perceptual;
         }
         total = Some(match total {
@@ -49,7 +70,12 @@ pub fn levels_loss(objective: Objective, levels: &[Level], batch: &Batch, pairs:
 
 /// The loss of MIPNet's cascade on a batch.
 pub fn mipnet_loss(objective: Objective, net: &MipNet, batch: &Batch, pairs: usize) -> Tensor<1> {
-    levels_loss(objective, &cascade(net, &batch.level0, &batch.bases), batch, pairs)
+    levels_loss(
+        objective,
+        &cascade(net, &batch.level0, &batch.bases),
+        batch,
+        pairs,
+    )
 }
 
 /// The same loss for the base filter's levels of the batch (what an
@@ -61,6 +87,13 @@ pub fn base_loss(objective: Objective, batch: &Batch, pairs: usize) -> Tensor<1>
 /// The same loss for the box pyramids of the batch's tiles (the baseline).
 pub fn box_loss(objective: Objective, tiles: &[Tile], batch: &Batch, pairs: usize) -> Tensor<1> {
     let device = batch.level0.device();
-    let levels: Vec<Level> = (1..=LEVELS).map(|k| level_tensor(&tiles.iter().map(|t| &t.levels[k]).collect::<Vec<_>>(), &device)).collect();
+    let levels: Vec<Level> = (1..=LEVELS)
+        .map(|k| {
+            level_tensor(
+                &tiles.iter().map(|t| &t.levels[k]).collect::<Vec<_>>(),
+                &device,
+            )
+        })
+        .collect();
     levels_loss(objective, &levels, batch, pairs)
 }

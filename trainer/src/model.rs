@@ -20,11 +20,23 @@ pub struct Preset {
 }
 
 /// Chapter V's widths: W_A 64, W_B 128.
-pub const FAST: Preset = Preset { name: "fast", width_a: 64, width_b: 128 };
+pub const FAST: Preset = Preset {
+    name: "fast",
+    width_a: 64,
+    width_b: 128,
+};
 /// Twice chapter V's widths: W_A 128, W_B 256 (about 4x the multiply-adds).
-pub const WIDE: Preset = Preset { name: "wide", width_a: 128, width_b: 256 };
+pub const WIDE: Preset = Preset {
+    name: "wide",
+    width_a: 128,
+    width_b: 256,
+};
 /// The paper's widths: W_A 512, W_B 1024.
-pub const PAPER: Preset = Preset { name: "paper", width_a: 512, width_b: 1024 };
+pub const PAPER: Preset = Preset {
+    name: "paper",
+    width_a: 512,
+    width_b: 1024,
+};
 
 /// A multilayer perceptron with LeakyReLU between its layers.
 #[derive(Module, Debug)]
@@ -42,7 +54,11 @@ impl Mlp {
             .enumerate()
             .map(|(i, d)| {
                 let config = LinearConfig::new(d[0], d[1]);
-                let config = if i == last { config.with_initializer(Initializer::Zeros) } else { config };
+                let config = if i == last {
+                    config.with_initializer(Initializer::Zeros)
+                } else {
+                    config
+                };
                 config.init(device)
             })
             .collect();
@@ -73,7 +89,16 @@ impl MipNet {
     pub fn new(preset: Preset, device: &Device) -> MipNet {
         MipNet {
             a: Mlp::new(&[A_INPUTS, preset.width_a, preset.width_a, OUTPUTS], device),
-            b: Mlp::new(&[B_INPUTS, preset.width_b, preset.width_b, preset.width_b, OUTPUTS], device),
+            b: Mlp::new(
+                &[
+                    B_INPUTS,
+                    preset.width_b,
+                    preset.width_b,
+                    preset.width_b,
+                    OUTPUTS,
+                ],
+                device,
+            ),
         }
     }
 }

@@ -39,7 +39,10 @@ pub fn blur(t: Tensor<4>) -> Tensor<4> {
 fn lab_f<const D: usize>(t: Tensor<D>) -> Tensor<D> {
     let delta: f32 = 6.0 / 29.0;
     let linear = t.clone() / (3.0 * delta * delta) + 4.0 / 29.0;
-    t.clone().clamp_min(delta * delta * delta).powf_scalar(1.0 / 3.0).mask_where(t.lower_equal_elem(delta * delta * delta), linear)
+    t.clone()
+        .clamp_min(delta * delta * delta)
+        .powf_scalar(1.0 / 3.0)
+        .mask_where(t.lower_equal_elem(delta * delta * delta), linear)
 }
 
 /// Hunt-adjusted CIELAB (D65) of linear sRGB: (L, a L / 100, b L / 100).
@@ -52,27 +55,53 @@ fn hunt_lab<const D: usize>(c: &V3<D>) -> V3<D> {
     let l = fy.clone() * 116.0 - 16.0;
     let a = (fx - fy.clone()) * 500.0;
     let b = (fy - fz) * 200.0;
-    V3 { x: l.clone(), y: a * l.clone() / 100.0, z: b * l / 100.0 }
+    V3 {
+        x: l.clone(),
+        y: a * l.clone() / 100.0,
+        z: b * l / 100.0,
+    }
 }
 
 /// HyAB^0.7 of two colours.
 fn compressed_hyab<const D: usize>(p: &V3<D>, g: &V3<D>) -> Tensor<D> {
     let (p, g) = (hunt_lab(p), hunt_lab(g));
-    let chroma = ((p.y.clone() - g.y.clone()).powi_scalar(2) + (p.z.clone() - g.z.clone()).powi_scalar(2) + FLOOR * FLOOR).sqrt();
-    ((p.x - g.x).abs() + chroma).add_scalar(FLOOR).powf_scalar(POWER)
+    let chroma = ((p.y.clone() - g.y.clone()).powi_scalar(2)
+        + (p.z.clone() - g.z.clone()).powi_scalar(2)
+        + FLOOR * FLOOR)
+        .sqrt();
+    ((p.x - g.x).abs() + chroma)
+        .add_scalar(FLOOR)
+        .powf_scalar(POWER)
 }
 
 /// FLIP's normaliser: the compressed HyAB of pure green against pure blue.
 fn largest_difference(device: &Device) -> f32 {
     let one = |v: f32| Tensor::<1>::from_floats([v], device);
-    let green = V3 { x: one(0.0), y: one(1.0), z: one(0.0) };
-    let blue = V3 { x: one(0.0), y: one(0.0), z: one(1.0) };
-    compressed_hyab(&green, &blue).into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(1.0)
+    let green = V3 {
+        x: one(0.0),
+        y: one(1.0),
+        z: one(0.0),
+    };
+    let blue = V3 {
+        x: one(0.0),
+        y: one(0.0),
+        z: one(1.0),
+    };
+    compressed_hyab(&green, &blue)
+        .into_data()
+        .try_to_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .unwrap_or(1.0)
 }
 
 /// The mean colour error of two linear [0, 1] images, in [0, 1].
 pub fn colour_error(p: &V3<4>, g: &V3<4>) -> Tensor<1> {
-    let low = |c: &V3<4>| V3 { x: blur(c.x.clone()), y: blur(c.y.clone()), z: blur(c.z.clone()) };
+    let low = |c: &V3<4>| V3 {
+        x: blur(c.x.clone()),
+        y: blur(c.y.clone()),
+        z: blur(c.z.clone()),
+    };
     let device = p.x.device();
     compressed_hyab(&low(p), &low(g)).mean() / largest_difference(&device)
 }

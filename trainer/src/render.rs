@@ -27,15 +27,27 @@ impl<const D: usize> V3<D> {
     }
 
     pub fn scale(&self, s: Tensor<D>) -> V3<D> {
-        V3 { x: self.x.clone() * s.clone(), y: self.y.clone() * s.clone(), z: self.z.clone() * s }
+        V3 {
+            x: self.x.clone() * s.clone(),
+            y: self.y.clone() * s.clone(),
+            z: self.z.clone() * s,
+        }
     }
 
     pub fn add(&self, o: &V3<D>) -> V3<D> {
-        V3 { x: self.x.clone() + o.x.clone(), y: self.y.clone() + o.y.clone(), z: self.z.clone() + o.z.clone() }
+        V3 {
+            x: self.x.clone() + o.x.clone(),
+            y: self.y.clone() + o.y.clone(),
+            z: self.z.clone() + o.z.clone(),
+        }
     }
 
     pub fn sub(&self, o: &V3<D>) -> V3<D> {
-        V3 { x: self.x.clone() - o.x.clone(), y: self.y.clone() - o.y.clone(), z: self.z.clone() - o.z.clone() }
+        V3 {
+            x: self.x.clone() - o.x.clone(),
+            y: self.y.clone() - o.y.clone(),
+            z: self.z.clone() - o.z.clone(),
+        }
     }
 
     pub fn length_squared(&self) -> Tensor<D> {
@@ -63,14 +75,21 @@ pub struct Texels<const D: usize> {
 
 /// |S w|^2 and |adj(S) w|^2 / det(S)^2 for w = (wx, wy): Sigma's quadratic
 /// forms computed through S, as the SDK does.
-fn sigma_forms<const D: usize>(t: &Texels<D>, wx: Tensor<D>, wy: Tensor<D>) -> (Tensor<D>, Tensor<D>) {
+fn sigma_forms<const D: usize>(
+    t: &Texels<D>,
+    wx: Tensor<D>,
+    wy: Tensor<D>,
+) -> (Tensor<D>, Tensor<D>) {
     let (a, b, c) = (t.a.clone(), t.b.clone(), t.c.clone());
     let sx = a.clone() * wx.clone() + c.clone() * wy.clone();
     let sy = c.clone() * wx.clone() + b.clone() * wy.clone();
     let ax = b.clone() * wx.clone() - c.clone() * wy.clone();
     let ay = a.clone() * wy - c.clone() * wx;
     let det = a * b - c.clone() * c;
-    (sx.clone() * sx + sy.clone() * sy, (ax.clone() * ax + ay.clone() * ay) / (det.clone() * det))
+    (
+        sx.clone() * sx + sy.clone() * sy,
+        (ax.clone() * ax + ay.clone() * ay) / (det.clone() * det),
+    )
 }
 
 fn det_s<const D: usize>(t: &Texels<D>) -> Tensor<D> {
@@ -81,9 +100,18 @@ fn det_s<const D: usize>(t: &Texels<D>) -> Tensor<D> {
 /// orthogonal to n, b = n x t (as `matmip::brdf::frame`).
 fn to_local<const D: usize>(n: &V3<D>, w: &V3<D>) -> V3<D> {
     let one = n.x.ones_like();
-    let t = V3 { x: one - n.x.clone() * n.x.clone(), y: n.x.clone().neg() * n.y.clone(), z: n.x.clone().neg() * n.z.clone() }.normalize();
+    let t = V3 {
+        x: one - n.x.clone() * n.x.clone(),
+        y: n.x.clone().neg() * n.y.clone(),
+        z: n.x.clone().neg() * n.z.clone(),
+    }
+    .normalize();
     let b = n.cross(&t);
-    V3 { x: w.dot(&t), y: w.dot(&b), z: w.dot(n) }
+    V3 {
+        x: w.dot(&t),
+        y: w.dot(&b),
+        z: w.dot(n),
+    }
 }
 
 const PI: f32 = std::f32::consts::PI;
@@ -97,10 +125,18 @@ fn brdf<const D: usize>(model: BrdfModel, t: &Texels<D>, l: &V3<D>, v: &V3<D>) -
     let m = t.metallic.clone();
     let one = m.ones_like();
     let f0 = |base: &Tensor<D>| (one.clone() - m.clone()) * 0.04 + base.clone() * m.clone();
-    let f0v = V3 { x: f0(&t.base.x), y: f0(&t.base.y), z: f0(&t.base.z) };
+    let f0v = V3 {
+        x: f0(&t.base.x),
+        y: f0(&t.base.y),
+        z: f0(&t.base.z),
+    };
     let k = (one.clone() - lh.clone()).powi_scalar(5);
     let fresnel = |f0: &Tensor<D>| f0.clone() + (one.clone() - f0.clone()) * k.clone();
-    let fr = V3 { x: fresnel(&f0v.x), y: fresnel(&f0v.y), z: fresnel(&f0v.z) };
+    let fr = V3 {
+        x: fresnel(&f0v.x),
+        y: fresnel(&f0v.y),
+        z: fresnel(&f0v.z),
+    };
     let rho = t.base.scale(one.clone() - m.clone());
     match model {
         BrdfModel::Ggx | BrdfModel::Beckmann => {
@@ -122,11 +158,15 @@ fn brdf<const D: usize>(model: BrdfModel, t: &Texels<D>, l: &V3<D>, v: &V3<D>) -
                 // quotient exp(..) / (pi det h_n^4) overflowed in the backward
                 // pass (1 / (det h_n^4 n.l n.v) past f32's range times exp = 0
                 // gave NaN) where the lobe is far from h.
-                let d = (h_inv.neg() / h2.clone() - (det.clamp_min(1e-12) * h2.clone() * h2 * PI).log()).exp();
+                let d = (h_inv.neg() / h2.clone()
+                    - (det.clamp_min(1e-12) * h2.clone() * h2 * PI).log())
+                .exp();
                 let lambda = |w: &V3<D>, wn: Tensor<D>| {
                     let (quad, _) = sigma_forms(t, w.x.clone(), w.y.clone());
                     let a = wn / quad.clamp_min(1e-12).sqrt();
-                    let rational = (one.clone() - a.clone() * 1.259 + a.clone() * a.clone() * 0.396) / (a.clone() * 3.535 + a.clone() * a.clone() * 2.181);
+                    let rational = (one.clone() - a.clone() * 1.259
+                        + a.clone() * a.clone() * 0.396)
+                        / (a.clone() * 3.535 + a.clone() * a.clone() * 2.181);
                     let zero = a.zeros_like();
                     rational.mask_where(a.greater_equal_elem(1.6), zero)
                 };
@@ -149,8 +189,15 @@ fn brdf<const D: usize>(model: BrdfModel, t: &Texels<D>, l: &V3<D>, v: &V3<D>) -
             let kl = one.clone() - (one.clone() - nl * 0.5).powi_scalar(5);
             let kv = one.clone() - (one.clone() - nv * 0.5).powi_scalar(5);
             let diffuse = kl * kv * (28.0 / (23.0 * PI));
-            let d = |r: &Tensor<D>, f: &Tensor<D>| r.clone() * (one.clone() - f.clone()) * diffuse.clone();
-            V3 { x: d(&rho.x, &f0v.x), y: d(&rho.y, &f0v.y), z: d(&rho.z, &f0v.z) }.add(&fr.scale(spec))
+            let d = |r: &Tensor<D>, f: &Tensor<D>| {
+                r.clone() * (one.clone() - f.clone()) * diffuse.clone()
+            };
+            V3 {
+                x: d(&rho.x, &f0v.x),
+                y: d(&rho.y, &f0v.y),
+                z: d(&rho.z, &f0v.z),
+            }
+            .add(&fr.scale(spec))
         }
     }
 }
@@ -158,7 +205,13 @@ fn brdf<const D: usize>(model: BrdfModel, t: &Texels<D>, l: &V3<D>, v: &V3<D>) -
 /// Linear radiance towards the directional `view` under a point light at
 /// `light` with `intensity`: E (diffuse + specular) max(n.l, 0), E = I / d^2,
 /// zero where l or v is below the shading horizon.
-pub fn radiance<const D: usize>(model: BrdfModel, t: &Texels<D>, light: &V3<D>, intensity: Tensor<D>, view: &V3<D>) -> V3<D> {
+pub fn radiance<const D: usize>(
+    model: BrdfModel,
+    t: &Texels<D>,
+    light: &V3<D>,
+    intensity: Tensor<D>,
+    view: &V3<D>,
+) -> V3<D> {
     let to_light = light.sub(&t.position);
     let d2 = to_light.length_squared();
     let l = to_light.scale(d2.clone().sqrt().recip());

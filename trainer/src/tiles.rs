@@ -13,7 +13,8 @@ pub fn tile(m: &Material, tx: u32, ty: u32) -> Material {
 
 /// The `w x h` texels of `m` from `(x0, y0)` (inside the map).
 pub fn crop(m: &Material, x0: u32, y0: u32, w: u32, h: u32) -> Material {
-    let index = |i: usize| (y0 as usize + i / w as usize) * m.width as usize + x0 as usize + i % w as usize;
+    let index =
+        |i: usize| (y0 as usize + i / w as usize) * m.width as usize + x0 as usize + i % w as usize;
     let n = w as usize * h as usize;
     Material {
         width: w,
@@ -46,13 +47,19 @@ impl Placement {
     /// The texels of `m` from `(x0, y0)` on `m`'s plane.
     pub fn of_crop(m: &Material, x0: u32, y0: u32) -> Placement {
         let texel = 2.0 / m.width.max(m.height) as f32;
-        Placement { left: texel * (x0 as f32 - 0.5 * m.width as f32), top: texel * (0.5 * m.height as f32 - y0 as f32), texel }
+        Placement {
+            left: texel * (x0 as f32 - 0.5 * m.width as f32),
+            top: texel * (0.5 * m.height as f32 - y0 as f32),
+            texel,
+        }
     }
 
     /// Plane x of the first `n` columns of level `k` (aligned blocks).
     pub fn xs(&self, k: usize, n: usize) -> Vec<f32> {
         let side = self.texel * (1u32 << k) as f32;
-        (0..n).map(|i| self.left + side * (i as f32 + 0.5)).collect()
+        (0..n)
+            .map(|i| self.left + side * (i as f32 + 0.5))
+            .collect()
     }
 
     /// Plane y of the first `n` rows of level `k` (aligned blocks).
@@ -75,7 +82,10 @@ pub fn placed_tiles(m: &Material) -> Vec<(Material, Placement)> {
 /// column of tiles is left out).
 pub fn tiles(m: &Material) -> Vec<Material> {
     let (cols, rows) = (m.width / TILE, m.height / TILE);
-    (0..rows).flat_map(|ty| (0..cols).map(move |tx| (tx, ty))).map(|(tx, ty)| tile(m, tx, ty)).collect()
+    (0..rows)
+        .flat_map(|ty| (0..cols).map(move |tx| (tx, ty)))
+        .map(|(tx, ty)| tile(m, tx, ty))
+        .collect()
 }
 
 #[cfg(test)]
@@ -92,7 +102,10 @@ mod tests {
         let placed = placed_tiles(&m);
         assert_eq!(placed.len(), 8);
         for k in 0..=5 {
-            let (xs, ys) = (plane.xs(&composed_footprints(128, k)), plane.ys(&composed_footprints(64, k)));
+            let (xs, ys) = (
+                plane.xs(&composed_footprints(128, k)),
+                plane.ys(&composed_footprints(64, k)),
+            );
             let s = (TILE >> k) as usize;
             let (_, p) = placed[5]; // tx = 1, ty = 1
             let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
@@ -114,7 +127,10 @@ mod tests {
             let (fw, x0, y0) = (full[k].width as usize, s, s);
             for i in 0..s * s {
                 let j = (y0 + i / s) * fw + x0 + i % s;
-                assert_eq!(tile_levels[k].height_map[i], full[k].height_map[j], "level {k} texel {i}");
+                assert_eq!(
+                    tile_levels[k].height_map[i], full[k].height_map[j],
+                    "level {k} texel {i}"
+                );
                 assert_eq!(tile_levels[k].normal[i], full[k].normal[j]);
             }
         }

@@ -41,7 +41,10 @@ pub struct TrainOptions {
 impl TrainOptions {
     /// What the loss compares.
     pub fn objective(&self) -> Objective {
-        Objective { brdf: self.model, perceptual: self.perceptual }
+        Objective {
+            brdf: self.model,
+            perceptual: self.perceptual,
+        }
     }
 }
 
@@ -82,7 +85,13 @@ const COMPARED: [&str; 4] = ["box", "toksvig", "lean", "sggx-linear"];
 
 /// MIPNet against the analytic filters on whole `materials` with the
 /// evaluation protocol of `matmip eval` (CPU reference renderer).
-pub fn validate_protocol(model: BrdfModel, base: Filter, net: &MipNet, materials: &[matmip::Material], device: &Device) -> ProtocolValidation {
+pub fn validate_protocol(
+    model: BrdfModel,
+    base: Filter,
+    net: &MipNet,
+    materials: &[matmip::Material],
+    device: &Device,
+) -> ProtocolValidation {
     use matmip::eval::{evaluate, protocol::evaluation_configs, Backend, Metrics};
     let configs = evaluation_configs();
     let mut names: Vec<String> = COMPARED.iter().map(|s| s.to_string()).collect();
@@ -90,13 +99,34 @@ pub fn validate_protocol(model: BrdfModel, base: Filter, net: &MipNet, materials
     let mut per_method: Vec<Vec<Vec<Metrics>>> = vec![vec![]; names.len()];
     let mut best = vec![0; names.len()];
     for m in materials {
-        let mut pyramids: Vec<Vec<matmip::Material>> = COMPARED.iter().filter_map(|n| Filter::from_name(n)).map(|f| matmip::mip::pyramid_cpu(f, m)).collect();
+        let mut pyramids: Vec<Vec<matmip::Material>> = COMPARED
+            .iter()
+            .filter_map(|n| Filter::from_name(n))
+            .map(|f| matmip::mip::pyramid_cpu(f, m))
+            .collect();
         pyramids.push(crate::infer::mipnet_levels(net, base, m, device));
-        let Ok(e) = evaluate(Backend::Cpu, model, m, &names, &pyramids, &configs, None, &mut |_, _| {}) else { continue };
+        let Ok(e) = evaluate(
+            Backend::Cpu,
+            model,
+            m,
+            &names,
+            &pyramids,
+            &configs,
+            None,
+            &mut |_, _| {},
+        ) else {
+            continue;
+        };
         for (i, r) in e.reports.iter().enumerate() {
-            per_method[i].push(std::iter::once(r.mean).chain(r.levels.iter().map(|l| l.metrics)).collect());
+            per_method[i].push(
+                std::iter::once(r.mean)
+                    .chain(r.levels.iter().map(|l| l.metrics))
+                    .collect(),
+            );
         }
-        if let Some(i) = (0..e.reports.len()).min_by(|&a, &b| e.reports[a].mean.flip.total_cmp(&e.reports[b].mean.flip)) {
+        if let Some(i) = (0..e.reports.len())
+            .min_by(|&a, &b| e.reports[a].mean.flip.total_cmp(&e.reports[b].mean.flip))
+        {
             best[i] += 1;
         }
     }
@@ -105,24 +135,55 @@ pub fn validate_protocol(model: BrdfModel, base: Filter, net: &MipNet, materials
         .zip(&per_method)
         .zip(&best)
         .map(|((name, rows), &best_flip)| {
-            let column = |c: usize| Metrics::mean(&rows.iter().filter_map(|r| r.get(c).copied()).collect::<Vec<_>>());
+            let column = |c: usize| {
+                Metrics::mean(
+                    &rows
+                        .iter()
+                        .filter_map(|r| r.get(c).copied())
+                        .collect::<Vec<_>>(),
+                )
+            };
             let levels = rows.first().map_or(0, |r| r.len() - 1);
-            MethodValidation { method: name.clone(), mean: column(0), levels: (1..=levels).map(column).collect(), best_flip }
+            MethodValidation {
+                method: name.clone(),
+                mean: column(0),
+                levels: (1..=levels).map(column).collect(),
+                best_flip,
+            }
         })
         .collect();
-    ProtocolValidation { materials: per_method[0].len(), methods }
+    ProtocolValidation {
+        materials: per_method[0].len(),
+        methods,
+    }
 }
 
 fn scalar(t: Tensor<1>) -> f32 {
-    t.into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN)
+    t.into_data()
+        .try_to_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .unwrap_or(f32::NAN)
 }
 
 /// Validation on fixed batches of `tiles` (fixed seed, no augmentation).
-pub fn validate(options: &TrainOptions, net: &MipNet, tiles: &[Tile], device: &Device) -> (f32, f32) {
+pub fn validate(
+    options: &TrainOptions,
+    net: &MipNet,
+    tiles: &[Tile],
+    device: &Device,
+) -> (f32, f32) {
     let mut rng = Rng(0x5eed);
     let (mut ours, mut boxed, mut n) = (0.0, 0.0, 0);
     for chunk in tiles.chunks(options.batch) {
-        let b = batch(options.model, options.base, chunk, options.pairs, &mut rng, device);
+        let b = batch(
+            options.model,
+            options.base,
+            chunk,
+            options.pairs,
+            &mut rng,
+            device,
+        );
         ours += scalar(mipnet_loss(options.objective(), net, &b, options.pairs));
         boxed += scalar(box_loss(options.objective(), chunk, &b, options.pairs));
         n += 1;
@@ -137,40 +198,70 @@ fn checkpoint_path(out: &Path) -> PathBuf {
 /// The step a checkpoint in `out` was written at, if any.
 fn checkpoint_step(out: &Path) -> Option<usize> {
     let text = std::fs::read_to_string(out.join("checkpoint.json")).ok()?;
-    serde_json::from_str::<serde_json::Value>(&text).ok()?["step"].as_u64().map(|s| s as usize)
+    serde_json::from_str::<serde_json::Value>(&text).ok()?["step"]
+        .as_u64()
+        .map(|s| s as usize)
 }
 
 fn save(net: &MipNet, path: &Path) -> Result<(), String> {
     let tmp = path.with_extension("tmp");
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
-    net.save_into(&mut store).map_err(|e| format!("{}: {e:?}", tmp.display()))?;
+    net.save_into(&mut store)
+        .map_err(|e| format!("{}: {e:?}", tmp.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Writes a checkpoint when `step` is due for one.
-fn write_checkpoint_if_due(net: &MipNet, options: &TrainOptions, step: usize) -> Result<(), String> {
+fn write_checkpoint_if_due(
+    net: &MipNet,
+    options: &TrainOptions,
+    step: usize,
+) -> Result<(), String> {
     if step % options.checkpoint_every != 0 && step != options.steps {
         return Ok(());
     }
     save(net, &checkpoint_path(&options.out))?;
-    let state = serde_json::json!({"step": step, "preset": options.preset, "brdf": options.model.name()});
-    std::fs::write(options.out.join("checkpoint.json"), state.to_string()).map_err(|e| e.to_string())
+    let state =
+        serde_json::json!({"step": step, "preset": options.preset, "brdf": options.model.name()});
+    std::fs::write(options.out.join("checkpoint.json"), state.to_string())
+        .map_err(|e| e.to_string())
 }
 
 /// loss.png from loss.csv: the training loss (a running mean over 100 steps)
 /// and the validation losses of MIPNet and box.
 fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
     let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
-    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     let num = |s: &str| s.parse::<f64>().ok();
-    let train: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((num(r.first()?)?, num(r.get(1)?)?))).collect();
-    let smooth: Vec<(f64, f64)> = (0..train.len()).map(|i| {
-        let w = &train[i.saturating_sub(99)..=i];
-        (train[i].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)
-    }).collect();
-    let column = |c: usize| rows.iter().filter_map(|r| Some((num(r.first()?)?, num(r.get(c)?)?))).collect::<Vec<_>>();
-    let series = vec![("train".to_string(), smooth), ("val mipnet".to_string(), column(2)), ("val box".to_string(), column(3))];
-    let img = matmip::eval::figures::line_plot("MIPNet training", "step", "L1 (tone-mapped)", &series);
+    let train: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| Some((num(r.first()?)?, num(r.get(1)?)?)))
+        .collect();
+    let smooth: Vec<(f64, f64)> = (0..train.len())
+        .map(|i| {
+            let w = &train[i.saturating_sub(99)..=i];
+            (
+                train[i].0,
+                w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64,
+            )
+        })
+        .collect();
+    let column = |c: usize| {
+        rows.iter()
+            .filter_map(|r| Some((num(r.first()?)?, num(r.get(c)?)?)))
+            .collect::<Vec<_>>()
+    };
+    let series = vec![
+        ("train".to_string(), smooth),
+        ("val mipnet".to_string(), column(2)),
+        ("val box".to_string(), column(3)),
+    ];
+    let img =
+        matmip::eval::figures::line_plot("MIPNet training", "step", "L1 (tone-mapped)", &series);
     img.save(png).map_err(|e| format!("{}: {e}", png.display()))
 }
 
@@ -193,14 +284,19 @@ pub fn train(
     let mut start = 0;
     if let Some(step) = checkpoint_step(&options.out) {
         let mut store = SafetensorsStore::from_file(checkpoint_path(&options.out));
-        net.load_from(&mut store).map_err(|e| format!("resuming: {e:?}"))?;
+        net.load_from(&mut store)
+            .map_err(|e| format!("resuming: {e:?}"))?;
         start = step;
     }
     let mut optim = AdamConfig::new().init();
     let mut rng = Rng(options.seed ^ start as u64);
     let curve_path = options.out.join("loss.csv");
     let fresh = !curve_path.exists();
-    let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(&curve_path).map_err(|e| format!("{}: {e}", curve_path.display()))?;
+    let mut curve = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&curve_path)
+        .map_err(|e| format!("{}: {e}", curve_path.display()))?;
     if fresh {
         let _ = writeln!(curve, "step,train_loss,val_mipnet,val_box");
     }
@@ -208,12 +304,22 @@ pub fn train(
     let clock = Instant::now();
     for step in start + 1..=options.steps {
         let tiles = draw(train_tiles, options.batch, &mut rng);
-        let b = batch(options.model, options.base, &tiles, options.pairs, &mut rng, &device);
+        let b = batch(
+            options.model,
+            options.base,
+            &tiles,
+            options.pairs,
+            &mut rng,
+            &device,
+        );
         let loss = mipnet_loss(options.objective(), &net, &b, options.pairs);
         let value = scalar(loss.clone());
         if !value.is_finite() {
             // Stop before a NaN reaches the weights (and so the checkpoint and the export).
-            return Err(format!("step {step}: the {} loss is {value}; the last checkpoint is kept", options.model.name()));
+            return Err(format!(
+                "step {step}: the {} loss is {value}; the last checkpoint is kept",
+                options.model.name()
+            ));
         }
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(options.learning_rate, net, grads);
@@ -226,9 +332,25 @@ pub fn train(
             let protocol = val_groups
                 .iter()
                 .filter(|(_, ms)| last && !ms.is_empty())
-                .map(|(name, ms)| (name.clone(), validate_protocol(options.model, options.base, &net.valid(), ms, &crate::cpu_device())))
+                .map(|(name, ms)| {
+                    (
+                        name.clone(),
+                        validate_protocol(
+                            options.model,
+                            options.base,
+                            &net.valid(),
+                            ms,
+                            &crate::cpu_device(),
+                        ),
+                    )
+                })
                 .collect();
-            validations.push(Validation { step, mipnet: m, box_filter: bx, protocol });
+            validations.push(Validation {
+                step,
+                mipnet: m,
+                box_filter: bx,
+                protocol,
+            });
             format!("{m},{bx}")
         } else {
             ",".to_string()

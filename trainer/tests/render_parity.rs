@@ -23,7 +23,11 @@ fn tensor(v: Vec<f32>, device: &Device) -> Tensor<1> {
 }
 
 fn v3(v: &[Vec3], device: &Device) -> V3<1> {
-    V3 { x: tensor(v.iter().map(|p| p.x).collect(), device), y: tensor(v.iter().map(|p| p.y).collect(), device), z: tensor(v.iter().map(|p| p.z).collect(), device) }
+    V3 {
+        x: tensor(v.iter().map(|p| p.x).collect(), device),
+        y: tensor(v.iter().map(|p| p.y).collect(), device),
+        z: tensor(v.iter().map(|p| p.z).collect(), device),
+    }
 }
 
 fn values(t: Tensor<1>) -> Vec<f32> {
@@ -35,16 +39,25 @@ fn burn_renderer_matches_the_sdk_to_1e4() {
     let device = matmip_trainer::cpu_device();
     let mut rng = Rng(5);
     let n = 4096;
-    let (mut normals, mut surfaces, mut positions, mut lights, mut views, mut intensities) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut normals, mut surfaces, mut positions, mut lights, mut views, mut intensities) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
     for _ in 0..n {
         let nn = Vec3::new(rng.next() - 0.5, rng.next() - 0.5, 0.6 + rng.next()).normalize();
         normals.push(nn);
         surfaces.push(Surface {
             base_color: [rng.next(), rng.next(), rng.next()],
             metallic: rng.next(),
-            roughness: from_directional(0.1 + 0.9 * rng.next(), 0.1 + 0.9 * rng.next(), 6.3 * rng.next()),
+            roughness: from_directional(
+                0.1 + 0.9 * rng.next(),
+                0.1 + 0.9 * rng.next(),
+                6.3 * rng.next(),
+            ),
         });
-        positions.push(Vec3::new(2.0 * rng.next() - 1.0, 2.0 * rng.next() - 1.0, 0.01 * (rng.next() - 0.5)));
+        positions.push(Vec3::new(
+            2.0 * rng.next() - 1.0,
+            2.0 * rng.next() - 1.0,
+            0.01 * (rng.next() - 0.5),
+        ));
         lights.push(uniform_hemisphere(rng.next(), rng.next()) * 1.5);
         views.push(uniform_hemisphere(rng.next(), rng.next()));
         intensities.push(1.0 + 9.0 * rng.next());
@@ -54,17 +67,43 @@ fn burn_renderer_matches_the_sdk_to_1e4() {
         a: tensor(surfaces.iter().map(|s| s.roughness.a).collect(), &device),
         b: tensor(surfaces.iter().map(|s| s.roughness.b).collect(), &device),
         c: tensor(surfaces.iter().map(|s| s.roughness.c).collect(), &device),
-        base: v3(&surfaces.iter().map(|s| Vec3::from(s.base_color)).collect::<Vec<_>>(), &device),
+        base: v3(
+            &surfaces
+                .iter()
+                .map(|s| Vec3::from(s.base_color))
+                .collect::<Vec<_>>(),
+            &device,
+        ),
         metallic: tensor(surfaces.iter().map(|s| s.metallic).collect(), &device),
         position: v3(&positions, &device),
     };
-    for model in [BrdfModel::Ggx, BrdfModel::Beckmann, BrdfModel::AshikhminShirley] {
-        let out = render::radiance(model, &texels, &v3(&lights, &device), tensor(intensities.clone(), &device), &v3(&views, &device));
+    for model in [
+        BrdfModel::Ggx,
+        BrdfModel::Beckmann,
+        BrdfModel::AshikhminShirley,
+    ] {
+        let out = render::radiance(
+            model,
+            &texels,
+            &v3(&lights, &device),
+            tensor(intensities.clone(), &device),
+            &v3(&views, &device),
+        );
         let (x, y, z) = (values(out.x), values(out.y), values(out.z));
         let mut worst = 0.0f32;
         for i in 0..n {
-            let light = PointLight { position: lights[i], intensity: intensities[i] };
-            let sdk = radiance(model, &surfaces[i], normals[i], positions[i], &light, views[i]);
+            let light = PointLight {
+                position: lights[i],
+                intensity: intensities[i],
+            };
+            let sdk = radiance(
+                model,
+                &surfaces[i],
+                normals[i],
+                positions[i],
+                &light,
+                views[i],
+            );
             let ours = Vec3::new(x[i], y[i], z[i]);
             let rel = ((ours - sdk).abs() / sdk.abs().max(Vec3::splat(1e-4))).max_element();
             worst = worst.max(rel);

@@ -14,8 +14,17 @@ use matmip_trainer::model::{MipNet, FAST};
 const TOLERANCE: f32 = 1e-4;
 
 fn worst(a: &Material, b: &Material) -> f32 {
-    let n = a.normal.iter().zip(&b.normal).map(|(x, y)| (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f32::max));
-    let t = a.roughness.iter().zip(&b.roughness).map(|(x, y)| (x.a - y.a).abs().max((x.b - y.b).abs()).max((x.c - y.c).abs()));
+    let n = a
+        .normal
+        .iter()
+        .zip(&b.normal)
+        .map(|(x, y)| (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f32::max));
+    let t = a.roughness.iter().zip(&b.roughness).map(|(x, y)| {
+        (x.a - y.a)
+            .abs()
+            .max((x.b - y.b).abs())
+            .max((x.c - y.c).abs())
+    });
     n.chain(t).fold(0.0, f32::max)
 }
 
@@ -25,7 +34,12 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
     let sdk = pyramid_cpu(model, m);
     for k in 1..=5 {
         let d = worst(&trainer[k], &sdk[k]);
-        assert!(d <= TOLERANCE, "level {k} ({}x{}): max difference {d} > {TOLERANCE}", sdk[k].width, sdk[k].height);
+        assert!(
+            d <= TOLERANCE,
+            "level {k} ({}x{}): max difference {d} > {TOLERANCE}",
+            sdk[k].width,
+            sdk[k].height
+        );
     }
 }
 
@@ -33,8 +47,12 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
 fn shipped_model_runs_the_same_in_trainer_and_sdk() {
     let device = matmip_trainer::cpu_device();
     let mut net = MipNet::new(FAST, &device);
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../sdk/models/mipnet-ggx-fast.safetensors");
-    net.load_from(&mut SafetensorsStore::from_file(path)).expect("the shipped model loads into the trainer");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../sdk/models/mipnet-ggx-fast.safetensors"
+    );
+    net.load_from(&mut SafetensorsStore::from_file(path))
+        .expect("the shipped model loads into the trainer");
     let model = Model::builtin(BrdfModel::Ggx).expect("built-in model");
     assert_agree(&net, &model, &generate(Pattern::Grooves, 256, 256, 11));
 }
@@ -46,14 +64,36 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     let _ = std::fs::remove_dir_all(&out);
     let tiles: Vec<_> = matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2));
     let base = matmip::mip::Filter::SggxLinear;
-    let options = TrainOptions { preset: FAST, model: BrdfModel::Ggx, base, perceptual: 0.0, steps: 3, batch: 2, pairs: 2, learning_rate: 1e-2, seed: 3, out: out.clone(), checkpoint_every: 10, validate_every: 10 };
-    train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
+    let options = TrainOptions {
+        preset: FAST,
+        model: BrdfModel::Ggx,
+        base,
+        perceptual: 0.0,
+        steps: 3,
+        batch: 2,
+        pairs: 2,
+        learning_rate: 1e-2,
+        seed: 3,
+        out: out.clone(),
+        checkpoint_every: 10,
+        validate_every: 10,
+    };
+    train(
+        &options,
+        &tiles,
+        &tiles[..2],
+        &[],
+        serde_json::json!({"test": true}),
+        &mut |_, _, _| {},
+    )
+    .expect("train");
     let weights = out.join("mipnet-ggx-fast.safetensors");
     let model = Model::load(&weights).expect("the SDK loads the trainer's export");
     assert_eq!(model.base, base);
     let device = matmip_trainer::cpu_device();
     let mut net = MipNet::new(FAST, &device);
-    net.load_from(&mut SafetensorsStore::from_file(&weights)).expect("reload");
+    net.load_from(&mut SafetensorsStore::from_file(&weights))
+        .expect("reload");
     assert_agree(&net, &model, &generate(Pattern::Cellular, 96, 64, 5));
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -12,7 +12,10 @@ use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Rng
 use matmip_trainer::loss::{base_loss, mipnet_loss, Objective};
 
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
-const GGX: Objective = Objective { brdf: BrdfModel::Ggx, perceptual: 0.5 };
+const GGX: Objective = Objective {
+    brdf: BrdfModel::Ggx,
+    perceptual: 0.5,
+};
 use matmip_trainer::model::{MipNet, FAST};
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
@@ -29,14 +32,23 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let tiles = training_tiles(Pattern::Grooves);
     let net = MipNet::new(FAST, &device);
     let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
-    let levels = cascade(&net, &level_tensor(&inputs, &device), &base_levels(TOKSVIG, &inputs, &device));
+    let levels = cascade(
+        &net,
+        &level_tensor(&inputs, &device),
+        &base_levels(TOKSVIG, &inputs, &device),
+    );
     for (k, level) in levels.iter().enumerate() {
         let s = 32 >> (k + 1);
         assert_eq!(level.dims(), [4, s, s, 6]);
         let v = values(level.clone());
         for t in v.chunks(6) {
             let (a, b, c) = (t[2], t[3], t[4]);
-            assert!((EPS..=1.0).contains(&a) && (EPS..=1.0).contains(&b) && c * c <= (1.0 - a) * (1.0 - b) + 1e-6, "{t:?}");
+            assert!(
+                (EPS..=1.0).contains(&a)
+                    && (EPS..=1.0).contains(&b)
+                    && c * c <= (1.0 - a) * (1.0 - b) + 1e-6,
+                "{t:?}"
+            );
             assert!(t[0] * t[0] + t[1] * t[1] <= 0.999 * 0.999 + 1e-5);
         }
     }
@@ -58,8 +70,14 @@ fn a_tiny_run_lowers_the_loss() {
     }
     let last = values(mipnet_loss(GGX, &net, &b, 4))[0];
     // The output layers start at zero: the untrained cascade is its base filter.
-    assert!((first - baseline).abs() < 1e-6, "untrained {first} vs Toksvig {baseline}");
-    assert!(last < 0.95 * first, "loss {first} -> {last} (Toksvig {baseline})");
+    assert!(
+        (first - baseline).abs() < 1e-6,
+        "untrained {first} vs Toksvig {baseline}"
+    );
+    assert!(
+        last < 0.95 * first,
+        "loss {first} -> {last} (Toksvig {baseline})"
+    );
 }
 
 #[test]
@@ -74,15 +92,22 @@ fn export_and_reload_give_the_same_outputs() {
         let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
         net = optim.step(1e-3, net, grads);
     }
-    let tmp = std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
+    let tmp =
+        std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
     net.save_into(&mut store).expect("save");
     let mut loaded = MipNet::new(FAST, &device);
-    loaded.load_from(&mut SafetensorsStore::from_file(&tmp)).expect("load");
+    loaded
+        .load_from(&mut SafetensorsStore::from_file(&tmp))
+        .expect("load");
     let _ = std::fs::remove_file(&tmp);
     let out = |n: &MipNet| values(cascade(n, &b.level0, &b.bases)[2].clone());
     assert_eq!(out(&net), out(&loaded));
-    assert_ne!(out(&net), out(&MipNet::new(FAST, &device)), "trained weights change the output");
+    assert_ne!(
+        out(&net),
+        out(&MipNet::new(FAST, &device)),
+        "trained weights change the output"
+    );
 }
 
 #[test]
@@ -105,24 +130,53 @@ fn training_checkpoints_resumes_and_exports() {
         checkpoint_every: 2,
         validate_every: 2,
     };
-    let v = train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |_, _, _| {}).expect("train");
+    let v = train(
+        &options,
+        &tiles,
+        &tiles[..2],
+        &[],
+        serde_json::json!({"test": true}),
+        &mut |_, _, _| {},
+    )
+    .expect("train");
     assert_eq!(v.iter().map(|v| v.step).collect::<Vec<_>>(), vec![2, 3]);
     options.steps = 5;
     let mut seen = vec![];
-    train(&options, &tiles, &tiles[..2], &[], serde_json::json!({"test": true}), &mut |s, _, _| seen.push(s)).expect("resume");
+    train(
+        &options,
+        &tiles,
+        &tiles[..2],
+        &[],
+        serde_json::json!({"test": true}),
+        &mut |s, _, _| seen.push(s),
+    )
+    .expect("resume");
     assert_eq!(seen, vec![4, 5], "the second run resumes after step 3");
     let csv = std::fs::read_to_string(out.join("loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 5);
-    let meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap()).unwrap();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap())
+            .unwrap();
     assert_eq!(meta["format_version"], matmip::mipnet::FORMAT_VERSION);
     assert_eq!(meta["base_filter"], "toksvig");
-    assert_eq!((meta["width_a"].as_u64(), meta["width_b"].as_u64()), (Some(64), Some(128)));
-    assert!(meta["input_order"].as_str().is_some_and(|s| s.contains("row-major")));
+    assert_eq!(
+        (meta["width_a"].as_u64(), meta["width_b"].as_u64()),
+        (Some(64), Some(128))
+    );
+    assert!(meta["input_order"]
+        .as_str()
+        .is_some_and(|s| s.contains("row-major")));
     let weights = std::fs::read(out.join("mipnet-ggx-fast.safetensors")).unwrap();
     let n = u64::from_le_bytes(weights[..8].try_into().unwrap()) as usize;
     let header: serde_json::Value = serde_json::from_slice(&weights[8..8 + n]).unwrap();
     // Linear weights are stored [in, out]: H_A's first layer is 30 x 64.
-    let first = header.as_object().unwrap().iter().find(|(k, _)| k.contains("a.layers.0.weight")).expect("H_A first layer").1;
+    let first = header
+        .as_object()
+        .unwrap()
+        .iter()
+        .find(|(k, _)| k.contains("a.layers.0.weight"))
+        .expect("H_A first layer")
+        .1;
     assert_eq!(first["shape"], serde_json::json!([30, 64]));
     let _ = std::fs::remove_dir_all(&out);
 }
@@ -135,9 +189,24 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     let levels = mipnet_levels(&MipNet::new(FAST, &device), TOKSVIG, &m, &device);
     let boxed = matmip::mip::pyramid_cpu(TOKSVIG, &m);
     for k in 1..=5 {
-        let worst = levels[k].normal.iter().zip(&boxed[k].normal).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f32::max)).fold(0.0, f32::max);
+        let worst = levels[k]
+            .normal
+            .iter()
+            .zip(&boxed[k].normal)
+            .map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f32::max))
+            .fold(0.0, f32::max);
         assert!(worst < 1e-5, "level {k}: {worst}");
-        let rough = levels[k].roughness.iter().zip(&boxed[k].roughness).map(|(a, b)| (a.a - b.a).abs().max((a.b - b.b).abs()).max((a.c - b.c).abs())).fold(0.0, f32::max);
+        let rough = levels[k]
+            .roughness
+            .iter()
+            .zip(&boxed[k].roughness)
+            .map(|(a, b)| {
+                (a.a - b.a)
+                    .abs()
+                    .max((a.b - b.b).abs())
+                    .max((a.c - b.c).abs())
+            })
+            .fold(0.0, f32::max);
         assert!(rough < 1e-5, "level {k}: roughness {rough}");
     }
 }

@@ -16,11 +16,19 @@ use crate::best_ms;
 fn pyramid_traffic(size: u32) -> f64 {
     let sizes = level_sizes(size, size);
     let texels = |(w, h): (u32, u32)| w as f64 * h as f64;
-    sizes.windows(2).map(|p| 48.0 * (texels(p[0]) + texels(p[1]))).sum()
+    sizes
+        .windows(2)
+        .map(|p| 48.0 * (texels(p[0]) + texels(p[1])))
+        .sum()
 }
 
 /// Runs the box benchmark and prints its table or JSON.
-pub fn run(ctx: &Context, size: u32, runs: usize, json: bool) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(
+    ctx: &Context,
+    size: u32,
+    runs: usize,
+    json: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
     let material = procedural::bricks(size, size, 1);
     let device = ctx.device_info().name.clone();
 
@@ -91,12 +99,38 @@ pub fn run(ctx: &Context, size: u32, runs: usize, json: bool) -> Result<(), Box<
     }
     println!("box pyramid of a {size}x{size} material (all maps, {} levels), best of {runs}, on {device}", level_sizes(size, size).len());
     println!("{:<34} {:>10} {:>12}", "", "ms", "GB/s");
-    println!("{:<34} {:>10.1} {:>12.2}", "GPU kernels (timestamps)", kernel_ms, kernel_gbs);
-    println!("{:<34} {:>10.1} {:>12}", "GPU wall (upload+kernels+download)", gpu_wall_ms, "");
-    println!("{:<34} {:>10}", "  upload / execute / download", format!("{:.0}/{:.0}/{:.0}", phases.upload_ms, phases.execute_ms, phases.download_ms));
-    println!("{:<34} {:>10.1} {:>12.2}", "CPU reference chain (rayon)", cpu_chain_ms, gbs(traffic, cpu_chain_ms));
-    println!("{:<34} {:>10.1} {:>12}", "CPU reference incl. conversions", cpu_ms, "");
-    println!("{:<34} {:>10.1} {:>12.2}", format!("memcpy of {} MiB", bytes >> 20), memcpy_ms, memcpy_gbs);
+    println!(
+        "{:<34} {:>10.1} {:>12.2}",
+        "GPU kernels (timestamps)", kernel_ms, kernel_gbs
+    );
+    println!(
+        "{:<34} {:>10.1} {:>12}",
+        "GPU wall (upload+kernels+download)", gpu_wall_ms, ""
+    );
+    println!(
+        "{:<34} {:>10}",
+        "  upload / execute / download",
+        format!(
+            "{:.0}/{:.0}/{:.0}",
+            phases.upload_ms, phases.execute_ms, phases.download_ms
+        )
+    );
+    println!(
+        "{:<34} {:>10.1} {:>12.2}",
+        "CPU reference chain (rayon)",
+        cpu_chain_ms,
+        gbs(traffic, cpu_chain_ms)
+    );
+    println!(
+        "{:<34} {:>10.1} {:>12}",
+        "CPU reference incl. conversions", cpu_ms, ""
+    );
+    println!(
+        "{:<34} {:>10.1} {:>12.2}",
+        format!("memcpy of {} MiB", bytes >> 20),
+        memcpy_ms,
+        memcpy_gbs
+    );
     println!("GB/s counts bytes read + written. Kernel bandwidth is {:.0} % of memcpy; GPU kernels take {:.2}x the time of the CPU chain.", 100.0 * kernel_gbs / memcpy_gbs, kernel_ms / cpu_chain_ms);
     Ok(())
 }

@@ -79,14 +79,31 @@ pub fn best_ms(runs: usize, mut f: impl FnMut() -> f64) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let ctx = Context::new(&ContextOptions { validation: Validation::Off, ..ContextOptions::default() })?;
+    let ctx = Context::new(&ContextOptions {
+        validation: Validation::Off,
+        ..ContextOptions::default()
+    })?;
     match Cli::parse().command {
         Command::Box { size, runs, json } => box_pyramid::run(&ctx, size, runs, json),
-        Command::Mipnet { sizes, cpu_max, runs, model, f16, json } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), f16, json),
-        Command::Morph { precompute_size, sizes, runs } => morph::run(&ctx, precompute_size, &sizes, runs),
+        Command::Mipnet {
+            sizes,
+            cpu_max,
+            runs,
+            model,
+            f16,
+            json,
+        } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), f16, json),
+        Command::Morph {
+            precompute_size,
+            sizes,
+            runs,
+        } => morph::run(&ctx, precompute_size, &sizes, runs),
         Command::Peak => {
             let gflops = mipnet::peak(&ctx)?;
-            println!("FMA peak on {}: {gflops:.1} GFLOP/s", ctx.device_info().name);
+            println!(
+                "FMA peak on {}: {gflops:.1} GFLOP/s",
+                ctx.device_info().name
+            );
             Ok(())
         }
     }

@@ -23,10 +23,23 @@ pub fn peak(ctx: &Context) -> matmip::Result<f64> {
 fn pyramid_flops(model: &Model, size: u32) -> f64 {
     let sizes = level_sizes(size, size);
     let (a, b) = (model.a.macs() as f64, model.b.macs() as f64);
-    sizes.iter().enumerate().skip(1).map(|(k, &(w, h))| 2.0 * w as f64 * h as f64 * if k >= 2 { a + b } else { a }).sum()
+    sizes
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(k, &(w, h))| 2.0 * w as f64 * h as f64 * if k >= 2 { a + b } else { a })
+        .sum()
 }
 
-pub fn run(ctx: &Context, sizes: &[u32], cpu_max: u32, runs: usize, model: Option<&std::path::Path>, f16: bool, json: bool) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(
+    ctx: &Context,
+    sizes: &[u32],
+    cpu_max: u32,
+    runs: usize,
+    model: Option<&std::path::Path>,
+    f16: bool,
+    json: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
     let model = match model {
         Some(path) => Model::load(path)?,
         None => Model::builtin(BrdfModel::Ggx)?,
@@ -38,8 +51,14 @@ pub fn run(ctx: &Context, sizes: &[u32], cpu_max: u32, runs: usize, model: Optio
         let material = procedural::bricks(size, size, 1);
         // Warm-up builds the pipelines.
         box_gpu(ctx, Filter::Box, &material)?;
-        let f32_run = GpuOptions { precision: Some(Precision::F32), ..GpuOptions::default() };
-        let f16_run = GpuOptions { precision: Some(Precision::F16), ..GpuOptions::default() };
+        let f32_run = GpuOptions {
+            precision: Some(Precision::F32),
+            ..GpuOptions::default()
+        };
+        let f16_run = GpuOptions {
+            precision: Some(Precision::F16),
+            ..GpuOptions::default()
+        };
         pyramid_gpu(ctx, &model, &material, &f32_run, &mut |_, _| {})?;
         let (mut box_kernels, mut mipnet_kernels) = (f64::INFINITY, f64::INFINITY);
         let box_wall = best_ms(runs, || {
@@ -50,7 +69,8 @@ pub fn run(ctx: &Context, sizes: &[u32], cpu_max: u32, runs: usize, model: Optio
         });
         let mipnet_wall = best_ms(runs, || {
             let t = Instant::now();
-            let p = pyramid_gpu(ctx, &model, &material, &f32_run, &mut |_, _| {}).expect("MIPNet pyramid");
+            let p = pyramid_gpu(ctx, &model, &material, &f32_run, &mut |_, _| {})
+                .expect("MIPNet pyramid");
             mipnet_kernels = mipnet_kernels.min(p.gpu_milliseconds());
             t.elapsed().as_secs_f64() * 1e3
         });
@@ -58,7 +78,10 @@ pub fn run(ctx: &Context, sizes: &[u32], cpu_max: u32, runs: usize, model: Optio
             pyramid_gpu(ctx, &model, &material, &f16_run, &mut |_, _| {})?;
             let mut best = f64::INFINITY;
             for _ in 0..runs.max(1) {
-                best = best.min(pyramid_gpu(ctx, &model, &material, &f16_run, &mut |_, _| {})?.gpu_milliseconds());
+                best = best.min(
+                    pyramid_gpu(ctx, &model, &material, &f16_run, &mut |_, _| {})?
+                        .gpu_milliseconds(),
+                );
             }
             Some(best)
         } else {
@@ -91,18 +114,41 @@ pub fn run(ctx: &Context, sizes: &[u32], cpu_max: u32, runs: usize, model: Optio
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    println!("MIPNet ({}, W_A {} / W_B {}) vs box, bricks materials, best of {runs}, on {device}", model.source, model.width_a, model.width_b);
+    println!(
+        "MIPNet ({}, W_A {} / W_B {}) vs box, bricks materials, best of {runs}, on {device}",
+        model.source, model.width_a, model.width_b
+    );
     println!("measured FMA peak: {peak:.1} GFLOP/s");
-    println!("{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10}", "size", "box ms", "box wall", "mipnet ms", "mipnet wall", "ratio", "wall x", "GFLOP", "GFLOP/s", "% peak", "CPU ms", "f16 ms");
+    println!(
+        "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10}",
+        "size",
+        "box ms",
+        "box wall",
+        "mipnet ms",
+        "mipnet wall",
+        "ratio",
+        "wall x",
+        "GFLOP",
+        "GFLOP/s",
+        "% peak",
+        "CPU ms",
+        "f16 ms"
+    );
     for r in &rows {
         let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-        let opt = |k: &str| r[k].as_f64().map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
+        let opt = |k: &str| {
+            r[k].as_f64()
+                .map(|v| format!("{v:.0}"))
+                .unwrap_or_else(|| "-".into())
+        };
         println!(
             "{:>6} {:>10.1} {:>10.1} {:>12.1} {:>12.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>7.1} {:>10} {:>10}",
             r["size"], f("box_kernels_ms"), f("box_wall_ms"), f("mipnet_kernels_ms"), f("mipnet_wall_ms"), f("kernel_ratio"), f("wall_ratio"), f("network_gflop"), f("mipnet_gflops"), 100.0 * f("fraction_of_peak"), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
         );
     }
     println!("ms: GPU timestamps of all dispatches (f32 path); wall: upload + kernels + download into Materials; ratio = mipnet / box;");
-    println!("GFLOP counts the networks' multiply-adds x 2; f16 ms: the 16-bit storage path's kernels.");
+    println!(
+        "GFLOP counts the networks' multiply-adds x 2; f16 ms: the 16-bit storage path's kernels."
+    );
     Ok(())
 }

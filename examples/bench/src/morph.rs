@@ -5,20 +5,40 @@
 use std::time::Instant;
 
 use matmip::material::procedural::{generate, Pattern};
-use matmip::morph::{contours_of, linear_blend_gpu, morph_gpu, warp_grid, Alpha, ColourSpace, ContourOptions, Pair, TransportOptions};
+use matmip::morph::{
+    contours_of, linear_blend_gpu, morph_gpu, warp_grid, Alpha, ColourSpace, ContourOptions, Pair,
+    TransportOptions,
+};
 use matmip::Context;
 
 use crate::best_ms;
 
-pub fn run(ctx: &Context, precompute_size: u32, sizes: &[u32], runs: usize) -> Result<(), Box<dyn std::error::Error>> {
+pub fn run(
+    ctx: &Context,
+    precompute_size: u32,
+    sizes: &[u32],
+    runs: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
     let device = &ctx.device_info().name;
-    let (a, b) = (generate(Pattern::Tiles, precompute_size, precompute_size, 1), generate(Pattern::Bricks, precompute_size, precompute_size, 2));
+    let (a, b) = (
+        generate(Pattern::Tiles, precompute_size, precompute_size, 1),
+        generate(Pattern::Bricks, precompute_size, precompute_size, 2),
+    );
     let clock = Instant::now();
-    let w = warp_grid(&a, &b, ("tiles", "bricks"), &ContourOptions::default(), &TransportOptions::default())?;
+    let w = warp_grid(
+        &a,
+        &b,
+        ("tiles", "bricks"),
+        &ContourOptions::default(),
+        &TransportOptions::default(),
+    )?;
     let seconds = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
     let options = ContourOptions::default();
-    let _ = (contours_of(&a, "tiles", &options)?, contours_of(&b, "bricks", &options)?);
+    let _ = (
+        contours_of(&a, "tiles", &options)?,
+        contours_of(&b, "bricks", &options)?,
+    );
     let contours = clock.elapsed().as_secs_f64();
     println!("precompute, {precompute_size}^2 tiles -> bricks (contours + A->B and B->A grids, 128^2, T = 10), on the CPU:");
     println!(
@@ -33,17 +53,31 @@ pub fn run(ctx: &Context, precompute_size: u32, sizes: &[u32], runs: usize) -> R
     println!("| size | linear ms | morph ms | ratio |");
     println!("|---|---|---|---|");
     for &size in sizes {
-        let (a, b) = (generate(Pattern::Tiles, size, size, 1), generate(Pattern::Bricks, size, size, 2));
+        let (a, b) = (
+            generate(Pattern::Tiles, size, size, 1),
+            generate(Pattern::Bricks, size, size, 2),
+        );
         let pair = Pair::with_grid(a.clone(), b.clone(), w.grid.clone(), ColourSpace::Rgb);
-        let linear = best_ms(runs, || linear_blend_gpu(ctx, &a, &b, 0.5).map(|r| r.1).unwrap_or(f64::NAN));
+        let linear = best_ms(runs, || {
+            linear_blend_gpu(ctx, &a, &b, 0.5)
+                .map(|r| r.1)
+                .unwrap_or(f64::NAN)
+        });
         let morph = match morph_gpu(ctx, &pair, &Alpha::Uniform(0.5)) {
-            Ok(_) => best_ms(runs, || morph_gpu(ctx, &pair, &Alpha::Uniform(0.5)).map(|r| r.1).unwrap_or(f64::NAN)),
+            Ok(_) => best_ms(runs, || {
+                morph_gpu(ctx, &pair, &Alpha::Uniform(0.5))
+                    .map(|r| r.1)
+                    .unwrap_or(f64::NAN)
+            }),
             Err(e) => {
                 println!("| {size} | {linear:.1} | {e} | - |");
                 continue;
             }
         };
-        println!("| {size} | {linear:.1} | {morph:.1} | {:.2}x |", morph / linear);
+        println!(
+            "| {size} | {linear:.1} | {morph:.1} | {:.2}x |",
+            morph / linear
+        );
     }
     Ok(())
 }

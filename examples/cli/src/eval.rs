@@ -8,8 +8,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::brdf::BrdfModel;
-use matmip::eval::protocol::evaluation_configs;
 use matmip::eval::metrics::{flip_heat_map, to_rgb8};
+use matmip::eval::protocol::evaluation_configs;
 use matmip::eval::{evaluate, figures, Backend, ConfigImages, FilterReport, Metrics, PROTOCOL};
 use matmip::material::{load_folder, LoadOptions};
 use matmip::{Context, ContextOptions, Error, Result};
@@ -75,7 +75,9 @@ struct MaterialReport {
 impl MaterialReport {
     /// The filter with the lowest mean FLIP.
     fn best(&self) -> Option<&FilterReport> {
-        self.filters.iter().min_by(|a, b| a.mean.flip.total_cmp(&b.mean.flip))
+        self.filters
+            .iter()
+            .min_by(|a, b| a.mean.flip.total_cmp(&b.mean.flip))
     }
 }
 
@@ -101,8 +103,14 @@ fn report_json(args: &EvalArgs, materials: &[MaterialReport]) -> serde_json::Val
             serde_json::json!({"name": m.name, "best": m.best().map(|b| b.filter.clone()), "filters": filters})
         })
         .collect();
-    let mean: serde_json::Map<String, serde_json::Value> = mean.iter().map(|(k, v)| (k.clone(), metrics_json(&Metrics::mean(v)))).collect();
-    let wins: serde_json::Map<String, serde_json::Value> = summary(materials).into_iter().map(|s| (s.filter, s.lowest_flip.into())).collect();
+    let mean: serde_json::Map<String, serde_json::Value> = mean
+        .iter()
+        .map(|(k, v)| (k.clone(), metrics_json(&Metrics::mean(v))))
+        .collect();
+    let wins: serde_json::Map<String, serde_json::Value> = summary(materials)
+        .into_iter()
+        .map(|s| (s.filter, s.lowest_flip.into()))
+        .collect();
     serde_json::json!({"protocol": PROTOCOL, "brdf": args.brdf.model().name(), "materials": mats, "mean": mean, "lowest_flip_count": wins})
 }
 
@@ -122,13 +130,23 @@ fn print_table(m: &MaterialReport) {
         println!();
     }
     if let Some(best) = m.best() {
-        println!("lowest FLIP on {}: {} ({:.2} x 1e-3)", m.name, best.filter, 1e3 * best.mean.flip);
+        println!(
+            "lowest FLIP on {}: {} ({:.2} x 1e-3)",
+            m.name,
+            best.filter,
+            1e3 * best.mean.flip
+        );
     }
 }
 
 /// `cell` of a report's metrics, in units of 1e-3.
 fn cell(x: &Metrics) -> String {
-    format!("{:.2} / {:.2} / {:.3}", 1e3 * x.flip, 1e3 * x.l1, 1e3 * x.mse)
+    format!(
+        "{:.2} / {:.2} / {:.3}",
+        1e3 * x.flip,
+        1e3 * x.l1,
+        1e3 * x.mse
+    )
 }
 
 /// One filter over all materials: the per-material means of levels 1.. and
@@ -141,16 +159,36 @@ struct FilterSummary {
 }
 
 fn summary(materials: &[MaterialReport]) -> Vec<FilterSummary> {
-    let Some(first) = materials.first() else { return vec![] };
+    let Some(first) = materials.first() else {
+        return vec![];
+    };
     first
         .filters
         .iter()
         .enumerate()
         .map(|(i, f)| {
-            let reports: Vec<&FilterReport> = materials.iter().filter_map(|m| m.filters.get(i)).collect();
-            let levels = (0..f.levels.len()).map(|k| Metrics::mean(&reports.iter().filter_map(|r| r.levels.get(k).map(|l| l.metrics)).collect::<Vec<_>>())).collect();
-            let lowest_flip = materials.iter().filter(|m| m.best().is_some_and(|b| b.filter == f.filter)).count();
-            FilterSummary { filter: f.filter.clone(), mean: Metrics::mean(&reports.iter().map(|r| r.mean).collect::<Vec<_>>()), levels, lowest_flip }
+            let reports: Vec<&FilterReport> =
+                materials.iter().filter_map(|m| m.filters.get(i)).collect();
+            let levels = (0..f.levels.len())
+                .map(|k| {
+                    Metrics::mean(
+                        &reports
+                            .iter()
+                            .filter_map(|r| r.levels.get(k).map(|l| l.metrics))
+                            .collect::<Vec<_>>(),
+                    )
+                })
+                .collect();
+            let lowest_flip = materials
+                .iter()
+                .filter(|m| m.best().is_some_and(|b| b.filter == f.filter))
+                .count();
+            FilterSummary {
+                filter: f.filter.clone(),
+                mean: Metrics::mean(&reports.iter().map(|r| r.mean).collect::<Vec<_>>()),
+                levels,
+                lowest_flip,
+            }
         })
         .collect()
 }
@@ -159,16 +197,35 @@ fn summary(materials: &[MaterialReport]) -> Vec<FilterSummary> {
 fn print_summary(materials: &[MaterialReport]) {
     let rows = summary(materials);
     let boxed = rows.iter().find(|r| r.filter == "box").map(|r| r.mean);
-    println!("all {} materials: mean of the per-material means (errors x 1e-3; FLIP / L1 / MSE)", materials.len());
-    print!("{:<14} {:>24} {:>26} {:>8}", "filter", "mean", "vs box (FLIP / L1 / MSE)", "lowest");
+    println!(
+        "all {} materials: mean of the per-material means (errors x 1e-3; FLIP / L1 / MSE)",
+        materials.len()
+    );
+    print!(
+        "{:<14} {:>24} {:>26} {:>8}",
+        "filter", "mean", "vs box (FLIP / L1 / MSE)", "lowest"
+    );
     for k in 1..=rows.first().map_or(0, |r| r.levels.len()) {
         print!(" {:>24}", format!("level {k}"));
     }
     println!();
     for r in &rows {
         let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
-        let change = boxed.map_or(String::new(), |b| format!("{:+.1} / {:+.1} / {:+.1} %", pct(r.mean.flip, b.flip), pct(r.mean.l1, b.l1), pct(r.mean.mse, b.mse)));
-        print!("{:<14} {:>24} {:>26} {:>8}", r.filter, cell(&r.mean), change, format!("{}/{}", r.lowest_flip, materials.len()));
+        let change = boxed.map_or(String::new(), |b| {
+            format!(
+                "{:+.1} / {:+.1} / {:+.1} %",
+                pct(r.mean.flip, b.flip),
+                pct(r.mean.l1, b.l1),
+                pct(r.mean.mse, b.mse)
+            )
+        });
+        print!(
+            "{:<14} {:>24} {:>26} {:>8}",
+            r.filter,
+            cell(&r.mean),
+            change,
+            format!("{}/{}", r.lowest_flip, materials.len())
+        );
         for l in &r.levels {
             print!(" {:>24}", cell(l));
         }
@@ -178,14 +235,28 @@ fn print_summary(materials: &[MaterialReport]) {
 
 pub fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
     let mut bytes = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut bytes, image::ImageFormat::Png).map_err(|e| Error::Output { path: path.into(), reason: e.to_string() })?;
+    img.write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| Error::Output {
+            path: path.into(),
+            reason: e.to_string(),
+        })?;
     matmip::material::write_atomically(path, bytes.get_ref())
 }
 
 /// `<material>_level<k>.png` side by side with FLIP maps, and `<material>_<metric>.png` plots.
-fn write_figures(dir: &std::path::Path, m: &MaterialReport, names: &[String], pyramids: &[Vec<matmip::Material>], images: &ConfigImages, config: usize) -> Result<()> {
+fn write_figures(
+    dir: &std::path::Path,
+    m: &MaterialReport,
+    names: &[String],
+    pyramids: &[Vec<matmip::Material>],
+    images: &ConfigImages,
+    config: usize,
+) -> Result<()> {
     matmip::material::check_output_dir(dir)?;
-    std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.into(), reason: e.to_string() })?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+        path: dir.into(),
+        reason: e.to_string(),
+    })?;
     let (truth, renders) = images;
     for k in 0..truth.len() {
         let level = &pyramids[0][k + 1];
@@ -198,12 +269,25 @@ fn write_figures(dir: &std::path::Path, m: &MaterialReport, names: &[String], py
             heat.push(flip_heat_map(&gt, &px, w, h));
             panels.push((name.clone(), px));
         }
-        let title = format!("{} level {} ({w}x{h}), configuration {config}", m.name, k + 1);
-        write_png(&dir.join(format!("{}_level{}.png", m.name, k + 1)), &figures::side_by_side(&title, w, h, &panels, &heat))?;
+        let title = format!(
+            "{} level {} ({w}x{h}), configuration {config}",
+            m.name,
+            k + 1
+        );
+        write_png(
+            &dir.join(format!("{}_level{}.png", m.name, k + 1)),
+            &figures::side_by_side(&title, w, h, &panels, &heat),
+        )?;
     }
-    let plots: [(&str, fn(&Metrics) -> f64); 3] = [("flip", |x| x.flip), ("l1", |x| x.l1), ("mse", |x| x.mse)];
+    let plots: [(&str, fn(&Metrics) -> f64); 3] =
+        [("flip", |x| x.flip), ("l1", |x| x.l1), ("mse", |x| x.mse)];
     for (metric, get) in plots {
-        let img = figures::error_plot(&format!("{}: {metric} per level", m.name), &m.filters, get, metric);
+        let img = figures::error_plot(
+            &format!("{}: {metric} per level", m.name),
+            &m.filters,
+            get,
+            metric,
+        );
         write_png(&dir.join(format!("{}_{metric}.png", m.name)), &img)?;
     }
     Ok(())
@@ -220,19 +304,49 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let (material, report) = load_folder(dir, &LoadOptions::default())?;
         let pyramids = pyramids(&ctx, &methods, &material)?;
         if pyramids.first().is_none_or(|p| p.len() < 2) {
-            return Err(Error::InvalidArgument(format!("{}: a 1x1 material has no mip levels to evaluate", dir.display())));
+            return Err(Error::InvalidArgument(format!(
+                "{}: a 1x1 material has no mip levels to evaluate",
+                dir.display()
+            )));
         }
-        let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(configs.len() as u64) };
-        bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} configurations {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+        let bar = if args.quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(configs.len() as u64)
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} configurations {elapsed}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
         bar.set_message(report.name.clone());
-        let backend = if args.cpu { Backend::Cpu } else { Backend::Gpu(&ctx) };
+        let backend = if args.cpu {
+            Backend::Cpu
+        } else {
+            Backend::Gpu(&ctx)
+        };
         if args.image_config >= configs.len() {
-            return Err(Error::InvalidArgument(format!("--image-config {} is outside 0..={}", args.image_config, configs.len() - 1)));
+            return Err(Error::InvalidArgument(format!(
+                "--image-config {} is outside 0..={}",
+                args.image_config,
+                configs.len() - 1
+            )));
         }
         let keep = args.images.as_ref().map(|_| args.image_config);
-        let result = evaluate(backend, args.brdf.model(), &material, &names, &pyramids, &configs, keep, &mut |done, _| bar.set_position(done as u64))?;
+        let result = evaluate(
+            backend,
+            args.brdf.model(),
+            &material,
+            &names,
+            &pyramids,
+            &configs,
+            keep,
+            &mut |done, _| bar.set_position(done as u64),
+        )?;
         bar.finish_and_clear();
-        let m = MaterialReport { name: report.name, filters: result.reports };
+        let m = MaterialReport {
+            name: report.name,
+            filters: result.reports,
+        };
         if let (Some(dir), Some(images)) = (&args.images, &result.kept) {
             write_figures(dir, &m, &names, &pyramids, images, args.image_config)?;
         }
@@ -242,8 +356,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     if reports.len() > 1 {
         print_summary(&reports);
     }
-    let device = if args.cpu { "CPU reference".to_string() } else { ctx.device_info().name.clone() };
-    println!("{} material(s), {} configurations, {} BRDF, on {device}, {:.1} s", reports.len(), configs.len(), args.brdf.model().name(), started.elapsed().as_secs_f64());
+    let device = if args.cpu {
+        "CPU reference".to_string()
+    } else {
+        ctx.device_info().name.clone()
+    };
+    println!(
+        "{} material(s), {} configurations, {} BRDF, on {device}, {:.1} s",
+        reports.len(),
+        configs.len(),
+        args.brdf.model().name(),
+        started.elapsed().as_secs_f64()
+    );
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report_json(args, &reports)).unwrap_or_default();
         matmip::material::write_atomically(path, text.as_bytes())?;

@@ -12,16 +12,29 @@ pub fn parse_method_name(name: &str) -> Result<String, String> {
     if names.contains(&name) {
         Ok(name.to_string())
     } else {
-        Err(format!("unknown filter {name:?}; filters: {}", names.join(", ")))
+        Err(format!(
+            "unknown filter {name:?}; filters: {}",
+            names.join(", ")
+        ))
     }
 }
 
 /// The methods called `names`; "mipnet" runs `model` or the built-in model for `brdf`.
 pub fn methods(names: &[String], model: Option<&Path>, brdf: BrdfModel) -> Result<Vec<Method>> {
-    names.iter().map(|n| Method::from_name(n, model, brdf)).collect()
+    names
+        .iter()
+        .map(|n| Method::from_name(n, model, brdf))
+        .collect()
 }
 
 /// Each method's chain of `material` on the GPU.
-pub fn pyramids(ctx: &Context, methods: &[Method], material: &Material) -> Result<Vec<Vec<Material>>> {
-    methods.iter().map(|m| m.pyramid(ctx, material, &mut |_, _| {}).map(|p| p.levels)).collect()
+pub fn pyramids(
+    ctx: &Context,
+    methods: &[Method],
+    material: &Material,
+) -> Result<Vec<Vec<Material>>> {
+    methods
+        .iter()
+        .map(|m| m.pyramid(ctx, material, &mut |_, _| {}).map(|p| p.levels))
+        .collect()
 }

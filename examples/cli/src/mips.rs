@@ -6,7 +6,10 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use matmip::material::{check_output_dir, load_folder, write_atomically, write_levels, EdgeMode, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions, MAP_ENCODINGS};
+use matmip::material::{
+    check_output_dir, load_folder, write_atomically, write_levels, EdgeMode, LoadOptions,
+    NormalConvention, OutputFormat, PngDepth, WriteOptions, MAP_ENCODINGS,
+};
 use matmip::mip::Method;
 use matmip::{Context, ContextOptions, Result};
 
@@ -99,14 +102,20 @@ fn bar(args: &MipsArgs, len: u64, message: &'static str) -> ProgressBar {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len).with_message(message);
-    bar.set_style(ProgressStyle::with_template("{spinner} {msg:<12} [{bar:30}] {pos}/{len} {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg:<12} [{bar:30}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
     bar
 }
 
 pub fn run(args: &MipsArgs) -> Result<()> {
     let started = Instant::now();
     if args.zstd && !matches!(args.format, FormatArg::Ktx2) {
-        return Err(matmip::Error::InvalidArgument("--zstd applies to --format ktx2 only".into()));
+        return Err(matmip::Error::InvalidArgument(
+            "--zstd applies to --format ktx2 only".into(),
+        ));
     }
     check_output_dir(&args.out)?;
     let options = LoadOptions {
@@ -125,11 +134,24 @@ pub fn run(args: &MipsArgs) -> Result<()> {
     loading.finish_and_clear();
     let load_s = started.elapsed().as_secs_f64();
     if !args.quiet && !args.json {
-        eprintln!("material {} ({}x{})", report.name, material.width, material.height);
+        eprintln!(
+            "material {} ({}x{})",
+            report.name, material.width, material.height
+        );
         for m in &report.maps {
-            eprintln!("  {:<16} {} ({} ch, {}-bit)", m.kind.name(), m.path.display(), m.channels, m.bits);
+            eprintln!(
+                "  {:<16} {} ({} ch, {}-bit)",
+                m.kind.name(),
+                m.path.display(),
+                m.channels,
+                m.bits
+            );
         }
-        eprintln!("  normal convention {} ({})", report.normal_convention.name(), report.convention_source);
+        eprintln!(
+            "  normal convention {} ({})",
+            report.normal_convention.name(),
+            report.convention_source
+        );
         for n in &report.notices {
             eprintln!("  notice: {n}");
         }
@@ -139,7 +161,10 @@ pub fn run(args: &MipsArgs) -> Result<()> {
     }
 
     let t = Instant::now();
-    let ctx = Context::new(&ContextOptions { pipeline_cache_dir: cache_dir(), ..ContextOptions::default() })?;
+    let ctx = Context::new(&ContextOptions {
+        pipeline_cache_dir: cache_dir(),
+        ..ContextOptions::default()
+    })?;
     let method = Method::from_name(&args.filter, args.model.as_deref(), args.brdf.model())?;
     let filtering = bar(args, 1, "filtering");
     let pyramid = method.pyramid(&ctx, &material, &mut |done, total| {
@@ -172,7 +197,9 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         _ => pyramid.levels.len(),
     } * matmip::material::LEVEL_MAP_NAMES.len();
     let writing = bar(args, file_count as u64, "writing");
-    let files = write_levels(&pyramid.levels, &args.out, &write, &mut |done, _| writing.set_position(done as u64))?;
+    let files = write_levels(&pyramid.levels, &args.out, &write, &mut |done, _| {
+        writing.set_position(done as u64)
+    })?;
     writing.finish_and_clear();
     let manifest = serde_json::json!({
         "material": report.name,
@@ -190,7 +217,12 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         "files": files,
     });
     let manifest_path = args.out.join("manifest.json");
-    write_atomically(&manifest_path, serde_json::to_string_pretty(&manifest).unwrap_or_default().as_bytes())?;
+    write_atomically(
+        &manifest_path,
+        serde_json::to_string_pretty(&manifest)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
     let write_s = t.elapsed().as_secs_f64();
     let total_s = started.elapsed().as_secs_f64();
 
@@ -205,15 +237,32 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             "files": files,
             "seconds": {"load": load_s, "gpu_wall": gpu_wall_s, "gpu": pyramid.gpu_milliseconds() / 1e3, "write": write_s, "total": total_s},
         });
-        println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).unwrap_or_default()
+        );
         return Ok(());
     }
     if args.quiet {
         return Ok(());
     }
-    let sizes: Vec<String> = pyramid.levels.iter().map(|l| format!("{}x{}", l.width, l.height)).collect();
-    println!("{} levels ({}) with {} on {}", pyramid.levels.len(), sizes.join(", "), method.name(), ctx.device_info().name);
-    println!("{} files and manifest.json in {}", files.len(), args.out.display());
+    let sizes: Vec<String> = pyramid
+        .levels
+        .iter()
+        .map(|l| format!("{}x{}", l.width, l.height))
+        .collect();
+    println!(
+        "{} levels ({}) with {} on {}",
+        pyramid.levels.len(),
+        sizes.join(", "),
+        method.name(),
+        ctx.device_info().name
+    );
+    println!(
+        "{} files and manifest.json in {}",
+        files.len(),
+        args.out.display()
+    );
     println!(
         "time: load {:.2} s, GPU {:.2} s wall ({:.1} ms in kernels), write {:.2} s, total {:.2} s",
         load_s,
@@ -236,7 +285,9 @@ fn cache_dir() -> Option<PathBuf> {
 /// What the manifest says of a MIPNet model.
 fn model_json(method: &Method) -> serde_json::Value {
     match method {
-        Method::MipNet(m) => serde_json::json!({"source": m.source, "preset": m.preset, "width_a": m.width_a, "width_b": m.width_b, "brdf": m.brdf.name()}),
+        Method::MipNet(m) => {
+            serde_json::json!({"source": m.source, "preset": m.preset, "width_a": m.width_a, "width_b": m.width_b, "brdf": m.brdf.name()})
+        }
         Method::Filter(_) => serde_json::Value::Null,
     }
 }

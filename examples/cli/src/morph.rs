@@ -14,15 +14,25 @@ use matmip::eval::metrics::to_rgb8;
 use matmip::eval::plane::{composed_footprints, Plane};
 use matmip::eval::protocol::Config;
 use matmip::eval::render_level_cpu;
-use matmip::material::{check_output_dir, load_folder, write_atomically, write_material, LoadOptions, NormalConvention, OutputFormat, PngDepth, WriteOptions};
+use matmip::material::{
+    check_output_dir, load_folder, write_atomically, write_material, LoadOptions, NormalConvention,
+    OutputFormat, PngDepth, WriteOptions,
+};
 use matmip::mip::{pyramid_cpu, Filter};
-use matmip::morph::{self, Alpha, Channel, ColourSpace, ContourOptions, Grey, Grid, Pair, TransportOptions};
+use matmip::morph::{
+    self, Alpha, Channel, ColourSpace, ContourOptions, Grey, Grid, Pair, TransportOptions,
+};
 use matmip::{Context, ContextOptions, Error, Material, Result};
 
 use crate::eval::write_png;
 
 fn parse_channel(c: &str) -> std::result::Result<Channel, String> {
-    Channel::from_name(c.trim()).ok_or_else(|| format!("unknown channel {c:?}; channels: {}", Channel::ALL.map(|c| c.name()).join(", ")))
+    Channel::from_name(c.trim()).ok_or_else(|| {
+        format!(
+            "unknown channel {c:?}; channels: {}",
+            Channel::ALL.map(|c| c.name()).join(", ")
+        )
+    })
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -53,11 +63,20 @@ pub struct GridArgs {
 
 impl GridArgs {
     fn contour(&self) -> ContourOptions {
-        ContourOptions { channels: self.channels.clone(), cap: self.max_points, ..Default::default() }
+        ContourOptions {
+            channels: self.channels.clone(),
+            cap: self.max_points,
+            ..Default::default()
+        }
     }
 
     fn transport(&self) -> TransportOptions {
-        TransportOptions { n: self.n, iterations: self.iterations, lambda: self.lambda, ..Default::default() }
+        TransportOptions {
+            n: self.n,
+            iterations: self.iterations,
+            lambda: self.lambda,
+            ..Default::default()
+        }
     }
 }
 
@@ -131,13 +150,26 @@ fn name(dir: &Path) -> String {
 }
 
 fn write_options() -> WriteOptions {
-    WriteOptions { format: OutputFormat::Png, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl }
+    WriteOptions {
+        format: OutputFormat::Png,
+        png_depth: PngDepth::Auto,
+        normal_convention: NormalConvention::Gl,
+    }
 }
 
-fn warp(a: &Material, b: &Material, names: (&str, &str), args: &GridArgs) -> Result<morph::WarpGrid> {
+fn warp(
+    a: &Material,
+    b: &Material,
+    names: (&str, &str),
+    args: &GridArgs,
+) -> Result<morph::WarpGrid> {
     let clock = Instant::now();
     let w = morph::warp_grid(a, b, names, &args.contour(), &args.transport())?;
-    let kept = if w.grid.reversed { &w.backward } else { &w.forward };
+    let kept = if w.grid.reversed {
+        &w.backward
+    } else {
+        &w.forward
+    };
     eprintln!(
         "warp grid {n}x{n}: {} + {} contour points, distortion A->B {:.5} B->A {:.5} (kept {}), mean contour distance {:.5} -> {:.5}, {:.2} s",
         w.points.0,
@@ -156,14 +188,26 @@ fn warp(a: &Material, b: &Material, names: (&str, &str), args: &GridArgs) -> Res
 /// The contour points of `m` drawn in red over its first channel's greyscale.
 fn debug_image(m: &Material, options: &ContourOptions) -> RgbImage {
     let channel = options.channels[0];
-    let grey = Grey { width: m.width as usize, height: m.height as usize, values: channel.greyscale(m) }.resampled(options.max_side);
+    let grey = Grey {
+        width: m.width as usize,
+        height: m.height as usize,
+        values: channel.greyscale(m),
+    }
+    .resampled(options.max_side);
     let mut img = RgbImage::from_fn(grey.width as u32, grey.height as u32, |x, y| {
         let v = (grey.values[y as usize * grey.width + x as usize].clamp(0.0, 1.0) * 255.0) as u8;
         Rgb([v, v, v])
     });
     for p in morph::contours::contour_points(m, options) {
-        let (x, y) = ((p.x * grey.width as f32) as u32, (p.y * grey.height as f32) as u32);
-        img.put_pixel(x.min(img.width() - 1), y.min(img.height() - 1), Rgb([255, 32, 32]));
+        let (x, y) = (
+            (p.x * grey.width as f32) as u32,
+            (p.y * grey.height as f32) as u32,
+        );
+        img.put_pixel(
+            x.min(img.width() - 1),
+            y.min(img.height() - 1),
+            Rgb([255, 32, 32]),
+        );
     }
     img
 }
@@ -172,9 +216,18 @@ pub fn run_warpgrid(args: &WarpgridArgs) -> Result<()> {
     let (a, b) = (load(&args.a)?, load(&args.b)?);
     if let Some(dir) = &args.debug_images {
         check_output_dir(dir)?;
-        std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.clone(), reason: e.to_string() })?;
-        write_png(&dir.join("contours-a.png"), &debug_image(&a, &args.grid.contour()))?;
-        write_png(&dir.join("contours-b.png"), &debug_image(&b, &args.grid.contour()))?;
+        std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+            path: dir.clone(),
+            reason: e.to_string(),
+        })?;
+        write_png(
+            &dir.join("contours-a.png"),
+            &debug_image(&a, &args.grid.contour()),
+        )?;
+        write_png(
+            &dir.join("contours-b.png"),
+            &debug_image(&b, &args.grid.contour()),
+        )?;
     }
     let w = warp(&a, &b, (&name(&args.a), &name(&args.b)), &args.grid)?;
     w.grid.save(&args.out)?;
@@ -189,7 +242,13 @@ struct Runner {
 
 impl Runner {
     fn new(cpu: bool) -> Result<Runner> {
-        Ok(Runner { ctx: if cpu { None } else { Some(Context::new(&ContextOptions::default())?) } })
+        Ok(Runner {
+            ctx: if cpu {
+                None
+            } else {
+                Some(Context::new(&ContextOptions::default())?)
+            },
+        })
     }
 
     fn morph(&self, pair: &Pair, alpha: &Alpha) -> Result<Material> {
@@ -210,11 +269,27 @@ impl Runner {
 /// `m` rendered under one point light, at most 192 texels tall.
 fn rendering(m: &Material) -> (u32, u32, Vec<u8>) {
     let levels = pyramid_cpu(Filter::Box, m);
-    let level = levels.iter().find(|l| l.height <= 192).unwrap_or(&levels[levels.len() - 1]);
+    let level = levels
+        .iter()
+        .find(|l| l.height <= 192)
+        .unwrap_or(&levels[levels.len() - 1]);
     let plane = Plane::of(level);
-    let (xs, ys) = (plane.xs(&composed_footprints(level.width, 0)), plane.ys(&composed_footprints(level.height, 0)));
-    let config = Config { light: PointLight { position: Vec3::new(0.9, 0.7, 1.0), intensity: 4.0 }, view: Vec3::Z };
-    (level.width, level.height, to_rgb8(&render_level_cpu(BrdfModel::Ggx, level, &xs, &ys, &config)))
+    let (xs, ys) = (
+        plane.xs(&composed_footprints(level.width, 0)),
+        plane.ys(&composed_footprints(level.height, 0)),
+    );
+    let config = Config {
+        light: PointLight {
+            position: Vec3::new(0.9, 0.7, 1.0),
+            intensity: 4.0,
+        },
+        view: Vec3::Z,
+    };
+    (
+        level.width,
+        level.height,
+        to_rgb8(&render_level_cpu(BrdfModel::Ggx, level, &xs, &ys, &config)),
+    )
 }
 
 /// Rows of renderings (linear blend, morph) over the ratios, stacked.
@@ -222,16 +297,32 @@ fn contact_sheet(rows: &[(&str, Vec<(String, Material)>)]) -> RgbImage {
     let images: Vec<RgbImage> = rows
         .iter()
         .map(|(title, cells)| {
-            let rendered: Vec<(String, u32, u32, Vec<u8>)> = cells.iter().map(|(label, m)| {
-                let (w, h, px) = rendering(m);
-                (label.clone(), w, h, px)
-            }).collect();
+            let rendered: Vec<(String, u32, u32, Vec<u8>)> = cells
+                .iter()
+                .map(|(label, m)| {
+                    let (w, h, px) = rendering(m);
+                    (label.clone(), w, h, px)
+                })
+                .collect();
             let (w, h) = (rendered[0].1, rendered[0].2);
-            side_by_side(title, w, h, &rendered.into_iter().map(|(l, _, _, px)| (l, px)).collect::<Vec<_>>(), &[])
+            side_by_side(
+                title,
+                w,
+                h,
+                &rendered
+                    .into_iter()
+                    .map(|(l, _, _, px)| (l, px))
+                    .collect::<Vec<_>>(),
+                &[],
+            )
         })
         .collect();
     let width = images.iter().map(|i| i.width()).max().unwrap_or(1);
-    let mut sheet = RgbImage::from_pixel(width, images.iter().map(|i| i.height()).sum(), Rgb([255, 255, 255]));
+    let mut sheet = RgbImage::from_pixel(
+        width,
+        images.iter().map(|i| i.height()).sum(),
+        Rgb([255, 255, 255]),
+    );
     let mut y = 0;
     for img in &images {
         image::imageops::replace(&mut sheet, img, 0, y as i64);
@@ -246,16 +337,30 @@ fn albedo_contrast(m: &Material) -> f64 {
         .map(|c| {
             let n = m.base_color.len() as f64;
             let mean = m.base_color.iter().map(|v| v[c] as f64).sum::<f64>() / n;
-            (m.base_color.iter().map(|v| (v[c] as f64 - mean).powi(2)).sum::<f64>() / n).sqrt()
+            (m.base_color
+                .iter()
+                .map(|v| (v[c] as f64 - mean).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt()
         })
         .sum::<f64>()
         / 3.0
 }
 
 fn load_alpha_map(path: &Path) -> Result<Alpha> {
-    let img = image::open(path).map_err(|e| Error::Decode { path: path.to_path_buf(), reason: e.to_string() })?.into_luma16();
+    let img = image::open(path)
+        .map_err(|e| Error::Decode {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?
+        .into_luma16();
     let values = img.pixels().map(|p| p.0[0] as f32 / 65535.0).collect();
-    Ok(Alpha::Map(Grey { width: img.width() as usize, height: img.height() as usize, values }))
+    Ok(Alpha::Map(Grey {
+        width: img.width() as usize,
+        height: img.height() as usize,
+        values,
+    }))
 }
 
 pub fn run_morph(args: &MorphArgs) -> Result<()> {
@@ -271,13 +376,25 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         SpaceArg::Ycbcr => ColourSpace::YCbCr,
     };
     let pair = Pair::with_grid(a.clone(), b.clone(), grid, space);
-    eprintln!("prepared (height factors {:.4} and {:.4}) in {:.2} s", pair.a.height_factor, pair.b.height_factor, clock.elapsed().as_secs_f64());
+    eprintln!(
+        "prepared (height factors {:.4} and {:.4}) in {:.2} s",
+        pair.a.height_factor,
+        pair.b.height_factor,
+        clock.elapsed().as_secs_f64()
+    );
     let runner = Runner::new(args.cpu)?;
     let ratios: Vec<(String, Alpha, f32)> = match &args.alpha_map {
         Some(path) => vec![("alpha-map".into(), load_alpha_map(path)?, 0.5)],
         None => {
-            let steps = if args.steps.is_empty() { vec![args.alpha] } else { args.steps.clone() };
-            steps.into_iter().map(|t| (format!("alpha-{t:.2}"), Alpha::Uniform(t), t)).collect()
+            let steps = if args.steps.is_empty() {
+                vec![args.alpha]
+            } else {
+                args.steps.clone()
+            };
+            steps
+                .into_iter()
+                .map(|t| (format!("alpha-{t:.2}"), Alpha::Uniform(t), t))
+                .collect()
         }
     };
     let (mut linear_row, mut morph_row, mut report) = (vec![], vec![], vec![]);
@@ -288,7 +405,10 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         let seconds = clock.elapsed().as_secs_f64();
         let files = write_material(&m, &args.out.join(label), "morph", &write_options())?;
         let linear = runner.linear(&a, &b, *t)?;
-        let (cm, cl) = (albedo_contrast(&m) / inputs, albedo_contrast(&linear) / inputs);
+        let (cm, cl) = (
+            albedo_contrast(&m) / inputs,
+            albedo_contrast(&linear) / inputs,
+        );
         eprintln!("{label}: {} files, albedo contrast {:.0} % of the inputs' mean (linear blend {:.0} %), {seconds:.2} s", files.len(), 100.0 * cm, 100.0 * cl);
         report.push(serde_json::json!({"step": label, "files": files, "albedo_contrast": cm, "linear_albedo_contrast": cl, "seconds": seconds}));
         linear_row.push((label.clone(), linear));
@@ -302,7 +422,12 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         "albedo_contrast": "mean over R, G, B of the albedo's standard deviation, relative to the mean of the two inputs'",
         "steps": report,
     });
-    write_atomically(&args.out.join("morph.json"), serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes())?;
+    write_atomically(
+        &args.out.join("morph.json"),
+        serde_json::to_string_pretty(&json)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
     println!("{}", args.out.display());
     Ok(())
 }
@@ -310,14 +435,30 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
 pub fn run_amplify(args: &AmplifyArgs) -> Result<()> {
     check_output_dir(&args.out)?;
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(&args.materials)
-        .map_err(|_| Error::NotFound { path: args.materials.clone() })?
+        .map_err(|_| Error::NotFound {
+            path: args.materials.clone(),
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir())
         .collect();
     dirs.sort();
-    let materials: Vec<(String, Material)> = dirs.iter().map(|d| Ok((d.file_name().unwrap_or_default().to_string_lossy().into_owned(), load(d)?))).collect::<Result<_>>()?;
+    let materials: Vec<(String, Material)> = dirs
+        .iter()
+        .map(|d| {
+            Ok((
+                d.file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned(),
+                load(d)?,
+            ))
+        })
+        .collect::<Result<_>>()?;
     if materials.len() < 2 {
-        return Err(Error::InvalidArgument(format!("{}: amplify needs at least two material folders", args.materials.display())));
+        return Err(Error::InvalidArgument(format!(
+            "{}: amplify needs at least two material folders",
+            args.materials.display()
+        )));
     }
     let runner = Runner::new(args.cpu)?;
     for i in 0..materials.len() {

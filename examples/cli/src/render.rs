@@ -48,7 +48,10 @@ pub struct RenderArgs {
 fn lights() -> Vec<DirectionalLight> {
     let mut out: Vec<DirectionalLight> = vec![];
     for c in evaluation_configs() {
-        let l = DirectionalLight { direction: c.light.position.normalize(), irradiance: c.light.intensity / (LIGHT_RADIUS * LIGHT_RADIUS) };
+        let l = DirectionalLight {
+            direction: c.light.position.normalize(),
+            irradiance: c.light.intensity / (LIGHT_RADIUS * LIGHT_RADIUS),
+        };
         if !out.contains(&l) {
             out.push(l);
         }
@@ -64,7 +67,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let started = Instant::now();
     check_output_dir(&args.out)?;
     if args.spp_side < 2 {
-        return Err(Error::InvalidArgument("--spp-side must be at least 2 (convergence is checked against half of it)".into()));
+        return Err(Error::InvalidArgument(
+            "--spp-side must be at least 2 (convergence is checked against half of it)".into(),
+        ));
     }
     let (w, h) = parse_size(&args.size)?;
     let ctx = Context::new(&ContextOptions::default())?;
@@ -73,7 +78,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let pyramids = pyramids(&ctx, &methods, &material)?;
     let camera = Camera::scene(w, h);
     let mut renderer = PerspectiveRenderer::new(&ctx, args.brdf.model(), camera, &pyramids)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| Error::Output { path: args.out.clone(), reason: e.to_string() })?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::Output {
+        path: args.out.clone(),
+        reason: e.to_string(),
+    })?;
     let names: Vec<&str> = args.filters.iter().map(String::as_str).collect();
     let lights = lights();
     let mut per_filter = vec![vec![]; names.len()];
@@ -83,31 +91,71 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let half = renderer.truth(light, args.spp_side / 2)?;
         convergence.push(compare(&truth, &half, w, h));
         let gt8 = to_rgb8(&truth);
-        write_png(&args.out.join(format!("light{li}_truth.png")), &rgb_image(w, h, &gt8))?;
-        let mut panels = vec![(format!("truth {}spp", args.spp_side * args.spp_side), gt8.clone())];
+        write_png(
+            &args.out.join(format!("light{li}_truth.png")),
+            &rgb_image(w, h, &gt8),
+        )?;
+        let mut panels = vec![(
+            format!("truth {}spp", args.spp_side * args.spp_side),
+            gt8.clone(),
+        )];
         let mut heat = vec![];
         for (f, name) in names.iter().enumerate() {
             let image = renderer.mips(f, light)?;
             per_filter[f].push(compare(&truth, &image, w, h));
             let px = to_rgb8(&image);
             let flip = flip_heat_map(&gt8, &px, w, h);
-            write_png(&args.out.join(format!("light{li}_{name}.png")), &rgb_image(w, h, &px))?;
-            write_png(&args.out.join(format!("light{li}_{name}_flip.png")), &rgb_image(w, h, &flip))?;
+            write_png(
+                &args.out.join(format!("light{li}_{name}.png")),
+                &rgb_image(w, h, &px),
+            )?;
+            write_png(
+                &args.out.join(format!("light{li}_{name}_flip.png")),
+                &rgb_image(w, h, &flip),
+            )?;
             heat.push(flip);
             panels.push((name.to_string(), px));
         }
         let title = format!("{}: perspective, light {li}", report.name);
-        write_png(&args.out.join(format!("light{li}.png")), &figures::side_by_side(&title, w, h, &panels, &heat))?;
+        write_png(
+            &args.out.join(format!("light{li}.png")),
+            &figures::side_by_side(&title, w, h, &panels, &heat),
+        )?;
     }
     let conv = Metrics::mean(&convergence);
-    println!("{} on {}: {w}x{h}, {} lights, ground truth {} rays per pixel", report.name, ctx.device_info().name, lights.len(), args.spp_side * args.spp_side);
-    println!("ground truth convergence ({} vs {} rays): FLIP {:.4}, L1 {:.5}, MSE {:.2e}", args.spp_side.pow(2), (args.spp_side / 2).pow(2), conv.flip, conv.l1, conv.mse);
-    println!("{:<14} {:>10} {:>10} {:>10}   (x 1e-3)", "filter", "FLIP", "L1", "MSE");
+    println!(
+        "{} on {}: {w}x{h}, {} lights, ground truth {} rays per pixel",
+        report.name,
+        ctx.device_info().name,
+        lights.len(),
+        args.spp_side * args.spp_side
+    );
+    println!(
+        "ground truth convergence ({} vs {} rays): FLIP {:.4}, L1 {:.5}, MSE {:.2e}",
+        args.spp_side.pow(2),
+        (args.spp_side / 2).pow(2),
+        conv.flip,
+        conv.l1,
+        conv.mse
+    );
+    println!(
+        "{:<14} {:>10} {:>10} {:>10}   (x 1e-3)",
+        "filter", "FLIP", "L1", "MSE"
+    );
     let mut json = serde_json::Map::new();
     for (f, name) in names.iter().enumerate() {
         let m = Metrics::mean(&per_filter[f]);
-        println!("{:<14} {:>10.2} {:>10.2} {:>10.3}", name, 1e3 * m.flip, 1e3 * m.l1, 1e3 * m.mse);
-        json.insert(name.to_string(), serde_json::json!({"flip": m.flip, "l1": m.l1, "mse": m.mse}));
+        println!(
+            "{:<14} {:>10.2} {:>10.2} {:>10.3}",
+            name,
+            1e3 * m.flip,
+            1e3 * m.l1,
+            1e3 * m.mse
+        );
+        json.insert(
+            name.to_string(),
+            serde_json::json!({"flip": m.flip, "l1": m.l1, "mse": m.mse}),
+        );
     }
     let out = serde_json::json!({
         "material": report.name, "brdf": args.brdf.model().name(), "width": w, "height": h,
@@ -115,7 +163,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         "lights": lights.iter().map(|l| { let d: Vec3 = l.direction; [d.x, d.y, d.z] }).collect::<Vec<_>>(),
         "filters": json,
     });
-    write_atomically(&args.out.join("render.json"), serde_json::to_string_pretty(&out).unwrap_or_default().as_bytes())?;
-    println!("images in {} ({:.1} s)", args.out.display(), started.elapsed().as_secs_f64());
+    write_atomically(
+        &args.out.join("render.json"),
+        serde_json::to_string_pretty(&out)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    println!(
+        "images in {} ({:.1} s)",
+        args.out.display(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }

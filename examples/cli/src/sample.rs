@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use matmip::material::{procedural, write_material, NormalConvention, OutputFormat, PngDepth, WriteOptions};
+use matmip::material::{
+    procedural, write_material, NormalConvention, OutputFormat, PngDepth, WriteOptions,
+};
 use matmip::{Error, Result};
 
 #[derive(Args)]
@@ -24,23 +26,41 @@ pub struct SampleArgs {
 }
 
 fn parse_pattern(name: &str) -> std::result::Result<procedural::Pattern, String> {
-    procedural::Pattern::from_name(name)
-        .ok_or_else(|| format!("unknown pattern {name:?}; patterns: {}", procedural::Pattern::ALL.map(|p| p.name()).join(", ")))
+    procedural::Pattern::from_name(name).ok_or_else(|| {
+        format!(
+            "unknown pattern {name:?}; patterns: {}",
+            procedural::Pattern::ALL.map(|p| p.name()).join(", ")
+        )
+    })
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|&n| (1..=matmip::material::MAX_SIZE).contains(&n));
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (1..=matmip::material::MAX_SIZE).contains(&n))
+    };
     let (w, h) = match s.split_once(['x', 'X']) {
         Some((w, h)) => (parse(w), parse(h)),
         None => (parse(s), parse(s)),
     };
-    w.zip(h).ok_or_else(|| Error::InvalidArgument(format!("--size {s}: expected WIDTHxHEIGHT, each 1..={}", matmip::material::MAX_SIZE)))
+    w.zip(h).ok_or_else(|| {
+        Error::InvalidArgument(format!(
+            "--size {s}: expected WIDTHxHEIGHT, each 1..={}",
+            matmip::material::MAX_SIZE
+        ))
+    })
 }
 
 pub fn run(args: &SampleArgs) -> Result<()> {
     let (w, h) = parse_size(&args.size)?;
     let material = procedural::generate(args.pattern, w, h, args.seed);
-    let options = WriteOptions { format: OutputFormat::Png, png_depth: PngDepth::Auto, normal_convention: NormalConvention::Gl };
+    let options = WriteOptions {
+        format: OutputFormat::Png,
+        png_depth: PngDepth::Auto,
+        normal_convention: NormalConvention::Gl,
+    };
     let files = write_material(&material, &args.out, args.pattern.name(), &options)?;
     for f in files {
         println!("{}", f.path.display());

@@ -7,7 +7,10 @@ use std::process::{Command, Output};
 
 fn matmip(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_matmip"));
-    cmd.args(args).env("MATMIP_VALIDATION", "1").env("XDG_CACHE_HOME", std::env::temp_dir().join("matmip-test-cache"));
+    cmd.args(args).env("MATMIP_VALIDATION", "1").env(
+        "XDG_CACHE_HOME",
+        std::env::temp_dir().join("matmip-test-cache"),
+    );
     for (k, v) in env {
         cmd.env(k, v);
     }
@@ -27,7 +30,15 @@ fn stderr(o: &Output) -> String {
 fn fails_with(material: &Path, code: i32, needle: &str) {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("out");
-    let o = matmip(&["mips", material.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let o = matmip(
+        &[
+            "mips",
+            material.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(code), "stderr: {err}");
     assert!(err.contains(needle), "expected {needle:?} in: {err}");
@@ -49,7 +60,16 @@ fn sample_copy() -> tempfile::TempDir {
 fn mips_of_the_bundled_sample() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("mips");
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--json"], &[]);
+    let o = matmip(
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON summary");
     let levels = summary["levels"].as_array().expect("levels");
@@ -69,31 +89,70 @@ fn mips_of_the_bundled_sample() {
     let mip1 = image::open(out.join("normal_mip1.png")).expect("readable PNG");
     assert_eq!((mip1.width(), mip1.height()), (192, 128));
     assert_eq!(mip1.color(), image::ColorType::Rgb16);
-    assert_eq!(image::open(out.join("tensor_mip3.png")).expect("tensor PNG").color(), image::ColorType::Rgb16);
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest")).expect("JSON");
-    assert_eq!(manifest["files"].as_array().map(|f| f.len()), Some(9 * matmip::material::LEVEL_MAP_NAMES.len()));
-    assert_eq!(manifest["maps"].as_array().map(|m| m.len()), Some(matmip::material::LEVEL_MAP_NAMES.len()));
+    assert_eq!(
+        image::open(out.join("tensor_mip3.png"))
+            .expect("tensor PNG")
+            .color(),
+        image::ColorType::Rgb16
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest"))
+            .expect("JSON");
+    assert_eq!(
+        manifest["files"].as_array().map(|f| f.len()),
+        Some(9 * matmip::material::LEVEL_MAP_NAMES.len())
+    );
+    assert_eq!(
+        manifest["maps"].as_array().map(|m| m.len()),
+        Some(matmip::material::LEVEL_MAP_NAMES.len())
+    );
     // No temporary files remain.
-    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with('.')));
+    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
 }
 
 #[test]
 fn exr_output_holds_linear_floats() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("exr");
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--format", "exr", "--quiet"], &[]);
+    let o = matmip(
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--format",
+            "exr",
+            "--quiet",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    let image = exr::prelude::read_first_flat_layer_from_file(out.join("normal_mip2.exr")).expect("EXR reads back");
+    let image = exr::prelude::read_first_flat_layer_from_file(out.join("normal_mip2.exr"))
+        .expect("EXR reads back");
     assert_eq!((image.layer_data.size.0, image.layer_data.size.1), (96, 64));
     let channels = &image.layer_data.channel_data.list;
     assert_eq!(channels.len(), 3);
     // Normals are stored as vectors: some components are negative.
-    assert!(channels.iter().any(|c| c.sample_data.values_as_f32().any(|v| v < -0.05)));
+    assert!(channels
+        .iter()
+        .any(|c| c.sample_data.values_as_f32().any(|v| v < -0.05)));
 }
 
 #[test]
 fn every_command_has_help() {
-    for args in [vec!["--help"], vec!["mips", "--help"], vec!["info", "--help"], vec!["sample", "--help"], vec!["warpgrid", "--help"], vec!["morph", "--help"], vec!["amplify", "--help"]] {
+    for args in [
+        vec!["--help"],
+        vec!["mips", "--help"],
+        vec!["info", "--help"],
+        vec!["sample", "--help"],
+        vec!["warpgrid", "--help"],
+        vec!["morph", "--help"],
+        vec!["amplify", "--help"],
+    ] {
         let o = matmip(&args, &[]);
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
@@ -105,13 +164,21 @@ fn info_names_the_device() {
     let o = matmip(&["info", "--json"], &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
-    assert!(info["device"]["name"].as_str().is_some_and(|n| !n.is_empty()));
-    assert!(info["device"]["max_storage_buffer_range"].as_u64().is_some_and(|r| r > 0));
+    assert!(info["device"]["name"]
+        .as_str()
+        .is_some_and(|n| !n.is_empty()));
+    assert!(info["device"]["max_storage_buffer_range"]
+        .as_u64()
+        .is_some_and(|r| r > 0));
 }
 
 #[test]
 fn nonexistent_folder() {
-    fails_with(Path::new("/nonexistent/material"), 3, "/nonexistent/material: no such file or folder");
+    fails_with(
+        Path::new("/nonexistent/material"),
+        3,
+        "/nonexistent/material: no such file or folder",
+    );
 }
 
 #[test]
@@ -134,7 +201,11 @@ fn truncated_png() {
 #[test]
 fn corrupt_png_header() {
     let tmp = sample_copy();
-    std::fs::write(tmp.path().join("bricks_roughness.png"), b"\x89PNG\r\n\x1a\ngarbage garbage garbage").unwrap();
+    std::fs::write(
+        tmp.path().join("bricks_roughness.png"),
+        b"\x89PNG\r\n\x1a\ngarbage garbage garbage",
+    )
+    .unwrap();
     fails_with(tmp.path(), 5, "bricks_roughness.png: cannot decode");
 }
 
@@ -143,8 +214,19 @@ fn exr_with_nan() {
     let tmp = sample_copy();
     std::fs::remove_file(tmp.path().join("bricks_height.png")).unwrap();
     let f = tmp.path().join("bricks_height.exr");
-    exr::prelude::write_rgb_file(&f, 384, 256, |x, y| if (x, y) == (5, 7) { (f32::NAN, 0.0, 0.0) } else { (0.5f32, 0.5, 0.5) }).unwrap();
-    fails_with(tmp.path(), 6, "bricks_height.exr: non-finite value NaN at texel (5, 7)");
+    exr::prelude::write_rgb_file(&f, 384, 256, |x, y| {
+        if (x, y) == (5, 7) {
+            (f32::NAN, 0.0, 0.0)
+        } else {
+            (0.5f32, 0.5, 0.5)
+        }
+    })
+    .unwrap();
+    fails_with(
+        tmp.path(),
+        6,
+        "bricks_height.exr: non-finite value NaN at texel (5, 7)",
+    );
 }
 
 #[test]
@@ -152,15 +234,28 @@ fn exr_with_infinity() {
     let tmp = sample_copy();
     let f = tmp.path().join("bricks_metallic.exr");
     std::fs::remove_file(tmp.path().join("bricks_metallic.png")).unwrap();
-    exr::prelude::write_rgb_file(&f, 384, 256, |x, _| if x == 0 { (f32::INFINITY, 0.0, 0.0) } else { (0.0f32, 0.0, 0.0) }).unwrap();
+    exr::prelude::write_rgb_file(&f, 384, 256, |x, _| {
+        if x == 0 {
+            (f32::INFINITY, 0.0, 0.0)
+        } else {
+            (0.0f32, 0.0, 0.0)
+        }
+    })
+    .unwrap();
     fails_with(tmp.path(), 6, "bricks_metallic.exr: non-finite value inf");
 }
 
 #[test]
 fn maps_of_different_sizes() {
     let tmp = sample_copy();
-    image::RgbImage::new(100, 80).save(tmp.path().join("bricks_basecolor.png")).unwrap();
-    fails_with(tmp.path(), 7, "bricks_basecolor.png: size 100x80 differs from");
+    image::RgbImage::new(100, 80)
+        .save(tmp.path().join("bricks_basecolor.png"))
+        .unwrap();
+    fails_with(
+        tmp.path(),
+        7,
+        "bricks_basecolor.png: size 100x80 differs from",
+    );
 }
 
 /// A PNG holding only a header that claims `width x height`.
@@ -170,7 +265,11 @@ fn png_header_only(width: u32, height: u32) -> Vec<u8> {
         for &b in data {
             crc ^= b as u32;
             for _ in 0..8 {
-                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
+                crc = if crc & 1 != 0 {
+                    (crc >> 1) ^ 0xedb8_8320
+                } else {
+                    crc >> 1
+                };
             }
         }
         !crc
@@ -194,8 +293,16 @@ fn png_header_only(width: u32, height: u32) -> Vec<u8> {
 #[test]
 fn too_large_a_map() {
     let tmp = tempfile::tempdir().expect("temp dir");
-    std::fs::write(tmp.path().join("huge_height.png"), png_header_only(20000, 16)).unwrap();
-    fails_with(tmp.path(), 8, "huge_height.png: size 20000x16 is outside the supported range 1..=16384");
+    std::fs::write(
+        tmp.path().join("huge_height.png"),
+        png_header_only(20000, 16),
+    )
+    .unwrap();
+    fails_with(
+        tmp.path(),
+        8,
+        "huge_height.png: size 20000x16 is outside the supported range 1..=16384",
+    );
 }
 
 #[test]
@@ -212,9 +319,21 @@ fn unwritable_output_folder() {
     let blocker = tmp.path().join("a-file");
     std::fs::write(&blocker, "x").unwrap();
     let out = blocker.join("mips");
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let o = matmip(
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
     assert_eq!(o.status.code(), Some(9), "{}", stderr(&o));
-    assert!(stderr(&o).contains("a-file is not a folder"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("a-file is not a folder"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -224,11 +343,20 @@ fn no_vulkan_device() {
     let missing = tmp.path().join("no-such-icd.json");
     let missing = missing.to_str().unwrap();
     let o = matmip(
-        &["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
         &[("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)],
     );
     assert_eq!(o.status.code(), Some(10), "{}", stderr(&o));
-    assert!(stderr(&o).contains("no usable Vulkan device"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no usable Vulkan device"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.exists());
 }
 
@@ -236,7 +364,11 @@ fn no_vulkan_device() {
 fn unknown_device_selector() {
     let o = matmip(&["info"], &[("MATMIP_DEVICE", "no-such-gpu")]);
     assert_eq!(o.status.code(), Some(10));
-    assert!(stderr(&o).contains("MATMIP_DEVICE=no-such-gpu matches no device"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("MATMIP_DEVICE=no-such-gpu matches no device"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -244,20 +376,44 @@ fn eval_writes_the_report_and_figures() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let (json, images) = (tmp.path().join("eval.json"), tmp.path().join("figures"));
     let o = matmip(
-        &["eval", sample_dir().to_str().unwrap(), sample_dir().to_str().unwrap(), "--filters", "box,toksvig,sggx-linear,mipnet", "--json", json.to_str().unwrap(), "--images", images.to_str().unwrap(), "--quiet"],
+        &[
+            "eval",
+            sample_dir().to_str().unwrap(),
+            sample_dir().to_str().unwrap(),
+            "--filters",
+            "box,toksvig,sggx-linear,mipnet",
+            "--json",
+            json.to_str().unwrap(),
+            "--images",
+            images.to_str().unwrap(),
+            "--quiet",
+        ],
         &[],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("JSON report")).expect("valid JSON");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("JSON report")).expect("valid JSON");
     assert_eq!(report["brdf"], "ggx");
     let filters = &report["materials"][0]["filters"];
     // Who wins: the filter of lowest mean FLIP, named per material and counted over both.
     let names = ["box", "toksvig", "sggx-linear", "mipnet"];
-    let lowest = names.into_iter().min_by(|a, b| filters[*a]["flip"].as_f64().unwrap().total_cmp(&filters[*b]["flip"].as_f64().unwrap())).unwrap();
+    let lowest = names
+        .into_iter()
+        .min_by(|a, b| {
+            filters[*a]["flip"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&filters[*b]["flip"].as_f64().unwrap())
+        })
+        .unwrap();
     assert_eq!(report["materials"][0]["best"], lowest);
     assert_eq!(report["lowest_flip_count"][lowest], 2);
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains(&format!("lowest FLIP on bricks: {lowest}")) && text.contains("all 2 materials"), "{text}");
+    assert!(
+        text.contains(&format!("lowest FLIP on bricks: {lowest}"))
+            && text.contains("all 2 materials"),
+        "{text}"
+    );
     for f in ["box", "toksvig", "sggx-linear", "mipnet"] {
         let levels = filters[f]["levels"].as_array().expect("levels");
         assert_eq!(levels.len(), 5);
@@ -278,30 +434,81 @@ fn unusable_model_files() {
     let weights = tmp.path().join("broken.safetensors");
     std::fs::write(&weights, b"not a model").unwrap();
     let out = tmp.path().join("out");
-    let run = || matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--model", weights.to_str().unwrap()], &[]);
+    let run = || {
+        matmip(
+            &[
+                "mips",
+                sample_dir().to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--model",
+                weights.to_str().unwrap(),
+            ],
+            &[],
+        )
+    };
     // The metadata beside the weights is missing: not found.
     let o = run();
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("broken.json"), "{}", stderr(&o));
     // Metadata present, weights corrupt: a model error naming the file.
-    let meta = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../sdk/models/mipnet-ggx-fast.json")).unwrap();
+    let meta = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../sdk/models/mipnet-ggx-fast.json"
+    ))
+    .unwrap();
     std::fs::write(tmp.path().join("broken.json"), meta).unwrap();
     let o = run();
     assert_eq!(o.status.code(), Some(13), "{}", stderr(&o));
-    assert!(stderr(&o).contains("broken.safetensors") && stderr(&o).contains("not a safetensors file"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("broken.safetensors") && stderr(&o).contains("not a safetensors file"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.exists(), "no output for a failed run");
     // A model for another BRDF than asked for.
-    let ggx = concat!(env!("CARGO_MANIFEST_DIR"), "/../../sdk/models/mipnet-ggx-fast.safetensors");
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--model", ggx, "--brdf", "beckmann"], &[]);
+    let ggx = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../sdk/models/mipnet-ggx-fast.safetensors"
+    );
+    let o = matmip(
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--model",
+            ggx,
+            "--brdf",
+            "beckmann",
+        ],
+        &[],
+    );
     assert_eq!(o.status.code(), Some(12), "{}", stderr(&o));
-    assert!(stderr(&o).contains("was trained for the ggx BRDF, not beckmann"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("was trained for the ggx BRDF, not beckmann"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
 fn eval_rejects_unknown_filters() {
-    let o = matmip(&["eval", sample_dir().to_str().unwrap(), "--filters", "box,blur"], &[]);
+    let o = matmip(
+        &[
+            "eval",
+            sample_dir().to_str().unwrap(),
+            "--filters",
+            "box,blur",
+        ],
+        &[],
+    );
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("unknown filter \"blur\""), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown filter \"blur\""),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -309,25 +516,53 @@ fn render_writes_images_and_a_report() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("render");
     let o = matmip(
-        &["render", sample_dir().to_str().unwrap(), "--filters", "box,lean", "--out", out.to_str().unwrap(), "--size", "96x54", "--spp-side", "4"],
+        &[
+            "render",
+            sample_dir().to_str().unwrap(),
+            "--filters",
+            "box,lean",
+            "--out",
+            out.to_str().unwrap(),
+            "--size",
+            "96x54",
+            "--spp-side",
+            "4",
+        ],
         &[],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("render.json")).expect("render.json")).expect("JSON");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("render.json")).expect("render.json"))
+            .expect("JSON");
     assert_eq!(report["truth_rays_per_pixel"], 16);
     assert_eq!(report["lights"].as_array().map(|l| l.len()), Some(9));
     for f in ["box", "lean"] {
         let flip = report["filters"][f]["flip"].as_f64().expect("flip");
         assert!(flip > 0.0 && flip < 1.0, "{f}: {flip}");
     }
-    assert!(report["convergence"]["flip"].as_f64().is_some_and(|c| c < report["filters"]["box"]["flip"].as_f64().unwrap()));
+    assert!(report["convergence"]["flip"]
+        .as_f64()
+        .is_some_and(|c| c < report["filters"]["box"]["flip"].as_f64().unwrap()));
     let sheet = image::open(out.join("light0.png")).expect("side-by-side PNG");
     assert!(sheet.width() > 3 * 96);
 }
 
 /// Writes a procedural sample of `pattern` into `dir`.
 fn sample_of(dir: &Path, pattern: &str, seed: &str) {
-    let o = matmip(&["sample", "--out", dir.to_str().unwrap(), "--pattern", pattern, "--size", "96", "--seed", seed], &[]);
+    let o = matmip(
+        &[
+            "sample",
+            "--out",
+            dir.to_str().unwrap(),
+            "--pattern",
+            pattern,
+            "--size",
+            "96",
+            "--seed",
+            seed,
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -338,15 +573,48 @@ fn warpgrid_and_morph_write_the_grid_every_ratio_and_the_contact_sheet() {
     sample_of(&a, "tiles", "1");
     sample_of(&b, "bricks", "2");
     let grid = tmp.path().join("pair.grid");
-    let o = matmip(&["warpgrid", a.to_str().unwrap(), b.to_str().unwrap(), "--out", grid.to_str().unwrap(), "--n", "17", "--debug-images", tmp.path().join("dbg").to_str().unwrap()], &[]);
+    let o = matmip(
+        &[
+            "warpgrid",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--out",
+            grid.to_str().unwrap(),
+            "--n",
+            "17",
+            "--debug-images",
+            tmp.path().join("dbg").to_str().unwrap(),
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("contour points") && grid.exists() && tmp.path().join("dbg/contours-a.png").exists());
+    assert!(
+        stderr(&o).contains("contour points")
+            && grid.exists()
+            && tmp.path().join("dbg/contours-a.png").exists()
+    );
     let out = tmp.path().join("morph");
-    let o = matmip(&["morph", a.to_str().unwrap(), b.to_str().unwrap(), "--grid", grid.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "0,0.5,1"], &[]);
+    let o = matmip(
+        &[
+            "morph",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--grid",
+            grid.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            "0,0.5,1",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     for step in ["alpha-0.00", "alpha-0.50", "alpha-1.00"] {
         for map in ["basecolor", "normal", "roughness", "metallic", "height"] {
-            assert!(out.join(step).join(format!("morph_{map}.png")).exists(), "{step} {map}");
+            assert!(
+                out.join(step).join(format!("morph_{map}.png")).exists(),
+                "{step} {map}"
+            );
         }
     }
     assert!(out.join("contact-sheet.png").exists());
@@ -358,15 +626,40 @@ fn morph_errors_name_the_material_or_the_grid_file() {
     let (flat, b) = (tmp.path().join("flat"), tmp.path().join("b"));
     sample_of(&b, "bricks", "2");
     std::fs::create_dir(&flat).unwrap();
-    image::GrayImage::from_pixel(32, 32, image::Luma([128])).save(flat.join("flat_height.png")).unwrap();
+    image::GrayImage::from_pixel(32, 32, image::Luma([128]))
+        .save(flat.join("flat_height.png"))
+        .unwrap();
     let out = tmp.path().join("out");
-    let o = matmip(&["morph", flat.to_str().unwrap(), b.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let o = matmip(
+        &[
+            "morph",
+            flat.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(14), "{err}");
-    assert!(err.contains("flat") && err.contains("no contour") && err.contains("--channels"), "{err}");
+    assert!(
+        err.contains("flat") && err.contains("no contour") && err.contains("--channels"),
+        "{err}"
+    );
     let bad = tmp.path().join("bad.grid");
     std::fs::write(&bad, "9\n0 0\n").unwrap();
-    let o = matmip(&["morph", b.to_str().unwrap(), b.to_str().unwrap(), "--grid", bad.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let o = matmip(
+        &[
+            "morph",
+            b.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--grid",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(15), "{err}");
     assert!(err.contains("bad.grid") && err.contains("nodes"), "{err}");
@@ -377,19 +670,66 @@ fn morph_errors_name_the_material_or_the_grid_file() {
 fn ktx2_output_holds_each_map_s_chain_with_its_vulkan_format() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("ktx2");
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", out.to_str().unwrap(), "--filter", "box", "--format", "ktx2", "--zstd"], &[]);
+    let o = matmip(
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--filter",
+            "box",
+            "--format",
+            "ktx2",
+            "--zstd",
+        ],
+        &[],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    for (map, vk_format) in [("basecolor", 43), ("normal", 97), ("tensor", 97), ("roughness", 70), ("metallic", 9), ("height", 70), ("anisotropy", 37), ("anisotropy-roughness", 70)] {
-        let bytes = std::fs::read(out.join(format!("{map}.ktx2"))).unwrap_or_else(|e| panic!("{map}: {e}"));
+    for (map, vk_format) in [
+        ("basecolor", 43),
+        ("normal", 97),
+        ("tensor", 97),
+        ("roughness", 70),
+        ("metallic", 9),
+        ("height", 70),
+        ("anisotropy", 37),
+        ("anisotropy-roughness", 70),
+    ] {
+        let bytes =
+            std::fs::read(out.join(format!("{map}.ktx2"))).unwrap_or_else(|e| panic!("{map}: {e}"));
         let reader = ktx2::Reader::new(&bytes[..]).unwrap_or_else(|e| panic!("{map}: {e:?}"));
         let header = reader.header();
         assert_eq!(header.format.map(|f| f.value()), Some(vk_format), "{map}");
-        assert_eq!((header.pixel_width, header.pixel_height, header.level_count), (384, 256, 9), "{map}");
-        assert_eq!(header.supercompression_scheme, Some(ktx2::SupercompressionScheme::Zstandard), "{map}");
+        assert_eq!(
+            (header.pixel_width, header.pixel_height, header.level_count),
+            (384, 256, 9),
+            "{map}"
+        );
+        assert_eq!(
+            header.supercompression_scheme,
+            Some(ktx2::SupercompressionScheme::Zstandard),
+            "{map}"
+        );
     }
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest")).expect("JSON");
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest"))
+            .expect("JSON");
     assert_eq!(manifest["format"], "ktx2");
     assert_eq!(manifest["supercompression"], "zstd");
-    let o = matmip(&["mips", sample_dir().to_str().unwrap(), "--out", tmp.path().join("png").to_str().unwrap(), "--zstd"], &[]);
-    assert_eq!(o.status.code(), Some(12), "--zstd without ktx2: {}", stderr(&o));
+    let o = matmip(
+        &[
+            "mips",
+            sample_dir().to_str().unwrap(),
+            "--out",
+            tmp.path().join("png").to_str().unwrap(),
+            "--zstd",
+        ],
+        &[],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(12),
+        "--zstd without ktx2: {}",
+        stderr(&o)
+    );
 }

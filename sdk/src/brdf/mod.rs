@@ -5,7 +5,10 @@ mod models;
 mod shading;
 pub mod tensor;
 
-pub use models::{beckmann_d, beckmann_lambda, BECKMANN_MIN_H2, eval, frame, ggx_d, ggx_lambda, schlick, to_local, BrdfModel, Surface};
+pub use models::{
+    beckmann_d, beckmann_lambda, eval, frame, ggx_d, ggx_lambda, schlick, to_local, BrdfModel,
+    Surface, BECKMANN_MIN_H2,
+};
 pub use shading::{radiance, tone_map, PointLight};
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
-//! The three microsurface BRDFs in tensor form (shared/design/mipnet.md
-//! section 3), evaluated in a texel's shading frame. This is the one Rust
+//! The three microsurface BRDFs in tensor form (docs/evaluation.md,
+//! docs/mipnet.md), evaluated in a texel's shading frame. This is the one Rust
 //! implementation; shaders/brdf.glsl is its GLSL twin.
 
 use glam::Vec3;
@@ -120,9 +120,15 @@ pub fn eval(model: BrdfModel, surface: &Surface, l: Vec3, v: Vec3) -> Vec3 {
     match model {
         BrdfModel::Ggx | BrdfModel::Beckmann => {
             let (d, g) = if model == BrdfModel::Ggx {
-                (ggx_d(&sigma, h), 1.0 / (1.0 + ggx_lambda(&sigma, l) + ggx_lambda(&sigma, v)))
+                (
+                    ggx_d(&sigma, h),
+                    1.0 / (1.0 + ggx_lambda(&sigma, l) + ggx_lambda(&sigma, v)),
+                )
             } else {
-                (beckmann_d(&sigma, h), 1.0 / (1.0 + beckmann_lambda(&sigma, l) + beckmann_lambda(&sigma, v)))
+                (
+                    beckmann_d(&sigma, h),
+                    1.0 / (1.0 + beckmann_lambda(&sigma, l) + beckmann_lambda(&sigma, v)),
+                )
             };
             rho / std::f32::consts::PI + fresnel * (d * g / (4.0 * nl * nv))
         }
@@ -130,10 +136,15 @@ pub fn eval(model: BrdfModel, surface: &Surface, l: Vec3, v: Vec3) -> Vec3 {
             let inv_det = 1.0 / sigma.det();
             let norm = (inv_det + sigma.inv_trace() + 1.0).sqrt() / (8.0 * std::f32::consts::PI);
             let tangential = 1.0 - h.z * h.z;
-            let lobe = if tangential > 1e-12 { h.z.powf(sigma.inv_quad([h.x, h.y]) / tangential) } else { 1.0 };
+            let lobe = if tangential > 1e-12 {
+                h.z.powf(sigma.inv_quad([h.x, h.y]) / tangential)
+            } else {
+                1.0
+            };
             let spec = fresnel * (norm * lobe / (lh * nl.max(nv)));
             let k = |c: f32| 1.0 - (1.0 - 0.5 * c).powi(5);
-            let diffuse = rho * (Vec3::ONE - f0) * (28.0 / (23.0 * std::f32::consts::PI) * k(nl) * k(nv));
+            let diffuse =
+                rho * (Vec3::ONE - f0) * (28.0 / (23.0 * std::f32::consts::PI) * k(nl) * k(nv));
             diffuse + spec
         }
     }

@@ -17,7 +17,14 @@ pub struct PointLight {
 /// towards the directional view `view` (unit, pointing away from the
 /// surface), lit by `light`: E (rho_d / pi + f_spec) max(n.l, 0) with
 /// E = I / d^2. The same light is used in every term.
-pub fn radiance(model: BrdfModel, surface: &Surface, n: Vec3, position: Vec3, light: &PointLight, view: Vec3) -> Vec3 {
+pub fn radiance(
+    model: BrdfModel,
+    surface: &Surface,
+    n: Vec3,
+    position: Vec3,
+    light: &PointLight,
+    view: Vec3,
+) -> Vec3 {
     let to_light = light.position - position;
     let d2 = to_light.length_squared();
     let l = to_light / d2.sqrt();

@@ -16,7 +16,10 @@ pub struct Sigma {
 
 impl Sigma {
     pub fn of(s: RoughnessTensor) -> Sigma {
-        Sigma { s, det_s: s.a * s.b - s.c * s.c }
+        Sigma {
+            s,
+            det_s: s.a * s.b - s.c * s.c,
+        }
     }
 
     /// det Sigma = det(S)^2.
@@ -26,13 +29,19 @@ impl Sigma {
 
     /// w^T Sigma w = |S w|^2.
     pub fn quad(&self, w: [f32; 2]) -> f32 {
-        let (x, y) = (self.s.a * w[0] + self.s.c * w[1], self.s.c * w[0] + self.s.b * w[1]);
+        let (x, y) = (
+            self.s.a * w[0] + self.s.c * w[1],
+            self.s.c * w[0] + self.s.b * w[1],
+        );
         x * x + y * y
     }
 
     /// w^T Sigma^-1 w = |adj(S) w|^2 / det(S)^2.
     pub fn inv_quad(&self, w: [f32; 2]) -> f32 {
-        let (x, y) = (self.s.b * w[0] - self.s.c * w[1], -self.s.c * w[0] + self.s.a * w[1]);
+        let (x, y) = (
+            self.s.b * w[0] - self.s.c * w[1],
+            -self.s.c * w[0] + self.s.a * w[1],
+        );
         (x * x + y * y) / self.det()
     }
 
@@ -44,7 +53,11 @@ impl Sigma {
 
 /// Sigma = S^2 as (xx, yy, xy): (a^2 + c^2, b^2 + c^2, (a + b) c).
 pub fn sigma_parts(s: RoughnessTensor) -> (f32, f32, f32) {
-    (s.a * s.a + s.c * s.c, s.b * s.b + s.c * s.c, (s.a + s.b) * s.c)
+    (
+        s.a * s.a + s.c * s.c,
+        s.b * s.b + s.c * s.c,
+        (s.a + s.b) * s.c,
+    )
 }
 
 /// The tensor S whose square is the symmetric positive semi-definite
@@ -52,17 +65,27 @@ pub fn sigma_parts(s: RoughnessTensor) -> (f32, f32, f32) {
 pub fn sqrt_sigma(xx: f32, yy: f32, xy: f32) -> RoughnessTensor {
     let det = (xx * yy - xy * xy).max(0.0).sqrt();
     let t = (xx + yy + 2.0 * det).max(1e-30).sqrt();
-    RoughnessTensor { a: (xx + det) / t, b: (yy + det) / t, c: xy / t }
+    RoughnessTensor {
+        a: (xx + det) / t,
+        b: (yy + det) / t,
+        c: xy / t,
+    }
 }
 
 /// Projects S onto the valid set (eigenvalues in [eps, 1]), in the order of
-/// shared/design/mipnet.md: clamp a and b, then bound |c|.
+/// docs/mipnet.md: clamp a and b, then bound |c|.
 pub fn project(s: RoughnessTensor) -> RoughnessTensor {
     let a = s.a.clamp(ALPHA_EPS, 1.0);
     let b = s.b.clamp(ALPHA_EPS, 1.0);
-    let c2max = ((1.0 - a) * (1.0 - b)).min((a - ALPHA_EPS) * (b - ALPHA_EPS)).max(0.0);
+    let c2max = ((1.0 - a) * (1.0 - b))
+        .min((a - ALPHA_EPS) * (b - ALPHA_EPS))
+        .max(0.0);
     let cmax = c2max.sqrt();
-    RoughnessTensor { a, b, c: s.c.clamp(-cmax, cmax) }
+    RoughnessTensor {
+        a,
+        b,
+        c: s.c.clamp(-cmax, cmax),
+    }
 }
 
 /// Eigen-decomposition: (alpha_1 >= alpha_2, angle of alpha_1's axis from t in radians).
@@ -79,7 +102,11 @@ pub fn eigen(s: RoughnessTensor) -> (f32, f32, f32) {
 pub fn from_directional(r_t: f32, r_b: f32, angle: f32) -> RoughnessTensor {
     let (at, ab) = (r_t * r_t, r_b * r_b);
     let (sn, cs) = angle.sin_cos();
-    RoughnessTensor { a: at * cs * cs + ab * sn * sn, b: at * sn * sn + ab * cs * cs, c: (at - ab) * sn * cs }
+    RoughnessTensor {
+        a: at * cs * cs + ab * sn * sn,
+        b: at * sn * sn + ab * cs * cs,
+        c: (at - ab) * sn * cs,
+    }
 }
 
 /// Perceptual (r_t, r_b, angle) of S, the inverse of [`from_directional`] with r_t >= r_b.
@@ -104,8 +131,18 @@ pub struct KhrAnisotropy {
 pub fn to_khr_anisotropy(s: RoughnessTensor) -> KhrAnisotropy {
     let (alpha_t, alpha_b, rotation) = eigen(s);
     let alpha_b = alpha_b.max(0.0);
-    let strength = if alpha_b >= 1.0 { 0.0 } else { ((alpha_t - alpha_b) / (1.0 - alpha_b)).clamp(0.0, 1.0).sqrt() };
-    KhrAnisotropy { roughness: alpha_b.sqrt(), strength, rotation }
+    let strength = if alpha_b >= 1.0 {
+        0.0
+    } else {
+        ((alpha_t - alpha_b) / (1.0 - alpha_b))
+            .clamp(0.0, 1.0)
+            .sqrt()
+    };
+    KhrAnisotropy {
+        roughness: alpha_b.sqrt(),
+        strength,
+        rotation,
+    }
 }
 
 /// S of KHR_materials_anisotropy parameters.
@@ -115,31 +152,50 @@ pub fn from_khr_anisotropy(k: KhrAnisotropy) -> RoughnessTensor {
     from_directional(alpha_t.sqrt(), k.roughness, k.rotation)
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn directional_round_trip() {
-        for &(rt, rb, ang) in &[(0.8f32, 0.3f32, 0.4f32), (0.5, 0.5, 0.0), (0.9, 0.1, -1.2), (0.6, 0.2, 1.5)] {
+        for &(rt, rb, ang) in &[
+            (0.8f32, 0.3f32, 0.4f32),
+            (0.5, 0.5, 0.0),
+            (0.9, 0.1, -1.2),
+            (0.6, 0.2, 1.5),
+        ] {
             let s = from_directional(rt, rb, ang);
             let (rt2, rb2, ang2) = to_directional(s);
-            assert!((rt - rt2).abs() < 1e-5 && (rb - rb2).abs() < 1e-5, "{rt} {rb} -> {rt2} {rb2}");
+            assert!(
+                (rt - rt2).abs() < 1e-5 && (rb - rb2).abs() < 1e-5,
+                "{rt} {rb} -> {rt2} {rb2}"
+            );
             if (rt - rb).abs() > 1e-3 {
                 let d = (ang - ang2).rem_euclid(std::f32::consts::PI);
-                assert!(d < 1e-4 || (std::f32::consts::PI - d) < 1e-4, "angle {ang} -> {ang2}");
+                assert!(
+                    d < 1e-4 || (std::f32::consts::PI - d) < 1e-4,
+                    "angle {ang} -> {ang2}"
+                );
             }
         }
     }
 
     #[test]
     fn sqrt_sigma_inverts_squaring() {
-        for s in [from_directional(0.8, 0.3, 0.7), RoughnessTensor::isotropic(0.2), from_directional(0.5, 0.45, -0.3)] {
+        for s in [
+            from_directional(0.8, 0.3, 0.7),
+            RoughnessTensor::isotropic(0.2),
+            from_directional(0.5, 0.45, -0.3),
+        ] {
             let sigma = Sigma::of(s);
             let (xx, yy, xy) = sigma_parts(s);
             let back = sqrt_sigma(xx, yy, xy);
-            assert!((back.a - s.a).abs() < 1e-6 && (back.b - s.b).abs() < 1e-6 && (back.c - s.c).abs() < 1e-6, "{s:?} -> {back:?}");
+            assert!(
+                (back.a - s.a).abs() < 1e-6
+                    && (back.b - s.b).abs() < 1e-6
+                    && (back.c - s.c).abs() < 1e-6,
+                "{s:?} -> {back:?}"
+            );
             assert!((sigma.det() - (xx * yy - xy * xy)).abs() < 1e-6);
         }
     }
@@ -149,7 +205,12 @@ mod tests {
         let s = from_directional(0.7, 0.25, 0.3);
         let k = to_khr_anisotropy(s);
         let back = from_khr_anisotropy(k);
-        assert!((back.a - s.a).abs() < 1e-5 && (back.b - s.b).abs() < 1e-5 && (back.c - s.c).abs() < 1e-5, "{s:?} {k:?} {back:?}");
+        assert!(
+            (back.a - s.a).abs() < 1e-5
+                && (back.b - s.b).abs() < 1e-5
+                && (back.c - s.c).abs() < 1e-5,
+            "{s:?} {k:?} {back:?}"
+        );
         let iso = to_khr_anisotropy(RoughnessTensor::isotropic(0.25));
         assert!(iso.strength.abs() < 1e-4 && (iso.roughness - 0.5).abs() < 1e-5);
     }
@@ -162,9 +223,16 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32 * 3.0 - 1.0
         };
         for _ in 0..10_000 {
-            let p = project(RoughnessTensor { a: next(), b: next(), c: next() });
+            let p = project(RoughnessTensor {
+                a: next(),
+                b: next(),
+                c: next(),
+            });
             let (l1, l2, _) = eigen(p);
-            assert!(l1 <= 1.0 + 1e-5 && l2 >= ALPHA_EPS - 1e-5, "{p:?}: {l1} {l2}");
+            assert!(
+                l1 <= 1.0 + 1e-5 && l2 >= ALPHA_EPS - 1e-5,
+                "{p:?}: {l1} {l2}"
+            );
             assert_eq!(project(p), p, "idempotent");
         }
         let valid = from_directional(0.7, 0.3, 0.5);

@@ -9,7 +9,11 @@ use super::tensor::from_directional;
 use super::{eval, BrdfModel, Surface};
 use crate::material::RoughnessTensor;
 
-const MODELS: [BrdfModel; 3] = [BrdfModel::Ggx, BrdfModel::Beckmann, BrdfModel::AshikhminShirley];
+const MODELS: [BrdfModel; 3] = [
+    BrdfModel::Ggx,
+    BrdfModel::Beckmann,
+    BrdfModel::AshikhminShirley,
+];
 
 /// A tiny deterministic generator of directions and parameters.
 struct Rng(u32);
@@ -33,7 +37,13 @@ impl Rng {
 fn textbook(model: BrdfModel, base: Vec3, metallic: f32, alpha: f32, l: Vec3, v: Vec3) -> Vec3 {
     use glam::DVec3;
     use std::f64::consts::PI;
-    let (l, v, base, metallic, alpha) = (l.as_dvec3(), v.as_dvec3(), base.as_dvec3(), metallic as f64, alpha as f64);
+    let (l, v, base, metallic, alpha) = (
+        l.as_dvec3(),
+        v.as_dvec3(),
+        base.as_dvec3(),
+        metallic as f64,
+        alpha as f64,
+    );
     let h = (l + v).normalize();
     let (nl, nv, nh, lh) = (l.z, v.z, h.z, l.dot(h));
     let rho = base * (1.0 - metallic);
@@ -52,7 +62,11 @@ fn textbook(model: BrdfModel, base: Vec3, metallic: f32, alpha: f32, l: Vec3, v:
             let d = (-tan2(nh) / (alpha * alpha)).exp() / (PI * alpha * alpha * nh.powi(4));
             let lambda = |c: f64| {
                 let a = 1.0 / (alpha * tan2(c).sqrt());
-                if a < 1.6 { (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a) } else { 0.0 }
+                if a < 1.6 {
+                    (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a)
+                } else {
+                    0.0
+                }
             };
             let g = 1.0 / (1.0 + lambda(nl) + lambda(nv));
             rho / PI + f * (d * g / (4.0 * nl * nv))
@@ -82,7 +96,11 @@ fn isotropic_tensor_reduces_to_the_textbook_forms() {
             let r = 0.1 + 0.9 * rng.next();
             let base = Vec3::new(rng.next(), rng.next(), rng.next());
             let metallic = rng.next();
-            let s = Surface { base_color: base.into(), metallic, roughness: RoughnessTensor::from_perceptual(r) };
+            let s = Surface {
+                base_color: base.into(),
+                metallic,
+                roughness: RoughnessTensor::from_perceptual(r),
+            };
             let ours = eval(model, &s, l, v);
             let theirs = textbook(model, base, metallic, r * r, l, v);
             worst = worst.max(rel_err(ours, theirs));
@@ -112,7 +130,10 @@ fn reciprocal_and_non_negative() {
             let (l, v) = (rng.direction(), rng.direction());
             let (a, b) = (eval(model, &s, l, v), eval(model, &s, v, l));
             assert!(a.min_element() >= 0.0 && a.is_finite(), "{model:?}: {a}");
-            assert!(rel_err(a, b) < 1e-4, "{model:?}: f(l, v) = {a} but f(v, l) = {b}");
+            assert!(
+                rel_err(a, b) < 1e-4,
+                "{model:?}: f(l, v) = {a} but f(v, l) = {b}"
+            );
         }
     }
 }
@@ -133,7 +154,10 @@ fn rotating_tensor_and_directions_together_changes_nothing() {
                 b: sn * sn * t.a + 2.0 * sn * cs * t.c + cs * cs * t.b,
                 c: sn * cs * (t.a - t.b) + (cs * cs - sn * sn) * t.c,
             };
-            let s2 = Surface { roughness: rotated, ..s };
+            let s2 = Surface {
+                roughness: rotated,
+                ..s
+            };
             let (a, b) = (eval(model, &s, l, v), eval(model, &s2, rot(l), rot(v)));
             assert!(rel_err(a, b) < 5e-4, "{model:?}: {a} vs rotated {b}");
         }
@@ -144,7 +168,11 @@ fn rotating_tensor_and_directions_together_changes_nothing() {
 /// the integral of f(l, v) cos(theta_l) over the hemisphere, by the midpoint
 /// rule in (cos theta, phi).
 fn albedo(model: BrdfModel, roughness: RoughnessTensor, v: Vec3) -> f64 {
-    let s = Surface { base_color: [1.0; 3], metallic: 1.0, roughness };
+    let s = Surface {
+        base_color: [1.0; 3],
+        metallic: 1.0,
+        roughness,
+    };
     let (nt, np) = (1024, 512);
     let mut sum = 0.0f64;
     for i in 0..nt {
@@ -174,7 +202,10 @@ fn white_furnace_albedo_at_most_one() {
                 let v = Vec3::new((1.0 - vz * vz).sqrt(), 0.0, vz);
                 let a = albedo(model, t, v);
                 assert!(a <= 1.005, "{model:?} {t:?} view z {vz}: albedo {a}");
-                assert!(a > 0.1, "{model:?} {t:?} view z {vz}: albedo {a} implausibly low");
+                assert!(
+                    a > 0.1,
+                    "{model:?} {t:?} view z {vz}: albedo {a} implausibly low"
+                );
             }
         }
     }

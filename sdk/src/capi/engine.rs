@@ -8,7 +8,10 @@ use std::sync::Arc;
 use ash::vk;
 use ash::vk::Handle;
 
-use super::{guard, handle_of, id, insert, write_out, Failure, MatmipContext, MatmipPyramid, MatmipStatus, Object};
+use super::{
+    guard, handle_of, id, insert, write_out, Failure, MatmipContext, MatmipPyramid, MatmipStatus,
+    Object,
+};
 use crate::gpu::{ExternalDevice, ImageUpload};
 use crate::material::ktx2::{level_bytes, Ktx2Format};
 use crate::material::{NormalConvention, LEVEL_MAP_NAMES};
@@ -51,18 +54,29 @@ pub struct MatmipVulkanDevice {
 /// `device` points to live handles of one instance, `get_instance_proc_addr`
 /// is the loader's; `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_context_create_from_vulkan(device: *const MatmipVulkanDevice, out: *mut *mut MatmipContext) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_context_create_from_vulkan(
+    device: *const MatmipVulkanDevice,
+    out: *mut *mut MatmipContext,
+) -> MatmipStatus {
     guard("matmip_context_create_from_vulkan", || {
         if device.is_null() {
             return Err(Failure::new(MatmipStatus::NullPointer, "device is null"));
         }
         // SAFETY: non-null, valid per the contract.
         let d = unsafe { *device };
-        if d.get_instance_proc_addr.is_null() || d.instance.is_null() || d.physical_device.is_null() || d.device.is_null() {
-            return Err(Failure::new(MatmipStatus::NullPointer, "a handle or get_instance_proc_addr of the Vulkan device is null"));
+        if d.get_instance_proc_addr.is_null()
+            || d.instance.is_null()
+            || d.physical_device.is_null()
+            || d.device.is_null()
+        {
+            return Err(Failure::new(
+                MatmipStatus::NullPointer,
+                "a handle or get_instance_proc_addr of the Vulkan device is null",
+            ));
         }
         // SAFETY: a non-null PFN_vkGetInstanceProcAddr per the contract.
-        let get_instance_proc_addr: vk::PFN_vkGetInstanceProcAddr = unsafe { std::mem::transmute(d.get_instance_proc_addr) };
+        let get_instance_proc_addr: vk::PFN_vkGetInstanceProcAddr =
+            unsafe { std::mem::transmute(d.get_instance_proc_addr) };
         let external = ExternalDevice {
             get_instance_proc_addr,
             instance: vk::Instance::from_raw(d.instance as u64),
@@ -75,12 +89,19 @@ pub unsafe extern "C" fn matmip_context_create_from_vulkan(device: *const Matmip
         };
         // SAFETY: live handles per the contract.
         let ctx = unsafe { Context::from_external(&external, &ContextOptions::default()) }?;
-        write_out(out, handle_of(insert(Object::Context(Arc::new(ctx)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Context(Arc::new(ctx)))?),
+            "out",
+        )
     })
 }
 
 fn map_name(map: u32) -> Result<&'static str, Failure> {
-    LEVEL_MAP_NAMES.get(map as usize).copied().ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}")))
+    LEVEL_MAP_NAMES
+        .get(map as usize)
+        .copied()
+        .ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}")))
 }
 
 /// The VkFormat matmip records map `map` (a `MatmipMap`) in:
@@ -93,7 +114,13 @@ fn map_name(map: u32) -> Result<&'static str, Failure> {
 /// `vk_format` is writable.
 #[no_mangle]
 pub unsafe extern "C" fn matmip_map_vk_format(map: u32, vk_format: *mut u32) -> MatmipStatus {
-    guard("matmip_map_vk_format", || write_out(vk_format, Ktx2Format::of_map(map_name(map)?).vk_format(), "vk_format"))
+    guard("matmip_map_vk_format", || {
+        write_out(
+            vk_format,
+            Ktx2Format::of_map(map_name(map)?).vk_format(),
+            "vk_format",
+        )
+    })
 }
 
 /// Records copies of levels `first_level .. first_level + level_count` of
@@ -137,19 +164,57 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
         let name = map_name(map)?;
         let format = Ktx2Format::of_map(name);
         if vk_format != format.vk_format() {
-            return Err(Failure::new(MatmipStatus::InvalidArgument, format!("map {name} is recorded as {} ({}), the image's format is {vk_format}", format.name(), format.vk_format())));
+            return Err(Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!(
+                    "map {name} is recorded as {} ({}), the image's format is {vk_format}",
+                    format.name(),
+                    format.vk_format()
+                ),
+            ));
         }
-        let end = first_level.checked_add(level_count).filter(|&e| level_count > 0 && e as usize <= levels.len());
-        let end = end.ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("levels {first_level} + {level_count} outside the pyramid's {}", levels.len())))?;
+        let end = first_level
+            .checked_add(level_count)
+            .filter(|&e| level_count > 0 && e as usize <= levels.len());
+        let end = end.ok_or_else(|| {
+            Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!(
+                    "levels {first_level} + {level_count} outside the pyramid's {}",
+                    levels.len()
+                ),
+            )
+        })?;
         if command_buffer.is_null() || image == 0 {
-            return Err(Failure::new(MatmipStatus::NullPointer, "command_buffer or image is null"));
+            return Err(Failure::new(
+                MatmipStatus::NullPointer,
+                "command_buffer or image is null",
+            ));
         }
-        let staged: Vec<(u32, u32, Vec<u8>)> =
-            levels[first_level as usize..end as usize].iter().map(|l| (l.width, l.height, level_bytes(l, name, NormalConvention::Gl))).collect();
+        let staged: Vec<(u32, u32, Vec<u8>)> = levels[first_level as usize..end as usize]
+            .iter()
+            .map(|l| {
+                (
+                    l.width,
+                    l.height,
+                    level_bytes(l, name, NormalConvention::Gl),
+                )
+            })
+            .collect();
         let upload = ImageUpload::new(&ctx, &staged, format.texel_bytes(), first_level)?;
         // SAFETY: a recording command buffer and an image of this device, per the contract.
-        unsafe { upload.record(&ctx, vk::CommandBuffer::from_raw(command_buffer as u64), vk::Image::from_raw(image)) };
-        write_out(out, handle_of(insert(Object::ImageUpload(Arc::new(upload)))?), "out")
+        unsafe {
+            upload.record(
+                &ctx,
+                vk::CommandBuffer::from_raw(command_buffer as u64),
+                vk::Image::from_raw(image),
+            )
+        };
+        write_out(
+            out,
+            handle_of(insert(Object::ImageUpload(Arc::new(upload)))?),
+            "out",
+        )
     })
 }
 

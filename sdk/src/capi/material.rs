@@ -13,7 +13,6 @@ pub struct MatmipMaterial {
     _private: [u8; 0],
 }
 
-
 /// Pixel formats of caller images. 8- and 16-bit formats hold colour as
 /// sRGB and vectors as 0.5 v + 0.5; float formats hold linear values and
 /// vectors as they are. Grey maps read (and are written to) the first channel.
@@ -34,10 +33,25 @@ pub enum MatmipPixelFormat {
 impl MatmipPixelFormat {
     pub(crate) fn from_raw(v: u32) -> Result<MatmipPixelFormat, Failure> {
         use MatmipPixelFormat::*;
-        [R8Unorm, R16Unorm, R32Float, Rgb8Unorm, Rgba8Unorm, Rgb16Unorm, Rgba16Unorm, Rgb32Float, Rgba32Float]
-            .into_iter()
-            .find(|f| *f as u32 == v)
-            .ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown pixel format {v}")))
+        [
+            R8Unorm,
+            R16Unorm,
+            R32Float,
+            Rgb8Unorm,
+            Rgba8Unorm,
+            Rgb16Unorm,
+            Rgba16Unorm,
+            Rgb32Float,
+            Rgba32Float,
+        ]
+        .into_iter()
+        .find(|f| *f as u32 == v)
+        .ok_or_else(|| {
+            Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!("unknown pixel format {v}"),
+            )
+        })
     }
 
     pub(crate) fn channels(self) -> usize {
@@ -94,14 +108,21 @@ pub struct MatmipMaterialDesc {
 }
 
 /// Reads every pixel of `image` as `channels` f32 values (decoding unorm).
-fn read_pixels(image: &MatmipImage, width: u32, height: u32, what: &str) -> Result<Option<(usize, Vec<f32>)>, Failure> {
+fn read_pixels(
+    image: &MatmipImage,
+    width: u32,
+    height: u32,
+    what: &str,
+) -> Result<Option<(usize, Vec<f32>)>, Failure> {
     if image.data.is_null() {
         return Ok(None);
     }
-    let format = MatmipPixelFormat::from_raw(image.format).map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
+    let format = MatmipPixelFormat::from_raw(image.format)
+        .map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
     let (nc, cb) = (format.channels(), format.channel_bytes());
     let row = width as usize * nc * cb;
-    let bytes = super::image_span(image.row_stride, height, row).map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
+    let bytes = super::image_span(image.row_stride, height, row)
+        .map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
     // SAFETY: the caller promises `height` rows of `row_stride` bytes at `data`.
     let data = unsafe { std::slice::from_raw_parts(image.data as *const u8, bytes) };
     let mut out = Vec::with_capacity(width as usize * height as usize * nc);
@@ -114,7 +135,10 @@ fn read_pixels(image: &MatmipImage, width: u32, height: u32, what: &str) -> Resu
         }));
     }
     if out.iter().any(|v| !v.is_finite()) {
-        return Err(Failure::new(MatmipStatus::InvalidData, format!("{what}: holds NaN or Inf")));
+        return Err(Failure::new(
+            MatmipStatus::InvalidData,
+            format!("{what}: holds NaN or Inf"),
+        ));
     }
     Ok(Some((nc, out)))
 }
@@ -122,33 +146,74 @@ fn read_pixels(image: &MatmipImage, width: u32, height: u32, what: &str) -> Resu
 fn material_from(desc: &MatmipMaterialDesc) -> Result<Material, Failure> {
     let (w, h) = (desc.width, desc.height);
     if !(1..=MAX_SIZE).contains(&w) || !(1..=MAX_SIZE).contains(&h) {
-        return Err(Failure::new(MatmipStatus::InvalidArgument, format!("size {w}x{h} is outside 1..={MAX_SIZE} per side")));
+        return Err(Failure::new(
+            MatmipStatus::InvalidArgument,
+            format!("size {w}x{h} is outside 1..={MAX_SIZE} per side"),
+        ));
     }
     if desc.normal_convention > 1 {
-        return Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown normal convention {}", desc.normal_convention)));
+        return Err(Failure::new(
+            MatmipStatus::InvalidArgument,
+            format!("unknown normal convention {}", desc.normal_convention),
+        ));
     }
     let n = w as usize * h as usize;
-    let pixel = |values: &(usize, Vec<f32>), i: usize, c: usize| values.1[i * values.0 + c.min(values.0 - 1)];
-    let mut m = Material::constant(w, h, [srgb_to_linear(defaults::BASE_COLOR_SRGB); 3], defaults::NORMAL, RoughnessTensor::from_perceptual(defaults::ROUGHNESS), defaults::METALLIC, defaults::HEIGHT);
+    let pixel = |values: &(usize, Vec<f32>), i: usize, c: usize| {
+        values.1[i * values.0 + c.min(values.0 - 1)]
+    };
+    let mut m = Material::constant(
+        w,
+        h,
+        [srgb_to_linear(defaults::BASE_COLOR_SRGB); 3],
+        defaults::NORMAL,
+        RoughnessTensor::from_perceptual(defaults::ROUGHNESS),
+        defaults::METALLIC,
+        defaults::HEIGHT,
+    );
     if let Some(v) = read_pixels(&desc.base_color, w, h, "base_color")? {
         let encoded = MatmipPixelFormat::from_raw(desc.base_color.format)?.encoded();
-        m.base_color = (0..n).map(|i| std::array::from_fn(|c| if encoded { srgb_to_linear(pixel(&v, i, c)) } else { pixel(&v, i, c) })).collect();
+        m.base_color = (0..n)
+            .map(|i| {
+                std::array::from_fn(|c| {
+                    if encoded {
+                        srgb_to_linear(pixel(&v, i, c))
+                    } else {
+                        pixel(&v, i, c)
+                    }
+                })
+            })
+            .collect();
     }
     if let Some(v) = read_pixels(&desc.normal, w, h, "normal")? {
         if v.0 < 3 {
-            return Err(Failure::new(MatmipStatus::InvalidArgument, "normal: needs an RGB or RGBA format"));
+            return Err(Failure::new(
+                MatmipStatus::InvalidArgument,
+                "normal: needs an RGB or RGBA format",
+            ));
         }
         let encoded = MatmipPixelFormat::from_raw(desc.normal.format)?.encoded();
-        let flip = if desc.normal_convention == 1 { -1.0 } else { 1.0 };
+        let flip = if desc.normal_convention == 1 {
+            -1.0
+        } else {
+            1.0
+        };
         m.normal = (0..n)
             .map(|i| {
-                let c: [f32; 3] = std::array::from_fn(|k| if encoded { 2.0 * pixel(&v, i, k) - 1.0 } else { pixel(&v, i, k) });
+                let c: [f32; 3] = std::array::from_fn(|k| {
+                    if encoded {
+                        2.0 * pixel(&v, i, k) - 1.0
+                    } else {
+                        pixel(&v, i, k)
+                    }
+                });
                 unit([c[0], flip * c[1], c[2]])
             })
             .collect();
     }
     if let Some(v) = read_pixels(&desc.roughness, w, h, "roughness")? {
-        m.roughness = (0..n).map(|i| RoughnessTensor::from_perceptual(pixel(&v, i, 0))).collect();
+        m.roughness = (0..n)
+            .map(|i| RoughnessTensor::from_perceptual(pixel(&v, i, 0)))
+            .collect();
     }
     if let Some(v) = read_pixels(&desc.metallic, w, h, "metallic")? {
         m.metallic = (0..n).map(|i| pixel(&v, i, 0).clamp(0.0, 1.0)).collect();
@@ -165,14 +230,21 @@ fn material_from(desc: &MatmipMaterialDesc) -> Result<Material, Failure> {
 /// `desc` points to a valid descriptor whose non-null images hold `height`
 /// rows of `row_stride` bytes; `out` points to writable storage.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_material_create(desc: *const MatmipMaterialDesc, out: *mut *mut MatmipMaterial) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_material_create(
+    desc: *const MatmipMaterialDesc,
+    out: *mut *mut MatmipMaterial,
+) -> MatmipStatus {
     guard("matmip_material_create", || {
         if desc.is_null() {
             return Err(Failure::new(MatmipStatus::NullPointer, "desc is null"));
         }
         // SAFETY: non-null, valid per the contract.
         let m = material_from(unsafe { &*desc })?;
-        write_out(out, handle_of(insert(Object::Material(Arc::new(m)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Material(Arc::new(m)))?),
+            "out",
+        )
     })
 }
 
@@ -181,15 +253,24 @@ pub unsafe extern "C" fn matmip_material_create(desc: *const MatmipMaterialDesc,
 /// # Safety
 /// `path` is a NUL-terminated UTF-8 string; `out` points to writable storage.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_material_load_folder(path: *const c_char, out: *mut *mut MatmipMaterial) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_material_load_folder(
+    path: *const c_char,
+    out: *mut *mut MatmipMaterial,
+) -> MatmipStatus {
     guard("matmip_material_load_folder", || {
         if path.is_null() {
             return Err(Failure::new(MatmipStatus::NullPointer, "path is null"));
         }
         // SAFETY: non-null NUL-terminated string per the contract.
-        let text = unsafe { CStr::from_ptr(path) }.to_str().map_err(|_| Failure::new(MatmipStatus::InvalidArgument, "path is not UTF-8"))?;
+        let text = unsafe { CStr::from_ptr(path) }
+            .to_str()
+            .map_err(|_| Failure::new(MatmipStatus::InvalidArgument, "path is not UTF-8"))?;
         let (m, _) = load_folder(Path::new(text), &LoadOptions::default())?;
-        write_out(out, handle_of(insert(Object::Material(Arc::new(m)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Material(Arc::new(m)))?),
+            "out",
+        )
     })
 }
 
@@ -198,7 +279,11 @@ pub unsafe extern "C" fn matmip_material_load_folder(path: *const c_char, out: *
 /// # Safety
 /// `width` and `height` point to writable storage.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_material_size(material: *const MatmipMaterial, width: *mut u32, height: *mut u32) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_material_size(
+    material: *const MatmipMaterial,
+    width: *mut u32,
+    height: *mut u32,
+) -> MatmipStatus {
     guard("matmip_material_size", || {
         let m = super::material(id(material))?;
         write_out(width, m.width, "width")?;

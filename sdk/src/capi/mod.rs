@@ -66,10 +66,14 @@ pub enum MatmipStatus {
 impl From<&Error> for MatmipStatus {
     fn from(e: &Error) -> Self {
         match e {
-            Error::NotFound { .. } | Error::NotAFolder { .. } | Error::NoMaps { .. } => MatmipStatus::NotFound,
+            Error::NotFound { .. } | Error::NotAFolder { .. } | Error::NoMaps { .. } => {
+                MatmipStatus::NotFound
+            }
             Error::Decode { .. } => MatmipStatus::Decode,
             Error::InvalidData { .. } | Error::SizeMismatch { .. } => MatmipStatus::InvalidData,
-            Error::BadSize { .. } | Error::InvalidArgument(_) | Error::NoContours { .. } => MatmipStatus::InvalidArgument,
+            Error::BadSize { .. } | Error::InvalidArgument(_) | Error::NoContours { .. } => {
+                MatmipStatus::InvalidArgument
+            }
             Error::Output { .. } => MatmipStatus::Output,
             Error::NoDevice(_) => MatmipStatus::NoDevice,
             Error::Vulkan { .. } | Error::GpuMemory(_) => MatmipStatus::Vulkan,
@@ -92,13 +96,21 @@ impl Failure {
 /// checked: the stride holds a row, and the span fits a Rust slice (isize::MAX).
 pub(crate) fn image_span(row_stride: usize, height: u32, row: usize) -> Result<usize, Failure> {
     if row_stride < row {
-        return Err(Failure::new(MatmipStatus::InvalidArgument, format!("row stride {row_stride} is below width x pixel size = {row} bytes")));
+        return Err(Failure::new(
+            MatmipStatus::InvalidArgument,
+            format!("row stride {row_stride} is below width x pixel size = {row} bytes"),
+        ));
     }
     row_stride
         .checked_mul((height as usize).saturating_sub(1))
         .and_then(|b| b.checked_add(row))
         .filter(|&b| b <= isize::MAX as usize)
-        .ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("{height} rows of stride {row_stride} overflow the address space")))
+        .ok_or_else(|| {
+            Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!("{height} rows of stride {row_stride} overflow the address space"),
+            )
+        })
 }
 
 impl From<Error> for Failure {
@@ -128,7 +140,11 @@ pub(crate) fn guard(name: &str, f: impl FnOnce() -> Result<(), Failure>) -> Matm
             status
         }
         Err(panic) => {
-            let what = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned()).unwrap_or_default();
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
             set_last_error(&format!("{name}: internal error: {what}"));
             MatmipStatus::Panic
         }
@@ -145,7 +161,9 @@ pub extern "C" fn matmip_last_error_message() -> *const c_char {
 /// The library version, e.g. "0.1.0" (static storage).
 #[no_mangle]
 pub extern "C" fn matmip_version() -> *const c_char {
-    static VERSION: &std::ffi::CStr = match std::ffi::CStr::from_bytes_with_nul(concat!(env!("CARGO_PKG_VERSION"), "\0").as_bytes()) {
+    static VERSION: &std::ffi::CStr = match std::ffi::CStr::from_bytes_with_nul(
+        concat!(env!("CARGO_PKG_VERSION"), "\0").as_bytes(),
+    ) {
         Ok(v) => v,
         Err(_) => c"unknown",
     };
@@ -159,7 +177,9 @@ pub(crate) enum Object {
     Model(Arc<crate::mipnet::Model>),
     Pyramid(Arc<Vec<crate::Material>>),
     /// Held only to keep the staged buffer alive until the caller destroys it.
-    ImageUpload(#[expect(dead_code, reason = "kept alive, never read")] Arc<crate::gpu::ImageUpload>),
+    ImageUpload(
+        #[expect(dead_code, reason = "kept alive, never read")] Arc<crate::gpu::ImageUpload>,
+    ),
     Grid(Arc<crate::morph::Grid>),
 }
 
@@ -184,11 +204,18 @@ struct Registry {
 
 fn registry() -> &'static Mutex<Registry> {
     static REGISTRY: OnceLock<Mutex<Registry>> = OnceLock::new();
-    REGISTRY.get_or_init(|| Mutex::new(Registry { next: 1, objects: HashMap::new() }))
+    REGISTRY.get_or_init(|| {
+        Mutex::new(Registry {
+            next: 1,
+            objects: HashMap::new(),
+        })
+    })
 }
 
 fn locked() -> Result<std::sync::MutexGuard<'static, Registry>, Failure> {
-    registry().lock().map_err(|_| Failure::new(MatmipStatus::Panic, "handle registry poisoned"))
+    registry()
+        .lock()
+        .map_err(|_| Failure::new(MatmipStatus::Panic, "handle registry poisoned"))
 }
 
 /// Registers `object`; the id is what the C side sees as the handle pointer.
@@ -200,41 +227,81 @@ pub(crate) fn insert(object: Object) -> Result<u64, Failure> {
     Ok(id)
 }
 
-
 /// Looks up handle `id` and maps it with `pick` (None: wrong kind).
 fn lookup<T>(id: u64, what: &str, pick: impl FnOnce(&Object) -> Option<T>) -> Result<T, Failure> {
     if id == 0 {
-        return Err(Failure::new(MatmipStatus::InvalidHandle, format!("the {what} handle is null")));
+        return Err(Failure::new(
+            MatmipStatus::InvalidHandle,
+            format!("the {what} handle is null"),
+        ));
     }
     let r = locked()?;
-    r.objects.get(&id).and_then(pick).ok_or_else(|| Failure::new(MatmipStatus::InvalidHandle, format!("not a live {what} handle (destroyed, or another kind)")))
+    r.objects.get(&id).and_then(pick).ok_or_else(|| {
+        Failure::new(
+            MatmipStatus::InvalidHandle,
+            format!("not a live {what} handle (destroyed, or another kind)"),
+        )
+    })
 }
 
 /// The object behind handle `id` of each kind.
 pub(crate) fn context(id: u64) -> Result<Arc<crate::Context>, Failure> {
-    lookup(id, "context", |o| if let Object::Context(c) = o { Some(c.clone()) } else { None })
+    lookup(id, "context", |o| {
+        if let Object::Context(c) = o {
+            Some(c.clone())
+        } else {
+            None
+        }
+    })
 }
 
 pub(crate) fn material(id: u64) -> Result<Arc<crate::Material>, Failure> {
-    lookup(id, "material", |o| if let Object::Material(m) = o { Some(m.clone()) } else { None })
+    lookup(id, "material", |o| {
+        if let Object::Material(m) = o {
+            Some(m.clone())
+        } else {
+            None
+        }
+    })
 }
 
 pub(crate) fn model(id: u64) -> Result<Arc<crate::mipnet::Model>, Failure> {
-    lookup(id, "model", |o| if let Object::Model(m) = o { Some(m.clone()) } else { None })
+    lookup(id, "model", |o| {
+        if let Object::Model(m) = o {
+            Some(m.clone())
+        } else {
+            None
+        }
+    })
 }
 
 pub(crate) fn pyramid(id: u64) -> Result<Arc<Vec<crate::Material>>, Failure> {
-    lookup(id, "pyramid", |o| if let Object::Pyramid(p) = o { Some(p.clone()) } else { None })
+    lookup(id, "pyramid", |o| {
+        if let Object::Pyramid(p) = o {
+            Some(p.clone())
+        } else {
+            None
+        }
+    })
 }
 
 pub(crate) fn grid(id: u64) -> Result<Arc<crate::morph::Grid>, Failure> {
-    lookup(id, "warp_grid", |o| if let Object::Grid(g) = o { Some(g.clone()) } else { None })
+    lookup(id, "warp_grid", |o| {
+        if let Object::Grid(g) = o {
+            Some(g.clone())
+        } else {
+            None
+        }
+    })
 }
 
 /// Writes `value` through `out`, which must not be null.
 pub(crate) fn write_out<T>(out: *mut T, value: T, what: &str) -> Result<(), Failure> {
     if out.is_null() {
-        return Err(Failure::new(MatmipStatus::NullPointer, format!("{what} is null")));
+        return Err(Failure::new(
+            MatmipStatus::NullPointer,
+            format!("{what} is null"),
+        ));
     }
     // SAFETY: non-null; the caller passes a pointer to writable storage of T.
     unsafe { out.write(value) };
@@ -257,7 +324,10 @@ pub(crate) fn destroy(id: u64, what: &'static str) -> MatmipStatus {
                 drop(removed);
                 Ok(())
             }
-            _ => Err(Failure::new(MatmipStatus::InvalidHandle, format!("not a live {what} handle (already destroyed?)"))),
+            _ => Err(Failure::new(
+                MatmipStatus::InvalidHandle,
+                format!("not a live {what} handle (already destroyed?)"),
+            )),
         }
     })
 }
@@ -287,42 +357,123 @@ mod tests {
     fn null_and_stale_handles_are_statuses() {
         let mut count = 0u32;
         // SAFETY: valid out pointer; null handle.
-        assert_eq!(unsafe { matmip_pyramid_level_count(std::ptr::null(), &mut count) }, MatmipStatus::InvalidHandle);
+        assert_eq!(
+            unsafe { matmip_pyramid_level_count(std::ptr::null(), &mut count) },
+            MatmipStatus::InvalidHandle
+        );
         // SAFETY: last error is a valid C string.
-        let message = unsafe { std::ffi::CStr::from_ptr(matmip_last_error_message()) }.to_string_lossy().into_owned();
+        let message = unsafe { std::ffi::CStr::from_ptr(matmip_last_error_message()) }
+            .to_string_lossy()
+            .into_owned();
         assert!(message.contains("null"), "{message}");
         let fake = handle_of::<MatmipPyramid>(u64::MAX);
         // SAFETY: as above, a handle that was never issued.
-        assert_eq!(unsafe { matmip_pyramid_level_count(fake, &mut count) }, MatmipStatus::InvalidHandle);
-        assert_eq!(matmip_pyramid_destroy(std::ptr::null_mut()), MatmipStatus::Success, "destroying null is a no-op");
+        assert_eq!(
+            unsafe { matmip_pyramid_level_count(fake, &mut count) },
+            MatmipStatus::InvalidHandle
+        );
+        assert_eq!(
+            matmip_pyramid_destroy(std::ptr::null_mut()),
+            MatmipStatus::Success,
+            "destroying null is a no-op"
+        );
         assert_eq!(matmip_pyramid_destroy(fake), MatmipStatus::InvalidHandle);
     }
 
     #[test]
     fn bad_descriptors_return_documented_statuses() {
         let pixels = [0u8; 64];
-        let none = MatmipImage { data: std::ptr::null(), row_stride: 0, format: 0 };
-        let desc = |w, h, image: MatmipImage, convention| MatmipMaterialDesc { width: w, height: h, base_color: image, normal: none, roughness: none, metallic: none, height_map: none, normal_convention: convention };
-        let rgb = |stride, format| MatmipImage { data: pixels.as_ptr().cast(), row_stride: stride, format };
+        let none = MatmipImage {
+            data: std::ptr::null(),
+            row_stride: 0,
+            format: 0,
+        };
+        let desc = |w, h, image: MatmipImage, convention| MatmipMaterialDesc {
+            width: w,
+            height: h,
+            base_color: image,
+            normal: none,
+            roughness: none,
+            metallic: none,
+            height_map: none,
+            normal_convention: convention,
+        };
+        let rgb = |stride, format| MatmipImage {
+            data: pixels.as_ptr().cast(),
+            row_stride: stride,
+            format,
+        };
         let mut out = std::ptr::null_mut();
-        let status = |d: MatmipMaterialDesc, out: &mut *mut MatmipMaterial| unsafe { matmip_material_create(&d, out) };
-        assert_eq!(status(desc(0, 4, none, 0), &mut out), MatmipStatus::InvalidArgument, "size 0");
-        assert_eq!(status(desc(100_000, 4, none, 0), &mut out), MatmipStatus::InvalidArgument, "huge");
-        assert_eq!(status(desc(4, 4, rgb(4, MatmipPixelFormat::Rgb8Unorm as u32), 0), &mut out), MatmipStatus::InvalidArgument, "stride below a row");
-        assert_eq!(status(desc(4, 4, rgb(12, 99), 0), &mut out), MatmipStatus::InvalidArgument, "unknown format");
+        let status = |d: MatmipMaterialDesc, out: &mut *mut MatmipMaterial| unsafe {
+            matmip_material_create(&d, out)
+        };
+        assert_eq!(
+            status(desc(0, 4, none, 0), &mut out),
+            MatmipStatus::InvalidArgument,
+            "size 0"
+        );
+        assert_eq!(
+            status(desc(100_000, 4, none, 0), &mut out),
+            MatmipStatus::InvalidArgument,
+            "huge"
+        );
+        assert_eq!(
+            status(
+                desc(4, 4, rgb(4, MatmipPixelFormat::Rgb8Unorm as u32), 0),
+                &mut out
+            ),
+            MatmipStatus::InvalidArgument,
+            "stride below a row"
+        );
+        assert_eq!(
+            status(desc(4, 4, rgb(12, 99), 0), &mut out),
+            MatmipStatus::InvalidArgument,
+            "unknown format"
+        );
         for stride in [usize::MAX / 2 + 1, usize::MAX] {
-            assert_eq!(status(desc(4, 4, rgb(stride, MatmipPixelFormat::Rgb8Unorm as u32), 0), &mut out), MatmipStatus::InvalidArgument, "stride {stride} overflows");
+            assert_eq!(
+                status(
+                    desc(4, 4, rgb(stride, MatmipPixelFormat::Rgb8Unorm as u32), 0),
+                    &mut out
+                ),
+                MatmipStatus::InvalidArgument,
+                "stride {stride} overflows"
+            );
         }
-        assert_eq!(status(desc(4, 4, none, 7), &mut out), MatmipStatus::InvalidArgument, "unknown convention");
+        assert_eq!(
+            status(desc(4, 4, none, 7), &mut out),
+            MatmipStatus::InvalidArgument,
+            "unknown convention"
+        );
         // SAFETY: a null descriptor.
-        assert_eq!(unsafe { matmip_material_create(std::ptr::null(), &mut out) }, MatmipStatus::NullPointer);
-        assert_eq!(status(desc(4, 4, rgb(12, MatmipPixelFormat::Rgb8Unorm as u32), 0), &mut out), MatmipStatus::Success);
+        assert_eq!(
+            unsafe { matmip_material_create(std::ptr::null(), &mut out) },
+            MatmipStatus::NullPointer
+        );
+        assert_eq!(
+            status(
+                desc(4, 4, rgb(12, MatmipPixelFormat::Rgb8Unorm as u32), 0),
+                &mut out
+            ),
+            MatmipStatus::Success
+        );
         let mut size = (0, 0);
         // SAFETY: a live handle and valid out pointers.
-        assert_eq!(unsafe { matmip_material_size(out, &mut size.0, &mut size.1) }, MatmipStatus::Success);
+        assert_eq!(
+            unsafe { matmip_material_size(out, &mut size.0, &mut size.1) },
+            MatmipStatus::Success
+        );
         assert_eq!(size, (4, 4));
-        assert_eq!(matmip_context_destroy(out.cast()), MatmipStatus::InvalidHandle, "a material is not a context");
+        assert_eq!(
+            matmip_context_destroy(out.cast()),
+            MatmipStatus::InvalidHandle,
+            "a material is not a context"
+        );
         assert_eq!(matmip_material_destroy(out), MatmipStatus::Success);
-        assert_eq!(matmip_material_destroy(out), MatmipStatus::InvalidHandle, "destroyed twice");
+        assert_eq!(
+            matmip_material_destroy(out),
+            MatmipStatus::InvalidHandle,
+            "destroyed twice"
+        );
     }
 }

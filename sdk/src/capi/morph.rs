@@ -6,8 +6,13 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::pipeline::{read_map, text_arg};
-use super::{guard, handle_of, id, insert, write_out, Failure, MatmipContext, MatmipMaterial, MatmipStatus, Object};
-use crate::morph::{morph_gpu, warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair, TransportOptions};
+use super::{
+    guard, handle_of, id, insert, write_out, Failure, MatmipContext, MatmipMaterial, MatmipStatus,
+    Object,
+};
+use crate::morph::{
+    morph_gpu, warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair, TransportOptions,
+};
 
 /// A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 pub struct MatmipWarpGrid {
@@ -30,9 +35,17 @@ fn channels(mask: u32) -> Result<Vec<Channel>, Failure> {
         return Ok(vec![Channel::Height]);
     }
     if mask & !31 != 0 {
-        return Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown channel bits in {mask:#x}")));
+        return Err(Failure::new(
+            MatmipStatus::InvalidArgument,
+            format!("unknown channel bits in {mask:#x}"),
+        ));
     }
-    Ok(Channel::ALL.iter().enumerate().filter(|(i, _)| mask & (1 << i) != 0).map(|(_, c)| *c).collect())
+    Ok(Channel::ALL
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| mask & (1 << i) != 0)
+        .map(|(_, c)| *c)
+        .collect())
 }
 
 /// Computes the transport grid between materials `a` and `b` from the
@@ -44,13 +57,29 @@ fn channels(mask: u32) -> Result<Vec<Channel>, Failure> {
 /// # Safety
 /// `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_warp_grid_compute(a: *const MatmipMaterial, b: *const MatmipMaterial, channel_mask: u32, n: u32, out: *mut *mut MatmipWarpGrid) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_warp_grid_compute(
+    a: *const MatmipMaterial,
+    b: *const MatmipMaterial,
+    channel_mask: u32,
+    n: u32,
+    out: *mut *mut MatmipWarpGrid,
+) -> MatmipStatus {
     guard("matmip_warp_grid_compute", || {
         let (ma, mb) = (super::material(id(a))?, super::material(id(b))?);
-        let contour = ContourOptions { channels: channels(channel_mask)?, ..Default::default() };
-        let transport = TransportOptions { n: if n == 0 { 128 } else { n as usize }, ..Default::default() };
+        let contour = ContourOptions {
+            channels: channels(channel_mask)?,
+            ..Default::default()
+        };
+        let transport = TransportOptions {
+            n: if n == 0 { 128 } else { n as usize },
+            ..Default::default()
+        };
         let w = warp_grid(&ma, &mb, ("material a", "material b"), &contour, &transport)?;
-        write_out(out, handle_of(insert(Object::Grid(Arc::new(w.grid)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Grid(Arc::new(w.grid)))?),
+            "out",
+        )
     })
 }
 
@@ -59,7 +88,10 @@ pub unsafe extern "C" fn matmip_warp_grid_compute(a: *const MatmipMaterial, b: *
 /// # Safety
 /// `path` is NUL-terminated; `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_warp_grid_load(path: *const c_char, out: *mut *mut MatmipWarpGrid) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_warp_grid_load(
+    path: *const c_char,
+    out: *mut *mut MatmipWarpGrid,
+) -> MatmipStatus {
     guard("matmip_warp_grid_load", || {
         let grid = Grid::load(Path::new(text_arg(path, "path")?))?;
         write_out(out, handle_of(insert(Object::Grid(Arc::new(grid)))?), "out")
@@ -71,8 +103,13 @@ pub unsafe extern "C" fn matmip_warp_grid_load(path: *const c_char, out: *mut *m
 /// # Safety
 /// `path` is NUL-terminated.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_warp_grid_save(grid: *const MatmipWarpGrid, path: *const c_char) -> MatmipStatus {
-    guard("matmip_warp_grid_save", || Ok(super::grid(id(grid))?.save(Path::new(text_arg(path, "path")?))?))
+pub unsafe extern "C" fn matmip_warp_grid_save(
+    grid: *const MatmipWarpGrid,
+    path: *const c_char,
+) -> MatmipStatus {
+    guard("matmip_warp_grid_save", || {
+        Ok(super::grid(id(grid))?.save(Path::new(text_arg(path, "path")?))?)
+    })
 }
 
 /// Destroys a grid (null is ignored).
@@ -88,13 +125,28 @@ pub extern "C" fn matmip_warp_grid_destroy(grid: *mut MatmipWarpGrid) -> MatmipS
 /// # Safety
 /// `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_morph(context: *const MatmipContext, a: *const MatmipMaterial, b: *const MatmipMaterial, grid: *const MatmipWarpGrid, alpha: f32, out: *mut *mut MatmipMaterial) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_morph(
+    context: *const MatmipContext,
+    a: *const MatmipMaterial,
+    b: *const MatmipMaterial,
+    grid: *const MatmipWarpGrid,
+    alpha: f32,
+    out: *mut *mut MatmipMaterial,
+) -> MatmipStatus {
     guard("matmip_morph", || {
         let ctx = super::context(id(context))?;
-        let (ma, mb, g) = (super::material(id(a))?, super::material(id(b))?, super::grid(id(grid))?);
+        let (ma, mb, g) = (
+            super::material(id(a))?,
+            super::material(id(b))?,
+            super::grid(id(grid))?,
+        );
         let pair = Pair::with_grid((*ma).clone(), (*mb).clone(), (*g).clone(), ColourSpace::Rgb);
         let (m, _) = morph_gpu(&ctx, &pair, &Alpha::Uniform(alpha))?;
-        write_out(out, handle_of(insert(Object::Material(Arc::new(m)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Material(Arc::new(m)))?),
+            "out",
+        )
     })
 }
 
@@ -103,7 +155,14 @@ pub unsafe extern "C" fn matmip_morph(context: *const MatmipContext, a: *const M
 /// # Safety
 /// `dst` holds `dst_size` writable bytes.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_material_read(material: *const MatmipMaterial, map: u32, format: u32, dst: *mut c_void, row_stride: usize, dst_size: usize) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_material_read(
+    material: *const MatmipMaterial,
+    map: u32,
+    format: u32,
+    dst: *mut c_void,
+    row_stride: usize,
+    dst_size: usize,
+) -> MatmipStatus {
     guard("matmip_material_read", || {
         let m = super::material(id(material))?;
         // SAFETY: forwarded contract.

@@ -27,7 +27,6 @@ pub struct MatmipPyramid {
     _private: [u8; 0],
 }
 
-
 /// Options of `matmip_context_create`.
 #[repr(C)]
 #[derive(Clone, Copy)]
@@ -79,10 +78,18 @@ pub type MatmipProgress = Option<extern "C" fn(done: u32, total: u32, user: *mut
 
 pub(crate) fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Failure> {
     if p.is_null() {
-        return Err(Failure::new(MatmipStatus::NullPointer, format!("{what} is null")));
+        return Err(Failure::new(
+            MatmipStatus::NullPointer,
+            format!("{what} is null"),
+        ));
     }
     // SAFETY: non-null NUL-terminated string per each function's contract.
-    unsafe { CStr::from_ptr(p) }.to_str().map_err(|_| Failure::new(MatmipStatus::InvalidArgument, format!("{what} is not UTF-8")))
+    unsafe { CStr::from_ptr(p) }.to_str().map_err(|_| {
+        Failure::new(
+            MatmipStatus::InvalidArgument,
+            format!("{what} is not UTF-8"),
+        )
+    })
 }
 
 /// Creates a context on matmip's own Vulkan instance and device.
@@ -90,7 +97,10 @@ pub(crate) fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Fail
 /// # Safety
 /// `options` is null or valid (its `device` null or NUL-terminated); `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_context_create(options: *const MatmipContextOptions, out: *mut *mut MatmipContext) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_context_create(
+    options: *const MatmipContextOptions,
+    out: *mut *mut MatmipContext,
+) -> MatmipStatus {
     guard("matmip_context_create", || {
         let mut o = ContextOptions::default();
         if !options.is_null() {
@@ -100,14 +110,23 @@ pub unsafe extern "C" fn matmip_context_create(options: *const MatmipContextOpti
                 0 => Validation::Auto,
                 1 => Validation::Required,
                 2 => Validation::Off,
-                v => return Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown validation mode {v}"))),
+                v => {
+                    return Err(Failure::new(
+                        MatmipStatus::InvalidArgument,
+                        format!("unknown validation mode {v}"),
+                    ))
+                }
             };
             if !given.device.is_null() {
                 o.device = Some(text_arg(given.device, "options.device")?.to_string());
             }
         }
         let ctx = Context::new(&o)?;
-        write_out(out, handle_of(insert(Object::Context(Arc::new(ctx)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Context(Arc::new(ctx)))?),
+            "out",
+        )
     })
 }
 
@@ -122,10 +141,17 @@ pub extern "C" fn matmip_context_destroy(context: *mut MatmipContext) -> MatmipS
 /// # Safety
 /// `weights_path` is NUL-terminated; `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_model_load_file(weights_path: *const c_char, out: *mut *mut MatmipModel) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_model_load_file(
+    weights_path: *const c_char,
+    out: *mut *mut MatmipModel,
+) -> MatmipStatus {
     guard("matmip_model_load_file", || {
         let model = Model::load(Path::new(text_arg(weights_path, "weights_path")?))?;
-        write_out(out, handle_of(insert(Object::Model(Arc::new(model)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Model(Arc::new(model)))?),
+            "out",
+        )
     })
 }
 
@@ -134,15 +160,28 @@ pub unsafe extern "C" fn matmip_model_load_file(weights_path: *const c_char, out
 /// # Safety
 /// `weights` holds `weights_len` bytes; `metadata_json` is NUL-terminated; `out` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_model_from_memory(weights: *const u8, weights_len: usize, metadata_json: *const c_char, out: *mut *mut MatmipModel) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_model_from_memory(
+    weights: *const u8,
+    weights_len: usize,
+    metadata_json: *const c_char,
+    out: *mut *mut MatmipModel,
+) -> MatmipStatus {
     guard("matmip_model_from_memory", || {
         if weights.is_null() {
             return Err(Failure::new(MatmipStatus::NullPointer, "weights is null"));
         }
         // SAFETY: `weights_len` readable bytes per the contract.
         let bytes = unsafe { std::slice::from_raw_parts(weights, weights_len) };
-        let model = Model::from_bytes(bytes, text_arg(metadata_json, "metadata_json")?, "model from memory")?;
-        write_out(out, handle_of(insert(Object::Model(Arc::new(model)))?), "out")
+        let model = Model::from_bytes(
+            bytes,
+            text_arg(metadata_json, "metadata_json")?,
+            "model from memory",
+        )?;
+        write_out(
+            out,
+            handle_of(insert(Object::Model(Arc::new(model)))?),
+            "out",
+        )
     })
 }
 
@@ -156,10 +195,19 @@ pub extern "C" fn matmip_model_destroy(model: *mut MatmipModel) -> MatmipStatus 
 /// `MatmipFilter` numbers them).
 fn method(filter: u32, brdf: BrdfModel, model: u64) -> Result<Method, Failure> {
     if filter == 0 {
-        let model = if model == 0 { Arc::new(Model::builtin(brdf)?) } else { super::model(model)? };
+        let model = if model == 0 {
+            Arc::new(Model::builtin(brdf)?)
+        } else {
+            super::model(model)?
+        };
         return Ok(Method::mipnet(model, brdf)?);
     }
-    let f = Filter::ALL.get(filter as usize - 1).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown filter {filter}")))?;
+    let f = Filter::ALL.get(filter as usize - 1).ok_or_else(|| {
+        Failure::new(
+            MatmipStatus::InvalidArgument,
+            format!("unknown filter {filter}"),
+        )
+    })?;
     Ok(Method::Filter(*f))
 }
 
@@ -188,7 +236,12 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
             0 => BrdfModel::Ggx,
             1 => BrdfModel::Beckmann,
             2 => BrdfModel::AshikhminShirley,
-            v => return Err(Failure::new(MatmipStatus::InvalidArgument, format!("unknown BRDF {v}"))),
+            v => {
+                return Err(Failure::new(
+                    MatmipStatus::InvalidArgument,
+                    format!("unknown BRDF {v}"),
+                ))
+            }
         };
         let method = method(filter, brdf, id(model))?;
         let pyramid = method.pyramid(&ctx, &m, &mut |done, total| {
@@ -196,7 +249,11 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
                 cb(done as u32, total as u32, user);
             }
         })?;
-        write_out(out, handle_of(insert(Object::Pyramid(Arc::new(pyramid.levels)))?), "out")
+        write_out(
+            out,
+            handle_of(insert(Object::Pyramid(Arc::new(pyramid.levels)))?),
+            "out",
+        )
     })
 }
 
@@ -209,8 +266,13 @@ fn levels(pyramid: *const MatmipPyramid) -> Result<Arc<Vec<Material>>, Failure> 
 /// # Safety
 /// `count` is writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_pyramid_level_count(pyramid: *const MatmipPyramid, count: *mut u32) -> MatmipStatus {
-    guard("matmip_pyramid_level_count", || write_out(count, levels(pyramid)?.len() as u32, "count"))
+pub unsafe extern "C" fn matmip_pyramid_level_count(
+    pyramid: *const MatmipPyramid,
+    count: *mut u32,
+) -> MatmipStatus {
+    guard("matmip_pyramid_level_count", || {
+        write_out(count, levels(pyramid)?.len() as u32, "count")
+    })
 }
 
 /// The size of level `level`.
@@ -218,10 +280,20 @@ pub unsafe extern "C" fn matmip_pyramid_level_count(pyramid: *const MatmipPyrami
 /// # Safety
 /// `width` and `height` are writable.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_pyramid_level_size(pyramid: *const MatmipPyramid, level: u32, width: *mut u32, height: *mut u32) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_pyramid_level_size(
+    pyramid: *const MatmipPyramid,
+    level: u32,
+    width: *mut u32,
+    height: *mut u32,
+) -> MatmipStatus {
     guard("matmip_pyramid_level_size", || {
         let p = levels(pyramid)?;
-        let l = p.get(level as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("level {level} of {}", p.len())))?;
+        let l = p.get(level as usize).ok_or_else(|| {
+            Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!("level {level} of {}", p.len()),
+            )
+        })?;
         write_out(width, l.width, "width")?;
         write_out(height, l.height, "height")
     })
@@ -235,10 +307,23 @@ pub unsafe extern "C" fn matmip_pyramid_level_size(pyramid: *const MatmipPyramid
 /// # Safety
 /// `dst` holds `dst_size` writable bytes.
 #[no_mangle]
-pub unsafe extern "C" fn matmip_pyramid_read(pyramid: *const MatmipPyramid, level: u32, map: u32, format: u32, dst: *mut c_void, row_stride: usize, dst_size: usize) -> MatmipStatus {
+pub unsafe extern "C" fn matmip_pyramid_read(
+    pyramid: *const MatmipPyramid,
+    level: u32,
+    map: u32,
+    format: u32,
+    dst: *mut c_void,
+    row_stride: usize,
+    dst_size: usize,
+) -> MatmipStatus {
     guard("matmip_pyramid_read", || {
         let p = levels(pyramid)?;
-        let l = p.get(level as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("level {level} of {}", p.len())))?;
+        let l = p.get(level as usize).ok_or_else(|| {
+            Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!("level {level} of {}", p.len()),
+            )
+        })?;
         // SAFETY: forwarded contract.
         unsafe { read_map(l, map, format, dst, row_stride, dst_size) }
     })
@@ -248,19 +333,37 @@ pub unsafe extern "C" fn matmip_pyramid_read(pyramid: *const MatmipPyramid, leve
 ///
 /// # Safety
 /// `dst` holds `dst_size` writable bytes.
-pub(crate) unsafe fn read_map(l: &Material, map: u32, format: u32, dst: *mut c_void, row_stride: usize, dst_size: usize) -> Result<(), Failure> {
+pub(crate) unsafe fn read_map(
+    l: &Material,
+    map: u32,
+    format: u32,
+    dst: *mut c_void,
+    row_stride: usize,
+    dst_size: usize,
+) -> Result<(), Failure> {
     {
-        let name = LEVEL_MAP_NAMES.get(map as usize).ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}")))?;
+        let name = LEVEL_MAP_NAMES.get(map as usize).ok_or_else(|| {
+            Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}"))
+        })?;
         let format = MatmipPixelFormat::from_raw(format)?;
         let (nc, cb) = (format.channels(), format.channel_bytes());
         let (values_nc, values) = map_values(l, name, format.encoded(), NormalConvention::Gl);
         if values_nc > nc {
-            return Err(Failure::new(MatmipStatus::InvalidArgument, format!("map {name} has {values_nc} channels, the format {nc}")));
+            return Err(Failure::new(
+                MatmipStatus::InvalidArgument,
+                format!("map {name} has {values_nc} channels, the format {nc}"),
+            ));
         }
         let row = l.width as usize * nc * cb;
         let needed = super::image_span(row_stride, l.height, row)?;
         if dst_size < needed {
-            return Err(Failure::new(MatmipStatus::BufferTooSmall, format!("the {}x{} map needs {needed} bytes, dst has {dst_size}", l.width, l.height)));
+            return Err(Failure::new(
+                MatmipStatus::BufferTooSmall,
+                format!(
+                    "the {}x{} map needs {needed} bytes, dst has {dst_size}",
+                    l.width, l.height
+                ),
+            ));
         }
         if dst.is_null() {
             return Err(Failure::new(MatmipStatus::NullPointer, "dst is null"));
@@ -271,11 +374,19 @@ pub(crate) unsafe fn read_map(l: &Material, map: u32, format: u32, dst: *mut c_v
             for x in 0..l.width as usize {
                 let i = y * l.width as usize + x;
                 for c in 0..nc {
-                    let v = if c < values_nc { values[i * values_nc + c] } else if c < 3 { values[i * values_nc] } else { 1.0 };
+                    let v = if c < values_nc {
+                        values[i * values_nc + c]
+                    } else if c < 3 {
+                        values[i * values_nc]
+                    } else {
+                        1.0
+                    };
                     let at = y * row_stride + (x * nc + c) * cb;
                     match cb {
                         1 => out[at] = (v.clamp(0.0, 1.0) * 255.0).round() as u8,
-                        2 => out[at..at + 2].copy_from_slice(&((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_ne_bytes()),
+                        2 => out[at..at + 2].copy_from_slice(
+                            &((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_ne_bytes(),
+                        ),
                         _ => out[at..at + 4].copy_from_slice(&v.to_ne_bytes()),
                     }
                 }

@@ -17,14 +17,29 @@ impl Metrics {
     /// Mean of several metrics.
     pub fn mean(items: &[Metrics]) -> Metrics {
         let n = items.len().max(1) as f64;
-        let sum = items.iter().fold(Metrics::default(), |a, m| Metrics { flip: a.flip + m.flip, l1: a.l1 + m.l1, mse: a.mse + m.mse });
-        Metrics { flip: sum.flip / n, l1: sum.l1 / n, mse: sum.mse / n }
+        let sum = items.iter().fold(Metrics::default(), |a, m| Metrics {
+            flip: a.flip + m.flip,
+            l1: a.l1 + m.l1,
+            mse: a.mse + m.mse,
+        });
+        Metrics {
+            flip: sum.flip / n,
+            l1: sum.l1 / n,
+            mse: sum.mse / n,
+        }
     }
 }
 
 /// Tone-mapped 8-bit sRGB pixels of linear radiance.
 pub fn to_rgb8(linear: &[Vec3]) -> Vec<u8> {
-    linear.iter().flat_map(|&c| tone_map(c).to_array().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)).collect()
+    linear
+        .iter()
+        .flat_map(|&c| {
+            tone_map(c)
+                .to_array()
+                .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+        })
+        .collect()
 }
 
 /// FLIP error map (per pixel, in [0, 1]) of two 8-bit sRGB images.
@@ -39,7 +54,9 @@ pub fn flip_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<f
 /// (magma colour map).
 pub fn flip_heat_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<u8> {
     let map = flip_map(reference, test, width, height);
-    nv_flip::FlipImageFloat::with_data(width, height, &map).apply_color_lut(&nv_flip::magma_lut()).to_vec()
+    nv_flip::FlipImageFloat::with_data(width, height, &map)
+        .apply_color_lut(&nv_flip::magma_lut())
+        .to_vec()
 }
 
 /// FLIP, L1 and MSE of `test` against `reference`, both linear radiance,
@@ -54,5 +71,9 @@ pub fn compare(reference: &[Vec3], test: &[Vec3], width: u32, height: u32) -> Me
     let n = (reference.len() * 3).max(1) as f64;
     let map = flip_map(&to_rgb8(reference), &to_rgb8(test), width, height);
     let flip = map.iter().map(|&v| v as f64).sum::<f64>() / map.len().max(1) as f64;
-    Metrics { flip, l1: l1 / n, mse: mse / n }
+    Metrics {
+        flip,
+        l1: l1 / n,
+        mse: mse / n,
+    }
 }

@@ -4,10 +4,10 @@
 
 pub mod figures;
 pub mod metrics;
-pub mod plane;
-pub mod protocol;
 pub mod perspective;
 mod perspective_gpu;
+pub mod plane;
+pub mod protocol;
 mod render_cpu;
 mod render_gpu;
 
@@ -15,8 +15,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 pub use metrics::Metrics;
-pub use render_cpu::{ground_truth_cpu, render_level_cpu};
 pub use perspective_gpu::{PerspectiveRenderer, RENDER_PERSPECTIVE};
+pub use render_cpu::{ground_truth_cpu, render_level_cpu};
 pub use render_gpu::{GpuRenderer, GROUND_TRUTH, RENDER_PLANE};
 
 use crate::brdf::BrdfModel;
@@ -61,13 +61,31 @@ pub struct LevelMetrics {
 pub type ConfigImages = (Vec<Vec<Vec3>>, Vec<Vec<Vec<Vec3>>>);
 
 /// The CPU reference of [`GpuRenderer::images`].
-pub fn cpu_images(model: BrdfModel, level0: &Material, pyramids: &[Vec<Material>], max_level: usize, config: &Config) -> ConfigImages {
+pub fn cpu_images(
+    model: BrdfModel,
+    level0: &Material,
+    pyramids: &[Vec<Material>],
+    max_level: usize,
+    config: &Config,
+) -> ConfigImages {
     let plane = Plane::of(level0);
-    let coords = |k: usize| (plane.xs(&composed_footprints(plane.width0, k)), plane.ys(&composed_footprints(plane.height0, k)));
+    let coords = |k: usize| {
+        (
+            plane.xs(&composed_footprints(plane.width0, k)),
+            plane.ys(&composed_footprints(plane.height0, k)),
+        )
+    };
     let (x0, y0) = coords(0);
     let radiance0 = render_level_cpu(model, level0, &x0, &y0, config);
     let truth = (1..=max_level)
-        .map(|k| ground_truth_cpu(&radiance0, level0.width, &composed_footprints(plane.width0, k), &composed_footprints(plane.height0, k)))
+        .map(|k| {
+            ground_truth_cpu(
+                &radiance0,
+                level0.width,
+                &composed_footprints(plane.width0, k),
+                &composed_footprints(plane.height0, k),
+            )
+        })
         .collect();
     let renders = pyramids
         .iter()
@@ -104,8 +122,15 @@ pub fn evaluate(
     keep: Option<usize>,
     on_config: &mut dyn FnMut(usize, usize),
 ) -> Result<Evaluation> {
-    let max_level = pyramids.iter().map(|p| p.len() - 1).min().unwrap_or(0).min(MAX_LEVEL);
-    let sizes: Vec<(u32, u32)> = (1..=max_level).map(|k| (pyramids[0][k].width, pyramids[0][k].height)).collect();
+    let max_level = pyramids
+        .iter()
+        .map(|p| p.len() - 1)
+        .min()
+        .unwrap_or(0)
+        .min(MAX_LEVEL);
+    let sizes: Vec<(u32, u32)> = (1..=max_level)
+        .map(|k| (pyramids[0][k].width, pyramids[0][k].height))
+        .collect();
     let mut gpu = match backend {
         Backend::Gpu(ctx) => Some(GpuRenderer::new(ctx, model, level0, pyramids, max_level)?),
         Backend::Cpu => None,
@@ -118,14 +143,20 @@ pub fn evaluate(
             Some(g) => g.images(config)?,
             None => cpu_images(model, level0, pyramids, max_level, config),
         };
-        let jobs: Vec<(usize, usize)> = (0..pyramids.len()).flat_map(|f| (0..max_level).map(move |k| (f, k))).collect();
+        let jobs: Vec<(usize, usize)> = (0..pyramids.len())
+            .flat_map(|f| (0..max_level).map(move |k| (f, k)))
+            .collect();
         let results: Vec<Metrics> = jobs
             .par_iter()
             .map(|&(f, k)| metrics::compare(&truth[k], &renders[f][k], sizes[k].0, sizes[k].1))
             .collect();
         for (&(f, k), m) in jobs.iter().zip(results) {
             let s = &mut sums[f][k];
-            *s = Metrics { flip: s.flip + m.flip, l1: s.l1 + m.l1, mse: s.mse + m.mse };
+            *s = Metrics {
+                flip: s.flip + m.flip,
+                l1: s.l1 + m.l1,
+                mse: s.mse + m.mse,
+            };
         }
         if keep == Some(c) {
             kept = Some((truth, renders));
@@ -140,10 +171,21 @@ pub fn evaluate(
             let levels: Vec<LevelMetrics> = per_level
                 .iter()
                 .enumerate()
-                .map(|(k, s)| LevelMetrics { level: k + 1, metrics: Metrics { flip: s.flip / n, l1: s.l1 / n, mse: s.mse / n } })
+                .map(|(k, s)| LevelMetrics {
+                    level: k + 1,
+                    metrics: Metrics {
+                        flip: s.flip / n,
+                        l1: s.l1 / n,
+                        mse: s.mse / n,
+                    },
+                })
                 .collect();
             let mean = Metrics::mean(&levels.iter().map(|l| l.metrics).collect::<Vec<_>>());
-            FilterReport { filter: name.clone(), levels, mean }
+            FilterReport {
+                filter: name.clone(),
+                levels,
+                mean,
+            }
         })
         .collect();
     Ok(Evaluation { reports, kept })

@@ -39,7 +39,15 @@ impl Camera {
         let pitch = 23f32.to_radians();
         let forward = Vec3::new(0.0, pitch.cos(), -pitch.sin());
         let right = Vec3::X;
-        Camera { position: Vec3::new(0.0, 0.0, 150.0), forward, right, up: right.cross(forward), tan_half_fov: 20f32.to_radians().tan(), width, height }
+        Camera {
+            position: Vec3::new(0.0, 0.0, 150.0),
+            forward,
+            right,
+            up: right.cross(forward),
+            tan_half_fov: 20f32.to_radians().tan(),
+            width,
+            height,
+        }
     }
 
     /// Unit ray direction through image point (px, py) in pixels (y down).
@@ -79,7 +87,18 @@ pub struct Sample {
 impl Sample {
     fn scaled(self, w: f32) -> [f32; 10] {
         let (c, n, s) = (self.base_color * w, self.normal * w, self.roughness);
-        [c.x, c.y, c.z, self.metallic * w, n.x, n.y, n.z, s.a * w, s.b * w, s.c * w]
+        [
+            c.x,
+            c.y,
+            c.z,
+            self.metallic * w,
+            n.x,
+            n.y,
+            n.z,
+            s.a * w,
+            s.b * w,
+            s.c * w,
+        ]
     }
 
     fn from_sum(v: [f32; 10]) -> Sample {
@@ -87,7 +106,11 @@ impl Sample {
             base_color: Vec3::new(v[0], v[1], v[2]),
             metallic: v[3],
             normal: Vec3::new(v[4], v[5], v[6]).normalize_or(Vec3::Z),
-            roughness: RoughnessTensor { a: v[7], b: v[8], c: v[9] },
+            roughness: RoughnessTensor {
+                a: v[7],
+                b: v[8],
+                c: v[9],
+            },
         }
     }
 }
@@ -112,7 +135,12 @@ pub fn bilinear(level: &Material, width0: u32, p: Vec2) -> Sample {
     let (fx, fy) = (x - x0, y - y0);
     let (x0, y0) = (x0 as i64, y0 as i64);
     let mut sum = [0.0f32; 10];
-    for (dx, dy, w) in [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)] {
+    for (dx, dy, w) in [
+        (0, 0, (1.0 - fx) * (1.0 - fy)),
+        (1, 0, fx * (1.0 - fy)),
+        (0, 1, (1.0 - fx) * fy),
+        (1, 1, fx * fy),
+    ] {
         for (s, v) in sum.iter_mut().zip(texel(level, x0 + dx, y0 + dy).scaled(w)) {
             *s += v;
         }
@@ -146,15 +174,26 @@ fn to_texels(q: Vec2) -> Vec2 {
 /// Radiance of a sample at plane point `q` seen from the camera.
 fn shade(model: BrdfModel, camera: &Camera, s: &Sample, q: Vec2, light: &DirectionalLight) -> Vec3 {
     let view = (camera.position - Vec3::new(q.x, q.y, 0.0)).normalize();
-    let surface = Surface { base_color: s.base_color.into(), metallic: s.metallic, roughness: s.roughness };
-    let (l, v) = (to_local(s.normal, light.direction), to_local(s.normal, view));
+    let surface = Surface {
+        base_color: s.base_color.into(),
+        metallic: s.metallic,
+        roughness: s.roughness,
+    };
+    let (l, v) = (
+        to_local(s.normal, light.direction),
+        to_local(s.normal, view),
+    );
     brdf_eval(model, &surface, l, v) * (light.irradiance * l.z.max(0.0))
 }
 
 /// Footprint of pixel (px, py) on the plane, in texels: the longer of the
 /// plane distances to the neighbouring pixels' hits (the GPU's isotropic LOD).
 pub fn footprint(camera: &Camera, px: f32, py: f32) -> f32 {
-    match (camera.hit(px, py), camera.hit(px + 1.0, py), camera.hit(px, py + 1.0)) {
+    match (
+        camera.hit(px, py),
+        camera.hit(px + 1.0, py),
+        camera.hit(px, py + 1.0),
+    ) {
         (Some(c), Some(x), Some(y)) => (x - c).length().max((y - c).length()),
         _ => f32::INFINITY,
     }
@@ -164,13 +203,27 @@ pub fn footprint(camera: &Camera, px: f32, py: f32) -> f32 {
 const SKY: Vec3 = Vec3::ZERO;
 
 /// The image of a filter's pyramid: one trilinear sample per pixel centre.
-pub fn render_mips_cpu(model: BrdfModel, camera: &Camera, pyramid: &[Material], light: &DirectionalLight) -> Vec<Vec3> {
+pub fn render_mips_cpu(
+    model: BrdfModel,
+    camera: &Camera,
+    pyramid: &[Material],
+    light: &DirectionalLight,
+) -> Vec<Vec3> {
     (0..camera.width * camera.height)
         .into_par_iter()
         .map(|i| {
-            let (px, py) = ((i % camera.width) as f32 + 0.5, (i / camera.width) as f32 + 0.5);
+            let (px, py) = (
+                (i % camera.width) as f32 + 0.5,
+                (i / camera.width) as f32 + 0.5,
+            );
             match camera.hit(px, py) {
-                Some(q) => shade(model, camera, &trilinear(pyramid, to_texels(q), footprint(camera, px, py)), q, light),
+                Some(q) => shade(
+                    model,
+                    camera,
+                    &trilinear(pyramid, to_texels(q), footprint(camera, px, py)),
+                    q,
+                    light,
+                ),
                 None => SKY,
             }
         })
@@ -179,7 +232,8 @@ pub fn render_mips_cpu(model: BrdfModel, camera: &Camera, pyramid: &[Material], 
 
 /// Jitter in [0, 1) of sample `s` of pixel `i` along axis `axis` (hash; the shader uses the same).
 pub fn jitter(i: u32, s: u32, axis: u32) -> f32 {
-    let mut x = i.wrapping_mul(0x9e37_79b9) ^ s.wrapping_mul(0x85eb_ca6b) ^ axis.wrapping_mul(0xc2b2_ae35);
+    let mut x =
+        i.wrapping_mul(0x9e37_79b9) ^ s.wrapping_mul(0x85eb_ca6b) ^ axis.wrapping_mul(0xc2b2_ae35);
     x ^= x >> 16;
     x = x.wrapping_mul(0x7feb_352d);
     x ^= x >> 15;
@@ -190,7 +244,13 @@ pub fn jitter(i: u32, s: u32, axis: u32) -> f32 {
 
 /// The ground truth: `n x n` stratified jittered rays per pixel, each
 /// shading a bilinear sample of level 0.
-pub fn render_truth_cpu(model: BrdfModel, camera: &Camera, level0: &Material, light: &DirectionalLight, n: u32) -> Vec<Vec3> {
+pub fn render_truth_cpu(
+    model: BrdfModel,
+    camera: &Camera,
+    level0: &Material,
+    light: &DirectionalLight,
+    n: u32,
+) -> Vec<Vec3> {
     (0..camera.width * camera.height)
         .into_par_iter()
         .map(|i| {
@@ -198,9 +258,18 @@ pub fn render_truth_cpu(model: BrdfModel, camera: &Camera, level0: &Material, li
             let mut sum = Vec3::ZERO;
             for s in 0..n * n {
                 let (sx, sy) = ((s % n) as f32, (s / n) as f32);
-                let (px, py) = (x + (sx + jitter(i, s, 0)) / n as f32, y + (sy + jitter(i, s, 1)) / n as f32);
+                let (px, py) = (
+                    x + (sx + jitter(i, s, 0)) / n as f32,
+                    y + (sy + jitter(i, s, 1)) / n as f32,
+                );
                 if let Some(q) = camera.hit(px, py) {
-                    sum += shade(model, camera, &bilinear(level0, level0.width, to_texels(q)), q, light);
+                    sum += shade(
+                        model,
+                        camera,
+                        &bilinear(level0, level0.width, to_texels(q)),
+                        q,
+                        light,
+                    );
                 }
             }
             sum / (n * n) as f32
@@ -233,20 +302,39 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32
         };
         let mut level = |w: u32, h: u32| {
-            let mut m = Material::constant(w, h, [0.5; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.5);
+            let mut m = Material::constant(
+                w,
+                h,
+                [0.5; 3],
+                [0.0, 0.0, 1.0],
+                RoughnessTensor::default(),
+                0.0,
+                0.5,
+            );
             for i in 0..m.texels() {
-                m.roughness[i] = from_directional(0.045 + 0.955 * next(), 0.045 + 0.955 * next(), 6.3 * next());
+                m.roughness[i] =
+                    from_directional(0.045 + 0.955 * next(), 0.045 + 0.955 * next(), 6.3 * next());
                 let n = Vec3::new(next() - 0.5, next() - 0.5, 0.2 + next()).normalize();
                 m.normal[i] = n.into();
             }
             m
         };
-        let pyramid = vec![level(16, 16), level(8, 8), level(4, 4), level(2, 2), level(1, 1)];
+        let pyramid = vec![
+            level(16, 16),
+            level(8, 8),
+            level(4, 4),
+            level(2, 2),
+            level(1, 1),
+        ];
         for i in 0..5000 {
             let p = Vec2::new(37.0 * (i as f32).sin(), 41.0 * (i as f32 * 0.7).cos());
             let s = trilinear(&pyramid, p, 1.0 + (i % 23) as f32);
             let (l1, l2, _) = eigen(s.roughness);
-            assert!(l1 <= 1.0 + 1e-5 && l2 >= ALPHA_EPS - 1e-6, "{:?}", s.roughness);
+            assert!(
+                l1 <= 1.0 + 1e-5 && l2 >= ALPHA_EPS - 1e-6,
+                "{:?}",
+                s.roughness
+            );
             assert!((s.normal.length() - 1.0).abs() < 1e-5);
         }
     }

@@ -12,7 +12,8 @@ use crate::material::Material;
 use crate::mip::planes::{self, TEXEL_BYTES};
 
 /// `shaders/render_perspective.comp`.
-pub static RENDER_PERSPECTIVE: KernelSpec = KernelSpec::linear("render_perspective", spirv::RENDER_PERSPECTIVE, 5, 92);
+pub static RENDER_PERSPECTIVE: KernelSpec =
+    KernelSpec::linear("render_perspective", spirv::RENDER_PERSPECTIVE, 5, 92);
 
 struct Atlas {
     planes: [Buffer; 3],
@@ -30,18 +31,31 @@ impl Atlas {
                 ctx.device_info().max_storage_buffer_range
             )));
         }
-        let mut p = [vec![[0.0f32; 4]; total], vec![[0.0f32; 4]; total], vec![[0.0f32; 4]; total]];
+        let mut p = [
+            vec![[0.0f32; 4]; total],
+            vec![[0.0f32; 4]; total],
+            vec![[0.0f32; 4]; total],
+        ];
         let mut table: Vec<[u32; 4]> = vec![];
         let mut first = 0;
         for level in pyramid {
             let n = level.texels();
             let [s, nn, t] = &mut p;
-            planes::pack_into(level, &mut s[first..first + n], &mut nn[first..first + n], &mut t[first..first + n]);
+            planes::pack_into(
+                level,
+                &mut s[first..first + n],
+                &mut nn[first..first + n],
+                &mut t[first..first + n],
+            );
             table.push([first as u32, level.width, level.height, 0]);
             first += n;
         }
         Ok(Atlas {
-            planes: [Buffer::upload(ctx, "atlas surface", &p[0])?, Buffer::upload(ctx, "atlas normal", &p[1])?, Buffer::upload(ctx, "atlas tensor", &p[2])?],
+            planes: [
+                Buffer::upload(ctx, "atlas surface", &p[0])?,
+                Buffer::upload(ctx, "atlas normal", &p[1])?,
+                Buffer::upload(ctx, "atlas tensor", &p[2])?,
+            ],
             levels: Buffer::upload(ctx, "atlas levels", &table.concat())?,
             count: pyramid.len() as u32,
         })
@@ -59,22 +73,69 @@ pub struct PerspectiveRenderer<'c> {
 
 impl<'c> PerspectiveRenderer<'c> {
     /// Uploads every pyramid (all share level 0, used for the ground truth).
-    pub fn new(ctx: &'c Context, model: BrdfModel, camera: Camera, pyramids: &[Vec<Material>]) -> Result<Self> {
-        let atlases = pyramids.iter().map(|p| Atlas::upload(ctx, p)).collect::<Result<Vec<_>>>()?;
+    pub fn new(
+        ctx: &'c Context,
+        model: BrdfModel,
+        camera: Camera,
+        pyramids: &[Vec<Material>],
+    ) -> Result<Self> {
+        let atlases = pyramids
+            .iter()
+            .map(|p| Atlas::upload(ctx, p))
+            .collect::<Result<Vec<_>>>()?;
         let pixels = camera.width as u64 * camera.height as u64;
-        let image = Buffer::new(ctx, "perspective image", pixels * TEXEL_BYTES, MemoryLocation::GpuOnly)?;
-        Ok(PerspectiveRenderer { ctx, model, camera, atlases, image })
+        let image = Buffer::new(
+            ctx,
+            "perspective image",
+            pixels * TEXEL_BYTES,
+            MemoryLocation::GpuOnly,
+        )?;
+        Ok(PerspectiveRenderer {
+            ctx,
+            model,
+            camera,
+            atlases,
+            image,
+        })
     }
 
-    fn run(&mut self, atlas: usize, mode: u32, n: u32, light: &DirectionalLight) -> Result<Vec<Vec3>> {
+    fn run(
+        &mut self,
+        atlas: usize,
+        mode: u32,
+        n: u32,
+        light: &DirectionalLight,
+    ) -> Result<Vec<Vec3>> {
         let (ctx, c) = (self.ctx, self.camera);
         let kernel = ctx.kernel(&RENDER_PERSPECTIVE)?;
         let a = &self.atlases[atlas];
         let pixels = c.width * c.height;
-        let mut words = vec![c.width, c.height, if mode == 1 { 1 } else { a.count }, mode, n, self.model.index()];
+        let mut words = vec![
+            c.width,
+            c.height,
+            if mode == 1 { 1 } else { a.count },
+            mode,
+            n,
+            self.model.index(),
+        ];
         let floats = [
-            c.position.x, c.position.y, c.position.z, c.forward.x, c.forward.y, c.forward.z, c.right.x, c.right.y, c.right.z, c.up.x, c.up.y,
-            c.up.z, c.tan_half_fov, light.direction.x, light.direction.y, light.direction.z, light.irradiance,
+            c.position.x,
+            c.position.y,
+            c.position.z,
+            c.forward.x,
+            c.forward.y,
+            c.forward.z,
+            c.right.x,
+            c.right.y,
+            c.right.z,
+            c.up.x,
+            c.up.y,
+            c.up.z,
+            c.tan_half_fov,
+            light.direction.x,
+            light.direction.y,
+            light.direction.z,
+            light.irradiance,
         ];
         words.extend(floats.map(f32::to_bits));
         let bindings = [
@@ -85,10 +146,18 @@ impl<'c> PerspectiveRenderer<'c> {
             BufferRange::whole(&self.image),
         ];
         let mut batch = Batch::new(ctx, 0)?;
-        batch.dispatch(&kernel, &bindings, &push_words(&words), [pixels.div_ceil(64), 1, 1])?;
+        batch.dispatch(
+            &kernel,
+            &bindings,
+            &push_words(&words),
+            [pixels.div_ceil(64), 1, 1],
+        )?;
         batch.barrier();
         batch.submit_and_wait()?;
-        self.image.read_with(ctx, pixels as usize, |px: &[[f32; 4]]| px.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect())
+        self.image
+            .read_with(ctx, pixels as usize, |px: &[[f32; 4]]| {
+                px.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect()
+            })
     }
 
     /// Pyramid `index` sampled trilinearly, one sample per pixel.

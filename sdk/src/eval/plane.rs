@@ -38,7 +38,10 @@ pub fn displacement(h: f32) -> f32 {
 impl Plane {
     /// The plane of a material's level 0.
     pub fn of(level0: &Material) -> Plane {
-        Plane { width0: level0.width, height0: level0.height }
+        Plane {
+            width0: level0.width,
+            height0: level0.height,
+        }
     }
 
     fn scale(&self) -> f32 {
@@ -48,18 +51,28 @@ impl Plane {
     /// x coordinate of each column of a level whose columns cover `ranges`.
     pub fn xs(&self, ranges: &[(u32, u32)]) -> Vec<f32> {
         let s = self.scale();
-        ranges.iter().map(|&(a, b)| s * (0.5 * (a + b) as f32 - 0.5 * self.width0 as f32)).collect()
+        ranges
+            .iter()
+            .map(|&(a, b)| s * (0.5 * (a + b) as f32 - 0.5 * self.width0 as f32))
+            .collect()
     }
 
     /// y coordinate of each row of a level whose rows cover `ranges`.
     pub fn ys(&self, ranges: &[(u32, u32)]) -> Vec<f32> {
         let s = self.scale();
-        ranges.iter().map(|&(a, b)| s * (0.5 * self.height0 as f32 - 0.5 * (a + b) as f32)).collect()
+        ranges
+            .iter()
+            .map(|&(a, b)| s * (0.5 * self.height0 as f32 - 0.5 * (a + b) as f32))
+            .collect()
     }
 
     /// Position of texel `(x, y)` of a level with column and row coordinates `xs`, `ys`.
     pub fn position(xs: &[f32], ys: &[f32], level: &Material, x: usize, y: usize) -> Vec3 {
-        Vec3::new(xs[x], ys[y], displacement(level.height_map[y * level.width as usize + x]))
+        Vec3::new(
+            xs[x],
+            ys[y],
+            displacement(level.height_map[y * level.width as usize + x]),
+        )
     }
 }
 
@@ -74,7 +87,10 @@ mod tests {
                 let r = composed_footprints(n0, k);
                 assert_eq!(r[0].0, 0);
                 assert_eq!(r[r.len() - 1].1, n0);
-                assert!(r.windows(2).all(|w| w[0].1 == w[1].0), "n0 {n0} k {k}: {r:?}");
+                assert!(
+                    r.windows(2).all(|w| w[0].1 == w[1].0),
+                    "n0 {n0} k {k}: {r:?}"
+                );
             }
         }
         assert_eq!(composed_footprints(32, 2)[3], (12, 16));
@@ -83,7 +99,10 @@ mod tests {
 
     #[test]
     fn even_levels_have_the_usual_texel_centres() {
-        let p = Plane { width0: 8, height0: 8 };
+        let p = Plane {
+            width0: 8,
+            height0: 8,
+        };
         let xs = p.xs(&composed_footprints(8, 1));
         let expected: Vec<f32> = (0..4).map(|j| (2 * j + 1) as f32 / 4.0 - 1.0).collect();
         assert_eq!(xs, expected);

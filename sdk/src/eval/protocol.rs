@@ -1,4 +1,4 @@
-//! The orthographic evaluation protocol (shared/design/mipnet.md section 3):
+//! The orthographic evaluation protocol (docs/evaluation.md):
 //! point lights and directional views over the material plane.
 //!
 //! Evaluation set (fixed, and different from the training set of 32 x 32
@@ -55,7 +55,11 @@ pub fn uniform_hemisphere(u1: f32, u2: f32) -> Vec3 {
 pub fn cosine_hemisphere(u1: f32, u2: f32) -> Vec3 {
     let r = u1.sqrt();
     let phi = 2.0 * std::f32::consts::PI * u2;
-    push_up(Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).max(0.0).sqrt()))
+    push_up(Vec3::new(
+        r * phi.cos(),
+        r * phi.sin(),
+        (1.0 - u1).max(0.0).sqrt(),
+    ))
 }
 
 /// Radius of the light positions.
@@ -68,13 +72,25 @@ pub fn evaluation_configs() -> Vec<Config> {
     let n = 8;
     let lights: Vec<PointLight> = (0..n)
         .map(|i| PointLight {
-            position: uniform_hemisphere((i as f32 + 0.5) / n as f32, radical_inverse(i, 2)) * LIGHT_RADIUS,
+            position: uniform_hemisphere((i as f32 + 0.5) / n as f32, radical_inverse(i, 2))
+                * LIGHT_RADIUS,
             intensity: EVAL_INTENSITY,
         })
         .collect();
-    let views: Vec<Vec3> = (0..n).map(|i| cosine_hemisphere((i as f32 + 0.5) / n as f32, radical_inverse(i, 3))).collect();
-    let mut configs: Vec<Config> = lights.iter().flat_map(|&light| views.iter().map(move |&view| Config { light, view })).collect();
-    configs.push(Config { light: PointLight { position: Vec3::Z * LIGHT_RADIUS, intensity: EVAL_INTENSITY }, view: Vec3::Z });
+    let views: Vec<Vec3> = (0..n)
+        .map(|i| cosine_hemisphere((i as f32 + 0.5) / n as f32, radical_inverse(i, 3)))
+        .collect();
+    let mut configs: Vec<Config> = lights
+        .iter()
+        .flat_map(|&light| views.iter().map(move |&view| Config { light, view }))
+        .collect();
+    configs.push(Config {
+        light: PointLight {
+            position: Vec3::Z * LIGHT_RADIUS,
+            intensity: EVAL_INTENSITY,
+        },
+        view: Vec3::Z,
+    });
     configs
 }
 
@@ -86,8 +102,11 @@ mod tests {
     fn the_evaluation_set_is_fixed_and_above_the_horizon() {
         let c = evaluation_configs();
         assert_eq!(c.len(), 65);
-        assert!(c.iter().all(|c| c.view.z >= 0.1 - 1e-6 && c.light.position.z >= 0.1 * LIGHT_RADIUS - 1e-5));
-        assert!(c.iter().all(|c| (c.view.length() - 1.0).abs() < 1e-5 && (c.light.position.length() - LIGHT_RADIUS).abs() < 1e-4));
+        assert!(c
+            .iter()
+            .all(|c| c.view.z >= 0.1 - 1e-6 && c.light.position.z >= 0.1 * LIGHT_RADIUS - 1e-5));
+        assert!(c.iter().all(|c| (c.view.length() - 1.0).abs() < 1e-5
+            && (c.light.position.length() - LIGHT_RADIUS).abs() < 1e-4));
         assert_eq!(radical_inverse(1, 2), 0.5);
         assert_eq!(radical_inverse(3, 2), 0.75);
         assert!((radical_inverse(1, 3) - 1.0 / 3.0).abs() < 1e-7);

@@ -20,7 +20,12 @@ pub struct Buffer {
 
 impl Buffer {
     /// A buffer in `location`, usable as storage and as a copy source and target.
-    pub(crate) fn new(ctx: &Context, name: &str, size: u64, location: MemoryLocation) -> Result<Buffer> {
+    pub(crate) fn new(
+        ctx: &Context,
+        name: &str,
+        size: u64,
+        location: MemoryLocation,
+    ) -> Result<Buffer> {
         let device = ctx.device.clone();
         if size == 0 {
             return Err(Error::InvalidArgument(format!("buffer {name}: size 0")));
@@ -33,7 +38,11 @@ impl Buffer {
         }
         let info = vk::BufferCreateInfo::default()
             .size(size)
-            .usage(vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST)
+            .usage(
+                vk::BufferUsageFlags::STORAGE_BUFFER
+                    | vk::BufferUsageFlags::TRANSFER_SRC
+                    | vk::BufferUsageFlags::TRANSFER_DST,
+            )
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid device and create info.
         let raw = unsafe { device.raw.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
@@ -59,10 +68,24 @@ impl Buffer {
                 return Err(e);
             }
         };
-        let buffer = Buffer { device, raw, allocation: Some(allocation), size };
-        let a = buffer.allocation.as_ref().ok_or_else(|| Error::GpuMemory("allocation missing".into()))?;
+        let buffer = Buffer {
+            device,
+            raw,
+            allocation: Some(allocation),
+            size,
+        };
+        let a = buffer
+            .allocation
+            .as_ref()
+            .ok_or_else(|| Error::GpuMemory("allocation missing".into()))?;
         // SAFETY: memory and offset come from an allocation for these requirements.
-        unsafe { buffer.device.raw.bind_buffer_memory(raw, a.memory(), a.offset()) }.vk("vkBindBufferMemory")?;
+        unsafe {
+            buffer
+                .device
+                .raw
+                .bind_buffer_memory(raw, a.memory(), a.offset())
+        }
+        .vk("vkBindBufferMemory")?;
         Ok(buffer)
     }
 
@@ -85,13 +108,20 @@ impl Buffer {
 
     /// Creates a device buffer holding `data`.
     pub fn upload<T: Plain>(ctx: &Context, name: &str, data: &[T]) -> Result<Buffer> {
-        Buffer::upload_with(ctx, name, data.len(), |dst: &mut [T]| dst.copy_from_slice(data))
+        Buffer::upload_with(ctx, name, data.len(), |dst: &mut [T]| {
+            dst.copy_from_slice(data)
+        })
     }
 
     /// Creates a device buffer of `count` elements that `fill` writes. Memory
     /// the host can map (unified memory, lavapipe) is filled in place, with no
     /// intermediate copy; otherwise through a staging buffer.
-    pub fn upload_with<T: Plain>(ctx: &Context, name: &str, count: usize, fill: impl FnOnce(&mut [T])) -> Result<Buffer> {
+    pub fn upload_with<T: Plain>(
+        ctx: &Context,
+        name: &str,
+        count: usize,
+        fill: impl FnOnce(&mut [T]),
+    ) -> Result<Buffer> {
         let bytes = (count * std::mem::size_of::<T>()) as u64;
         let mut buffer = Buffer::new(ctx, name, bytes, MemoryLocation::GpuOnly)?;
         if let Some(dst) = buffer.direct() {
@@ -99,7 +129,9 @@ impl Buffer {
             return Ok(buffer);
         }
         let mut staging = Buffer::new(ctx, "staging upload", bytes, MemoryLocation::CpuToGpu)?;
-        let dst = staging.mapped().ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
+        let dst = staging
+            .mapped()
+            .ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
         fill(typed_mut(dst, count)?);
         let mut batch = Batch::new(ctx, 0)?;
         batch.copy(&staging, &buffer, bytes);
@@ -114,10 +146,18 @@ impl Buffer {
 
     /// Lets `read` see the first `count` elements: in place when the memory is
     /// mapped, else after a copy into a staging buffer.
-    pub fn read_with<T: Plain, R>(&mut self, ctx: &Context, count: usize, read: impl FnOnce(&[T]) -> R) -> Result<R> {
+    pub fn read_with<T: Plain, R>(
+        &mut self,
+        ctx: &Context,
+        count: usize,
+        read: impl FnOnce(&[T]) -> R,
+    ) -> Result<R> {
         let bytes = (count * std::mem::size_of::<T>()) as u64;
         if bytes > self.size {
-            return Err(Error::InvalidArgument(format!("read of {bytes} bytes from a buffer of {}", self.size)));
+            return Err(Error::InvalidArgument(format!(
+                "read of {bytes} bytes from a buffer of {}",
+                self.size
+            )));
         }
         if let Some(src) = self.direct() {
             return Ok(read(typed_mut(src, count)?));
@@ -126,7 +166,9 @@ impl Buffer {
         let mut batch = Batch::new(ctx, 0)?;
         batch.copy(self, &staging, bytes);
         batch.submit_and_wait()?;
-        let src = staging.mapped().ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
+        let src = staging
+            .mapped()
+            .ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
         Ok(read(typed_mut(src, count)?))
     }
 }
@@ -135,7 +177,9 @@ impl Buffer {
 fn typed_mut<T: Plain>(bytes: &mut [u8], count: usize) -> Result<&mut [T]> {
     let size = std::mem::size_of::<T>();
     if bytes.len() < count * size || bytes.as_ptr().align_offset(std::mem::align_of::<T>()) != 0 {
-        return Err(Error::GpuMemory("mapped memory is too small or misaligned".into()));
+        return Err(Error::GpuMemory(
+            "mapped memory is too small or misaligned".into(),
+        ));
     }
     // SAFETY: length and alignment checked; `Plain` types accept any bits.
     Ok(unsafe { std::slice::from_raw_parts_mut(bytes.as_mut_ptr().cast(), count) })
@@ -164,7 +208,11 @@ pub struct BufferRange<'a> {
 impl<'a> BufferRange<'a> {
     /// The whole buffer.
     pub fn whole(buffer: &'a Buffer) -> Self {
-        BufferRange { buffer, offset: 0, size: buffer.size }
+        BufferRange {
+            buffer,
+            offset: 0,
+            size: buffer.size,
+        }
     }
 }
 

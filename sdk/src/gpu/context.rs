@@ -36,7 +36,13 @@ pub struct ContextOptions {
 
 impl Default for ContextOptions {
     fn default() -> Self {
-        ContextOptions { device: None, validation: Validation::Auto, pipeline_cache_dir: None, max_binding_bytes: None, force_staging: false }
+        ContextOptions {
+            device: None,
+            validation: Validation::Auto,
+            pipeline_cache_dir: None,
+            max_binding_bytes: None,
+            force_staging: false,
+        }
     }
 }
 
@@ -100,8 +106,9 @@ impl Context {
     pub fn new(options: &ContextOptions) -> Result<Context> {
         let log = ValidationLog::default();
         // SAFETY: loading the system Vulkan loader.
-        let entry = unsafe { ash::Entry::load() }
-            .map_err(|e| Error::NoDevice(format!("cannot load the Vulkan loader (libvulkan1): {e}")))?;
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| {
+            Error::NoDevice(format!("cannot load the Vulkan loader (libvulkan1): {e}"))
+        })?;
         let want_validation = options.validation.wanted();
         let have_layer = unsafe { entry.enumerate_instance_layer_properties() }
             .unwrap_or_default()
@@ -113,7 +120,11 @@ impl Context {
             ));
         }
         let validation = want_validation && have_layer;
-        let layers: Vec<*const c_char> = if validation { vec![VALIDATION_LAYER.as_ptr()] } else { vec![] };
+        let layers: Vec<*const c_char> = if validation {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            vec![]
+        };
         let mut extensions: Vec<*const c_char> = vec![];
         if validation {
             extensions.push(ash::ext::debug_utils::NAME.as_ptr());
@@ -132,16 +143,26 @@ impl Context {
         }
         // SAFETY: the create info and everything it points to outlive the call.
         let instance = unsafe { entry.create_instance(&create, None) }.map_err(|r| match r {
-            vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice("no Vulkan driver is installed (VK_ERROR_INCOMPATIBLE_DRIVER)".into()),
-            result => Error::Vulkan { call: "vkCreateInstance", result },
+            vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice(
+                "no Vulkan driver is installed (VK_ERROR_INCOMPATIBLE_DRIVER)".into(),
+            ),
+            result => Error::Vulkan {
+                call: "vkCreateInstance",
+                result,
+            },
         })?;
         let messenger = if validation {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
-            match unsafe { loader.create_debug_utils_messenger(&validation::messenger_info(&log), None) } {
+            match unsafe {
+                loader.create_debug_utils_messenger(&validation::messenger_info(&log), None)
+            } {
                 Ok(m) => Some((loader, m)),
                 Err(result) => {
                     unsafe { instance.destroy_instance(None) };
-                    return Err(Error::Vulkan { call: "vkCreateDebugUtilsMessengerEXT", result });
+                    return Err(Error::Vulkan {
+                        call: "vkCreateDebugUtilsMessengerEXT",
+                        result,
+                    });
                 }
             }
         } else {
@@ -149,14 +170,33 @@ impl Context {
         };
         // From here on a failure must still destroy the instance: build a
         // guard that does so unless the device takes ownership.
-        let mut guard = InstanceGuard { instance, messenger, armed: true };
-        let selector = options.device.clone().or_else(|| std::env::var("MATMIP_DEVICE").ok());
+        let mut guard = InstanceGuard {
+            instance,
+            messenger,
+            armed: true,
+        };
+        let selector = options
+            .device
+            .clone()
+            .or_else(|| std::env::var("MATMIP_DEVICE").ok());
         let devices = device::enumerate(&guard.instance)?;
         let (physical, info) = device::choose(&devices, selector.as_deref())?;
-        let queue_family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
+        let queue_family = info
+            .compute_queue_family
+            .ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
         let raw = create_device(&guard.instance, physical, queue_family, &info)?;
         let (instance, messenger) = guard.release();
-        let parts = Parts { entry, instance, messenger, raw, physical, info, queue_family, queue_index: 0, owned: true };
+        let parts = Parts {
+            entry,
+            instance,
+            messenger,
+            raw,
+            physical,
+            info,
+            queue_family,
+            queue_index: 0,
+            owned: true,
+        };
         Self::assemble(parts, options, log)
     }
 
@@ -170,8 +210,13 @@ impl Context {
     /// The handles are live, `device` was created from `physical_device` of
     /// `instance` with `queue_family` holding at least `queue_index + 1`
     /// queues, and `get_instance_proc_addr` is the loader's.
-    pub unsafe fn from_external(external: &ExternalDevice, options: &ContextOptions) -> Result<Context> {
-        let static_fn = ash::StaticFn { get_instance_proc_addr: external.get_instance_proc_addr };
+    pub unsafe fn from_external(
+        external: &ExternalDevice,
+        options: &ContextOptions,
+    ) -> Result<Context> {
+        let static_fn = ash::StaticFn {
+            get_instance_proc_addr: external.get_instance_proc_addr,
+        };
         // SAFETY: the caller's loader entry point and live handles, per the contract.
         let (entry, instance) = unsafe {
             let entry = ash::Entry::from_static_fn(static_fn);
@@ -182,14 +227,23 @@ impl Context {
         let (physical, mut info) = devices
             .into_iter()
             .find(|(pd, _)| *pd == external.physical_device)
-            .ok_or_else(|| Error::NoDevice("the engine's physical device is not one of its instance's devices".into()))?;
+            .ok_or_else(|| {
+                Error::NoDevice(
+                    "the engine's physical device is not one of its instance's devices".into(),
+                )
+            })?;
         if let Some(reason) = info.unusable_reason() {
-            return Err(Error::NoDevice(format!("the engine's device {} cannot run matmip: {reason}", info.name)));
+            return Err(Error::NoDevice(format!(
+                "the engine's device {} cannot run matmip: {reason}",
+                info.name
+            )));
         }
         // SAFETY: a physical device of `instance`.
         let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
         let family = families.get(external.queue_family as usize);
-        if !family.is_some_and(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE) && external.queue_index < f.queue_count) {
+        if !family.is_some_and(|f| {
+            f.queue_flags.contains(vk::QueueFlags::COMPUTE) && external.queue_index < f.queue_count
+        }) {
             return Err(Error::NoDevice(format!(
                 "queue {} of family {} of the engine's device {} is not a compute queue",
                 external.queue_index, external.queue_family, info.name
@@ -201,15 +255,36 @@ impl Context {
         info.compute_queue_family = Some(external.queue_family);
         // SAFETY: `external.device` was created from `instance`, per the contract.
         let raw = unsafe { ash::Device::load(instance.fp_v1_0(), external.device) };
-        let parts = Parts { entry, instance, messenger: None, raw, physical, info, queue_family: external.queue_family, queue_index: external.queue_index, owned: false };
+        let parts = Parts {
+            entry,
+            instance,
+            messenger: None,
+            raw,
+            physical,
+            info,
+            queue_family: external.queue_family,
+            queue_index: external.queue_index,
+            owned: false,
+        };
         Self::assemble(parts, options, ValidationLog::default())
     }
 
     /// The allocator, pipeline cache and command pool around a device.
     fn assemble(parts: Parts, options: &ContextOptions, log: ValidationLog) -> Result<Context> {
-        let Parts { entry, instance, messenger, raw, physical, info, queue_family, queue_index, owned } = parts;
+        let Parts {
+            entry,
+            instance,
+            messenger,
+            raw,
+            physical,
+            info,
+            queue_family,
+            queue_index,
+            owned,
+        } = parts;
         // SAFETY: family and index were requested at device creation.
-        let queue = unsafe { raw.get_device_queue(queue_family, queue_index) };        let allocator = Allocator::new(&AllocatorCreateDesc {
+        let queue = unsafe { raw.get_device_queue(queue_family, queue_index) };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: raw.clone(),
             physical_device: physical,
@@ -233,12 +308,21 @@ impl Context {
                 return Err(Error::GpuMemory(format!("allocator: {e}")));
             }
         };
-        let cache_file = options
-            .pipeline_cache_dir
+        let cache_file = options.pipeline_cache_dir.as_ref().map(|dir| {
+            dir.join(format!(
+                "pipelines-{:04x}-{:04x}-{}.bin",
+                info.vendor_id, info.device_id, info.pipeline_cache_uuid
+            ))
+        });
+        let initial = cache_file
             .as_ref()
-            .map(|dir| dir.join(format!("pipelines-{:04x}-{:04x}-{}.bin", info.vendor_id, info.device_id, info.pipeline_cache_uuid)));
-        let initial = cache_file.as_ref().and_then(|f| std::fs::read(f).ok()).unwrap_or_default();
-        let max_binding_bytes = options.max_binding_bytes.map_or(info.max_storage_buffer_range, |cap| cap.min(info.max_storage_buffer_range));
+            .and_then(|f| std::fs::read(f).ok())
+            .unwrap_or_default();
+        let max_binding_bytes = options
+            .max_binding_bytes
+            .map_or(info.max_storage_buffer_range, |cap| {
+                cap.min(info.max_storage_buffer_range)
+            });
         let mut device = Device {
             _entry: entry,
             instance,
@@ -257,15 +341,27 @@ impl Context {
         // From here `device`'s Drop cleans up on failure.
         device.pipeline_cache = create_pipeline_cache(&device.raw, &initial)?;
         if let Some(file) = cache_file {
-            if file.parent().is_some_and(|d| std::fs::create_dir_all(d).is_ok()) {
+            if file
+                .parent()
+                .is_some_and(|d| std::fs::create_dir_all(d).is_ok())
+            {
                 device.pipeline_cache_file = Some(file);
             }
         }
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(queue_family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER | vk::CommandPoolCreateFlags::TRANSIENT);
-        let command_pool = unsafe { device.raw.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
-        Ok(Context { device: Arc::new(device), command_pool: Mutex::new(command_pool), kernels: Mutex::default(), log })
+            .flags(
+                vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER
+                    | vk::CommandPoolCreateFlags::TRANSIENT,
+            );
+        let command_pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
+            .vk("vkCreateCommandPool")?;
+        Ok(Context {
+            device: Arc::new(device),
+            command_pool: Mutex::new(command_pool),
+            kernels: Mutex::default(),
+            log,
+        })
     }
 
     /// Whether the context runs on an engine's device ([`Context::from_external`]),
@@ -281,7 +377,10 @@ impl Context {
 
     /// Every device the loader reports, usable or not, in enumeration order.
     pub fn list_devices(&self) -> Result<Vec<DeviceInfo>> {
-        Ok(device::enumerate(&self.device.instance)?.into_iter().map(|(_, d)| d).collect())
+        Ok(device::enumerate(&self.device.instance)?
+            .into_iter()
+            .map(|(_, d)| d)
+            .collect())
     }
 
     /// The validation messages so far; keep a clone to read leak reports after drop.
@@ -301,8 +400,15 @@ impl Context {
 
     /// The pipeline of `spec` with specialization constants (constant_id i =
     /// `constants[i]`), built once per set of constants and cached.
-    pub fn kernel_specialized(&self, spec: &'static KernelSpec, constants: &[u32]) -> Result<Arc<Kernel>> {
-        let mut kernels = self.kernels.lock().map_err(|_| Error::GpuMemory("kernel cache poisoned".into()))?;
+    pub fn kernel_specialized(
+        &self,
+        spec: &'static KernelSpec,
+        constants: &[u32],
+    ) -> Result<Arc<Kernel>> {
+        let mut kernels = self
+            .kernels
+            .lock()
+            .map_err(|_| Error::GpuMemory("kernel cache poisoned".into()))?;
         let key = (spec.name, constants.to_vec());
         if let Some(k) = kernels.get(&key) {
             return Ok(k.clone());
@@ -361,7 +467,12 @@ struct InstanceGuard {
 }
 
 impl InstanceGuard {
-    fn release(&mut self) -> (ash::Instance, Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
+    fn release(
+        &mut self,
+    ) -> (
+        ash::Instance,
+        Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    ) {
         self.armed = false;
         (self.instance.clone(), self.messenger.take())
     }
@@ -382,14 +493,25 @@ impl Drop for InstanceGuard {
     }
 }
 
-fn create_device(instance: &ash::Instance, physical: vk::PhysicalDevice, family: u32, info: &DeviceInfo) -> Result<ash::Device> {
+fn create_device(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    family: u32,
+    info: &DeviceInfo,
+) -> Result<ash::Device> {
     let priorities = [1.0f32];
-    let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+    let queues = [vk::DeviceQueueCreateInfo::default()
+        .queue_family_index(family)
+        .queue_priorities(&priorities)];
     // Optional features are enabled where the device has them; kernels pick
     // their paths from `DeviceInfo`.
-    let mut f11 = vk::PhysicalDeviceVulkan11Features::default().storage_buffer16_bit_access(info.storage_buffer_16bit);
+    let mut f11 = vk::PhysicalDeviceVulkan11Features::default()
+        .storage_buffer16_bit_access(info.storage_buffer_16bit);
     let mut f12 = vk::PhysicalDeviceVulkan12Features::default().shader_float16(info.shader_float16);
-    let create = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut f11).push_next(&mut f12);
+    let create = vk::DeviceCreateInfo::default()
+        .queue_create_infos(&queues)
+        .push_next(&mut f11)
+        .push_next(&mut f12);
     // SAFETY: valid physical device and create info.
     unsafe { instance.create_device(physical, &create, None) }.vk("vkCreateDevice")
 }
@@ -401,6 +523,9 @@ fn create_pipeline_cache(device: &ash::Device, initial: &[u8]) -> Result<vk::Pip
     match unsafe { device.create_pipeline_cache(&info, None) } {
         Ok(c) => Ok(c),
         Err(_) if !initial.is_empty() => create_pipeline_cache(device, &[]),
-        Err(result) => Err(Error::Vulkan { call: "vkCreatePipelineCache", result }),
+        Err(result) => Err(Error::Vulkan {
+            call: "vkCreatePipelineCache",
+            result,
+        }),
     }
 }

@@ -77,35 +77,58 @@ fn kind_name(t: vk::PhysicalDeviceType) -> &'static str {
 fn c_str(bytes: &[std::ffi::c_char]) -> String {
     // SAFETY: Vulkan fixed-size strings are NUL-terminated within their array.
     let bytes: &[u8] = unsafe { std::slice::from_raw_parts(bytes.as_ptr().cast(), bytes.len()) };
-    CStr::from_bytes_until_nul(bytes).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+    CStr::from_bytes_until_nul(bytes)
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 fn version(v: u32) -> String {
-    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
 }
 
 /// Describes one physical device.
-pub(crate) fn describe(instance: &ash::Instance, physical: vk::PhysicalDevice, index: usize) -> DeviceInfo {
+pub(crate) fn describe(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    index: usize,
+) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
-    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver).push_next(&mut subgroup);
+    let mut props2 = vk::PhysicalDeviceProperties2::default()
+        .push_next(&mut driver)
+        .push_next(&mut subgroup);
     let mut f11 = vk::PhysicalDeviceVulkan11Features::default();
     let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
-    let mut features2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f11).push_next(&mut f12);
+    let mut features2 = vk::PhysicalDeviceFeatures2::default()
+        .push_next(&mut f11)
+        .push_next(&mut f12);
     // SAFETY: `physical` was enumerated from `instance`; the chains are valid.
     let (families, api) = unsafe {
-        let api = instance.get_physical_device_properties(physical).api_version;
+        let api = instance
+            .get_physical_device_properties(physical)
+            .api_version;
         if api >= vk::API_VERSION_1_2 {
             instance.get_physical_device_properties2(physical, &mut props2);
             instance.get_physical_device_features2(physical, &mut features2);
         } else {
             props2.properties = instance.get_physical_device_properties(physical);
         }
-        (instance.get_physical_device_queue_family_properties(physical), api)
+        (
+            instance.get_physical_device_queue_family_properties(physical),
+            api,
+        )
     };
     let p = props2.properties;
-    let compute = families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE));
-    let timestamps = compute.is_some_and(|i| families[i].timestamp_valid_bits > 0) && p.limits.timestamp_period > 0.0;
+    let compute = families
+        .iter()
+        .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE));
+    let timestamps = compute.is_some_and(|i| families[i].timestamp_valid_bits > 0)
+        && p.limits.timestamp_period > 0.0;
     let l = p.limits;
     DeviceInfo {
         index,
@@ -116,7 +139,11 @@ pub(crate) fn describe(instance: &ash::Instance, physical: vk::PhysicalDevice, i
         driver_info: c_str(&driver.driver_info),
         vendor_id: p.vendor_id,
         device_id: p.device_id,
-        pipeline_cache_uuid: p.pipeline_cache_uuid.iter().map(|b| format!("{b:02x}")).collect(),
+        pipeline_cache_uuid: p
+            .pipeline_cache_uuid
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect(),
         max_storage_buffer_range: l.max_storage_buffer_range as u64,
         max_memory_allocation_size: 0,
         min_storage_buffer_offset_alignment: l.min_storage_buffer_offset_alignment,
@@ -137,7 +164,8 @@ pub(crate) fn describe(instance: &ash::Instance, physical: vk::PhysicalDevice, i
 /// Lists every device of the instance, in enumeration order.
 pub(crate) fn enumerate(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo)>> {
     // SAFETY: a valid instance.
-    let physicals = unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+    let physicals =
+        unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
     Ok(physicals
         .into_iter()
         .enumerate()
@@ -179,11 +207,21 @@ pub(crate) fn choose(
     if let Some(sel) = selector.map(str::trim).filter(|s| !s.is_empty()) {
         let found = match sel.parse::<usize>() {
             Ok(i) => devices.iter().find(|(_, d)| d.index == i),
-            Err(_) => devices.iter().find(|(_, d)| d.name.to_lowercase().contains(&sel.to_lowercase())),
+            Err(_) => devices
+                .iter()
+                .find(|(_, d)| d.name.to_lowercase().contains(&sel.to_lowercase())),
         };
-        let (pd, info) = found.ok_or_else(|| Error::NoDevice(format!("MATMIP_DEVICE={sel} matches no device; devices: {}", listing())))?;
+        let (pd, info) = found.ok_or_else(|| {
+            Error::NoDevice(format!(
+                "MATMIP_DEVICE={sel} matches no device; devices: {}",
+                listing()
+            ))
+        })?;
         if let Some(why) = info.unusable_reason() {
-            return Err(Error::NoDevice(format!("MATMIP_DEVICE={sel} selects {}, which is unusable: {why}", info.name)));
+            return Err(Error::NoDevice(format!(
+                "MATMIP_DEVICE={sel} selects {}, which is unusable: {why}",
+                info.name
+            )));
         }
         return Ok((*pd, info.clone()));
     }
@@ -192,5 +230,10 @@ pub(crate) fn choose(
         .filter(|(_, d)| d.unusable_reason().is_none())
         .min_by_key(|(_, d)| (d.rank(), d.index))
         .map(|(pd, d)| (*pd, d.clone()))
-        .ok_or_else(|| Error::NoDevice(format!("no device supports Vulkan 1.2 compute; devices: {}", listing())))
+        .ok_or_else(|| {
+            Error::NoDevice(format!(
+                "no device supports Vulkan 1.2 compute; devices: {}",
+                listing()
+            ))
+        })
 }

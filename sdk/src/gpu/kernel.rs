@@ -26,8 +26,19 @@ pub struct KernelSpec {
 impl KernelSpec {
     /// The declaration of a kernel with 64 x 1 x 1 workgroups, matmip's shape
     /// (measured fastest on lavapipe).
-    pub const fn linear(name: &'static str, spirv: &'static [u32], storage_buffers: u32, push_constant_bytes: u32) -> KernelSpec {
-        KernelSpec { name, spirv, storage_buffers, push_constant_bytes, workgroup: [64, 1, 1] }
+    pub const fn linear(
+        name: &'static str,
+        spirv: &'static [u32],
+        storage_buffers: u32,
+        push_constant_bytes: u32,
+    ) -> KernelSpec {
+        KernelSpec {
+            name,
+            spirv,
+            storage_buffers,
+            push_constant_bytes,
+            workgroup: [64, 1, 1],
+        }
     }
 }
 
@@ -43,7 +54,11 @@ pub struct Kernel {
 impl Kernel {
     /// The pipeline of `spec` with specialization constants `constants`
     /// (constant_id i = constants[i], 32-bit each).
-    pub(crate) fn new(device: Arc<Device>, spec: &'static KernelSpec, constants: &[u32]) -> Result<Kernel> {
+    pub(crate) fn new(
+        device: Arc<Device>,
+        spec: &'static KernelSpec,
+        constants: &[u32],
+    ) -> Result<Kernel> {
         let max_push = device.info.max_push_constants_size;
         if spec.push_constant_bytes > max_push {
             return Err(Error::NoDevice(format!(
@@ -72,7 +87,10 @@ impl Kernel {
         // SAFETY: valid device; create infos outlive the calls.
         unsafe {
             kernel.set_layout = raw
-                .create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
+                .create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                    None,
+                )
                 .vk("vkCreateDescriptorSetLayout")?;
             let ranges = [vk::PushConstantRange::default()
                 .stage_flags(vk::ShaderStageFlags::COMPUTE)
@@ -82,13 +100,26 @@ impl Kernel {
             if spec.push_constant_bytes > 0 {
                 layout_info = layout_info.push_constant_ranges(&ranges);
             }
-            kernel.layout = raw.create_pipeline_layout(&layout_info, None).vk("vkCreatePipelineLayout")?;
+            kernel.layout = raw
+                .create_pipeline_layout(&layout_info, None)
+                .vk("vkCreatePipelineLayout")?;
             let module = raw
-                .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(spec.spirv), None)
+                .create_shader_module(
+                    &vk::ShaderModuleCreateInfo::default().code(spec.spirv),
+                    None,
+                )
                 .vk("vkCreateShaderModule")?;
-            let entries: Vec<_> = (0..constants.len() as u32).map(|i| vk::SpecializationMapEntry { constant_id: i, offset: 4 * i, size: 4 }).collect();
+            let entries: Vec<_> = (0..constants.len() as u32)
+                .map(|i| vk::SpecializationMapEntry {
+                    constant_id: i,
+                    offset: 4 * i,
+                    size: 4,
+                })
+                .collect();
             let data: Vec<u8> = constants.iter().flat_map(|c| c.to_ne_bytes()).collect();
-            let specialization = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
+            let specialization = vk::SpecializationInfo::default()
+                .map_entries(&entries)
+                .data(&data);
             let mut stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
@@ -96,10 +127,15 @@ impl Kernel {
             if !constants.is_empty() {
                 stage = stage.specialization_info(&specialization);
             }
-            let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(kernel.layout);
+            let info = vk::ComputePipelineCreateInfo::default()
+                .stage(stage)
+                .layout(kernel.layout);
             let created = raw.create_compute_pipelines(device.pipeline_cache, &[info], None);
             raw.destroy_shader_module(module, None);
-            kernel.pipeline = created.map_err(|(_, result)| Error::Vulkan { call: "vkCreateComputePipelines", result })?[0];
+            kernel.pipeline = created.map_err(|(_, result)| Error::Vulkan {
+                call: "vkCreateComputePipelines",
+                result,
+            })?[0];
         }
         Ok(kernel)
     }
@@ -111,7 +147,9 @@ impl Drop for Kernel {
         unsafe {
             self.device.raw.destroy_pipeline(self.pipeline, None);
             self.device.raw.destroy_pipeline_layout(self.layout, None);
-            self.device.raw.destroy_descriptor_set_layout(self.set_layout, None);
+            self.device
+                .raw
+                .destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
 }

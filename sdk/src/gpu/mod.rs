@@ -12,8 +12,8 @@ mod validation;
 
 pub use buffer::{Buffer, BufferRange, Plain};
 pub use context::{Context, ContextOptions, ExternalDevice};
-pub use image_upload::ImageUpload;
 pub use device::DeviceInfo;
+pub use image_upload::ImageUpload;
 pub use kernel::{Kernel, KernelSpec};
 pub use peak::{fma_peak_cpu, fma_peak_gpu, measure_fma_peak, FMA_PEAK};
 pub use recorder::{push_words, Batch, GpuSpan};

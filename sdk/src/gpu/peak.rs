@@ -15,7 +15,8 @@ pub fn fma_peak_cpu(invocations: u32, iterations: u32, scale: f32, offset: f32) 
     (0..invocations)
         .map(|id| {
             let start = (id % 1024) as f32 * (1.0 / 1024.0);
-            let mut v: [f32; 12] = std::array::from_fn(|j| start + (j % 4) as f32 * 0.1 + (j / 4) as f32 * 0.4);
+            let mut v: [f32; 12] =
+                std::array::from_fn(|j| start + (j % 4) as f32 * 0.1 + (j / 4) as f32 * 0.4);
             for _ in 0..iterations {
                 v.iter_mut().for_each(|x| *x = x.mul_add(scale, offset));
             }
@@ -27,18 +28,33 @@ pub fn fma_peak_cpu(invocations: u32, iterations: u32, scale: f32, offset: f32) 
 
 /// Runs the kernel over `invocations` (a multiple of 64) and returns the
 /// sums and the GPU milliseconds of the dispatch.
-pub fn fma_peak_gpu(ctx: &Context, invocations: u32, iterations: u32, scale: f32, offset: f32) -> Result<(Vec<f32>, f64)> {
+pub fn fma_peak_gpu(
+    ctx: &Context,
+    invocations: u32,
+    iterations: u32,
+    scale: f32,
+    offset: f32,
+) -> Result<(Vec<f32>, f64)> {
     let kernel = ctx.kernel(&FMA_PEAK)?;
     let mut out = Buffer::upload(ctx, "fma sums", &vec![0.0f32; invocations as usize])?;
     let mut batch = Batch::new(ctx, 2)?;
     batch.mark("start");
     let push = push_words(&[iterations, scale.to_bits(), offset.to_bits()]);
-    batch.dispatch(&kernel, &[BufferRange::whole(&out)], &push, [invocations.div_ceil(64), 1, 1])?;
+    batch.dispatch(
+        &kernel,
+        &[BufferRange::whole(&out)],
+        &push,
+        [invocations.div_ceil(64), 1, 1],
+    )?;
     batch.mark("fma");
     let clock = std::time::Instant::now();
     let spans = batch.submit_and_wait()?;
     // Without timestamps, the wall clock of the submission.
-    let ms = if spans.is_empty() { clock.elapsed().as_secs_f64() * 1e3 } else { spans.iter().map(|s| s.milliseconds).sum() };
+    let ms = if spans.is_empty() {
+        clock.elapsed().as_secs_f64() * 1e3
+    } else {
+        spans.iter().map(|s| s.milliseconds).sum()
+    };
     Ok((out.download(ctx, invocations as usize)?, ms))
 }
 

@@ -33,17 +33,36 @@ impl<'c> Batch<'c> {
     /// (0: none; also none when the device lacks timestamps).
     pub fn new(ctx: &'c Context, timestamps: u32) -> Result<Batch<'c>> {
         let raw = &ctx.device.raw;
-        let pool = *ctx.command_pool.lock().map_err(|_| Error::GpuMemory("command pool lock poisoned".into()))?;
-        let info = vk::CommandBufferAllocateInfo::default().command_pool(pool).level(vk::CommandBufferLevel::PRIMARY).command_buffer_count(1);
+        let pool = *ctx
+            .command_pool
+            .lock()
+            .map_err(|_| Error::GpuMemory("command pool lock poisoned".into()))?;
+        let info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
         // SAFETY: the pool belongs to this device; buffers are freed in Drop.
         let cmd = unsafe { raw.allocate_command_buffers(&info) }.vk("vkAllocateCommandBuffers")?[0];
-        let mut batch = Batch { ctx, cmd, pools: vec![], queries: None, query_capacity: 0, marks: vec![] };
+        let mut batch = Batch {
+            ctx,
+            cmd,
+            pools: vec![],
+            queries: None,
+            query_capacity: 0,
+            marks: vec![],
+        };
         unsafe {
-            raw.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT))
-                .vk("vkBeginCommandBuffer")?;
+            raw.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )
+            .vk("vkBeginCommandBuffer")?;
         }
         if timestamps > 0 && ctx.device.info.timestamps {
-            let qi = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(timestamps);
+            let qi = vk::QueryPoolCreateInfo::default()
+                .query_type(vk::QueryType::TIMESTAMP)
+                .query_count(timestamps);
             let q = unsafe { raw.create_query_pool(&qi, None) }.vk("vkCreateQueryPool")?;
             batch.queries = Some(q);
             batch.query_capacity = timestamps;
@@ -60,7 +79,12 @@ impl<'c> Batch<'c> {
         }
         // SAFETY: recording; the query index is in range.
         unsafe {
-            self.ctx.device.raw.cmd_write_timestamp(self.cmd, vk::PipelineStageFlags::ALL_COMMANDS, q, self.marks.len() as u32)
+            self.ctx.device.raw.cmd_write_timestamp(
+                self.cmd,
+                vk::PipelineStageFlags::ALL_COMMANDS,
+                q,
+                self.marks.len() as u32,
+            )
         };
         self.marks.push(label.into());
     }
@@ -69,30 +93,55 @@ impl<'c> Batch<'c> {
         let raw = &self.ctx.device.raw;
         let layouts = [kernel.set_layout];
         if let Some(&pool) = self.pools.last() {
-            let info = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+            let info = vk::DescriptorSetAllocateInfo::default()
+                .descriptor_pool(pool)
+                .set_layouts(&layouts);
             // SAFETY: the pool and layout belong to this device.
             match unsafe { raw.allocate_descriptor_sets(&info) } {
                 Ok(sets) => return Ok(sets[0]),
-                Err(vk::Result::ERROR_OUT_OF_POOL_MEMORY) | Err(vk::Result::ERROR_FRAGMENTED_POOL) => {}
-                Err(result) => return Err(Error::Vulkan { call: "vkAllocateDescriptorSets", result }),
+                Err(vk::Result::ERROR_OUT_OF_POOL_MEMORY)
+                | Err(vk::Result::ERROR_FRAGMENTED_POOL) => {}
+                Err(result) => {
+                    return Err(Error::Vulkan {
+                        call: "vkAllocateDescriptorSets",
+                        result,
+                    })
+                }
             }
         }
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_BUFFER)
             .descriptor_count(SETS_PER_POOL * BUFFERS_PER_SET)];
-        let info = vk::DescriptorPoolCreateInfo::default().max_sets(SETS_PER_POOL).pool_sizes(&sizes);
-        let pool = unsafe { raw.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")?;
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(SETS_PER_POOL)
+            .pool_sizes(&sizes);
+        let pool =
+            unsafe { raw.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")?;
         self.pools.push(pool);
-        let info = vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts);
+        let info = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(pool)
+            .set_layouts(&layouts);
         Ok(unsafe { raw.allocate_descriptor_sets(&info) }.vk("vkAllocateDescriptorSets")?[0])
     }
 
     /// Records one dispatch of `kernel` with `bindings` (in binding order) and
     /// push constants, over `groups` workgroups.
-    pub fn dispatch(&mut self, kernel: &Kernel, bindings: &[BufferRange<'_>], push: &[u8], groups: [u32; 3]) -> Result<()> {
+    pub fn dispatch(
+        &mut self,
+        kernel: &Kernel,
+        bindings: &[BufferRange<'_>],
+        push: &[u8],
+        groups: [u32; 3],
+    ) -> Result<()> {
         let spec = kernel.spec;
-        if bindings.len() as u32 != spec.storage_buffers || bindings.len() as u32 > BUFFERS_PER_SET {
-            return Err(Error::InvalidArgument(format!("kernel {} takes {} buffers, got {}", spec.name, spec.storage_buffers, bindings.len())));
+        if bindings.len() as u32 != spec.storage_buffers || bindings.len() as u32 > BUFFERS_PER_SET
+        {
+            return Err(Error::InvalidArgument(format!(
+                "kernel {} takes {} buffers, got {}",
+                spec.name,
+                spec.storage_buffers,
+                bindings.len()
+            )));
         }
         if push.len() as u32 != spec.push_constant_bytes {
             return Err(Error::InvalidArgument(format!(
@@ -104,12 +153,20 @@ impl<'c> Batch<'c> {
         }
         let limits = self.ctx.device.info.max_compute_workgroup_count;
         if groups.iter().zip(limits).any(|(&g, l)| g == 0 || g > l) {
-            return Err(Error::InvalidArgument(format!("kernel {}: workgroup count {groups:?} outside 1..={limits:?}", spec.name)));
+            return Err(Error::InvalidArgument(format!(
+                "kernel {}: workgroup count {groups:?} outside 1..={limits:?}",
+                spec.name
+            )));
         }
         let set = self.descriptor_set(kernel)?;
         let infos: Vec<_> = bindings
             .iter()
-            .map(|b| vk::DescriptorBufferInfo::default().buffer(b.buffer.raw).offset(b.offset).range(b.size))
+            .map(|b| {
+                vk::DescriptorBufferInfo::default()
+                    .buffer(b.buffer.raw)
+                    .offset(b.offset)
+                    .range(b.size)
+            })
             .collect();
         let writes: Vec<_> = infos
             .iter()
@@ -128,9 +185,22 @@ impl<'c> Batch<'c> {
         unsafe {
             raw.update_descriptor_sets(&writes, &[]);
             raw.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, kernel.pipeline);
-            raw.cmd_bind_descriptor_sets(self.cmd, vk::PipelineBindPoint::COMPUTE, kernel.layout, 0, &[set], &[]);
+            raw.cmd_bind_descriptor_sets(
+                self.cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                kernel.layout,
+                0,
+                &[set],
+                &[],
+            );
             if !push.is_empty() {
-                raw.cmd_push_constants(self.cmd, kernel.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+                raw.cmd_push_constants(
+                    self.cmd,
+                    kernel.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    push,
+                );
             }
             raw.cmd_dispatch(self.cmd, groups[0], groups[1], groups[2]);
         }
@@ -141,11 +211,23 @@ impl<'c> Batch<'c> {
     pub fn barrier(&mut self) {
         let barrier = vk::MemoryBarrier::default()
             .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_READ);
+            .dst_access_mask(
+                vk::AccessFlags::SHADER_READ
+                    | vk::AccessFlags::SHADER_WRITE
+                    | vk::AccessFlags::TRANSFER_READ,
+            );
         let stages = vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER;
         // SAFETY: recording state.
         unsafe {
-            self.ctx.device.raw.cmd_pipeline_barrier(self.cmd, stages, stages, vk::DependencyFlags::empty(), &[barrier], &[], &[])
+            self.ctx.device.raw.cmd_pipeline_barrier(
+                self.cmd,
+                stages,
+                stages,
+                vk::DependencyFlags::empty(),
+                &[barrier],
+                &[],
+                &[],
+            )
         };
     }
 
@@ -153,14 +235,34 @@ impl<'c> Batch<'c> {
     pub fn copy(&mut self, src: &Buffer, dst: &Buffer, bytes: u64) {
         let region = vk::BufferCopy::default().size(bytes);
         // SAFETY: recording state; sizes were checked by the callers.
-        unsafe { self.ctx.device.raw.cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region]) };
+        unsafe {
+            self.ctx
+                .device
+                .raw
+                .cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region])
+        };
     }
 
     /// Copies `bytes` of `src` from `src_offset` into `dst` at `dst_offset`.
-    pub fn copy_region(&mut self, src: &Buffer, src_offset: u64, dst: &Buffer, dst_offset: u64, bytes: u64) {
-        let region = vk::BufferCopy::default().src_offset(src_offset).dst_offset(dst_offset).size(bytes);
+    pub fn copy_region(
+        &mut self,
+        src: &Buffer,
+        src_offset: u64,
+        dst: &Buffer,
+        dst_offset: u64,
+        bytes: u64,
+    ) {
+        let region = vk::BufferCopy::default()
+            .src_offset(src_offset)
+            .dst_offset(dst_offset)
+            .size(bytes);
         // SAFETY: recording state; ranges were checked by the callers.
-        unsafe { self.ctx.device.raw.cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region]) };
+        unsafe {
+            self.ctx
+                .device
+                .raw
+                .cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region])
+        };
     }
 
     /// Submits, waits for completion and returns the spans between consecutive marks.
@@ -170,14 +272,21 @@ impl<'c> Batch<'c> {
         // SAFETY: recording ends here; the fence is waited on before returning.
         unsafe {
             raw.end_command_buffer(self.cmd).vk("vkEndCommandBuffer")?;
-            let fence = raw.create_fence(&vk::FenceCreateInfo::default(), None).vk("vkCreateFence")?;
+            let fence = raw
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+                .vk("vkCreateFence")?;
             let cmds = [self.cmd];
             let submit = vk::SubmitInfo::default().command_buffers(&cmds);
             let submitted = match device.queue.lock() {
-                Ok(queue) => raw.queue_submit(*queue, &[submit], fence).vk("vkQueueSubmit"),
+                Ok(queue) => raw
+                    .queue_submit(*queue, &[submit], fence)
+                    .vk("vkQueueSubmit"),
                 Err(_) => Err(Error::GpuMemory("queue lock poisoned".into())),
             };
-            let waited = submitted.and_then(|_| raw.wait_for_fences(&[fence], true, u64::MAX).vk("vkWaitForFences"));
+            let waited = submitted.and_then(|_| {
+                raw.wait_for_fences(&[fence], true, u64::MAX)
+                    .vk("vkWaitForFences")
+            });
             raw.destroy_fence(fence, None);
             waited?;
         }
@@ -185,7 +294,9 @@ impl<'c> Batch<'c> {
     }
 
     fn spans(&self) -> Result<Vec<GpuSpan>> {
-        let Some(q) = self.queries else { return Ok(vec![]) };
+        let Some(q) = self.queries else {
+            return Ok(vec![]);
+        };
         let n = self.marks.len();
         if n < 2 {
             return Ok(vec![]);
@@ -193,7 +304,12 @@ impl<'c> Batch<'c> {
         let mut ticks = vec![0u64; n];
         // SAFETY: the queries were written by the completed submission.
         unsafe {
-            self.ctx.device.raw.get_query_pool_results(q, 0, &mut ticks, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
+            self.ctx.device.raw.get_query_pool_results(
+                q,
+                0,
+                &mut ticks,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
         }
         .vk("vkGetQueryPoolResults")?;
         let period = self.ctx.device.info.timestamp_period_ns as f64;

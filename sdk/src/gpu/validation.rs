@@ -46,7 +46,10 @@ impl ValidationLog {
 /// Severity and type filter of the messenger.
 pub(crate) fn messenger_info(log: &ValidationLog) -> vk::DebugUtilsMessengerCreateInfoEXT<'static> {
     vk::DebugUtilsMessengerCreateInfoEXT::default()
-        .message_severity(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
+        .message_severity(
+            vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+        )
         .message_type(
             vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
                 | vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
@@ -73,7 +76,9 @@ unsafe extern "system" fn on_message(
         let text = if data.p_message.is_null() {
             String::from("(no message)")
         } else {
-            unsafe { CStr::from_ptr(data.p_message) }.to_string_lossy().into_owned()
+            unsafe { CStr::from_ptr(data.p_message) }
+                .to_string_lossy()
+                .into_owned()
         };
         let message = format!("[{severity:?} {kind:?}] {text}");
         eprintln!("matmip: vulkan: {message}");

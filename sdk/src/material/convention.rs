@@ -72,7 +72,13 @@ fn correlation(pairs: &[(f32, f32)]) -> f32 {
 /// negatively with dh/dx. If n.x correlates positively instead, the height
 /// map is inverted, and the y test flips with it: the convention is GL when
 /// the two correlations have opposite signs, DX when they share one.
-pub fn detect_convention(width: u32, height: u32, normal_xy: &[[f32; 2]], height_map: &[f32], edge: EdgeMode) -> ConventionEvidence {
+pub fn detect_convention(
+    width: u32,
+    height: u32,
+    normal_xy: &[[f32; 2]],
+    height_map: &[f32],
+    edge: EdgeMode,
+) -> ConventionEvidence {
     let (w, h) = (width as usize, height as usize);
     let n = w * h;
     let stride = n.div_ceil(MAX_SAMPLES).max(1);
@@ -81,16 +87,29 @@ pub fn detect_convention(width: u32, height: u32, normal_xy: &[[f32; 2]], height
     if w >= 3 && h >= 3 {
         for i in (0..n).step_by(stride) {
             let (x, y) = (i % w, i / w);
-            let hx = height_map[y * w + edge.neighbour(x, 1, w)] - height_map[y * w + edge.neighbour(x, -1, w)];
-            let hy = height_map[edge.neighbour(y, 1, h) * w + x] - height_map[edge.neighbour(y, -1, h) * w + x];
+            let hx = height_map[y * w + edge.neighbour(x, 1, w)]
+                - height_map[y * w + edge.neighbour(x, -1, w)];
+            let hy = height_map[edge.neighbour(y, 1, h) * w + x]
+                - height_map[edge.neighbour(y, -1, h) * w + x];
             xs.push((normal_xy[i][0], hx));
             ys.push((normal_xy[i][1], hy));
         }
     }
     let (corr_x, corr_y) = (correlation(&xs), correlation(&ys));
     let decided = corr_x.abs() >= MIN_CORRELATION && corr_y.abs() >= MIN_CORRELATION;
-    let convention = decided.then(|| if (corr_x < 0.0) != (corr_y < 0.0) { NormalConvention::Gl } else { NormalConvention::Dx });
-    ConventionEvidence { corr_x, corr_y, convention, height_inverted: decided && corr_x > 0.0 }
+    let convention = decided.then(|| {
+        if (corr_x < 0.0) != (corr_y < 0.0) {
+            NormalConvention::Gl
+        } else {
+            NormalConvention::Dx
+        }
+    });
+    ConventionEvidence {
+        corr_x,
+        corr_y,
+        convention,
+        height_inverted: decided && corr_x > 0.0,
+    }
 }
 
 #[cfg(test)]
@@ -106,8 +125,10 @@ mod tests {
             for x in 0..w {
                 let (u, v) = (x as f32 / w as f32, y as f32 / h as f32);
                 height[y * w + x] = 0.5 + 0.2 * (TAU * 3.0 * u).sin() * (TAU * 2.0 * v).cos();
-                let dhdx = 0.2 * TAU * 3.0 * (TAU * 3.0 * u).cos() * (TAU * 2.0 * v).cos() / w as f32;
-                let dhdrow = -0.2 * TAU * 2.0 * (TAU * 3.0 * u).sin() * (TAU * 2.0 * v).sin() / h as f32;
+                let dhdx =
+                    0.2 * TAU * 3.0 * (TAU * 3.0 * u).cos() * (TAU * 2.0 * v).cos() / w as f32;
+                let dhdrow =
+                    -0.2 * TAU * 2.0 * (TAU * 3.0 * u).sin() * (TAU * 2.0 * v).sin() / h as f32;
                 // GL: Y up the image, so dh/dY = -dh/drow.
                 let (nx, ny) = (-dhdx * 40.0, dhdrow * 40.0);
                 let len = (nx * nx + ny * ny + 1.0).sqrt();
@@ -126,7 +147,10 @@ mod tests {
         let e = detect_convention(w as u32, h as u32, &gl, &height, EdgeMode::Repeat);
         assert_eq!(e.convention, Some(NormalConvention::Gl), "{e:?}");
         assert!(e.corr_x < -0.9 && e.corr_y > 0.9, "{e:?}");
-        assert_eq!(detect_convention(w as u32, h as u32, &dx, &height, EdgeMode::Clamp).convention, Some(NormalConvention::Dx));
+        assert_eq!(
+            detect_convention(w as u32, h as u32, &dx, &height, EdgeMode::Clamp).convention,
+            Some(NormalConvention::Dx)
+        );
         let e = detect_convention(w as u32, h as u32, &dx, &inverted, EdgeMode::Repeat);
         assert_eq!(e.convention, Some(NormalConvention::Dx));
         assert!(e.height_inverted);
@@ -137,6 +161,9 @@ mod tests {
         let (w, h) = (32, 32);
         let flat = vec![[0.0f32; 2]; w * h];
         let (height, _) = bumps(w, h);
-        assert_eq!(detect_convention(w as u32, h as u32, &flat, &height, EdgeMode::Repeat).convention, None);
+        assert_eq!(
+            detect_convention(w as u32, h as u32, &flat, &height, EdgeMode::Repeat).convention,
+            None
+        );
     }
 }

@@ -13,7 +13,9 @@ use half::f16;
 
 use super::{map_values, Material, NormalConvention};
 
-const IDENTIFIER: [u8; 12] = [0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A];
+const IDENTIFIER: [u8; 12] = [
+    0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
+];
 
 /// Zstandard, the KTX2 supercompression scheme 2.
 pub const SUPERCOMPRESSION_ZSTD: u32 = 2;
@@ -95,11 +97,17 @@ impl Ktx2Format {
             let v = &values[t * nc..(t + 1) * nc];
             // RGB maps get alpha 1 (colour, direction) or 1 / 0 (normal / tensor).
             let alpha = if nc == 3 { [1.0] } else { [0.0] };
-            let rgba: Vec<f32> = if self.channels() == 4 { v.iter().copied().chain(alpha).collect() } else { vec![v[0]] };
+            let rgba: Vec<f32> = if self.channels() == 4 {
+                v.iter().copied().chain(alpha).collect()
+            } else {
+                vec![v[0]]
+            };
             for x in rgba {
                 match self.channel_bytes() {
                     1 => out.push((x.clamp(0.0, 1.0) * 255.0).round() as u8),
-                    _ if self == Ktx2Format::R16G16B16A16Sfloat => out.extend(f16::from_f32(x).to_le_bytes()),
+                    _ if self == Ktx2Format::R16G16B16A16Sfloat => {
+                        out.extend(f16::from_f32(x).to_le_bytes())
+                    }
                     _ => out.extend(((x.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()),
                 }
             }
@@ -113,7 +121,11 @@ impl Ktx2Format {
     fn descriptor(self) -> Vec<u8> {
         let samples = self.channels();
         let block_size = 24 + 16 * samples as u32;
-        let transfer = if self == Ktx2Format::R8G8B8A8Srgb { 2 } else { 1 };
+        let transfer = if self == Ktx2Format::R8G8B8A8Srgb {
+            2
+        } else {
+            1
+        };
         let mut d = vec![];
         let mut word = |v: u32| d.extend(v.to_le_bytes());
         word(0); // vendorId 0 (Khronos), descriptorType 0 (basic)
@@ -127,7 +139,13 @@ impl Ktx2Format {
             let channel = if c == 3 { 15 } else { c }; // R, G, B, alpha
             let float = self == Ktx2Format::R16G16B16A16Sfloat;
             // Qualifiers: float and signed for half floats; alpha of sRGB data is linear.
-            let qualifiers = if float { 0x80 | 0x40 } else if channel == 15 && transfer == 2 { 0x10 } else { 0 };
+            let qualifiers = if float {
+                0x80 | 0x40
+            } else if channel == 15 && transfer == 2 {
+                0x10
+            } else {
+                0
+            };
             word((c * bits) | ((bits - 1) << 16) | ((channel | qualifiers) << 24));
             word(0); // sample position 0
             if float {
@@ -157,14 +175,26 @@ pub fn level_bytes(level: &Material, map: &str, convention: NormalConvention) ->
 
 /// The KTX2 file of `map` over all `levels` (level 0 first), normals in
 /// `convention`, each level Zstandard-compressed when `zstd`.
-pub fn encode_ktx2(levels: &[Material], map: &str, convention: NormalConvention, zstd: bool) -> Vec<u8> {
+pub fn encode_ktx2(
+    levels: &[Material],
+    map: &str,
+    convention: NormalConvention,
+    zstd: bool,
+) -> Vec<u8> {
     let format = Ktx2Format::of_map(map);
     let payloads: Vec<(Vec<u8>, u64)> = levels
         .iter()
         .map(|level| {
             let raw = level_bytes(level, map, convention);
             let length = raw.len() as u64;
-            let stored = if zstd { ruzstd::encoding::compress_to_vec(&raw[..], ruzstd::encoding::CompressionLevel::Fastest) } else { raw };
+            let stored = if zstd {
+                ruzstd::encoding::compress_to_vec(
+                    &raw[..],
+                    ruzstd::encoding::CompressionLevel::Fastest,
+                )
+            } else {
+                raw
+            };
             (stored, length)
         })
         .collect();
@@ -181,10 +211,25 @@ pub fn encode_ktx2(levels: &[Material], map: &str, convention: NormalConvention,
     let mut out = Vec::new();
     out.extend(IDENTIFIER);
     let (w, h) = levels.first().map_or((0, 0), |l| (l.width, l.height));
-    for v in [format.vk_format(), format.channel_bytes() as u32, w, h, 0, 0, 1, level_count as u32, if zstd { SUPERCOMPRESSION_ZSTD } else { 0 }] {
+    for v in [
+        format.vk_format(),
+        format.channel_bytes() as u32,
+        w,
+        h,
+        0,
+        0,
+        1,
+        level_count as u32,
+        if zstd { SUPERCOMPRESSION_ZSTD } else { 0 },
+    ] {
         out.extend(v.to_le_bytes());
     }
-    for v in [dfd_offset as u32, dfd.len() as u32, kvd_offset as u32, kvd.len() as u32] {
+    for v in [
+        dfd_offset as u32,
+        dfd.len() as u32,
+        kvd_offset as u32,
+        kvd.len() as u32,
+    ] {
         out.extend(v.to_le_bytes());
     }
     out.extend(0u64.to_le_bytes()); // no supercompression global data
@@ -232,7 +277,10 @@ mod tests {
                     return l.data.to_vec();
                 }
                 let mut out = vec![];
-                ruzstd::decoding::StreamingDecoder::new(l.data).expect("zstd frame").read_to_end(&mut out).expect("inflate");
+                ruzstd::decoding::StreamingDecoder::new(l.data)
+                    .expect("zstd frame")
+                    .read_to_end(&mut out)
+                    .expect("inflate");
                 assert_eq!(out.len() as u64, l.uncompressed_byte_length);
                 out
             })
@@ -245,26 +293,59 @@ mod tests {
         for zstd in [false, true] {
             for map in crate::material::LEVEL_MAP_NAMES {
                 let bytes = encode_ktx2(&levels, map, NormalConvention::Gl, zstd);
-                let reader = ktx2::Reader::new(&bytes[..]).unwrap_or_else(|e| panic!("{map}: {e:?}"));
+                let reader =
+                    ktx2::Reader::new(&bytes[..]).unwrap_or_else(|e| panic!("{map}: {e:?}"));
                 let header = reader.header();
                 let format = Ktx2Format::of_map(map);
-                assert_eq!(header.format.map(|f| f.value()), Some(format.vk_format()), "{map}");
-                assert_eq!((header.pixel_width, header.pixel_height, header.level_count as usize), (40, 24, levels.len()));
+                assert_eq!(
+                    header.format.map(|f| f.value()),
+                    Some(format.vk_format()),
+                    "{map}"
+                );
+                assert_eq!(
+                    (
+                        header.pixel_width,
+                        header.pixel_height,
+                        header.level_count as usize
+                    ),
+                    (40, 24, levels.len())
+                );
                 assert_eq!(header.supercompression_scheme.is_some(), zstd);
                 // The KTXwriter value is NUL-terminated, as the specification says.
-                assert_eq!(reader.writer(), Some(concat!("matmip ", env!("CARGO_PKG_VERSION"), "\0")));
+                assert_eq!(
+                    reader.writer(),
+                    Some(concat!("matmip ", env!("CARGO_PKG_VERSION"), "\0"))
+                );
                 // Our descriptor equals the one the ktx2 crate derives from the VkFormat.
-                let derived = ktx2::dfd::Basic::from_format(header.format.expect("format")).expect("known format").0;
+                let derived = ktx2::dfd::Basic::from_format(header.format.expect("format"))
+                    .expect("known format")
+                    .0;
                 let ours = reader.basic_dfd().expect("basic DFD");
                 assert_eq!(ours.transfer_function, derived.transfer_function, "{map}");
-                assert_eq!(ours.sample_information.len(), derived.sample_information.len(), "{map}");
+                assert_eq!(
+                    ours.sample_information.len(),
+                    derived.sample_information.len(),
+                    "{map}"
+                );
                 assert_eq!(ours.bytes_planes[0], derived.bytes_planes[0], "{map}");
-                for (a, b) in ours.sample_information.iter().zip(&derived.sample_information) {
-                    assert_eq!((a.bit_offset, a.bit_length, a.channel_type), (b.bit_offset, b.bit_length, b.channel_type), "{map}");
+                for (a, b) in ours
+                    .sample_information
+                    .iter()
+                    .zip(&derived.sample_information)
+                {
+                    assert_eq!(
+                        (a.bit_offset, a.bit_length, a.channel_type),
+                        (b.bit_offset, b.bit_length, b.channel_type),
+                        "{map}"
+                    );
                     assert_eq!((a.lower, a.upper), (b.lower, b.upper), "{map}");
                 }
                 for (k, data) in decoded(&reader, zstd).iter().enumerate() {
-                    assert_eq!(data.len(), levels[k].texels() * format.texel_bytes(), "{map} level {k}");
+                    assert_eq!(
+                        data.len(),
+                        levels[k].texels() * format.texel_bytes(),
+                        "{map} level {k}"
+                    );
                 }
             }
         }
@@ -277,8 +358,15 @@ mod tests {
         let reader = ktx2::Reader::new(&bytes[..]).expect("parse");
         let level2 = &decoded(&reader, true)[2];
         let n = levels[2].normal[5];
-        let texel: Vec<f32> = (0..4).map(|c| f16::from_le_bytes([level2[5 * 8 + 2 * c], level2[5 * 8 + 2 * c + 1]]).to_f32()).collect();
-        assert!((0..3).all(|c| (texel[c] - n[c]).abs() < 1e-3), "{texel:?} vs {n:?}");
+        let texel: Vec<f32> = (0..4)
+            .map(|c| {
+                f16::from_le_bytes([level2[5 * 8 + 2 * c], level2[5 * 8 + 2 * c + 1]]).to_f32()
+            })
+            .collect();
+        assert!(
+            (0..3).all(|c| (texel[c] - n[c]).abs() < 1e-3),
+            "{texel:?} vs {n:?}"
+        );
         let bytes = encode_ktx2(&levels, "basecolor", NormalConvention::Gl, false);
         let reader = ktx2::Reader::new(&bytes[..]).expect("parse");
         let level0 = &decoded(&reader, false)[0];

@@ -52,7 +52,11 @@ pub struct LoadReport {
 /// Preference among candidate files of one kind: EXR, then PNG, then JPEG;
 /// for normals GL-named before DX-named (no flip needed).
 fn preference(path: &Path, convention: Option<NormalConvention>) -> (u8, u8) {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     let format = match ext.as_str() {
         "exr" => 0,
         "png" => 1,
@@ -74,11 +78,17 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
         return Err(Error::NotAFolder { path: dir.into() });
     }
     let entries = std::fs::read_dir(dir).map_err(|e| Error::decode(dir, e))?;
-    let mut candidates: BTreeMap<MapKind, Vec<(PathBuf, Option<NormalConvention>)>> = BTreeMap::new();
-    let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect();
+    let mut candidates: BTreeMap<MapKind, Vec<(PathBuf, Option<NormalConvention>)>> =
+        BTreeMap::new();
+    let mut names: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file())
+        .collect();
     names.sort();
     for path in names {
-        let Some(file_name) = path.file_name().and_then(|n| n.to_str()) else { continue };
+        let Some(file_name) = path.file_name().and_then(|n| n.to_str()) else {
+            continue;
+        };
         if let Some((kind, convention)) = classify(file_name) {
             candidates.entry(kind).or_default().push((path, convention));
         }
@@ -100,16 +110,37 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
     if chosen.is_empty() {
         return Err(Error::NoMaps { path: dir.into() });
     }
-    let decoded: Vec<Result<Raster>> = chosen.par_iter().map(|(_, path, _)| raster::read(path)).collect();
-    let rasters: Vec<(MapKind, Raster)> = chosen.iter().map(|(k, _, _)| *k).zip(decoded).map(|(k, r)| r.map(|r| (k, r))).collect::<Result<_>>()?;
+    let decoded: Vec<Result<Raster>> = chosen
+        .par_iter()
+        .map(|(_, path, _)| raster::read(path))
+        .collect();
+    let rasters: Vec<(MapKind, Raster)> = chosen
+        .iter()
+        .map(|(k, _, _)| *k)
+        .zip(decoded)
+        .map(|(k, r)| r.map(|r| (k, r)))
+        .collect::<Result<_>>()?;
     check_sizes(&rasters)?;
     let maps = rasters
         .iter()
-        .map(|(kind, r)| FoundMap { kind: *kind, path: r.path.clone(), width: r.width, height: r.height, channels: r.channels, bits: r.bits })
+        .map(|(kind, r)| FoundMap {
+            kind: *kind,
+            path: r.path.clone(),
+            width: r.width,
+            height: r.height,
+            channels: r.channels,
+            bits: r.bits,
+        })
         .collect();
     let rasters: BTreeMap<MapKind, Raster> = rasters.into_iter().collect();
-    let name_convention = chosen.iter().find(|(k, _, _)| *k == MapKind::Normal).and_then(|(_, _, c)| *c);
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| dir.display().to_string());
+    let name_convention = chosen
+        .iter()
+        .find(|(k, _, _)| *k == MapKind::Normal)
+        .and_then(|(_, _, c)| *c);
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| dir.display().to_string());
     let mut report = LoadReport {
         name,
         maps,
@@ -128,7 +159,9 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
 fn check_sizes(rasters: &[(MapKind, Raster)]) -> Result<()> {
     let size = |r: &Raster| (r.width, r.height);
     let count = |s: (u32, u32)| rasters.iter().filter(|(_, r)| size(r) == s).count();
-    let Some((_, common)) = rasters.iter().max_by_key(|(_, r)| count(size(r))) else { return Ok(()) };
+    let Some((_, common)) = rasters.iter().max_by_key(|(_, r)| count(size(r))) else {
+        return Ok(());
+    };
     match rasters.iter().find(|(_, r)| size(r) != size(common)) {
         Some((_, odd)) => Err(Error::SizeMismatch {
             path: odd.path.clone(),
@@ -148,15 +181,22 @@ fn assemble(
     name_convention: Option<NormalConvention>,
     report: &mut LoadReport,
 ) -> Result<Material> {
-    let first = rasters.values().next().ok_or_else(|| Error::InvalidArgument("no maps".into()))?;
+    let first = rasters
+        .values()
+        .next()
+        .ok_or_else(|| Error::InvalidArgument("no maps".into()))?;
     let (width, height) = (first.width, first.height);
     let n = width as usize * height as usize;
     let notices = &mut report.notices;
 
     let grey = defaults::BASE_COLOR_SRGB;
     let base_color = match rasters.get(&MapKind::BaseColor) {
-        Some(r) if r.float => (0..n).map(|i| [0, 1, 2].map(|c| r.sample(i, c).max(0.0))).collect(),
-        Some(r) => (0..n).map(|i| [0, 1, 2].map(|c| srgb_to_linear(r.sample(i, c)))).collect(),
+        Some(r) if r.float => (0..n)
+            .map(|i| [0, 1, 2].map(|c| r.sample(i, c).max(0.0)))
+            .collect(),
+        Some(r) => (0..n)
+            .map(|i| [0, 1, 2].map(|c| srgb_to_linear(r.sample(i, c))))
+            .collect(),
         None => {
             notices.push(format!("no base colour map: using sRGB {grey} grey"));
             vec![[srgb_to_linear(grey); 3]; n]
@@ -174,18 +214,47 @@ fn assemble(
     let normal = match rasters.get(&MapKind::Normal) {
         Some(r) => {
             if r.channels < 3 {
-                return Err(Error::InvalidData { path: r.path.clone(), reason: format!("a normal map needs RGB, this file has {} channel(s)", r.channels) });
+                return Err(Error::InvalidData {
+                    path: r.path.clone(),
+                    reason: format!(
+                        "a normal map needs RGB, this file has {} channel(s)",
+                        r.channels
+                    ),
+                });
             }
             // Float files holding negative values store vectors; others encode n = 2v - 1.
             let raw_vectors = r.float && r.data.iter().any(|&v| v < 0.0);
-            let stored: Vec<[f32; 3]> =
-                (0..n).map(|i| [0, 1, 2].map(|c| if raw_vectors { r.sample(i, c) } else { 2.0 * r.sample(i, c) - 1.0 })).collect();
-            let convention = resolve_convention(options, name_convention, rasters.contains_key(&MapKind::Height), &stored, &height_map, width, height, report);
+            let stored: Vec<[f32; 3]> = (0..n)
+                .map(|i| {
+                    [0, 1, 2].map(|c| {
+                        if raw_vectors {
+                            r.sample(i, c)
+                        } else {
+                            2.0 * r.sample(i, c) - 1.0
+                        }
+                    })
+                })
+                .collect();
+            let convention = resolve_convention(
+                options,
+                name_convention,
+                rasters.contains_key(&MapKind::Height),
+                &stored,
+                &height_map,
+                width,
+                height,
+                report,
+            );
             let flip = convention == NormalConvention::Dx;
-            stored.into_iter().map(|v| unit([v[0], if flip { -v[1] } else { v[1] }, v[2]])).collect()
+            stored
+                .into_iter()
+                .map(|v| unit([v[0], if flip { -v[1] } else { v[1] }, v[2]]))
+                .collect()
         }
         None => {
-            report.notices.push("no normal map: using flat normals (0, 0, 1)".into());
+            report
+                .notices
+                .push("no normal map: using flat normals (0, 0, 1)".into());
             vec![defaults::NORMAL; n]
         }
     };
@@ -193,38 +262,72 @@ fn assemble(
 
     let orm = rasters.get(&MapKind::OcclusionRoughnessMetallic);
     let roughness: Vec<RoughnessTensor> = if let Some(r) = rasters.get(&MapKind::Roughness) {
-        (0..n).map(|i| RoughnessTensor::from_perceptual(r.sample(i, 0))).collect()
+        (0..n)
+            .map(|i| RoughnessTensor::from_perceptual(r.sample(i, 0)))
+            .collect()
     } else if let Some(g) = rasters.get(&MapKind::Gloss) {
-        notices.push(format!("roughness derived from gloss as 1 - gloss ({})", g.path.display()));
-        (0..n).map(|i| RoughnessTensor::from_perceptual(1.0 - g.sample(i, 0))).collect()
+        notices.push(format!(
+            "roughness derived from gloss as 1 - gloss ({})",
+            g.path.display()
+        ));
+        (0..n)
+            .map(|i| RoughnessTensor::from_perceptual(1.0 - g.sample(i, 0)))
+            .collect()
     } else if let Some(p) = orm.filter(|p| p.channels >= 3) {
-        notices.push(format!("roughness read from the G channel of {}", p.path.display()));
-        (0..n).map(|i| RoughnessTensor::from_perceptual(p.sample(i, 1))).collect()
+        notices.push(format!(
+            "roughness read from the G channel of {}",
+            p.path.display()
+        ));
+        (0..n)
+            .map(|i| RoughnessTensor::from_perceptual(p.sample(i, 1)))
+            .collect()
     } else {
-        notices.push(format!("no roughness map: using a constant {}", defaults::ROUGHNESS));
+        notices.push(format!(
+            "no roughness map: using a constant {}",
+            defaults::ROUGHNESS
+        ));
         vec![RoughnessTensor::from_perceptual(defaults::ROUGHNESS); n]
     };
     let metallic = if let Some(r) = rasters.get(&MapKind::Metallic) {
         (0..n).map(|i| r.sample(i, 0).clamp(0.0, 1.0)).collect()
     } else if let Some(p) = orm.filter(|p| p.channels >= 3) {
-        notices.push(format!("metallic read from the B channel of {}", p.path.display()));
+        notices.push(format!(
+            "metallic read from the B channel of {}",
+            p.path.display()
+        ));
         (0..n).map(|i| p.sample(i, 2).clamp(0.0, 1.0)).collect()
     } else {
-        notices.push(format!("no metallic map: using {} (dielectric)", defaults::METALLIC));
+        notices.push(format!(
+            "no metallic map: using {} (dielectric)",
+            defaults::METALLIC
+        ));
         vec![defaults::METALLIC; n]
     };
-    Ok(Material { width, height, base_color, normal, roughness, metallic, height_map })
+    Ok(Material {
+        width,
+        height,
+        base_color,
+        normal,
+        roughness,
+        metallic,
+        height_map,
+    })
 }
 
 /// Height in [0, 1]; float maps outside that range are rescaled by their range.
 fn normalised_height(r: &Raster, notices: &mut Vec<String>) -> Vec<f32> {
     let n = r.width as usize * r.height as usize;
     let values: Vec<f32> = (0..n).map(|i| r.sample(i, 0)).collect();
-    let (lo, hi) = values.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let (lo, hi) = values
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     if lo >= 0.0 && hi <= 1.0 {
         return values;
     }
-    notices.push(format!("height values span [{lo}, {hi}] in {}: rescaled to [0, 1]", r.path.display()));
+    notices.push(format!(
+        "height values span [{lo}, {hi}] in {}: rescaled to [0, 1]",
+        r.path.display()
+    ));
     let span = (hi - lo).max(f32::MIN_POSITIVE);
     values.into_iter().map(|v| (v - lo) / span).collect()
 }
@@ -249,7 +352,9 @@ fn resolve_convention(
         let evidence = detect_convention(width, height, &xy, height_map, options.edge);
         report.convention_evidence = Some(evidence);
         if evidence.height_inverted {
-            report.notices.push("the height map looks inverted against the normal map (dark = high)".into());
+            report
+                .notices
+                .push("the height map looks inverted against the normal map (dark = high)".into());
         }
         match evidence.convention {
             Some(c) => (c, "height map"),

@@ -13,12 +13,15 @@ mod write;
 pub use color::{linear_to_srgb, srgb_to_linear};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub(crate) use load::unit;
-pub(crate) use write::map_values;
 pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
-pub use write::{check_output_dir, write_atomically, write_levels, write_material, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES, OutputFormat, PngDepth, WriteOptions, WrittenFile};
+pub(crate) use write::map_values;
+pub use write::{
+    check_output_dir, write_atomically, write_levels, write_material, OutputFormat, PngDepth,
+    WriteOptions, WrittenFile, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES,
+};
 
-/// Smallest perceptual roughness: alpha >= EPS = 0.045^2 (shared/design/mipnet.md).
+/// Smallest perceptual roughness: alpha >= EPS = 0.045^2 (docs/mipnet.md).
 pub const MIN_ROUGHNESS: f32 = 0.045;
 /// Smallest linear roughness alpha.
 pub const ALPHA_EPS: f32 = MIN_ROUGHNESS * MIN_ROUGHNESS;
@@ -52,7 +55,11 @@ pub struct RoughnessTensor {
 impl RoughnessTensor {
     /// Isotropic tensor of linear roughness `alpha`.
     pub fn isotropic(alpha: f32) -> Self {
-        RoughnessTensor { a: alpha, b: alpha, c: 0.0 }
+        RoughnessTensor {
+            a: alpha,
+            b: alpha,
+            c: 0.0,
+        }
     }
 
     /// Isotropic tensor from perceptual roughness r (alpha = r^2, r clamped to [0.045, 1]).
@@ -91,7 +98,15 @@ pub struct Material {
 
 impl Material {
     /// A material of one constant texel everywhere.
-    pub fn constant(width: u32, height: u32, base_color: [f32; 3], normal: [f32; 3], roughness: RoughnessTensor, metallic: f32, h: f32) -> Self {
+    pub fn constant(
+        width: u32,
+        height: u32,
+        base_color: [f32; 3],
+        normal: [f32; 3],
+        roughness: RoughnessTensor,
+        metallic: f32,
+        h: f32,
+    ) -> Self {
         let n = width as usize * height as usize;
         Material {
             width,

@@ -1,5 +1,5 @@
 //! Recognises map files by the naming of ambientCG, Poly Haven, Substance,
-//! glTF/Unreal packed maps and plain names (shared/design/ecosystem.md).
+//! glTF/Unreal packed maps and plain names (docs/materials.md).
 
 use super::convention::NormalConvention;
 
@@ -42,7 +42,8 @@ fn keyword(token: &str) -> Option<(MapKind, Option<NormalConvention>)> {
     use MapKind::*;
     use NormalConvention::{Dx, Gl};
     Some(match token {
-        "color" | "colour" | "col" | "basecolor" | "basecolour" | "albedo" | "diffuse" | "diff" | "dif" => (BaseColor, None),
+        "color" | "colour" | "col" | "basecolor" | "basecolour" | "albedo" | "diffuse" | "diff"
+        | "dif" => (BaseColor, None),
         "normal" | "normals" | "nor" | "nrm" | "norm" | "nml" | "n" => (Normal, None),
         "normalgl" | "norgl" | "normalogl" | "normalopengl" => (Normal, Some(Gl)),
         "normaldx" | "nordx" | "normaldirectx" => (Normal, Some(Dx)),
@@ -67,7 +68,9 @@ fn convention_token(token: &str) -> Option<NormalConvention> {
 /// A resolution or variant suffix such as `1k`, `2048`, `4K-PNG`.
 fn is_noise(token: &str) -> bool {
     let digits = token.trim_end_matches(['k', 'K']);
-    token.is_empty() || (!digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit())) || matches!(token, "png" | "jpg" | "exr" | "tex" | "map")
+    token.is_empty()
+        || (!digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit()))
+        || matches!(token, "png" | "jpg" | "exr" | "tex" | "map")
 }
 
 /// Classifies a file name: the map it holds and, for normals, the convention
@@ -109,24 +112,57 @@ mod tests {
 
     #[test]
     fn ambientcg() {
-        assert_eq!(classify("Metal032_1K-PNG_Color.png"), Some((BaseColor, None)));
-        assert_eq!(classify("Bricks076C_2K_NormalGL.png"), Some((Normal, Some(Gl))));
-        assert_eq!(classify("Bricks076C_2K_NormalDX.jpg"), Some((Normal, Some(Dx))));
-        assert_eq!(classify("Bricks076C_2K_Roughness.png"), Some((Roughness, None)));
-        assert_eq!(classify("Metal032_1K_Metalness.exr"), Some((Metallic, None)));
-        assert_eq!(classify("Bricks076C_2K_Displacement.exr"), Some((Height, None)));
-        assert_eq!(classify("Bricks076C_2K_AmbientOcclusion.png"), Some((Occlusion, None)));
+        assert_eq!(
+            classify("Metal032_1K-PNG_Color.png"),
+            Some((BaseColor, None))
+        );
+        assert_eq!(
+            classify("Bricks076C_2K_NormalGL.png"),
+            Some((Normal, Some(Gl)))
+        );
+        assert_eq!(
+            classify("Bricks076C_2K_NormalDX.jpg"),
+            Some((Normal, Some(Dx)))
+        );
+        assert_eq!(
+            classify("Bricks076C_2K_Roughness.png"),
+            Some((Roughness, None))
+        );
+        assert_eq!(
+            classify("Metal032_1K_Metalness.exr"),
+            Some((Metallic, None))
+        );
+        assert_eq!(
+            classify("Bricks076C_2K_Displacement.exr"),
+            Some((Height, None))
+        );
+        assert_eq!(
+            classify("Bricks076C_2K_AmbientOcclusion.png"),
+            Some((Occlusion, None))
+        );
     }
 
     #[test]
     fn poly_haven() {
         assert_eq!(classify("rusty_metal_diff_1k.jpg"), Some((BaseColor, None)));
-        assert_eq!(classify("rusty_metal_nor_gl_1k.exr"), Some((Normal, Some(Gl))));
-        assert_eq!(classify("rusty_metal_nor_dx_4k.png"), Some((Normal, Some(Dx))));
-        assert_eq!(classify("rusty_metal_rough_1k.png"), Some((Roughness, None)));
+        assert_eq!(
+            classify("rusty_metal_nor_gl_1k.exr"),
+            Some((Normal, Some(Gl)))
+        );
+        assert_eq!(
+            classify("rusty_metal_nor_dx_4k.png"),
+            Some((Normal, Some(Dx)))
+        );
+        assert_eq!(
+            classify("rusty_metal_rough_1k.png"),
+            Some((Roughness, None))
+        );
         assert_eq!(classify("rusty_metal_metal_1k.png"), Some((Metallic, None)));
         assert_eq!(classify("rusty_metal_disp_1k.png"), Some((Height, None)));
-        assert_eq!(classify("rusty_metal_arm_1k.png"), Some((OcclusionRoughnessMetallic, None)));
+        assert_eq!(
+            classify("rusty_metal_arm_1k.png"),
+            Some((OcclusionRoughnessMetallic, None))
+        );
     }
 
     #[test]
@@ -135,7 +171,10 @@ mod tests {
         assert_eq!(classify("wood_BaseColor.PNG"), Some((BaseColor, None)));
         assert_eq!(classify("wood_normal.png"), Some((Normal, None)));
         assert_eq!(classify("wood_glossiness.png"), Some((Gloss, None)));
-        assert_eq!(classify("wood_occlusionRoughnessMetallic.png"), Some((OcclusionRoughnessMetallic, None)));
+        assert_eq!(
+            classify("wood_occlusionRoughnessMetallic.png"),
+            Some((OcclusionRoughnessMetallic, None))
+        );
         assert_eq!(classify("height.png"), Some((Height, None)));
         assert_eq!(classify("albedo.jpeg"), Some((BaseColor, None)));
     }

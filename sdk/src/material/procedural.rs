@@ -18,7 +18,9 @@ fn hash(mut x: u32) -> u32 {
 }
 
 fn hash3(a: i64, b: i64, seed: u32) -> f32 {
-    let h = hash(hash(hash(a as u32 ^ seed) ^ (b as u32).wrapping_mul(0x9e37_79b9)) ^ seed.rotate_left(7));
+    let h = hash(
+        hash(hash(a as u32 ^ seed) ^ (b as u32).wrapping_mul(0x9e37_79b9)) ^ seed.rotate_left(7),
+    );
     (h >> 8) as f32 / (1u32 << 24) as f32
 }
 
@@ -49,7 +51,9 @@ fn fbm(u: f32, v: f32, period: i64, seed: u32) -> f32 {
 /// `count` octaves of tileable value noise from `period` cells, amplitudes
 /// halving, normalised to [0, 1).
 fn octaves(u: f32, v: f32, period: i64, count: u32, seed: u32) -> f32 {
-    let sum: f32 = (0..count).map(|o| value_noise(u, v, period << o, seed.wrapping_add(o)) / (1 << o) as f32).sum();
+    let sum: f32 = (0..count)
+        .map(|o| value_noise(u, v, period << o, seed.wrapping_add(o)) / (1 << o) as f32)
+        .sum();
     sum / (2.0 - 1.0 / (1 << (count - 1)) as f32)
 }
 
@@ -65,13 +69,23 @@ fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
 
 /// Normals (GL convention) of a height map, `relief` texels of displacement
 /// per unit of height, by central differences with `edge` at the border.
-pub fn normals_from_height(width: u32, height: u32, h: &[f32], relief: f32, edge: EdgeMode) -> Vec<[f32; 3]> {
+pub fn normals_from_height(
+    width: u32,
+    height: u32,
+    h: &[f32],
+    relief: f32,
+    edge: EdgeMode,
+) -> Vec<[f32; 3]> {
     let (w, hh) = (width as usize, height as usize);
     (0..w * hh)
         .map(|i| {
             let (x, y) = (i % w, i / w);
-            let dx = (h[y * w + edge.neighbour(x, 1, w)] - h[y * w + edge.neighbour(x, -1, w)]) * 0.5 * relief;
-            let drow = (h[edge.neighbour(y, 1, hh) * w + x] - h[edge.neighbour(y, -1, hh) * w + x]) * 0.5 * relief;
+            let dx = (h[y * w + edge.neighbour(x, 1, w)] - h[y * w + edge.neighbour(x, -1, w)])
+                * 0.5
+                * relief;
+            let drow = (h[edge.neighbour(y, 1, hh) * w + x] - h[edge.neighbour(y, -1, hh) * w + x])
+                * 0.5
+                * relief;
             // z = h(x, Y) with Y up the image: n = (-dh/dx, -dh/dY, 1), dh/dY = -dh/drow.
             unit([-dx, drow, 1.0])
         })
@@ -93,7 +107,8 @@ fn brick_texel(u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel
     let col = (shifted.floor() as i64).rem_euclid(columns);
     let (fu, fv) = (shifted.fract(), row_f.fract());
     // Distance to the brick's edge in texels.
-    let edge = (fu.min(1.0 - fu) * width as f32 / columns as f32).min(fv.min(1.0 - fv) * height as f32 / rows as f32);
+    let edge = (fu.min(1.0 - fu) * width as f32 / columns as f32)
+        .min(fv.min(1.0 - fv) * height as f32 / rows as f32);
     let mortar = 2.0;
     let inside = smoothstep(mortar, mortar + 4.0, edge);
     let grain = fbm(u, v, 16, seed);
@@ -104,15 +119,32 @@ fn brick_texel(u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel
     let mortar_h = 0.2 + 0.1 * grain;
     let (colour, roughness, metallic) = if metal {
         let shade = 0.8 + 0.2 * brushed;
-        ([0.95 * shade, 0.78 * shade, 0.45 * shade], 0.22 + 0.2 * brushed, 1.0)
+        (
+            [0.95 * shade, 0.78 * shade, 0.45 * shade],
+            0.22 + 0.2 * brushed,
+            1.0,
+        )
     } else {
         let tone = 0.85 + 0.3 * (pick - 0.5) + 0.2 * (grain - 0.5);
-        ([0.62 * tone, 0.3 * tone, 0.2 * tone], 0.62 + 0.25 * grain, 0.0)
+        (
+            [0.62 * tone, 0.3 * tone, 0.2 * tone],
+            0.62 + 0.25 * grain,
+            0.0,
+        )
     };
     let mortar_colour = [0.55 + 0.1 * grain; 3];
     let mix = |a: f32, b: f32| b + (a - b) * inside;
-    let srgb = [mix(colour[0], mortar_colour[0]), mix(colour[1], mortar_colour[1]), mix(colour[2], mortar_colour[2])];
-    (mortar_h + (brick_h - mortar_h) * inside, srgb, iso(mix(roughness, 0.92)), metallic * inside)
+    let srgb = [
+        mix(colour[0], mortar_colour[0]),
+        mix(colour[1], mortar_colour[1]),
+        mix(colour[2], mortar_colour[2]),
+    ];
+    (
+        mortar_h + (brick_h - mortar_h) * inside,
+        srgb,
+        iso(mix(roughness, 0.92)),
+        metallic * inside,
+    )
 }
 
 /// The procedural patterns.
@@ -178,7 +210,12 @@ impl Pattern {
 
 /// A `width x height` material of `pattern` from `seed`.
 pub fn generate(pattern: Pattern, width: u32, height: u32, seed: u32) -> Material {
-    from_field(width, height, |u, v| texel(pattern, u, v, width, height, seed), relief(pattern) * width as f32 / 512.0)
+    from_field(
+        width,
+        height,
+        |u, v| texel(pattern, u, v, width, height, seed),
+        relief(pattern) * width as f32 / 512.0,
+    )
 }
 
 /// Texels of displacement per unit of height at 512 texels.
@@ -196,11 +233,27 @@ fn relief(pattern: Pattern) -> f32 {
 /// One texel of a pattern: (height, sRGB colour, roughness tensor, metallic).
 type FieldTexel = (f32, [f32; 3], RoughnessTensor, f32);
 
-fn from_field(width: u32, height: u32, f: impl Fn(f32, f32) -> FieldTexel, relief: f32) -> Material {
-    let mut m = Material::constant(width, height, [0.0; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.0);
+fn from_field(
+    width: u32,
+    height: u32,
+    f: impl Fn(f32, f32) -> FieldTexel,
+    relief: f32,
+) -> Material {
+    let mut m = Material::constant(
+        width,
+        height,
+        [0.0; 3],
+        [0.0, 0.0, 1.0],
+        RoughnessTensor::default(),
+        0.0,
+        0.0,
+    );
     for i in 0..m.texels() {
         let (x, y) = (i % width as usize, i / width as usize);
-        let (h, colour, roughness, metallic) = f((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
+        let (h, colour, roughness, metallic) = f(
+            (x as f32 + 0.5) / width as f32,
+            (y as f32 + 0.5) / height as f32,
+        );
         m.height_map[i] = h.clamp(0.0, 1.0);
         m.base_color[i] = colour.map(srgb_to_linear);
         m.roughness[i] = roughness;
@@ -249,7 +302,8 @@ fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -
             let (fu, fv) = ((u * n).fract(), (v * n).fract());
             let edge = fu.min(1.0 - fu).min(fv.min(1.0 - fv));
             let inside = smoothstep(0.03, 0.06, edge);
-            let tilt = (hash3(tx, ty, seed) - 0.5) * (fu - 0.5) + (hash3(tx, ty, seed ^ 9) - 0.5) * (fv - 0.5);
+            let tilt = (hash3(tx, ty, seed) - 0.5) * (fu - 0.5)
+                + (hash3(tx, ty, seed ^ 9) - 0.5) * (fv - 0.5);
             let h = 0.3 + inside * (0.4 + 0.15 * tilt + 0.01 * grain);
             let hue = hash3(tx, ty, seed ^ 77);
             let glaze = [0.2 + 0.5 * hue, 0.45, 0.7 - 0.4 * hue];
@@ -265,16 +319,29 @@ fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -
         }
         Pattern::BrushedMetal => {
             // Fine streaks along x, anisotropic roughness along the brushing.
-            let streak = stretched_noise(u, v, 8, 512, seed) * 0.6 + stretched_noise(u, v, 32, 1024, seed ^ 1) * 0.4;
+            let streak = stretched_noise(u, v, 8, 512, seed) * 0.6
+                + stretched_noise(u, v, 32, 1024, seed ^ 1) * 0.4;
             let roughness = crate::brdf::tensor::from_directional(0.45 + 0.1 * streak, 0.18, 0.0);
-            (0.5 + 0.3 * (streak - 0.5), [0.91, 0.92, 0.92], roughness, 1.0)
+            (
+                0.5 + 0.3 * (streak - 0.5),
+                [0.91, 0.92, 0.92],
+                roughness,
+                1.0,
+            )
         }
         Pattern::ScratchedMetal => {
             // Polished metal with random straight scratches (tileable: slopes of integer periods).
             let mut h: f32 = 0.8;
             for k in 0..40i64 {
-                let (a, b) = ((hash3(k, 1, seed) * 5.0).floor() - 2.0, (hash3(k, 2, seed) * 5.0).floor() - 2.0);
-                let (a, b) = if a == 0.0 && b == 0.0 { (1.0, 0.0) } else { (a, b) };
+                let (a, b) = (
+                    (hash3(k, 1, seed) * 5.0).floor() - 2.0,
+                    (hash3(k, 2, seed) * 5.0).floor() - 2.0,
+                );
+                let (a, b) = if a == 0.0 && b == 0.0 {
+                    (1.0, 0.0)
+                } else {
+                    (a, b)
+                };
                 let phase = (a * u + b * v + hash3(k, 3, seed)).rem_euclid(1.0);
                 let width = 0.004 + 0.01 * hash3(k, 4, seed);
                 let d = phase.min(1.0 - phase) / (a.abs() + b.abs());
@@ -291,9 +358,17 @@ fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -
             let warp_on_top = (cx + cy) % 2 == 0;
             let warp = 0.5 + 0.5 * (TAU * (x - 0.25)).cos().max(0.0);
             let weft = 0.5 + 0.5 * (TAU * (y - 0.25)).cos().max(0.0);
-            let (top, bottom) = if warp_on_top { (warp, weft) } else { (weft, warp) };
+            let (top, bottom) = if warp_on_top {
+                (warp, weft)
+            } else {
+                (weft, warp)
+            };
             let h = 0.25 + 0.5 * top.max(0.6 * bottom) + 0.03 * grain;
-            let colour = if warp_on_top { [0.55, 0.12, 0.1] } else { [0.85, 0.8, 0.65] };
+            let colour = if warp_on_top {
+                [0.55, 0.12, 0.1]
+            } else {
+                [0.85, 0.8, 0.65]
+            };
             (h, colour, iso(0.7 + 0.15 * grain), 0.0)
         }
         Pattern::Cellular => {
@@ -302,17 +377,28 @@ fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -
             let crack = smoothstep(0.0, 0.08, f2 - f1);
             let h = 0.2 + 0.6 * crack * (1.0 - 0.4 * f1) + 0.05 * grain;
             let tone = 0.45 + 0.2 * grain;
-            (h, [tone, tone * 0.95, tone * 0.85], iso(0.55 + 0.3 * (1.0 - crack)), 0.0)
+            (
+                h,
+                [tone, tone * 0.95, tone * 0.85],
+                iso(0.55 + 0.3 * (1.0 - crack)),
+                0.0,
+            )
         }
         Pattern::Noise => {
             let h = fbm(u, v, 6, seed ^ 21);
             let r = 0.2 + 0.7 * fbm(u, v, 4, seed ^ 5);
-            (h, [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain], iso(r), (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32)
+            (
+                h,
+                [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain],
+                iso(r),
+                (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32,
+            )
         }
         Pattern::Rock => {
             // Ridged relief from 4 cells down to the texel, cut by cracks;
             // crests are worn smoother, hollows and cracks dusty and rough.
-            let relief = 0.65 * ridged(u, v, 4, 7, seed ^ 31) + 0.35 * octaves(u, v, 16, 5, seed ^ 32);
+            let relief =
+                0.65 * ridged(u, v, 4, 7, seed ^ 31) + 0.35 * octaves(u, v, 16, 5, seed ^ 32);
             let (f1, f2) = worley(u, v, 6, seed ^ 33);
             let crack = 1.0 - smoothstep(0.0, 0.04, f2 - f1);
             let h = (0.15 + 0.8 * relief - 0.45 * crack).clamp(0.0, 1.0);
@@ -339,7 +425,8 @@ fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -
             let wear = ridged(u, v, 32, 4, seed ^ 52);
             let (g1, g2) = worley(u, v, 64, seed ^ 53);
             let gravel = smoothstep(0.0, 0.3, g2 - g1) * (1.0 - g1);
-            let h = (0.15 + 0.7 * dome + 0.05 * wear * dome + 0.15 * gravel * (1.0 - dome)).clamp(0.0, 1.0);
+            let h = (0.15 + 0.7 * dome + 0.05 * wear * dome + 0.15 * gravel * (1.0 - dome))
+                .clamp(0.0, 1.0);
             let tone = 0.3 + 0.4 * dome + 0.05 * wear;
             let r = (0.8 - 0.5 * dome + 0.1 * wear).clamp(0.15, 1.0);
             (h, [tone * 0.95, tone * 0.93, tone], iso(r), 0.0)
@@ -358,12 +445,20 @@ mod tests {
         assert_eq!(a, bricks(w as u32, h as u32, 7));
         assert_ne!(a, bricks(w as u32, h as u32, 8));
         // Tileable: the wrap-around step is no larger than the largest inner step.
-        let step = |x0: usize, x1: usize, y: usize| (a.height_map[y * w + x0] - a.height_map[y * w + x1]).abs();
-        let inner = (0..h).flat_map(|y| (0..w - 1).map(move |x| (x, y))).map(|(x, y)| step(x, x + 1, y)).fold(0.0, f32::max);
+        let step = |x0: usize, x1: usize, y: usize| {
+            (a.height_map[y * w + x0] - a.height_map[y * w + x1]).abs()
+        };
+        let inner = (0..h)
+            .flat_map(|y| (0..w - 1).map(move |x| (x, y)))
+            .map(|(x, y)| step(x, x + 1, y))
+            .fold(0.0, f32::max);
         let wrap = (0..h).map(|y| step(w - 1, 0, y)).fold(0.0, f32::max);
         assert!(wrap <= inner + 1e-6, "wrap {wrap} > inner {inner}");
         assert!(a.metallic.iter().any(|&m| m > 0.99) && a.metallic.iter().any(|&m| m == 0.0));
-        assert!(a.normal.iter().all(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5));
+        assert!(a
+            .normal
+            .iter()
+            .all(|n| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5));
     }
 
     #[test]
@@ -372,14 +467,35 @@ mod tests {
             let (w, h) = (128usize, 96usize);
             let m = generate(p, w as u32, h as u32, 3);
             assert_eq!(Pattern::from_name(p.name()), Some(p));
-            assert!(m.height_map.iter().all(|v| (0.0..=1.0).contains(v)), "{p:?}");
-            assert!(m.roughness.iter().all(|t| t.a >= crate::material::ALPHA_EPS - 1e-7 && t.a <= 1.0 && t.a * t.b >= t.c * t.c), "{p:?}");
-            let spread = m.height_map.iter().fold((1.0f32, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            assert!(
+                m.height_map.iter().all(|v| (0.0..=1.0).contains(v)),
+                "{p:?}"
+            );
+            assert!(
+                m.roughness
+                    .iter()
+                    .all(|t| t.a >= crate::material::ALPHA_EPS - 1e-7
+                        && t.a <= 1.0
+                        && t.a * t.b >= t.c * t.c),
+                "{p:?}"
+            );
+            let spread = m
+                .height_map
+                .iter()
+                .fold((1.0f32, 0.0f32), |(lo, hi), &v| (lo.min(v), hi.max(v)));
             assert!(spread.1 - spread.0 > 0.05, "{p:?} has relief");
             let step = |a: usize, b: usize| (m.height_map[a] - m.height_map[b]).abs();
-            let inner = (0..h).flat_map(|y| (0..w - 1).map(move |x| (x, y))).map(|(x, y)| step(y * w + x, y * w + x + 1)).fold(0.0, f32::max);
-            let wrap = (0..h).map(|y| step(y * w + w - 1, y * w)).fold(0.0, f32::max);
-            assert!(wrap <= 1.05 * inner + 1e-5, "{p:?}: wrap {wrap} > inner {inner}");
+            let inner = (0..h)
+                .flat_map(|y| (0..w - 1).map(move |x| (x, y)))
+                .map(|(x, y)| step(y * w + x, y * w + x + 1))
+                .fold(0.0, f32::max);
+            let wrap = (0..h)
+                .map(|y| step(y * w + w - 1, y * w))
+                .fold(0.0, f32::max);
+            assert!(
+                wrap <= 1.05 * inner + 1e-5,
+                "{p:?}: wrap {wrap} > inner {inner}"
+            );
         }
     }
 }

@@ -42,21 +42,37 @@ impl Raster {
 
 fn check_size(path: &Path, width: u32, height: u32) -> Result<()> {
     if width == 0 || height == 0 || width > MAX_SIZE || height > MAX_SIZE {
-        return Err(Error::BadSize { path: path.into(), width, height, max: MAX_SIZE });
+        return Err(Error::BadSize {
+            path: path.into(),
+            width,
+            height,
+            max: MAX_SIZE,
+        });
     }
     Ok(())
 }
 
 /// Decodes `path`, choosing the decoder from the file's content.
 pub fn read(path: &Path) -> Result<Raster> {
-    let is_exr = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    let raster = if is_exr { read_exr(path)? } else { read_image(path)? };
+    let is_exr = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    let raster = if is_exr {
+        read_exr(path)?
+    } else {
+        read_image(path)?
+    };
     if let Some(i) = raster.data.iter().position(|v| !v.is_finite()) {
         let texel = i / raster.channels;
         let (x, y) = (texel as u32 % raster.width, texel as u32 / raster.width);
         return Err(Error::InvalidData {
             path: path.into(),
-            reason: format!("non-finite value {} at texel ({x}, {y}), channel {}", raster.data[i], i % raster.channels),
+            reason: format!(
+                "non-finite value {} at texel ({x}, {y}), channel {}",
+                raster.data[i],
+                i % raster.channels
+            ),
         });
     }
     Ok(raster)
@@ -69,7 +85,9 @@ fn read_image(path: &Path) -> Result<Raster> {
             .with_guessed_format()
             .map_err(|e| Error::decode(path, e))
     };
-    let (width, height) = open()?.into_dimensions().map_err(|e| Error::decode(path, e))?;
+    let (width, height) = open()?
+        .into_dimensions()
+        .map_err(|e| Error::decode(path, e))?;
     check_size(path, width, height)?;
     let mut reader = open()?;
     reader.no_limits();
@@ -86,9 +104,22 @@ fn read_image(path: &Path) -> Result<Raster> {
         DynamicImage::ImageRgba16(b) => (16, unorm16(b.as_raw())),
         DynamicImage::ImageRgb32F(b) => (32, b.into_raw()),
         DynamicImage::ImageRgba32F(b) => (32, b.into_raw()),
-        other => return Err(Error::decode(path, format!("unsupported pixel format {:?}", other.color()))),
+        other => {
+            return Err(Error::decode(
+                path,
+                format!("unsupported pixel format {:?}", other.color()),
+            ))
+        }
     };
-    Ok(Raster { path: path.into(), width, height, channels, bits, float: bits == 32, data })
+    Ok(Raster {
+        path: path.into(),
+        width,
+        height,
+        channels,
+        bits,
+        float: bits == 32,
+        data,
+    })
 }
 
 fn unorm8(v: &[u8]) -> Vec<f32> {
@@ -102,9 +133,16 @@ fn unorm16(v: &[u16]) -> Vec<f32> {
 fn read_exr(path: &Path) -> Result<Raster> {
     use exr::prelude::{read_first_flat_layer_from_file, FlatSamples, MetaData};
     let meta = MetaData::read_from_file(path, false).map_err(|e| Error::decode(path, e))?;
-    let header = meta.headers.first().ok_or_else(|| Error::decode(path, "no layer"))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| Error::decode(path, "no layer"))?;
     let (w, h) = (header.layer_size.0, header.layer_size.1);
-    check_size(path, w.min(u32::MAX as usize) as u32, h.min(u32::MAX as usize) as u32)?;
+    check_size(
+        path,
+        w.min(u32::MAX as usize) as u32,
+        h.min(u32::MAX as usize) as u32,
+    )?;
     let image = read_first_flat_layer_from_file(path).map_err(|e| Error::decode(path, e))?;
     let layer = image.layer_data;
     let (width, height) = (layer.size.0 as u32, layer.size.1 as u32);
@@ -130,17 +168,31 @@ fn read_exr(path: &Path) -> Result<Raster> {
         FlatSamples::F16(_) => 16,
         _ => 32,
     };
-    let planes: Vec<Vec<f32>> = order.iter().map(|&i| list[i].sample_data.values_as_f32().collect()).collect();
+    let planes: Vec<Vec<f32>> = order
+        .iter()
+        .map(|&i| list[i].sample_data.values_as_f32().collect())
+        .collect();
     let channels = planes.len();
     let n = width as usize * height as usize;
     let mut data = vec![0.0; n * channels];
     for (c, plane) in planes.iter().enumerate() {
         if plane.len() != n {
-            return Err(Error::decode(path, "channel size does not match the layer size"));
+            return Err(Error::decode(
+                path,
+                "channel size does not match the layer size",
+            ));
         }
         for (i, &v) in plane.iter().enumerate() {
             data[i * channels + c] = v;
         }
     }
-    Ok(Raster { path: path.into(), width, height, channels, bits, float: true, data })
+    Ok(Raster {
+        path: path.into(),
+        width,
+        height,
+        channels,
+        bits,
+        float: true,
+        data,
+    })
 }

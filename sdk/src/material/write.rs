@@ -23,7 +23,9 @@ pub enum OutputFormat {
     Exr,
     /// KTX 2.0, one file per map with every level ([`super::ktx2`]);
     /// `zstd`: Zstandard supercompression.
-    Ktx2 { zstd: bool },
+    Ktx2 {
+        zstd: bool,
+    },
 }
 
 /// Bit depth of PNG output.
@@ -59,7 +61,16 @@ pub const MAP_NAMES: [&str; 5] = ["basecolor", "normal", "roughness", "metallic"
 
 /// The maps written per mip level: the material's, then the roughness tensor
 /// and its KHR_materials_anisotropy form (see [`MAP_ENCODINGS`]).
-pub const LEVEL_MAP_NAMES: [&str; 8] = ["basecolor", "normal", "roughness", "metallic", "height", "tensor", "anisotropy", "anisotropy-roughness"];
+pub const LEVEL_MAP_NAMES: [&str; 8] = [
+    "basecolor",
+    "normal",
+    "roughness",
+    "metallic",
+    "height",
+    "tensor",
+    "anisotropy",
+    "anisotropy-roughness",
+];
 
 /// How each written map stores its values, as the manifest states it.
 pub const MAP_ENCODINGS: [(&str, &str); 8] = [
@@ -95,7 +106,10 @@ impl Drop for Rollback {
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
     if let Err(e) = result {
@@ -111,7 +125,14 @@ pub fn check_output_dir(dir: &Path) -> Result<()> {
     let mut probe = Some(dir);
     while let Some(p) = probe {
         if p.exists() {
-            return if p.is_dir() { Ok(()) } else { Err(Error::output(dir, format!("{} is not a folder", p.display()))) };
+            return if p.is_dir() {
+                Ok(())
+            } else {
+                Err(Error::output(
+                    dir,
+                    format!("{} is not a folder", p.display()),
+                ))
+            };
         }
         probe = p.parent().filter(|q| !q.as_os_str().is_empty());
     }
@@ -129,22 +150,42 @@ fn extension(format: OutputFormat) -> &'static str {
 /// Writes every level of `levels` into `dir` (created if needed) as
 /// `<map>_mip<k>.<ext>`. `on_file` is called after each file with the count
 /// so far and the total.
-pub fn write_levels(levels: &[Material], dir: &Path, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
+pub fn write_levels(
+    levels: &[Material],
+    dir: &Path,
+    options: &WriteOptions,
+    on_file: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
     let files = if matches!(options.format, OutputFormat::Ktx2 { .. }) {
-        LEVEL_MAP_NAMES.iter().map(|&map| (levels, map, 0, format!("{map}.{ext}"))).collect()
+        LEVEL_MAP_NAMES
+            .iter()
+            .map(|&map| (levels, map, 0, format!("{map}.{ext}")))
+            .collect()
     } else {
-        (0..levels.len()).flat_map(|k| LEVEL_MAP_NAMES.map(|map| (&levels[k..=k], map, k, format!("{map}_mip{k}.{ext}")))).collect()
+        (0..levels.len())
+            .flat_map(|k| {
+                LEVEL_MAP_NAMES.map(|map| (&levels[k..=k], map, k, format!("{map}_mip{k}.{ext}")))
+            })
+            .collect()
     };
     write_set(dir, files, options, on_file)
 }
 
 /// Writes one material's maps into `dir` as `<prefix>_<map>.<ext>` (the
 /// Substance-style names matmip reads back).
-pub fn write_material(material: &Material, dir: &Path, prefix: &str, options: &WriteOptions) -> Result<Vec<WrittenFile>> {
+pub fn write_material(
+    material: &Material,
+    dir: &Path,
+    prefix: &str,
+    options: &WriteOptions,
+) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
     let levels = std::slice::from_ref(material);
-    let files = MAP_NAMES.map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}"))).into_iter().collect();
+    let files = MAP_NAMES
+        .map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}")))
+        .into_iter()
+        .collect();
     write_set(dir, files, options, &mut |_, _| {})
 }
 
@@ -152,23 +193,39 @@ pub fn write_material(material: &Material, dir: &Path, prefix: &str, options: &W
 /// map, the first level's index and the file name.
 type FileSet<'a> = Vec<(&'a [Material], &'static str, usize, String)>;
 
-fn write_set(dir: &Path, files: FileSet<'_>, options: &WriteOptions, on_file: &mut dyn FnMut(usize, usize)) -> Result<Vec<WrittenFile>> {
+fn write_set(
+    dir: &Path,
+    files: FileSet<'_>,
+    options: &WriteOptions,
+    on_file: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<WrittenFile>> {
     check_output_dir(dir)?;
     let created = !dir.exists();
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
-    let mut rollback = Rollback { paths: vec![], created: created.then(|| dir.to_path_buf()), done: false };
+    let mut rollback = Rollback {
+        paths: vec![],
+        created: created.then(|| dir.to_path_buf()),
+        done: false,
+    };
     let total = files.len();
     let mut written = vec![];
     for (levels, map, k, name) in files {
         let path = dir.join(&name);
         let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-        let result = write_one(levels, map, &tmp, options).and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
+        let result = write_one(levels, map, &tmp, options)
+            .and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
         if let Err(e) = result {
             let _ = std::fs::remove_file(&tmp);
             return Err(e);
         }
         rollback.paths.push(path.clone());
-        written.push(WrittenFile { map, level: k, width: levels[0].width, height: levels[0].height, path });
+        written.push(WrittenFile {
+            map,
+            level: k,
+            width: levels[0].width,
+            height: levels[0].height,
+            path,
+        });
         on_file(written.len(), total);
     }
     rollback.done = true;
@@ -177,17 +234,34 @@ fn write_set(dir: &Path, files: FileSet<'_>, options: &WriteOptions, on_file: &m
 
 /// Per-texel values of `map`: 3 channels (colour, normal) or 1 (grey), as written.
 fn channels(level: &Material, map: &str, options: &WriteOptions) -> (usize, Vec<f32>) {
-    map_values(level, map, options.format == OutputFormat::Png, options.normal_convention)
+    map_values(
+        level,
+        map,
+        options.format == OutputFormat::Png,
+        options.normal_convention,
+    )
 }
 
 /// Per-texel values of `map` (one of [`LEVEL_MAP_NAMES`]): 3 channels or 1.
 /// `encoded`: as 8/16-bit images store them (sRGB colour, 0.5 v + 0.5
 /// vectors, c + 0.5), else linear values as EXR stores them.
-pub(crate) fn map_values(level: &Material, map: &str, encoded: bool, convention: NormalConvention) -> (usize, Vec<f32>) {
+pub(crate) fn map_values(
+    level: &Material,
+    map: &str,
+    encoded: bool,
+    convention: NormalConvention,
+) -> (usize, Vec<f32>) {
     let srgb = encoded;
     let flip = convention == NormalConvention::Dx;
     match map {
-        "basecolor" => (3, level.base_color.iter().flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v })).collect()),
+        "basecolor" => (
+            3,
+            level
+                .base_color
+                .iter()
+                .flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v }))
+                .collect(),
+        ),
         "normal" => (
             3,
             level
@@ -199,8 +273,22 @@ pub(crate) fn map_values(level: &Material, map: &str, encoded: bool, convention:
                 })
                 .collect(),
         ),
-        "roughness" => (1, level.roughness.iter().map(|t| t.perceptual_isotropic()).collect()),
-        "tensor" => (3, level.roughness.iter().flat_map(|t| [t.a, t.b, if srgb { t.c + 0.5 } else { t.c }]).collect()),
+        "roughness" => (
+            1,
+            level
+                .roughness
+                .iter()
+                .map(|t| t.perceptual_isotropic())
+                .collect(),
+        ),
+        "tensor" => (
+            3,
+            level
+                .roughness
+                .iter()
+                .flat_map(|t| [t.a, t.b, if srgb { t.c + 0.5 } else { t.c }])
+                .collect(),
+        ),
         "anisotropy" => (
             3,
             level
@@ -209,12 +297,23 @@ pub(crate) fn map_values(level: &Material, map: &str, encoded: bool, convention:
                 .flat_map(|t| {
                     let k = to_khr_anisotropy(*t);
                     let (x, y) = (k.rotation.cos(), k.rotation.sin());
-                    let d = if srgb { [0.5 * x + 0.5, 0.5 * y + 0.5] } else { [x, y] };
+                    let d = if srgb {
+                        [0.5 * x + 0.5, 0.5 * y + 0.5]
+                    } else {
+                        [x, y]
+                    };
                     [d[0], d[1], k.strength]
                 })
                 .collect(),
         ),
-        "anisotropy-roughness" => (1, level.roughness.iter().map(|t| to_khr_anisotropy(*t).roughness).collect()),
+        "anisotropy-roughness" => (
+            1,
+            level
+                .roughness
+                .iter()
+                .map(|t| to_khr_anisotropy(*t).roughness)
+                .collect(),
+        ),
         "metallic" => (1, level.metallic.clone()),
         _ => (1, level.height_map.clone()),
     }
@@ -228,50 +327,93 @@ fn write_one(levels: &[Material], map: &str, tmp: &Path, options: &WriteOptions)
     match options.format {
         OutputFormat::Png => {
             let (nc, values) = channels(level, map, options);
-            write_png(&mut out, w, h, nc, &values, map, options.png_depth).ok_or_else(|| Error::output(tmp, "level size does not match its data"))?.map_err(|e| Error::output(tmp, e))?
+            write_png(&mut out, w, h, nc, &values, map, options.png_depth)
+                .ok_or_else(|| Error::output(tmp, "level size does not match its data"))?
+                .map_err(|e| Error::output(tmp, e))?
         }
         OutputFormat::Exr => {
             let (nc, values) = channels(level, map, options);
             write_exr(&mut out, w, h, nc, &values).map_err(|e| Error::output(tmp, e))?
         }
-        OutputFormat::Ktx2 { zstd } => out.write_all(&super::ktx2::encode_ktx2(levels, map, options.normal_convention, zstd)).map_err(|e| Error::output(tmp, e))?,
+        OutputFormat::Ktx2 { zstd } => out
+            .write_all(&super::ktx2::encode_ktx2(
+                levels,
+                map,
+                options.normal_convention,
+                zstd,
+            ))
+            .map_err(|e| Error::output(tmp, e))?,
     }
     out.flush().map_err(|e| Error::output(tmp, e))?;
     out.get_ref().sync_all().map_err(|e| Error::output(tmp, e))
 }
 
 /// 8-bit or 16-bit PNG of `values` (`nc` per texel); None if the size is wrong.
-fn write_png(out: &mut BufWriter<File>, w: u32, h: u32, nc: usize, values: &[f32], map: &str, depth: PngDepth) -> Option<image::ImageResult<()>> {
+fn write_png(
+    out: &mut BufWriter<File>,
+    w: u32,
+    h: u32,
+    nc: usize,
+    values: &[f32],
+    map: &str,
+    depth: PngDepth,
+) -> Option<image::ImageResult<()>> {
     let sixteen = match depth {
         PngDepth::Sixteen => true,
         PngDepth::Eight => false,
         PngDepth::Auto => !matches!(map, "basecolor" | "metallic"),
     };
     if sixteen {
-        let data: Vec<u16> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
+        let data: Vec<u16> = values
+            .iter()
+            .map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
+            .collect();
         if nc == 3 {
-            ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+            ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, data)
+                .map(|b| b.write_to(out, ImageFormat::Png))
         } else {
-            ImageBuffer::<Luma<u16>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+            ImageBuffer::<Luma<u16>, _>::from_raw(w, h, data)
+                .map(|b| b.write_to(out, ImageFormat::Png))
         }
     } else {
-        let data: Vec<u8> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+        let data: Vec<u8> = values
+            .iter()
+            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+            .collect();
         if nc == 3 {
-            ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+            ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, data)
+                .map(|b| b.write_to(out, ImageFormat::Png))
         } else {
-            ImageBuffer::<Luma<u8>, _>::from_raw(w, h, data).map(|b| b.write_to(out, ImageFormat::Png))
+            ImageBuffer::<Luma<u8>, _>::from_raw(w, h, data)
+                .map(|b| b.write_to(out, ImageFormat::Png))
         }
     }
 }
 
-fn write_exr(out: &mut BufWriter<File>, w: u32, h: u32, nc: usize, values: &[f32]) -> exr::error::Result<()> {
+fn write_exr(
+    out: &mut BufWriter<File>,
+    w: u32,
+    h: u32,
+    nc: usize,
+    values: &[f32],
+) -> exr::error::Result<()> {
     use exr::prelude::*;
     let names: &[&str] = if nc == 3 { &["R", "G", "B"] } else { &["Y"] };
     let list: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
         .iter()
         .enumerate()
-        .map(|(c, name)| AnyChannel::new(*name, FlatSamples::F32(values.iter().skip(c).step_by(nc).copied().collect())))
+        .map(|(c, name)| {
+            AnyChannel::new(
+                *name,
+                FlatSamples::F32(values.iter().skip(c).step_by(nc).copied().collect()),
+            )
+        })
         .collect();
-    let layer = Layer::new((w as usize, h as usize), LayerAttributes::default(), Encoding::SMALL_LOSSLESS, AnyChannels::sort(list));
+    let layer = Layer::new(
+        (w as usize, h as usize),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(list),
+    );
     Image::from_layer(layer).write().to_buffered(out)
 }

@@ -18,7 +18,10 @@ pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) 
     let n = w as usize * h as usize;
     let mut out: Planes = [vec![[0.0; 4]; n], vec![[0.0; 4]; n], vec![[0.0; 4]; n]];
     let [o0, o1, o2] = &mut out;
-    let rows = o0.par_chunks_mut(w as usize).zip(o1.par_chunks_mut(w as usize)).zip(o2.par_chunks_mut(w as usize));
+    let rows = o0
+        .par_chunks_mut(w as usize)
+        .zip(o1.par_chunks_mut(w as usize))
+        .zip(o2.par_chunks_mut(w as usize));
     rows.enumerate().for_each(|(y, ((r0, r1), r2))| {
         let (y0, y1) = footprint(y as u32, height, h);
         for x in 0..w {
@@ -39,7 +42,11 @@ pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) 
             if renormalise {
                 let nn = t[1];
                 let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
-                t[1] = if len > 1e-12 { [nn[0] / len, nn[1] / len, nn[2] / len, nn[3]] } else { [0.0, 0.0, 1.0, nn[3]] };
+                t[1] = if len > 1e-12 {
+                    [nn[0] / len, nn[1] / len, nn[2] / len, nn[3]]
+                } else {
+                    [0.0, 0.0, 1.0, nn[3]]
+                };
             }
             let x = x as usize;
             (r0[x], r1[x], r2[x]) = (t[0], t[1], t[2]);
@@ -51,9 +58,12 @@ pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) 
 /// Applies `f` to every texel in place.
 fn map_texels(planes: &mut Planes, f: impl Fn(Texel) -> Texel + Sync) {
     let [p0, p1, p2] = planes;
-    p0.par_iter_mut().zip(p1.par_iter_mut()).zip(p2.par_iter_mut()).for_each(|((a, b), c)| {
-        [*a, *b, *c] = f([*a, *b, *c]);
-    });
+    p0.par_iter_mut()
+        .zip(p1.par_iter_mut())
+        .zip(p2.par_iter_mut())
+        .for_each(|((a, b), c)| {
+            [*a, *b, *c] = f([*a, *b, *c]);
+        });
 }
 
 /// The three-plane layout of a material (see shaders/texel.glsl).
@@ -65,7 +75,15 @@ pub fn to_planes(m: &Material) -> Planes {
 }
 
 pub(crate) fn to_material(width: u32, height: u32, planes: &Planes) -> Material {
-    let mut m = Material { width, height, base_color: vec![], normal: vec![], roughness: vec![], metallic: vec![], height_map: vec![] };
+    let mut m = Material {
+        width,
+        height,
+        base_color: vec![],
+        normal: vec![],
+        roughness: vec![],
+        metallic: vec![],
+        height_map: vec![],
+    };
     for (p, plane) in PLANES.into_iter().enumerate() {
         unpack_plane(&mut m, plane, &planes[p]);
     }

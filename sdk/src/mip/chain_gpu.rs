@@ -15,10 +15,12 @@ use crate::material::{level_sizes, Material};
 pub static DOWNSAMPLE: KernelSpec = KernelSpec::linear("downsample", spirv::DOWNSAMPLE, 6, 40);
 
 /// `shaders/filter_encode.comp`.
-pub static FILTER_ENCODE: KernelSpec = KernelSpec::linear("filter_encode", spirv::FILTER_ENCODE, 3, 16);
+pub static FILTER_ENCODE: KernelSpec =
+    KernelSpec::linear("filter_encode", spirv::FILTER_ENCODE, 3, 16);
 
 /// `shaders/filter_decode.comp`.
-pub static FILTER_DECODE: KernelSpec = KernelSpec::linear("filter_decode", spirv::FILTER_DECODE, 3, 16);
+pub static FILTER_DECODE: KernelSpec =
+    KernelSpec::linear("filter_decode", spirv::FILTER_DECODE, 3, 16);
 
 type Planes = [Buffer; 3];
 
@@ -28,9 +30,19 @@ fn upload_planes(ctx: &Context, m: &Material) -> Result<Planes> {
     let mut tensor = None;
     // Pack all three planes in one pass over the material.
     let surface = Buffer::upload_with(ctx, "level0 surface", n, |s: &mut [[f32; 4]]| {
-        normal = Some(Buffer::upload_with(ctx, "level0 normal", n, |nn: &mut [[f32; 4]]| {
-            tensor = Some(Buffer::upload_with(ctx, "level0 tensor", n, |t: &mut [[f32; 4]]| planes::pack_into(m, s, nn, t)));
-        }));
+        normal = Some(Buffer::upload_with(
+            ctx,
+            "level0 normal",
+            n,
+            |nn: &mut [[f32; 4]]| {
+                tensor = Some(Buffer::upload_with(
+                    ctx,
+                    "level0 tensor",
+                    n,
+                    |t: &mut [[f32; 4]]| planes::pack_into(m, s, nn, t),
+                ));
+            },
+        ));
     })?;
     let missing = || crate::Error::GpuMemory("plane upload did not run".into());
     let normal = normal.ok_or_else(missing)??;
@@ -48,7 +60,15 @@ fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
 }
 
 /// Records the dispatches of one level, banded to fit the binding limit.
-pub(crate) fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: &Planes, (sw, sh): (u32, u32), (dw, dh): (u32, u32), renormalise: bool) -> Result<()> {
+pub(crate) fn record_level(
+    ctx: &Context,
+    batch: &mut Batch,
+    src: &Planes,
+    dst: &Planes,
+    (sw, sh): (u32, u32),
+    (dw, dh): (u32, u32),
+    renormalise: bool,
+) -> Result<()> {
     let kernel = ctx.kernel(&DOWNSAMPLE)?;
     for band in planes::bands(ctx, dh, dw, sw, |r| footprint(r, sh, dh))? {
         let src_first = band.src_row0 as u64 * sw as u64;
@@ -61,7 +81,18 @@ pub(crate) fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: 
         let (d0, dst_base) = planes::window(ctx, &dst[0], dst_first, dst_count);
         let (d1, _) = planes::window(ctx, &dst[1], dst_first, dst_count);
         let (d2, _) = planes::window(ctx, &dst[2], dst_first, dst_count);
-        let push = push_words(&[sw, sh, dw, dh, band.row0, band.rows, band.src_row0, src_base, dst_base, renormalise as u32]);
+        let push = push_words(&[
+            sw,
+            sh,
+            dw,
+            dh,
+            band.row0,
+            band.rows,
+            band.src_row0,
+            src_base,
+            dst_base,
+            renormalise as u32,
+        ]);
         let groups = [dw.div_ceil(DOWNSAMPLE.workgroup[0]), band.rows, 1];
         batch.dispatch(&kernel, &[s0, s1, s2, d0, d1, d2], &push, groups)?;
     }
@@ -70,7 +101,14 @@ pub(crate) fn record_level(ctx: &Context, batch: &mut Batch, src: &Planes, dst: 
 
 /// Records a per-texel kernel (encode or decode) over all `texels` of a
 /// level, in windows that fit the binding limit.
-fn record_texels(ctx: &Context, batch: &mut Batch, spec: &'static KernelSpec, planes: &Planes, texels: u64, filter: Filter) -> Result<()> {
+fn record_texels(
+    ctx: &Context,
+    batch: &mut Batch,
+    spec: &'static KernelSpec,
+    planes: &Planes,
+    texels: u64,
+    filter: Filter,
+) -> Result<()> {
     let kernel = ctx.kernel(spec)?;
     let (id, variant) = filter.shader_ids();
     let window = planes::texels_per_window(ctx);
@@ -81,7 +119,12 @@ fn record_texels(ctx: &Context, batch: &mut Batch, spec: &'static KernelSpec, pl
         let (r1, _) = planes::window(ctx, &planes[1], first, count);
         let (r2, _) = planes::window(ctx, &planes[2], first, count);
         let groups = [(count as u32).div_ceil(spec.workgroup[0]), 1, 1];
-        batch.dispatch(&kernel, &[r0, r1, r2], &push_words(&[id, variant, count as u32, base]), groups)?;
+        batch.dispatch(
+            &kernel,
+            &[r0, r1, r2],
+            &push_words(&[id, variant, count as u32, base]),
+            groups,
+        )?;
         first += count;
     }
     Ok(())
@@ -102,12 +145,27 @@ pub fn pyramid_gpu(ctx: &Context, filter: Filter, level0: &Material) -> Result<P
     batch.mark("start");
     let linear = filter != Filter::Box;
     if linear {
-        record_texels(ctx, &mut batch, &FILTER_ENCODE, &levels[0], texels(0), filter)?;
+        record_texels(
+            ctx,
+            &mut batch,
+            &FILTER_ENCODE,
+            &levels[0],
+            texels(0),
+            filter,
+        )?;
         batch.barrier();
         batch.mark("encode");
     }
     for k in 1..sizes.len() {
-        record_level(ctx, &mut batch, &levels[k - 1], &levels[k], sizes[k - 1], sizes[k], !linear)?;
+        record_level(
+            ctx,
+            &mut batch,
+            &levels[k - 1],
+            &levels[k],
+            sizes[k - 1],
+            sizes[k],
+            !linear,
+        )?;
         batch.barrier();
         batch.mark(format!("level {k}"));
     }
@@ -125,14 +183,33 @@ pub fn pyramid_gpu(ctx: &Context, filter: Filter, level0: &Material) -> Result<P
     for (k, planes_k) in levels.iter_mut().enumerate().skip(1) {
         let (w, h) = sizes[k];
         let n = w as usize * h as usize;
-        let mut level = Material { width: w, height: h, base_color: vec![], normal: vec![], roughness: vec![], metallic: vec![], height_map: vec![] };
+        let mut level = Material {
+            width: w,
+            height: h,
+            base_color: vec![],
+            normal: vec![],
+            roughness: vec![],
+            metallic: vec![],
+            height_map: vec![],
+        };
         for (buffer, plane) in planes_k.iter_mut().zip(planes::PLANES) {
-            buffer.read_with(ctx, n, |texels: &[[f32; 4]]| planes::unpack_plane(&mut level, plane, texels))?;
+            buffer.read_with(ctx, n, |texels: &[[f32; 4]]| {
+                planes::unpack_plane(&mut level, plane, texels)
+            })?;
         }
         out.push(level);
     }
-    let wall = WallTimes { upload_ms, execute_ms, download_ms: ms(clock) };
-    Ok(Pyramid { method: filter.name().to_string(), levels: out, gpu_spans, wall })
+    let wall = WallTimes {
+        upload_ms,
+        execute_ms,
+        download_ms: ms(clock),
+    };
+    Ok(Pyramid {
+        method: filter.name().to_string(),
+        levels: out,
+        gpu_spans,
+        wall,
+    })
 }
 
 fn ms(since: Instant) -> f64 {

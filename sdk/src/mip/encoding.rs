@@ -28,21 +28,33 @@ const MIN_NZ: f32 = 1e-3;
 /// An orthonormal tangent frame (t, b) of unit n, as the shading frame.
 fn tangent_frame(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
     let t = unit([1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]]);
-    let b = [n[1] * t[2] - n[2] * t[1], n[2] * t[0] - n[0] * t[2], n[0] * t[1] - n[1] * t[0]];
+    let b = [
+        n[1] * t[2] - n[2] * t[1],
+        n[2] * t[0] - n[0] * t[2],
+        n[0] * t[1] - n[1] * t[0],
+    ];
     (t, b)
 }
 
 /// Encodes a texel of the standard layout (surface, normal+height, tensor).
 pub fn encode(filter: Filter, t: Texel) -> Texel {
     let [surface, nh, s] = t;
-    let s = RoughnessTensor { a: s[0], b: s[1], c: s[2] };
+    let s = RoughnessTensor {
+        a: s[0],
+        b: s[1],
+        c: s[2],
+    };
     match filter {
         Filter::Box | Filter::Toksvig(_) => t,
         Filter::Lean => {
             let nz = nh[2].max(MIN_NZ);
             let (x, y) = (-nh[0] / nz, -nh[1] / nz);
             let (sxx, syy, sxy) = sigma_parts(s);
-            [surface, [x, y, x * x + 0.5 * sxx, y * y + 0.5 * syy], [x * y + 0.5 * sxy, nh[3], 0.0, 0.0]]
+            [
+                surface,
+                [x, y, x * x + 0.5 * sxx, y * y + 0.5 * syy],
+                [x * y + 0.5 * sxy, nh[3], 0.0, 0.0],
+            ]
         }
         Filter::SggxLinear => {
             // S_sggx = [t b] Sigma [t b]^T + n n^T.
@@ -50,9 +62,16 @@ pub fn encode(filter: Filter, t: Texel) -> Texel {
             let (tt, bb) = tangent_frame(n);
             let (sxx, syy, sxy) = sigma_parts(s);
             let m = |i: usize, j: usize| {
-                sxx * tt[i] * tt[j] + syy * bb[i] * bb[j] + sxy * (tt[i] * bb[j] + bb[i] * tt[j]) + n[i] * n[j]
+                sxx * tt[i] * tt[j]
+                    + syy * bb[i] * bb[j]
+                    + sxy * (tt[i] * bb[j] + bb[i] * tt[j])
+                    + n[i] * n[j]
             };
-            [surface, [m(0, 0), m(1, 1), m(2, 2), nh[3]], [m(0, 1), m(0, 2), m(1, 2), 0.0]]
+            [
+                surface,
+                [m(0, 0), m(1, 1), m(2, 2), nh[3]],
+                [m(0, 1), m(0, 2), m(1, 2), 0.0],
+            ]
         }
     }
 }
@@ -67,14 +86,22 @@ fn toksvig_widen(variant: ToksvigVariant, s: RoughnessTensor, r: f32) -> Roughne
     match variant {
         // alpha' = sqrt(alpha^2 + 2 / kappa): Sigma + (2 / kappa) I.
         ToksvigVariant::Filament | ToksvigVariant::Ea => {
-            let add = if variant == ToksvigVariant::Filament { 2.0 / kappa } else { 1.0 / kappa };
+            let add = if variant == ToksvigVariant::Filament {
+                2.0 / kappa
+            } else {
+                1.0 / kappa
+            };
             let (xx, yy, xy) = sigma_parts(s);
             sqrt_sigma(xx + add, yy + add, xy)
         }
         // r' = sqrt(r^2 + min(0.75 / kappa, 0.16)): alpha' = alpha + that, S + d I.
         ToksvigVariant::Godot => {
             let add = (0.75 / kappa).min(0.16);
-            RoughnessTensor { a: s.a + add, b: s.b + add, c: s.c }
+            RoughnessTensor {
+                a: s.a + add,
+                b: s.b + add,
+                c: s.c,
+            }
         }
     }
 }
@@ -110,10 +137,16 @@ fn top_eigenvector(m: [[f32; 3]; 3]) -> [f32; 3] {
             }
         }
     }
-    let i = (0..3).max_by(|&i, &j| a[i][i].total_cmp(&a[j][j])).unwrap_or(2);
+    let i = (0..3)
+        .max_by(|&i, &j| a[i][i].total_cmp(&a[j][j]))
+        .unwrap_or(2);
     let e = [v[0][i], v[1][i], v[2][i]];
     // Normals face up.
-    if e[2] < 0.0 { [-e[0], -e[1], -e[2]] } else { e }
+    if e[2] < 0.0 {
+        [-e[0], -e[1], -e[2]]
+    } else {
+        e
+    }
 }
 
 /// Decodes an averaged texel into the standard layout.
@@ -125,27 +158,50 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
             let mean = [p1[0], p1[1], p1[2]];
             let r = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).sqrt();
             let n = unit(mean);
-            let s = project(toksvig_widen(variant, RoughnessTensor { a: p2[0], b: p2[1], c: p2[2] }, r.min(1.0)));
+            let s = project(toksvig_widen(
+                variant,
+                RoughnessTensor {
+                    a: p2[0],
+                    b: p2[1],
+                    c: p2[2],
+                },
+                r.min(1.0),
+            ));
             [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
         }
         Filter::Lean => {
             let (x, y) = (p1[0], p1[1]);
             let n = unit([-x, -y, 1.0]);
-            let (cxx, cyy, cxy) = ((p1[2] - x * x).max(0.0), (p1[3] - y * y).max(0.0), p2[0] - x * y);
+            let (cxx, cyy, cxy) = (
+                (p1[2] - x * x).max(0.0),
+                (p1[3] - y * y).max(0.0),
+                p2[0] - x * y,
+            );
             let s = project(sqrt_sigma(2.0 * cxx, 2.0 * cyy, 2.0 * cxy));
             [surface, [n[0], n[1], n[2], p2[1]], [s.a, s.b, s.c, 0.0]]
         }
         Filter::SggxLinear => {
-            let m = [[p1[0], p2[0], p2[1]], [p2[0], p1[1], p2[2]], [p2[1], p2[2], p1[2]]];
+            let m = [
+                [p1[0], p2[0], p2[1]],
+                [p2[0], p1[1], p2[2]],
+                [p2[1], p2[2], p1[2]],
+            ];
             let n = top_eigenvector(m);
             let (tt, bb) = tangent_frame(n);
-            let quad = |u: [f32; 3], w: [f32; 3]| (0..3).map(|i| (0..3).map(|j| u[i] * m[i][j] * w[j]).sum::<f32>()).sum::<f32>();
-            let s = project(sqrt_sigma(quad(tt, tt).max(0.0), quad(bb, bb).max(0.0), quad(tt, bb)));
+            let quad = |u: [f32; 3], w: [f32; 3]| {
+                (0..3)
+                    .map(|i| (0..3).map(|j| u[i] * m[i][j] * w[j]).sum::<f32>())
+                    .sum::<f32>()
+            };
+            let s = project(sqrt_sigma(
+                quad(tt, tt).max(0.0),
+                quad(bb, bb).max(0.0),
+                quad(tt, bb),
+            ));
             [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
         }
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -154,25 +210,46 @@ mod tests {
 
     /// Sigma of a decoded texel.
     fn sigma_of(t: &Texel) -> Sigma {
-        Sigma::of(RoughnessTensor { a: t[2][0], b: t[2][1], c: t[2][2] })
+        Sigma::of(RoughnessTensor {
+            a: t[2][0],
+            b: t[2][1],
+            c: t[2][2],
+        })
     }
 
     fn texel(n: [f32; 3], s: RoughnessTensor) -> Texel {
         let n = unit(n);
-        [[0.5, 0.4, 0.3, 0.2], [n[0], n[1], n[2], 0.6], [s.a, s.b, s.c, 0.0]]
+        [
+            [0.5, 0.4, 0.3, 0.2],
+            [n[0], n[1], n[2], 0.6],
+            [s.a, s.b, s.c, 0.0],
+        ]
     }
 
     #[test]
     fn decode_of_encode_is_the_identity_on_one_texel() {
         for n in [[0.0, 0.0, 1.0], [0.3, -0.2, 0.9], [-0.6, 0.1, 0.7]] {
-            for s in [RoughnessTensor::from_perceptual(0.4), from_directional(0.8, 0.3, 0.6)] {
+            for s in [
+                RoughnessTensor::from_perceptual(0.4),
+                from_directional(0.8, 0.3, 0.6),
+            ] {
                 let t = texel(n, s);
                 for f in Filter::ALL {
                     let back = decode(f, encode(f, t));
-                    let err = (0..3).flat_map(|p| (0..4).map(move |k| (p, k))).map(|(p, k)| (back[p][k] - t[p][k]).abs()).fold(0.0, f32::max);
+                    let err = (0..3)
+                        .flat_map(|p| (0..4).map(move |k| (p, k)))
+                        .map(|(p, k)| (back[p][k] - t[p][k]).abs())
+                        .fold(0.0, f32::max);
                     // LEAN's tensor lives in the slope frame, not the shading frame: exact only for flat normals.
-                    let tolerance = if f == Filter::Lean && n[2] < 1.0 { 0.2 } else { 2e-4 };
-                    assert!(err < tolerance, "{f:?} n {n:?} s {s:?}: error {err}\n{t:?}\n{back:?}");
+                    let tolerance = if f == Filter::Lean && n[2] < 1.0 {
+                        0.2
+                    } else {
+                        2e-4
+                    };
+                    assert!(
+                        err < tolerance,
+                        "{f:?} n {n:?} s {s:?}: error {err}\n{t:?}\n{back:?}"
+                    );
                 }
             }
         }
@@ -182,7 +259,13 @@ mod tests {
     fn flat_normals_give_box_results() {
         let s = RoughnessTensor::from_perceptual(0.5);
         let avg = |f: Filter| {
-            let (a, b) = (encode(f, texel([0.0, 0.0, 1.0], s)), encode(f, texel([0.0, 0.0, 1.0], RoughnessTensor::from_perceptual(0.3))));
+            let (a, b) = (
+                encode(f, texel([0.0, 0.0, 1.0], s)),
+                encode(
+                    f,
+                    texel([0.0, 0.0, 1.0], RoughnessTensor::from_perceptual(0.3)),
+                ),
+            );
             let mut m = a;
             for p in 0..3 {
                 for k in 0..4 {
@@ -195,9 +278,15 @@ mod tests {
         for f in [Filter::Toksvig(ToksvigVariant::Filament), Filter::Lean] {
             let t = avg(f);
             // Box and Toksvig average S; LEAN averages Sigma: all agree on the normal.
-            assert!((t[1][2] - 1.0).abs() < 1e-6 && t[1][0].abs() < 1e-6, "{f:?}");
+            assert!(
+                (t[1][2] - 1.0).abs() < 1e-6 && t[1][0].abs() < 1e-6,
+                "{f:?}"
+            );
             if matches!(f, Filter::Toksvig(_)) {
-                assert!((sigma_of(&t).det() - sigma_of(&reference).det()).abs() < 1e-7, "{f:?}");
+                assert!(
+                    (sigma_of(&t).det() - sigma_of(&reference).det()).abs() < 1e-7,
+                    "{f:?}"
+                );
             }
         }
     }
@@ -218,7 +307,13 @@ mod tests {
         let f = Filter::Toksvig(ToksvigVariant::Filament);
         let t = decode(f, mean(encode(f, a), encode(f, b)));
         assert!(t[2][0] > 0.1, "alpha widened from 0.04: {:?}", t[2]);
-        let sggx = decode(Filter::SggxLinear, mean(encode(Filter::SggxLinear, a), encode(Filter::SggxLinear, b)));
-        assert!((sggx[1][2] - 1.0).abs() < 1e-5 && sggx[2][0] > sggx[2][1], "spread along x widens a: {sggx:?}");
+        let sggx = decode(
+            Filter::SggxLinear,
+            mean(encode(Filter::SggxLinear, a), encode(Filter::SggxLinear, b)),
+        );
+        assert!(
+            (sggx[1][2] - 1.0).abs() < 1e-5 && sggx[2][0] > sggx[2][1],
+            "spread along x widens a: {sggx:?}"
+        );
     }
 }

@@ -22,7 +22,9 @@ pub enum Method {
 impl Method {
     /// Every method name the CLI takes, MIPNet first (the default).
     pub fn names() -> Vec<&'static str> {
-        std::iter::once("mipnet").chain(Filter::ALL.map(|f| f.name())).collect()
+        std::iter::once("mipnet")
+            .chain(Filter::ALL.map(|f| f.name()))
+            .collect()
     }
 
     /// The method called `name`; for "mipnet", the model in `model` (a
@@ -35,15 +37,23 @@ impl Method {
             };
             return Method::mipnet(Arc::new(model), brdf);
         }
-        Filter::from_name(name)
-            .map(Method::Filter)
-            .ok_or_else(|| Error::InvalidArgument(format!("unknown mip method {name:?}; methods: {}", Method::names().join(", "))))
+        Filter::from_name(name).map(Method::Filter).ok_or_else(|| {
+            Error::InvalidArgument(format!(
+                "unknown mip method {name:?}; methods: {}",
+                Method::names().join(", ")
+            ))
+        })
     }
 
     /// MIPNet with `model`, which must have been trained for `brdf`.
     pub fn mipnet(model: Arc<Model>, brdf: BrdfModel) -> Result<Method> {
         if model.brdf != brdf {
-            return Err(Error::InvalidArgument(format!("{} was trained for the {} BRDF, not {}", model.source, model.brdf.name(), brdf.name())));
+            return Err(Error::InvalidArgument(format!(
+                "{} was trained for the {} BRDF, not {}",
+                model.source,
+                model.brdf.name(),
+                brdf.name()
+            )));
         }
         Ok(Method::MipNet(model))
     }
@@ -58,10 +68,17 @@ impl Method {
 
     /// The chain of `level0` down to 1x1 on the GPU; `progress(done, total)`
     /// reports tiles of long MIPNet runs.
-    pub fn pyramid(&self, ctx: &Context, level0: &Material, progress: &mut dyn FnMut(usize, usize)) -> Result<Pyramid> {
+    pub fn pyramid(
+        &self,
+        ctx: &Context,
+        level0: &Material,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Pyramid> {
         match self {
             Method::Filter(f) => pyramid_gpu(ctx, *f, level0),
-            Method::MipNet(model) => mipnet::pyramid_gpu(ctx, model, level0, &GpuOptions::default(), progress),
+            Method::MipNet(model) => {
+                mipnet::pyramid_gpu(ctx, model, level0, &GpuOptions::default(), progress)
+            }
         }
     }
 }

@@ -13,16 +13,16 @@ pub mod encoding;
 mod method;
 pub(crate) mod planes;
 
-pub use method::Method;
-pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, Planes};
 pub(crate) use chain_cpu::to_material;
+pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, Planes};
 pub(crate) use chain_gpu::record_level;
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
+pub use method::Method;
 
 use crate::gpu::GpuSpan;
 use crate::material::Material;
 
-/// The mip filters matmip implements (shared/design/baselines.md). All but
+/// The mip filters matmip implements (docs/baselines.md). All but
 /// box average a linear encoding of each texel (see [`encoding`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Filter {

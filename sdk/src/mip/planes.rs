@@ -1,15 +1,20 @@
 //! The GPU texel layout (shaders/texel.glsl): three vec4 planes per level,
 //! and the banding that keeps each bound range inside device limits.
 
+use crate::error::{Error, Result};
 use crate::gpu::{Buffer, BufferRange, Context};
 use crate::material::{Material, RoughnessTensor};
-use crate::error::{Error, Result};
 
 /// Bytes per texel in one plane.
 pub const TEXEL_BYTES: u64 = 16;
 
 /// Writes texel `i` of `m` into the three planes (surface, normal, tensor).
-pub fn pack_into(m: &Material, surface: &mut [[f32; 4]], normal: &mut [[f32; 4]], tensor: &mut [[f32; 4]]) {
+pub fn pack_into(
+    m: &Material,
+    surface: &mut [[f32; 4]],
+    normal: &mut [[f32; 4]],
+    tensor: &mut [[f32; 4]],
+) {
     for i in 0..m.texels() {
         surface[i] = texel(m, Plane::Surface, i);
         normal[i] = texel(m, Plane::Normal, i);
@@ -76,7 +81,13 @@ pub fn unpack_rect(m: &mut Material, rect: Rect, plane: Plane, texels: &[[f32; 4
                 m.normal[j] = [t[0], t[1], t[2]];
                 m.height_map[j] = t[3];
             }
-            Plane::Tensor => m.roughness[j] = RoughnessTensor { a: t[0], b: t[1], c: t[2] },
+            Plane::Tensor => {
+                m.roughness[j] = RoughnessTensor {
+                    a: t[0],
+                    b: t[1],
+                    c: t[2],
+                }
+            }
         }
     }
 }
@@ -92,7 +103,16 @@ pub fn unpack_plane(m: &mut Material, plane: Plane, texels: &[[f32; 4]]) {
             m.normal = texels.iter().map(|n| [n[0], n[1], n[2]]).collect();
             m.height_map = texels.iter().map(|n| n[3]).collect();
         }
-        Plane::Tensor => m.roughness = texels.iter().map(|t| RoughnessTensor { a: t[0], b: t[1], c: t[2] }).collect(),
+        Plane::Tensor => {
+            m.roughness = texels
+                .iter()
+                .map(|t| RoughnessTensor {
+                    a: t[0],
+                    b: t[1],
+                    c: t[2],
+                })
+                .collect()
+        }
     }
 }
 
@@ -109,11 +129,20 @@ pub const PLANES: [Plane; 3] = [Plane::Surface, Plane::Normal, Plane::Tensor];
 /// A bound window onto `count` texels starting at texel `first` of a plane:
 /// the descriptor range starts at an offset aligned for the device, and
 /// `base` is the texel index of `first` inside that range.
-pub fn window<'a>(ctx: &Context, plane: &'a Buffer, first: u64, count: u64) -> (BufferRange<'a>, u32) {
+pub fn window<'a>(
+    ctx: &Context,
+    plane: &'a Buffer,
+    first: u64,
+    count: u64,
+) -> (BufferRange<'a>, u32) {
     let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
     let offset = first * TEXEL_BYTES;
     let aligned = offset / align * align;
-    let range = BufferRange { buffer: plane, offset: aligned, size: offset + count * TEXEL_BYTES - aligned };
+    let range = BufferRange {
+        buffer: plane,
+        offset: aligned,
+        size: offset + count * TEXEL_BYTES - aligned,
+    };
     (range, ((offset - aligned) / TEXEL_BYTES) as u32)
 }
 
@@ -137,7 +166,13 @@ pub struct Band {
 /// Splits `dst_rows` output rows (`dst_width` texels each) into bands whose
 /// source rows (`src_rows(r)`, monotone, `src_width` texels each) and output
 /// rows each fit one binding, and whose row count fits a dispatch.
-pub fn bands(ctx: &Context, dst_rows: u32, dst_width: u32, src_width: u32, src_rows: impl Fn(u32) -> (u32, u32)) -> Result<Vec<Band>> {
+pub fn bands(
+    ctx: &Context,
+    dst_rows: u32,
+    dst_width: u32,
+    src_width: u32,
+    src_rows: impl Fn(u32) -> (u32, u32),
+) -> Result<Vec<Band>> {
     let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
     let limit = ctx.device.max_binding_bytes.saturating_sub(align);
     let max_rows = ctx.device_info().max_compute_workgroup_count[1];
@@ -158,7 +193,12 @@ pub fn bands(ctx: &Context, dst_rows: u32, dst_width: u32, src_width: u32, src_r
         while last + 1 < dst_rows && fits(row0, last + 1) {
             last += 1;
         }
-        out.push(Band { row0, rows: last - row0 + 1, src_row0: src_rows(row0).0, src_end: src_rows(last).1 });
+        out.push(Band {
+            row0,
+            rows: last - row0 + 1,
+            src_row0: src_rows(row0).0,
+            src_end: src_rows(last).1,
+        });
         row0 = last + 1;
     }
     Ok(out)

@@ -18,7 +18,12 @@ pub(crate) struct LevelRef<'a> {
 
 impl<'a> LevelRef<'a> {
     fn of(planes: &'a Planes, (width, height): (u32, u32)) -> Self {
-        LevelRef { width, height, normal: &planes[1], tensor: &planes[2] }
+        LevelRef {
+            width,
+            height,
+            normal: &planes[1],
+            tensor: &planes[2],
+        }
     }
 
     fn texel(&self, x: u32, y: u32) -> [f32; CHANNELS] {
@@ -28,7 +33,10 @@ impl<'a> LevelRef<'a> {
 
     /// Column and row of texel `d` of the 2x2 block under output (x, y), clamped.
     fn child(&self, x: u32, y: u32, d: usize) -> (u32, u32) {
-        ((2 * x + (d & 1) as u32).min(self.width - 1), (2 * y + (d >> 1) as u32).min(self.height - 1))
+        (
+            (2 * x + (d & 1) as u32).min(self.width - 1),
+            (2 * y + (d >> 1) as u32).min(self.height - 1),
+        )
     }
 }
 
@@ -62,7 +70,14 @@ fn residual(base: [f32; OUTPUTS], delta: &[f32]) -> [f32; OUTPUTS] {
 /// Output texel (x, y) of level k from level k-1 (`k1`), past level 1
 /// level k-2 (`k2`), and the base filter's texel of level k (`base`, a
 /// network texel). Returns (nx, ny, a, b, c).
-pub(crate) fn texel_step(model: &Model, k2: Option<&LevelRef>, k1: &LevelRef, x: u32, y: u32, base: [f32; CHANNELS]) -> [f32; OUTPUTS] {
+pub(crate) fn texel_step(
+    model: &Model,
+    k2: Option<&LevelRef>,
+    k1: &LevelRef,
+    x: u32,
+    y: u32,
+    base: [f32; CHANNELS],
+) -> [f32; OUTPUTS] {
     let base5: [f32; OUTPUTS] = std::array::from_fn(|i| base[i]);
     let mut input = [0.0f32; B_INPUTS];
     let (blocks, rest) = input.split_at_mut(16 * CHANNELS);
@@ -79,21 +94,35 @@ pub(crate) fn texel_step(model: &Model, k2: Option<&LevelRef>, k1: &LevelRef, x:
 
 /// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
 /// on top of `base` (the base filter's level k).
-fn mipnet_level(model: &Model, k2: Option<LevelRef>, k1: LevelRef, base: &Material, next: &mut Planes, size: (u32, u32)) {
+fn mipnet_level(
+    model: &Model,
+    k2: Option<LevelRef>,
+    k1: LevelRef,
+    base: &Material,
+    next: &mut Planes,
+    size: (u32, u32),
+) {
     let [_, normal, tensor] = next;
     let w = size.0 as usize;
-    normal.par_chunks_mut(w).zip(tensor.par_chunks_mut(w)).enumerate().for_each(|(y, (nrow, trow))| {
-        for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
-            let i = y * w + x;
-            let b = base.normal[i];
-            let bt = base.roughness[i];
-            let base_texel = network_texel([b[0], b[1], b[2], base.height_map[i]], [bt.a, bt.b, bt.c, 0.0]);
-            let v = texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, base_texel);
-            let s = stored_normal(v[0], v[1]);
-            *n = [s[0], s[1], s[2], n[3]];
-            *t = [v[2], v[3], v[4], 0.0];
-        }
-    });
+    normal
+        .par_chunks_mut(w)
+        .zip(tensor.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(y, (nrow, trow))| {
+            for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
+                let i = y * w + x;
+                let b = base.normal[i];
+                let bt = base.roughness[i];
+                let base_texel = network_texel(
+                    [b[0], b[1], b[2], base.height_map[i]],
+                    [bt.a, bt.b, bt.c, 0.0],
+                );
+                let v = texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, base_texel);
+                let s = stored_normal(v[0], v[1]);
+                *n = [s[0], s[1], s[2], n[3]];
+                *t = [v[2], v[3], v[4], 0.0];
+            }
+        });
 }
 
 /// The MIPNet chain of `level0` down to 1x1, level 0 included.
@@ -105,11 +134,24 @@ pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
         let (w, h) = sizes[k - 1];
         let mut next = downsample_cpu(&planes[k - 1], w, h, true);
         let k2 = (k >= 2).then(|| LevelRef::of(&planes[k - 2], sizes[k - 2]));
-        mipnet_level(model, k2, LevelRef::of(&planes[k - 1], sizes[k - 1]), &base[k], &mut next, sizes[k]);
+        mipnet_level(
+            model,
+            k2,
+            LevelRef::of(&planes[k - 1], sizes[k - 1]),
+            &base[k],
+            &mut next,
+            sizes[k],
+        );
         planes.push(next);
     }
     let mut levels = vec![level0.clone()];
-    levels.extend(planes.iter().zip(&sizes).skip(1).map(|(p, &(w, h))| to_material(w, h, p)));
+    levels.extend(
+        planes
+            .iter()
+            .zip(&sizes)
+            .skip(1)
+            .map(|(p, &(w, h))| to_material(w, h, p)),
+    );
     levels
 }
 
@@ -142,10 +184,19 @@ mod tests {
             for (k, (a, b)) in mipnet.iter().zip(&base).enumerate().skip(1) {
                 for i in 0..a.texels() {
                     for c in 0..3 {
-                        assert!((a.normal[i][c] - b.normal[i][c]).abs() < 1e-5, "{w}x{h} level {k} texel {i}");
+                        assert!(
+                            (a.normal[i][c] - b.normal[i][c]).abs() < 1e-5,
+                            "{w}x{h} level {k} texel {i}"
+                        );
                     }
-                    assert!((a.roughness[i].a - b.roughness[i].a).abs() < 1e-6 && (a.roughness[i].c - b.roughness[i].c).abs() < 1e-6);
-                    assert_eq!((a.base_color[i], a.height_map[i]), (b.base_color[i], b.height_map[i]));
+                    assert!(
+                        (a.roughness[i].a - b.roughness[i].a).abs() < 1e-6
+                            && (a.roughness[i].c - b.roughness[i].c).abs() < 1e-6
+                    );
+                    assert_eq!(
+                        (a.base_color[i], a.height_map[i]),
+                        (b.base_color[i], b.height_map[i])
+                    );
                 }
             }
         }
@@ -157,15 +208,28 @@ mod tests {
         let model = Model::builtin(BrdfModel::Ggx).unwrap();
         let mipnet = pyramid_cpu(&model, &m);
         let base = filter_pyramid(model.base, &m);
-        let diff: f32 = mipnet[3].roughness.iter().zip(&base[3].roughness).map(|(a, b)| (a.a - b.a).abs() + (a.b - b.b).abs()).sum();
+        let diff: f32 = mipnet[3]
+            .roughness
+            .iter()
+            .zip(&base[3].roughness)
+            .map(|(a, b)| (a.a - b.a).abs() + (a.b - b.b).abs())
+            .sum();
         let mean = diff / mipnet[3].texels() as f32;
         // An untrained model gives 0; the shipped one measures 7.9e-5: a
         // small correction of Toksvig (sdk/models/README.md).
-        assert!(mean > 2e-5, "mean tensor change against the base filter {mean}");
+        assert!(
+            mean > 2e-5,
+            "mean tensor change against the base filter {mean}"
+        );
         for level in &mipnet[1..] {
             for (n, t) in level.normal.iter().zip(&level.roughness) {
                 assert!(((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5);
-                assert!(t.a >= crate::material::ALPHA_EPS && t.a <= 1.0 && t.b >= crate::material::ALPHA_EPS && t.b <= 1.0);
+                assert!(
+                    t.a >= crate::material::ALPHA_EPS
+                        && t.a <= 1.0
+                        && t.b >= crate::material::ALPHA_EPS
+                        && t.b <= 1.0
+                );
             }
         }
     }

@@ -16,21 +16,29 @@ use std::sync::Arc;
 
 use super::Model;
 use crate::error::{Error, Result};
-use crate::gpu::{push_words, spirv, Batch, Buffer, BufferRange, Context, GpuSpan, Kernel, KernelSpec};
+use crate::gpu::{
+    push_words, spirv, Batch, Buffer, BufferRange, Context, GpuSpan, Kernel, KernelSpec,
+};
 use crate::material::{level_sizes, Material, RoughnessTensor};
 use crate::mip::planes::{self, Rect, TEXEL_BYTES};
 use crate::mip::{record_level, Pyramid, WallTimes};
 
 /// `shaders/mipnet_inputs.comp`: base term and network inputs of a chunk.
-pub static MIPNET_INPUTS: KernelSpec = KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 40);
+pub static MIPNET_INPUTS: KernelSpec =
+    KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 40);
 /// `shaders/mipnet_dense.comp`: 16 outputs of a dense layer, specialised on its input count.
-pub static MIPNET_DENSE: KernelSpec = KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
+pub static MIPNET_DENSE: KernelSpec =
+    KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
 /// `shaders/mipnet_finish.comp`: residual and projection into the level.
-pub static MIPNET_FINISH: KernelSpec = KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 12);
+pub static MIPNET_FINISH: KernelSpec =
+    KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 12);
 /// The 16-bit-storage twins of the three kernels above.
-pub static MIPNET_INPUTS_F16: KernelSpec = KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 40);
-pub static MIPNET_DENSE_F16: KernelSpec = KernelSpec::linear("mipnet_dense_f16", spirv::MIPNET_DENSE_F16, 3, 24);
-pub static MIPNET_FINISH_F16: KernelSpec = KernelSpec::linear("mipnet_finish_f16", spirv::MIPNET_FINISH_F16, 4, 12);
+pub static MIPNET_INPUTS_F16: KernelSpec =
+    KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 40);
+pub static MIPNET_DENSE_F16: KernelSpec =
+    KernelSpec::linear("mipnet_dense_f16", spirv::MIPNET_DENSE_F16, 3, 24);
+pub static MIPNET_FINISH_F16: KernelSpec =
+    KernelSpec::linear("mipnet_finish_f16", spirv::MIPNET_FINISH_F16, 4, 12);
 
 /// How weights and activations are stored on the device; arithmetic is f32 in both.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,7 +55,11 @@ impl Precision {
     /// the bandwidth it saves there).
     pub fn default_for(ctx: &Context) -> Precision {
         let info = ctx.device_info();
-        if info.storage_buffer_16bit && info.kind != "cpu" { Precision::F16 } else { Precision::F32 }
+        if info.storage_buffer_16bit && info.kind != "cpu" {
+            Precision::F16
+        } else {
+            Precision::F32
+        }
     }
 
     fn bytes(self) -> u64 {
@@ -99,8 +111,19 @@ fn pack_mlp(mlp: &super::Mlp, first_rows: usize, out: &mut Vec<[f32; 4]>) -> Vec
     let mut plans = vec![];
     for (l, layer) in mlp.layers.iter().enumerate() {
         let blocks = layer.outputs.div_ceil(BLOCK);
-        let weight = |i: usize, o: usize| if i < layer.inputs && o < layer.outputs { layer.weight[i * layer.outputs + o] } else { 0.0 };
-        plans.push(LayerPlan { offset: out.len() as u32, inputs: rows as u32, blocks: blocks as u32, slope: if l == last { 1.0 } else { super::LEAKY_SLOPE } });
+        let weight = |i: usize, o: usize| {
+            if i < layer.inputs && o < layer.outputs {
+                layer.weight[i * layer.outputs + o]
+            } else {
+                0.0
+            }
+        };
+        plans.push(LayerPlan {
+            offset: out.len() as u32,
+            inputs: rows as u32,
+            blocks: blocks as u32,
+            slope: if l == last { 1.0 } else { super::LEAKY_SLOPE },
+        });
         for b in 0..blocks {
             for i in 0..rows {
                 for q in 0..4 {
@@ -108,7 +131,13 @@ fn pack_mlp(mlp: &super::Mlp, first_rows: usize, out: &mut Vec<[f32; 4]>) -> Vec
                 }
             }
             for q in 0..4 {
-                out.push(std::array::from_fn(|j| layer.bias.get(b * BLOCK + q * 4 + j).copied().unwrap_or(0.0)));
+                out.push(std::array::from_fn(|j| {
+                    layer
+                        .bias
+                        .get(b * BLOCK + q * 4 + j)
+                        .copied()
+                        .unwrap_or(0.0)
+                }));
             }
         }
         rows = blocks * BLOCK;
@@ -133,7 +162,10 @@ struct Network {
 impl Network {
     fn new(ctx: &Context, model: &Model, precision: Precision) -> Result<Network> {
         if precision == Precision::F16 && !ctx.device_info().storage_buffer_16bit {
-            return Err(Error::InvalidArgument(format!("{} has no storageBuffer16BitAccess for the f16 path", ctx.device_info().name)));
+            return Err(Error::InvalidArgument(format!(
+                "{} has no storageBuffer16BitAccess for the f16 path",
+                ctx.device_info().name
+            )));
         }
         let (dense_spec, inputs_spec, finish_spec) = match precision {
             Precision::F32 => (&MIPNET_DENSE, &MIPNET_INPUTS, &MIPNET_FINISH),
@@ -142,7 +174,13 @@ impl Network {
         let mut packed = vec![];
         let a = pack_mlp(&model.a, A_ROWS, &mut packed);
         let b = pack_mlp(&model.b, B_ROWS, &mut packed);
-        let rows = a.iter().chain(&b).map(|l| l.inputs.max(l.blocks * BLOCK as u32)).max().unwrap_or(B_ROWS as u32).max(B_ROWS as u32);
+        let rows = a
+            .iter()
+            .chain(&b)
+            .map(|l| l.inputs.max(l.blocks * BLOCK as u32))
+            .max()
+            .unwrap_or(B_ROWS as u32)
+            .max(B_ROWS as u32);
         let mut dense = HashMap::new();
         for l in a.iter().chain(&b) {
             if let std::collections::hash_map::Entry::Vacant(e) = dense.entry(l.inputs) {
@@ -154,11 +192,23 @@ impl Network {
             Precision::F16 => {
                 // Each vec4 as four halves, two per 32-bit word (little-endian f16vec4).
                 let half = |v: f32| half::f16::from_f32(v).to_bits() as u32;
-                let words: Vec<u32> = packed.iter().flat_map(|v| [half(v[0]) | half(v[1]) << 16, half(v[2]) | half(v[3]) << 16]).collect();
+                let words: Vec<u32> = packed
+                    .iter()
+                    .flat_map(|v| [half(v[0]) | half(v[1]) << 16, half(v[2]) | half(v[3]) << 16])
+                    .collect();
                 Buffer::upload(ctx, "mipnet weights f16", &words)?
             }
         };
-        Ok(Network { precision, weights, a, b, rows, inputs: ctx.kernel(inputs_spec)?, finish: ctx.kernel(finish_spec)?, dense })
+        Ok(Network {
+            precision,
+            weights,
+            a,
+            b,
+            rows,
+            inputs: ctx.kernel(inputs_spec)?,
+            finish: ctx.kernel(finish_spec)?,
+            dense,
+        })
     }
 }
 
@@ -176,52 +226,126 @@ fn default_tile(ctx: &Context) -> u32 {
 /// Splits `n` texels into tiles of `tile`, the last taking the remainder.
 fn spans(n: u32, tile: u32) -> Vec<(u32, u32)> {
     let count = (n / tile).max(1);
-    (0..count).map(|i| (i * tile, if i + 1 == count { n - i * tile } else { tile })).collect()
+    (0..count)
+        .map(|i| (i * tile, if i + 1 == count { n - i * tile } else { tile }))
+        .collect()
 }
 
 /// The MIPNet chain of `level0` down to 1x1 on the GPU, level 0 included.
 /// `progress(done, total)` is called after each tile.
-pub fn pyramid_gpu(ctx: &Context, model: &Model, level0: &Material, options: &GpuOptions, progress: &mut dyn FnMut(usize, usize)) -> Result<Pyramid> {
+pub fn pyramid_gpu(
+    ctx: &Context,
+    model: &Model,
+    level0: &Material,
+    options: &GpuOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Pyramid> {
     let tile = options.tile.unwrap_or_else(|| default_tile(ctx));
     if tile < 4 || !tile.is_power_of_two() {
-        return Err(Error::InvalidArgument(format!("tile side {tile} is not a power of two >= 4")));
+        return Err(Error::InvalidArgument(format!(
+            "tile side {tile} is not a power of two >= 4"
+        )));
     }
     let clock = Instant::now();
-    let net = Network::new(ctx, model, options.precision.unwrap_or_else(|| Precision::default_for(ctx)))?;
+    let net = Network::new(
+        ctx,
+        model,
+        options
+            .precision
+            .unwrap_or_else(|| Precision::default_for(ctx)),
+    )?;
     let base = crate::mip::pyramid_gpu(ctx, model.base, level0)?;
     let sizes = level_sizes(level0.width, level0.height);
     let mut out: Vec<Material> = vec![level0.clone()];
-    out.extend(sizes[1..].iter().map(|&(w, h)| Material::constant(w, h, [0.0; 3], [0.0, 0.0, 1.0], RoughnessTensor::default(), 0.0, 0.0)));
+    out.extend(sizes[1..].iter().map(|&(w, h)| {
+        Material::constant(
+            w,
+            h,
+            [0.0; 3],
+            [0.0, 0.0, 1.0],
+            RoughnessTensor::default(),
+            0.0,
+            0.0,
+        )
+    }));
     let upload_ms = ms(clock);
 
     let clock = Instant::now();
     let (xs, ys) = (spans(level0.width, tile), spans(level0.height, tile));
     let tiled = xs.len() > 1 || ys.len() > 1;
-    let tile_levels = if tiled { tile.trailing_zeros() as usize } else { sizes.len() - 1 };
+    let tile_levels = if tiled {
+        tile.trailing_zeros() as usize
+    } else {
+        sizes.len() - 1
+    };
     let total = xs.len() * ys.len() + tiled as usize;
     let mut gpu_spans = base.gpu_spans;
-    for (t, (&(y, h), &(x, w))) in ys.iter().flat_map(|y| xs.iter().map(move |x| (y, x))).enumerate() {
-        gpu_spans.extend(run_chain(ctx, &net, &base.levels, &mut out, 0, tile_levels, Rect { x, y, w, h }, options.chunk)?);
+    for (t, (&(y, h), &(x, w))) in ys
+        .iter()
+        .flat_map(|y| xs.iter().map(move |x| (y, x)))
+        .enumerate()
+    {
+        gpu_spans.extend(run_chain(
+            ctx,
+            &net,
+            &base.levels,
+            &mut out,
+            0,
+            tile_levels,
+            Rect { x, y, w, h },
+            options.chunk,
+        )?);
         progress(t + 1, total);
     }
     if tiled && tile_levels + 1 < sizes.len() {
-        let whole = Rect { x: 0, y: 0, w: level0.width, h: level0.height };
-        gpu_spans.extend(run_chain(ctx, &net, &base.levels, &mut out, tile_levels, sizes.len() - 1, whole, options.chunk)?);
+        let whole = Rect {
+            x: 0,
+            y: 0,
+            w: level0.width,
+            h: level0.height,
+        };
+        gpu_spans.extend(run_chain(
+            ctx,
+            &net,
+            &base.levels,
+            &mut out,
+            tile_levels,
+            sizes.len() - 1,
+            whole,
+            options.chunk,
+        )?);
     }
     progress(total, total);
-    let wall = WallTimes { upload_ms, execute_ms: ms(clock), download_ms: 0.0 };
-    Ok(Pyramid { method: format!("mipnet ({})", model.source), levels: out, gpu_spans, wall })
+    let wall = WallTimes {
+        upload_ms,
+        execute_ms: ms(clock),
+        download_ms: 0.0,
+    };
+    Ok(Pyramid {
+        method: format!("mipnet ({})", model.source),
+        levels: out,
+        gpu_spans,
+        wall,
+    })
 }
 
 type Planes = [Buffer; 3];
 
 fn upload_rect(ctx: &Context, m: &Material, rect: Rect) -> Result<Planes> {
     let n = rect.texels();
-    let upload = |name: &str, fill: &dyn Fn(&mut [[f32; 4]])| Buffer::upload_with(ctx, name, n, |p: &mut [[f32; 4]]| fill(p));
+    let upload = |name: &str, fill: &dyn Fn(&mut [[f32; 4]])| {
+        Buffer::upload_with(ctx, name, n, |p: &mut [[f32; 4]]| fill(p))
+    };
     Ok([
-        upload("surface", &|p| planes::pack_rect(m, rect, planes::Plane::Surface, p))?,
-        upload("normal", &|p| planes::pack_rect(m, rect, planes::Plane::Normal, p))?,
-        upload("tensor", &|p| planes::pack_rect(m, rect, planes::Plane::Tensor, p))?,
+        upload("surface", &|p| {
+            planes::pack_rect(m, rect, planes::Plane::Surface, p)
+        })?,
+        upload("normal", &|p| {
+            planes::pack_rect(m, rect, planes::Plane::Normal, p)
+        })?,
+        upload("tensor", &|p| {
+            planes::pack_rect(m, rect, planes::Plane::Tensor, p)
+        })?,
     ])
 }
 
@@ -229,9 +353,23 @@ fn upload_rect(ctx: &Context, m: &Material, rect: Rect) -> Result<Planes> {
 /// `first - 1` (past level 0) and `first` of `out` and the base filter's
 /// levels `base`, written back into `out`.
 #[allow(clippy::too_many_arguments)]
-fn run_chain(ctx: &Context, net: &Network, base: &[Material], out: &mut [Material], first: usize, last: usize, rect: Rect, chunk: Option<u32>) -> Result<Vec<GpuSpan>> {
+fn run_chain(
+    ctx: &Context,
+    net: &Network,
+    base: &[Material],
+    out: &mut [Material],
+    first: usize,
+    last: usize,
+    rect: Rect,
+    chunk: Option<u32>,
+) -> Result<Vec<GpuSpan>> {
     let sizes = level_sizes(rect.w, rect.h);
-    let at = |k: usize| Rect { x: rect.x >> k, y: rect.y >> k, w: sizes[k].0, h: sizes[k].1 };
+    let at = |k: usize| Rect {
+        x: rect.x >> k,
+        y: rect.y >> k,
+        w: sizes[k].0,
+        h: sizes[k].1,
+    };
     let mut levels: Vec<Option<Planes>> = (0..=last).map(|_| None).collect();
     for k in first.saturating_sub(1)..=first {
         levels[k] = Some(upload_rect(ctx, &out[k], at(k))?);
@@ -244,17 +382,33 @@ fn run_chain(ctx: &Context, net: &Network, base: &[Material], out: &mut [Materia
         bases.push(upload_rect(ctx, &base[k], at(k))?);
     }
     let missing = || Error::GpuMemory("mipnet level planes missing".into());
-    let largest = (first + 1..=last).map(|k| at(k).texels() as u32).max().unwrap_or(1);
+    let largest = (first + 1..=last)
+        .map(|k| at(k).texels() as u32)
+        .max()
+        .unwrap_or(1);
     let scratch = Scratch::new(ctx, net, largest, chunk)?;
     let mut batch = Batch::new(ctx, (last - first + 1) as u32)?;
     batch.mark("start");
     for k in first + 1..=last {
-        let (src, dst) = (levels[k - 1].as_ref().ok_or_else(missing)?, levels[k].as_ref().ok_or_else(missing)?);
+        let (src, dst) = (
+            levels[k - 1].as_ref().ok_or_else(missing)?,
+            levels[k].as_ref().ok_or_else(missing)?,
+        );
         record_level(ctx, &mut batch, src, dst, sizes[k - 1], sizes[k], true)?;
         batch.barrier();
         let k2 = if k >= 2 { levels[k - 2].as_ref() } else { None };
-        let size = Sizes { k2: if k >= 2 { sizes[k - 2] } else { sizes[k - 1] }, k1: sizes[k - 1], dst: sizes[k] };
-        let planes = LevelPlanes { k2: k2.unwrap_or(src), k1: src, base: &bases[k - first - 1], dst, has_b: k2.is_some() };
+        let size = Sizes {
+            k2: if k >= 2 { sizes[k - 2] } else { sizes[k - 1] },
+            k1: sizes[k - 1],
+            dst: sizes[k],
+        };
+        let planes = LevelPlanes {
+            k2: k2.unwrap_or(src),
+            k1: src,
+            base: &bases[k - first - 1],
+            dst,
+            has_b: k2.is_some(),
+        };
         record_mipnet_level(&mut batch, net, &scratch, planes, size)?;
         batch.mark(format!("level {k}"));
     }
@@ -263,7 +417,9 @@ fn run_chain(ctx: &Context, net: &Network, base: &[Material], out: &mut [Materia
         let planes = levels[k].as_mut().ok_or_else(missing)?;
         let rect = at(k);
         for (buffer, plane) in planes.iter_mut().zip(planes::PLANES) {
-            buffer.read_with(ctx, rect.texels(), |texels: &[[f32; 4]]| planes::unpack_rect(&mut out[k], rect, plane, texels))?;
+            buffer.read_with(ctx, rect.texels(), |texels: &[[f32; 4]]| {
+                planes::unpack_rect(&mut out[k], rect, plane, texels)
+            })?;
         }
     }
     Ok(spans)
@@ -283,15 +439,30 @@ impl Scratch {
         let element = net.precision.bytes();
         let limit = ctx.device.max_binding_bytes / (net.rows as u64 * element);
         let chunk = match chunk {
-            Some(c) if c == 0 || c % 64 != 0 => return Err(Error::InvalidArgument(format!("chunk of {c} texels is not a positive multiple of 64"))),
+            Some(c) if c == 0 || c % 64 != 0 => {
+                return Err(Error::InvalidArgument(format!(
+                    "chunk of {c} texels is not a positive multiple of 64"
+                )))
+            }
             Some(c) => c as u64,
             None => (limit / 64 * 64).clamp(64, 65536),
         };
         let stride = chunk.min((largest as u64).div_ceil(64) * 64) as u32;
-        let bytes = |rows: u32, element: u64| (rows as u64 * stride as u64 * element).div_ceil(4) * 4;
+        let bytes =
+            |rows: u32, element: u64| (rows as u64 * stride as u64 * element).div_ceil(4) * 4;
         Ok(Scratch {
-            x: Buffer::new(ctx, "mipnet x", bytes(net.rows, element), MemoryLocation::GpuOnly)?,
-            y: Buffer::new(ctx, "mipnet y", bytes(net.rows, element), MemoryLocation::GpuOnly)?,
+            x: Buffer::new(
+                ctx,
+                "mipnet x",
+                bytes(net.rows, element),
+                MemoryLocation::GpuOnly,
+            )?,
+            y: Buffer::new(
+                ctx,
+                "mipnet y",
+                bytes(net.rows, element),
+                MemoryLocation::GpuOnly,
+            )?,
             base: Buffer::new(ctx, "mipnet base", bytes(5, 4), MemoryLocation::GpuOnly)?,
             stride,
         })
@@ -317,15 +488,44 @@ struct LevelPlanes<'a> {
 
 /// Records the dense layers of `plans`, ping-ponging between x and y
 /// starting from x; returns whether the result is in y.
-fn record_mlp(batch: &mut Batch, net: &Network, scratch: &Scratch, plans: &[LayerPlan], count: u32) -> Result<bool> {
+fn record_mlp(
+    batch: &mut Batch,
+    net: &Network,
+    scratch: &Scratch,
+    plans: &[LayerPlan],
+    count: u32,
+) -> Result<bool> {
     let mut in_y = false;
     for plan in plans {
-        let kernel = net.dense.get(&plan.inputs).ok_or_else(|| Error::GpuMemory("dense kernel missing".into()))?;
-        let (src, dst) = if in_y { (&scratch.y, &scratch.x) } else { (&scratch.x, &scratch.y) };
+        let kernel = net
+            .dense
+            .get(&plan.inputs)
+            .ok_or_else(|| Error::GpuMemory("dense kernel missing".into()))?;
+        let (src, dst) = if in_y {
+            (&scratch.y, &scratch.x)
+        } else {
+            (&scratch.x, &scratch.y)
+        };
         for block in 0..plan.blocks {
             let offset = plan.offset + block * (plan.inputs * 4 + 4);
-            let push = push_words(&[offset, offset + plan.inputs * 4, block, count, scratch.stride, plan.slope.to_bits()]);
-            batch.dispatch(kernel, &[BufferRange::whole(&net.weights), BufferRange::whole(src), BufferRange::whole(dst)], &push, [count.div_ceil(64), 1, 1])?;
+            let push = push_words(&[
+                offset,
+                offset + plan.inputs * 4,
+                block,
+                count,
+                scratch.stride,
+                plan.slope.to_bits(),
+            ]);
+            batch.dispatch(
+                kernel,
+                &[
+                    BufferRange::whole(&net.weights),
+                    BufferRange::whole(src),
+                    BufferRange::whole(dst),
+                ],
+                &push,
+                [count.div_ceil(64), 1, 1],
+            )?;
         }
         batch.barrier();
         in_y = !in_y;
@@ -334,7 +534,13 @@ fn record_mlp(batch: &mut Batch, net: &Network, scratch: &Scratch, plans: &[Laye
 }
 
 /// Records one MIPNet level, chunk by chunk: inputs, H_A, (H_B's inputs, H_B,) finish.
-fn record_mipnet_level(batch: &mut Batch, net: &Network, scratch: &Scratch, planes: LevelPlanes, size: Sizes) -> Result<()> {
+fn record_mipnet_level(
+    batch: &mut Batch,
+    net: &Network,
+    scratch: &Scratch,
+    planes: LevelPlanes,
+    size: Sizes,
+) -> Result<()> {
     let whole = BufferRange::whole;
     let texels = size.dst.0 * size.dst.1;
     // The inputs kernel reads H_A's output (delta) from y: H_A has an odd number of layers.
@@ -353,21 +559,46 @@ fn record_mipnet_level(batch: &mut Batch, net: &Network, scratch: &Scratch, plan
     while first < texels {
         let count = scratch.stride.min(texels - first);
         let groups = [count.div_ceil(64), 1, 1];
-        let inputs = |stage: u32| push_words(&[size.k2.0, size.k2.1, size.k1.0, size.k1.1, size.dst.0, size.dst.1, first, count, scratch.stride, stage]);
+        let inputs = |stage: u32| {
+            push_words(&[
+                size.k2.0,
+                size.k2.1,
+                size.k1.0,
+                size.k1.1,
+                size.dst.0,
+                size.dst.1,
+                first,
+                count,
+                scratch.stride,
+                stage,
+            ])
+        };
         batch.dispatch(&net.inputs, &input_bindings, &inputs(0), groups)?;
         batch.barrier();
         let mut in_y = record_mlp(batch, net, scratch, &net.a, count)?;
         if planes.has_b {
             if !in_y {
-                return Err(Error::GpuMemory("H_A's output must end in the y scratch buffer".into()));
+                return Err(Error::GpuMemory(
+                    "H_A's output must end in the y scratch buffer".into(),
+                ));
             }
             batch.dispatch(&net.inputs, &input_bindings, &inputs(1), groups)?;
             batch.barrier();
             in_y = record_mlp(batch, net, scratch, &net.b, count)?;
         }
         let delta = if in_y { &scratch.y } else { &scratch.x };
-        let bindings = [whole(&scratch.base), whole(delta), whole(&planes.dst[1]), whole(&planes.dst[2])];
-        batch.dispatch(&net.finish, &bindings, &push_words(&[first, count, scratch.stride]), groups)?;
+        let bindings = [
+            whole(&scratch.base),
+            whole(delta),
+            whole(&planes.dst[1]),
+            whole(&planes.dst[2]),
+        ];
+        batch.dispatch(
+            &net.finish,
+            &bindings,
+            &push_words(&[first, count, scratch.stride]),
+            groups,
+        )?;
         batch.barrier();
         first += count;
     }

@@ -29,9 +29,11 @@ mod gpu;
 mod model;
 
 pub use cpu::pyramid_cpu;
-pub use gpu::{pyramid_gpu, GpuOptions, Precision, MIPNET_DENSE, MIPNET_DENSE_F16, MIPNET_FINISH, MIPNET_FINISH_F16, MIPNET_INPUTS, MIPNET_INPUTS_F16};
+pub use gpu::{
+    pyramid_gpu, GpuOptions, Precision, MIPNET_DENSE, MIPNET_DENSE_F16, MIPNET_FINISH,
+    MIPNET_FINISH_F16, MIPNET_INPUTS, MIPNET_INPUTS_F16,
+};
 pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
-
 
 /// Channels of a network texel: (nx, ny, a, b, c, h').
 pub const CHANNELS: usize = 6;
@@ -48,7 +50,14 @@ pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to ri
 
 /// The network texel of a normal plane texel (xyz, height) and a tensor texel.
 pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {
-    [normal[0], normal[1], tensor[0], tensor[1], tensor[2], crate::eval::plane::displacement(normal[3])]
+    [
+        normal[0],
+        normal[1],
+        tensor[0],
+        tensor[1],
+        tensor[2],
+        crate::eval::plane::displacement(normal[3]),
+    ]
 }
 
 /// (nx, ny) scaled onto the disk of radius [`DISK`], and nz = sqrt(max(1 - nx^2 - ny^2, 1e-3)).
@@ -63,7 +72,11 @@ pub(crate) fn disk_normal(nx: f32, ny: f32) -> [f32; 3] {
 /// ([`crate::brdf::tensor::project`]), then the normal onto the disk. Input
 /// and output are (nx, ny, a, b, c).
 pub(crate) fn project(v: [f32; OUTPUTS]) -> [f32; OUTPUTS] {
-    let t = crate::brdf::tensor::project(crate::material::RoughnessTensor { a: v[2], b: v[3], c: v[4] });
+    let t = crate::brdf::tensor::project(crate::material::RoughnessTensor {
+        a: v[2],
+        b: v[3],
+        c: v[4],
+    });
     let n = disk_normal(v[0], v[1]);
     [n[0], n[1], t.a, t.b, t.c]
 }
@@ -84,10 +97,16 @@ mod tests {
     fn projection_puts_normals_on_the_disk_and_keeps_valid_texels() {
         for (nx, ny) in [(0.0, 0.0), (0.3, -0.4), (1.0, 0.0), (-2.0, 3.0), (0.7, 0.7)] {
             let p = project([nx, ny, 2.0, -1.0, 5.0]);
-            assert!((p[0] * p[0] + p[1] * p[1]).sqrt() <= DISK + 1e-6, "{nx} {ny}: {p:?}");
+            assert!(
+                (p[0] * p[0] + p[1] * p[1]).sqrt() <= DISK + 1e-6,
+                "{nx} {ny}: {p:?}"
+            );
             assert_eq!((p[2], p[3], p[4]), (1.0, ALPHA_EPS, 0.0));
         }
         // Inside the valid set, projection changes nothing.
-        assert_eq!(project([0.1, -0.2, 0.3, 0.2, 0.01]), [0.1, -0.2, 0.3, 0.2, 0.01]);
+        assert_eq!(
+            project([0.1, -0.2, 0.3, 0.2, 0.01]),
+            [0.1, -0.2, 0.3, 0.2, 0.01]
+        );
     }
 }

@@ -16,7 +16,7 @@ use crate::mip::Filter;
 /// also take as input.
 pub const FORMAT_VERSION: u64 = 2;
 
-/// Network normals live on the disk of this radius (shared/design/mipnet.md).
+/// Network normals live on the disk of this radius (docs/mipnet.md).
 pub const DISK: f32 = 0.999;
 
 /// Slope of the LeakyReLU between layers.
@@ -24,7 +24,8 @@ pub const LEAKY_SLOPE: f32 = 0.01;
 
 const DEFAULT_GGX_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-ggx-fast.safetensors");
 const DEFAULT_GGX_METADATA: &str = include_str!("../../models/mipnet-ggx-fast.json");
-const DEFAULT_BECKMANN_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-beckmann-fast.safetensors");
+const DEFAULT_BECKMANN_WEIGHTS: &[u8] =
+    include_bytes!("../../models/mipnet-beckmann-fast.safetensors");
 const DEFAULT_BECKMANN_METADATA: &str = include_str!("../../models/mipnet-beckmann-fast.json");
 const DEFAULT_AS_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-as-fast.safetensors");
 const DEFAULT_AS_METADATA: &str = include_str!("../../models/mipnet-as-fast.json");
@@ -58,7 +59,8 @@ impl Mlp {
                 }
             }
             if i < last {
-                y.iter_mut().for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
+                y.iter_mut()
+                    .for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
             }
             x = y;
         }
@@ -67,7 +69,10 @@ impl Mlp {
 
     /// Multiply-adds of one forward pass.
     pub fn macs(&self) -> u64 {
-        self.layers.iter().map(|l| (l.inputs * l.outputs) as u64).sum()
+        self.layers
+            .iter()
+            .map(|l| (l.inputs * l.outputs) as u64)
+            .sum()
     }
 }
 
@@ -92,9 +97,21 @@ impl Model {
     /// The model shipped in the library for `brdf`.
     pub fn builtin(brdf: BrdfModel) -> Result<Model> {
         match brdf {
-            BrdfModel::Ggx => Model::from_bytes(DEFAULT_GGX_WEIGHTS, DEFAULT_GGX_METADATA, "built-in mipnet-ggx-fast"),
-            BrdfModel::Beckmann => Model::from_bytes(DEFAULT_BECKMANN_WEIGHTS, DEFAULT_BECKMANN_METADATA, "built-in mipnet-beckmann-fast"),
-            BrdfModel::AshikhminShirley => Model::from_bytes(DEFAULT_AS_WEIGHTS, DEFAULT_AS_METADATA, "built-in mipnet-as-fast"),
+            BrdfModel::Ggx => Model::from_bytes(
+                DEFAULT_GGX_WEIGHTS,
+                DEFAULT_GGX_METADATA,
+                "built-in mipnet-ggx-fast",
+            ),
+            BrdfModel::Beckmann => Model::from_bytes(
+                DEFAULT_BECKMANN_WEIGHTS,
+                DEFAULT_BECKMANN_METADATA,
+                "built-in mipnet-beckmann-fast",
+            ),
+            BrdfModel::AshikhminShirley => Model::from_bytes(
+                DEFAULT_AS_WEIGHTS,
+                DEFAULT_AS_METADATA,
+                "built-in mipnet-as-fast",
+            ),
         }
     }
 
@@ -102,10 +119,21 @@ impl Model {
     /// (the same stem with `.json`).
     pub fn load(weights: &Path) -> Result<Model> {
         let metadata_path = weights.with_extension("json");
-        let read = |p: &Path| std::fs::read(p).map_err(|e| if e.kind() == std::io::ErrorKind::NotFound { Error::NotFound { path: p.to_path_buf() } } else { Error::decode(p, e) });
+        let read = |p: &Path| {
+            std::fs::read(p).map_err(|e| {
+                if e.kind() == std::io::ErrorKind::NotFound {
+                    Error::NotFound {
+                        path: p.to_path_buf(),
+                    }
+                } else {
+                    Error::decode(p, e)
+                }
+            })
+        };
         let bytes = read(weights)?;
         let meta = read(&metadata_path)?;
-        let meta = String::from_utf8(meta).map_err(|_| model_error(&metadata_path, "metadata is not UTF-8"))?;
+        let meta = String::from_utf8(meta)
+            .map_err(|_| model_error(&metadata_path, "metadata is not UTF-8"))?;
         Model::from_bytes(&bytes, &meta, &weights.display().to_string())
     }
 
@@ -113,17 +141,42 @@ impl Model {
     /// metadata; `source` names it in errors.
     pub fn from_bytes(weights: &[u8], metadata: &str, source: &str) -> Result<Model> {
         let at = PathBuf::from(source);
-        let meta: serde_json::Value = serde_json::from_str(metadata).map_err(|e| model_error(&at, format!("metadata is not JSON: {e}")))?;
-        let field = |name: &str| meta.get(name).ok_or_else(|| model_error(&at, format!("metadata lacks \"{name}\"")));
-        let text = |name: &str| field(name).and_then(|v| v.as_str().map(str::to_owned).ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a string"))));
-        let number = |name: &str| field(name).and_then(|v| v.as_f64().ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a number"))));
+        let meta: serde_json::Value = serde_json::from_str(metadata)
+            .map_err(|e| model_error(&at, format!("metadata is not JSON: {e}")))?;
+        let field = |name: &str| {
+            meta.get(name)
+                .ok_or_else(|| model_error(&at, format!("metadata lacks \"{name}\"")))
+        };
+        let text = |name: &str| {
+            field(name).and_then(|v| {
+                v.as_str()
+                    .map(str::to_owned)
+                    .ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a string")))
+            })
+        };
+        let number = |name: &str| {
+            field(name).and_then(|v| {
+                v.as_f64()
+                    .ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a number")))
+            })
+        };
         let version = number("format_version")?;
         if version != FORMAT_VERSION as f64 {
-            return Err(model_error(&at, format!("format version {version}, this library reads version {FORMAT_VERSION}")));
+            return Err(model_error(
+                &at,
+                format!("format version {version}, this library reads version {FORMAT_VERSION}"),
+            ));
         }
         let require = |name: &str, want: &str| -> Result<()> {
             let got = text(name)?;
-            if got == want { Ok(()) } else { Err(model_error(&at, format!("metadata \"{name}\" is {got:?}, expected {want:?}"))) }
+            if got == want {
+                Ok(())
+            } else {
+                Err(model_error(
+                    &at,
+                    format!("metadata \"{name}\" is {got:?}, expected {want:?}"),
+                ))
+            }
         };
         require("model", "mipnet")?;
         require("input_order", INPUT_ORDER)?;
@@ -132,32 +185,69 @@ impl Model {
         for (name, want) in [("eps", ALPHA_EPS), ("disk_radius", DISK)] {
             let got = number(name)?;
             if (got - want as f64).abs() > 1e-6 {
-                return Err(model_error(&at, format!("metadata \"{name}\" is {got}, this library uses {want}")));
+                return Err(model_error(
+                    &at,
+                    format!("metadata \"{name}\" is {got}, this library uses {want}"),
+                ));
             }
         }
         let brdf_name = text("brdf")?;
-        let brdf = [BrdfModel::Ggx, BrdfModel::Beckmann, BrdfModel::AshikhminShirley]
-            .into_iter()
-            .find(|b| b.name() == brdf_name)
-            .ok_or_else(|| model_error(&at, format!("unknown BRDF {brdf_name:?}")))?;
+        let brdf = [
+            BrdfModel::Ggx,
+            BrdfModel::Beckmann,
+            BrdfModel::AshikhminShirley,
+        ]
+        .into_iter()
+        .find(|b| b.name() == brdf_name)
+        .ok_or_else(|| model_error(&at, format!("unknown BRDF {brdf_name:?}")))?;
         let width = |name: &str| -> Result<usize> {
             let w = number(name)?;
-            if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 { Ok(w as usize) } else { Err(model_error(&at, format!("metadata \"{name}\" = {w} is not a width in 1..=4096"))) }
+            if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 {
+                Ok(w as usize)
+            } else {
+                Err(model_error(
+                    &at,
+                    format!("metadata \"{name}\" = {w} is not a width in 1..=4096"),
+                ))
+            }
         };
         let (width_a, width_b) = (width("width_a")?, width("width_b")?);
         let base_name = text("base_filter")?;
-        let base = Filter::from_name(&base_name).ok_or_else(|| model_error(&at, format!("unknown base filter {base_name:?}")))?;
+        let base = Filter::from_name(&base_name)
+            .ok_or_else(|| model_error(&at, format!("unknown base filter {base_name:?}")))?;
 
-        let tensors = SafeTensors::deserialize(weights).map_err(|e| model_error(&at, format!("not a safetensors file: {e}")))?;
+        let tensors = SafeTensors::deserialize(weights)
+            .map_err(|e| model_error(&at, format!("not a safetensors file: {e}")))?;
         let a = read_mlp(&tensors, &at, "a", &[A_INPUTS, width_a, width_a, OUTPUTS])?;
-        let b = read_mlp(&tensors, &at, "b", &[B_INPUTS, width_b, width_b, width_b, OUTPUTS])?;
+        let b = read_mlp(
+            &tensors,
+            &at,
+            "b",
+            &[B_INPUTS, width_b, width_b, width_b, OUTPUTS],
+        )?;
         let expected = a.layers.len() * 2 + b.layers.len() * 2;
         if tensors.len() != expected {
             let mut names = tensors.names();
             names.sort();
-            return Err(model_error(&at, format!("{} tensors, expected {expected} for widths {width_a}/{width_b}: {names:?}", tensors.len())));
+            return Err(model_error(
+                &at,
+                format!(
+                    "{} tensors, expected {expected} for widths {width_a}/{width_b}: {names:?}",
+                    tensors.len()
+                ),
+            ));
         }
-        Ok(Model { source: source.to_string(), brdf, preset: text("preset")?, width_a, width_b, base, a, b, metadata: meta })
+        Ok(Model {
+            source: source.to_string(),
+            brdf,
+            preset: text("preset")?,
+            width_a,
+            width_b,
+            base,
+            a,
+            b,
+            metadata: meta,
+        })
     }
 
     /// Multiply-adds per texel of a level k >= 2 (H_A's estimate, then H_B).
@@ -167,20 +257,38 @@ impl Model {
 }
 
 fn model_error(at: &Path, reason: impl Into<String>) -> Error {
-    Error::Model { path: at.to_path_buf(), reason: reason.into() }
+    Error::Model {
+        path: at.to_path_buf(),
+        reason: reason.into(),
+    }
 }
 
 /// Reads `<net>.layers.<i>.{weight, bias}` for layer sizes `dims`.
 fn read_mlp(tensors: &SafeTensors, at: &Path, net: &str, dims: &[usize]) -> Result<Mlp> {
     let read = |name: String, shape: &[usize]| -> Result<Vec<f32>> {
-        let t = tensors.tensor(&name).map_err(|_| model_error(at, format!("tensor {name} is missing")))?;
+        let t = tensors
+            .tensor(&name)
+            .map_err(|_| model_error(at, format!("tensor {name} is missing")))?;
         if t.dtype() != Dtype::F32 {
-            return Err(model_error(at, format!("tensor {name} is {:?}, expected F32", t.dtype())));
+            return Err(model_error(
+                at,
+                format!("tensor {name} is {:?}, expected F32", t.dtype()),
+            ));
         }
         if t.shape() != shape {
-            return Err(model_error(at, format!("tensor {name} has shape {:?}, expected {shape:?}", t.shape())));
+            return Err(model_error(
+                at,
+                format!(
+                    "tensor {name} has shape {:?}, expected {shape:?}",
+                    t.shape()
+                ),
+            ));
         }
-        let values: Vec<f32> = t.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        let values: Vec<f32> = t
+            .data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
         if values.iter().any(|v| !v.is_finite()) {
             return Err(model_error(at, format!("tensor {name} holds NaN or Inf")));
         }
@@ -206,7 +314,10 @@ mod tests {
     use super::*;
 
     fn builtin_parts() -> (serde_json::Value, &'static [u8]) {
-        (serde_json::from_str(DEFAULT_GGX_METADATA).unwrap(), DEFAULT_GGX_WEIGHTS)
+        (
+            serde_json::from_str(DEFAULT_GGX_METADATA).unwrap(),
+            DEFAULT_GGX_WEIGHTS,
+        )
     }
 
     fn reason(result: Result<Model>) -> String {
@@ -222,7 +333,10 @@ mod tests {
         assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, BrdfModel::Ggx));
         assert_eq!(m.a.layers.len(), 3);
         assert_eq!(m.b.layers.len(), 4);
-        assert_eq!(m.macs_per_texel(), (30 * 64 + 64 * 64 + 64 * 5) + (132 * 128 + 2 * 128 * 128 + 128 * 5));
+        assert_eq!(
+            m.macs_per_texel(),
+            (30 * 64 + 64 * 64 + 64 * 5) + (132 * 128 + 2 * 128 * 128 + 128 * 5)
+        );
         for brdf in [BrdfModel::Beckmann, BrdfModel::AshikhminShirley] {
             assert_eq!(Model::builtin(brdf).unwrap().brdf, brdf);
         }
@@ -239,18 +353,34 @@ mod tests {
         assert!(reason(with("format_version", 1.into())).contains("format version 1"));
         assert!(reason(with("base_filter", "median".into())).contains("unknown base filter"));
         assert!(reason(with("input_order", "columns first".into())).contains("input_order"));
-        assert!(reason(with("width_b", 64.into())).contains("b.layers.0.weight has shape [132, 128], expected [132, 64]"));
+        assert!(reason(with("width_b", 64.into()))
+            .contains("b.layers.0.weight has shape [132, 128], expected [132, 64]"));
         assert!(reason(with("brdf", "phong".into())).contains("unknown BRDF"));
         assert!(reason(Model::from_bytes(weights, "{", "x")).contains("not JSON"));
-        assert!(reason(Model::from_bytes(&weights[..1000], DEFAULT_GGX_METADATA, "x")).contains("not a safetensors file"));
+        assert!(reason(Model::from_bytes(
+            &weights[..1000],
+            DEFAULT_GGX_METADATA,
+            "x"
+        ))
+        .contains("not a safetensors file"));
     }
 
     #[test]
     fn forward_matches_a_hand_computed_layer() {
-        let layer = Layer { inputs: 2, outputs: 2, weight: vec![1.0, 2.0, 3.0, 4.0], bias: vec![0.5, -100.0] };
-        let net = Mlp { layers: vec![layer.clone(), layer] };
+        let layer = Layer {
+            inputs: 2,
+            outputs: 2,
+            weight: vec![1.0, 2.0, 3.0, 4.0],
+            bias: vec![0.5, -100.0],
+        };
+        let net = Mlp {
+            layers: vec![layer.clone(), layer],
+        };
         // First layer: (1, 1) -> (4.5, -94) -> LeakyReLU (4.5, -0.94); second: 4.5*1 - 0.94*3 + 0.5, 4.5*2 - 0.94*4 - 100.
         let y = net.forward(&[1.0, 1.0]);
-        assert!((y[0] - 2.18).abs() < 1e-5 && (y[1] + 94.76).abs() < 1e-4, "{y:?}");
+        assert!(
+            (y[0] - 2.18).abs() < 1e-5 && (y[1] + 94.76).abs() < 1e-4,
+            "{y:?}"
+        );
     }
 }

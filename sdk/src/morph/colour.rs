@@ -62,7 +62,10 @@ pub fn from_ycbcr(v: [f32; 3]) -> [f32; 3] {
 /// erf by Abramowitz & Stegun 7.1.26 (absolute error < 1.5e-7).
 fn erf(x: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
-    let poly = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     let y = 1.0 - poly * (-x * x).exp();
     y.copysign(x)
 }
@@ -146,8 +149,12 @@ impl ChannelLuts {
         }
         let sample = |j: usize| j as f64 / (LUT_SIZE - 1) as f64;
         ChannelLuts {
-            gaussianise: (0..LUT_SIZE).map(|j| truncated_inverse(piecewise(&xs, &us, sample(j))) as f32).collect(),
-            inverse: (0..LUT_SIZE).map(|j| piecewise(&us, &xs, truncated_cdf(sample(j))) as f32).collect(),
+            gaussianise: (0..LUT_SIZE)
+                .map(|j| truncated_inverse(piecewise(&xs, &us, sample(j))) as f32)
+                .collect(),
+            inverse: (0..LUT_SIZE)
+                .map(|j| piecewise(&us, &xs, truncated_cdf(sample(j))) as f32)
+                .collect(),
         }
     }
 }
@@ -196,7 +203,9 @@ mod tests {
     #[test]
     fn the_round_trip_of_gappy_8_bit_data_is_within_a_tenth_of_a_code_value() {
         // Only even codes occur: a gappy histogram.
-        let values: Vec<f32> = (0..10_000).map(|i| ((i * 37 % 128) * 2) as f32 / 255.0).collect();
+        let values: Vec<f32> = (0..10_000)
+            .map(|i| ((i * 37 % 128) * 2) as f32 / 255.0)
+            .collect();
         let luts = ChannelLuts::of(values.iter().copied());
         for &x in &values {
             let back = lookup(&luts.inverse, lookup(&luts.gaussianise, x));
@@ -214,7 +223,10 @@ mod tests {
             for i in 1..=1000 {
                 let g = i as f32 / 1000.0;
                 let v = soft_clip(g, w);
-                assert!((0.0..=1.0).contains(&v) && v >= last - 1e-6 && v - last < 0.01, "w {w} g {g}: {v} after {last}");
+                assert!(
+                    (0.0..=1.0).contains(&v) && v >= last - 1e-6 && v - last < 0.01,
+                    "w {w} g {g}: {v} after {last}"
+                );
                 last = v;
                 if w == 1.0 {
                     assert!((v - g).abs() < 1e-6);
@@ -226,14 +238,33 @@ mod tests {
     #[test]
     fn the_halfway_blend_keeps_contrast_where_a_linear_blend_loses_it() {
         // Two independent textures of the same distribution.
-        let a: Vec<f32> = (0..20_000u32).map(|i| ((i.wrapping_mul(2_654_435_761) >> 8) % 1000) as f32 / 1000.0).collect();
-        let b: Vec<f32> = (0..20_000u32).map(|i| ((i.wrapping_mul(40_503) >> 3) % 997) as f32 / 997.0).collect();
-        let (la, lb) = (ChannelLuts::of(a.iter().copied()), ChannelLuts::of(b.iter().copied()));
-        let morph: Vec<f32> = a.iter().zip(&b).map(|(&x, &y)| blend(&la, &lb, x, y, 0.5)).collect();
+        let a: Vec<f32> = (0..20_000u32)
+            .map(|i| ((i.wrapping_mul(2_654_435_761) >> 8) % 1000) as f32 / 1000.0)
+            .collect();
+        let b: Vec<f32> = (0..20_000u32)
+            .map(|i| ((i.wrapping_mul(40_503) >> 3) % 997) as f32 / 997.0)
+            .collect();
+        let (la, lb) = (
+            ChannelLuts::of(a.iter().copied()),
+            ChannelLuts::of(b.iter().copied()),
+        );
+        let morph: Vec<f32> = a
+            .iter()
+            .zip(&b)
+            .map(|(&x, &y)| blend(&la, &lb, x, y, 0.5))
+            .collect();
         let linear: Vec<f32> = a.iter().zip(&b).map(|(&x, &y)| 0.5 * (x + y)).collect();
         let inputs = 0.5 * (std_dev(&a) + std_dev(&b));
-        assert!(std_dev(&morph) >= 0.9 * inputs, "morph {} inputs {inputs}", std_dev(&morph));
-        assert!(std_dev(&linear) < 0.8 * inputs, "linear {} inputs {inputs}", std_dev(&linear));
+        assert!(
+            std_dev(&morph) >= 0.9 * inputs,
+            "morph {} inputs {inputs}",
+            std_dev(&morph)
+        );
+        assert!(
+            std_dev(&linear) < 0.8 * inputs,
+            "linear {} inputs {inputs}",
+            std_dev(&linear)
+        );
     }
 
     #[test]

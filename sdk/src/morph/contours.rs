@@ -14,7 +14,7 @@ use glam::Vec2;
 
 use crate::material::Material;
 
-/// Where contour points are taken from (shared/design/morph.md section 1).
+/// Where contour points are taken from (docs/morph.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Channel {
@@ -29,7 +29,13 @@ pub enum Channel {
 }
 
 impl Channel {
-    pub const ALL: [Channel; 5] = [Channel::Colour, Channel::Height, Channel::Metallic, Channel::Normal, Channel::Roughness];
+    pub const ALL: [Channel; 5] = [
+        Channel::Colour,
+        Channel::Height,
+        Channel::Metallic,
+        Channel::Normal,
+        Channel::Roughness,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -52,11 +58,19 @@ impl Channel {
     /// The greyscale source of this channel, one value per texel.
     pub fn greyscale(self, m: &Material) -> Vec<f32> {
         match self {
-            Channel::Colour => m.base_color.iter().map(|c| super::colour::luminance(*c)).collect(),
+            Channel::Colour => m
+                .base_color
+                .iter()
+                .map(|c| super::colour::luminance(*c))
+                .collect(),
             Channel::Height => m.height_map.clone(),
             Channel::Metallic => m.metallic.clone(),
             Channel::Normal => m.normal.iter().map(|n| n[2]).collect(),
-            Channel::Roughness => m.roughness.iter().map(|t| t.perceptual_isotropic()).collect(),
+            Channel::Roughness => m
+                .roughness
+                .iter()
+                .map(|t| t.perceptual_isotropic())
+                .collect(),
         }
     }
 }
@@ -73,7 +87,11 @@ pub struct ContourOptions {
 
 impl Default for ContourOptions {
     fn default() -> Self {
-        ContourOptions { channels: vec![Channel::Height], max_side: 1024, cap: 20_000 }
+        ContourOptions {
+            channels: vec![Channel::Height],
+            max_side: 1024,
+            cap: 20_000,
+        }
     }
 }
 
@@ -94,7 +112,11 @@ impl Grey {
     /// Box-averages by the smallest integer factor that brings both sides to
     /// at most `max_side`.
     pub fn resampled(self, max_side: u32) -> Grey {
-        let factor = self.width.max(self.height).div_ceil(max_side.max(1) as usize).max(1);
+        let factor = self
+            .width
+            .max(self.height)
+            .div_ceil(max_side.max(1) as usize)
+            .max(1);
         if factor == 1 {
             return self;
         }
@@ -102,24 +124,45 @@ impl Grey {
         let mut values = vec![0.0; w * h];
         for (i, v) in values.iter_mut().enumerate() {
             let (x0, y0) = ((i % w) * factor, (i / w) * factor);
-            let (x1, y1) = ((x0 + factor).min(self.width), (y0 + factor).min(self.height));
-            let sum: f32 = (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).map(|(x, y)| self.values[y * self.width + x]).sum();
+            let (x1, y1) = (
+                (x0 + factor).min(self.width),
+                (y0 + factor).min(self.height),
+            );
+            let sum: f32 = (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .map(|(x, y)| self.values[y * self.width + x])
+                .sum();
             *v = sum / ((x1 - x0) * (y1 - y0)) as f32;
         }
-        Grey { width: w, height: h, values }
+        Grey {
+            width: w,
+            height: h,
+            values,
+        }
     }
 
     /// Separable Gaussian blur with wrapping borders.
     fn blurred(&self, sigma: f32) -> Grey {
         let radius = (3.0 * sigma).ceil() as isize;
-        let kernel: Vec<f32> = (-radius..=radius).map(|d| (-(d * d) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+        let kernel: Vec<f32> = (-radius..=radius)
+            .map(|d| (-(d * d) as f32 / (2.0 * sigma * sigma)).exp())
+            .collect();
         let total: f32 = kernel.iter().sum();
         let kernel: Vec<f32> = kernel.iter().map(|k| k / total).collect();
         let pass = |src: &Grey, dx: isize, dy: isize| -> Grey {
             let values = (0..src.width * src.height)
                 .map(|i| {
                     let (x, y) = ((i % src.width) as isize, (i / src.width) as isize);
-                    kernel.iter().enumerate().map(|(j, k)| k * src.at(x + dx * (j as isize - radius), y + dy * (j as isize - radius))).sum()
+                    kernel
+                        .iter()
+                        .enumerate()
+                        .map(|(j, k)| {
+                            k * src.at(
+                                x + dx * (j as isize - radius),
+                                y + dy * (j as isize - radius),
+                            )
+                        })
+                        .sum()
                 })
                 .collect();
             Grey { values, ..*src }
@@ -139,25 +182,43 @@ pub fn edge_points(image: &Grey) -> Vec<Vec2> {
     let gradient: Vec<(f32, f32)> = (0..w * h)
         .map(|i| {
             let (x, y) = ((i % w) as isize, (i / w) as isize);
-            (0.5 * (g.at(x + 1, y) - g.at(x - 1, y)), 0.5 * (g.at(x, y + 1) - g.at(x, y - 1)))
+            (
+                0.5 * (g.at(x + 1, y) - g.at(x - 1, y)),
+                0.5 * (g.at(x, y + 1) - g.at(x, y - 1)),
+            )
         })
         .collect();
     let modulus: Vec<f32> = gradient.iter().map(|(gx, gy)| gx.hypot(*gy)).collect();
-    let m = |x: isize, y: isize| modulus[(y.rem_euclid(h as isize) * w as isize + x.rem_euclid(w as isize)) as usize];
+    let m = |x: isize, y: isize| {
+        modulus[(y.rem_euclid(h as isize) * w as isize + x.rem_euclid(w as isize)) as usize]
+    };
     // Non-maximum suppression along the dominant axis, with the parabola's offset.
     let mut offset = vec![None::<Vec2>; w * h];
     for (i, o) in offset.iter_mut().enumerate() {
         let (x, y) = ((i % w) as isize, (i / w) as isize);
         let (gx, gy) = gradient[i];
         let (c, horizontal) = (modulus[i], gx.abs() >= gy.abs());
-        let (a, b) = if horizontal { (m(x - 1, y), m(x + 1, y)) } else { (m(x, y - 1), m(x, y + 1)) };
+        let (a, b) = if horizontal {
+            (m(x - 1, y), m(x + 1, y))
+        } else {
+            (m(x, y - 1), m(x, y + 1))
+        };
         if c < FLAT_GRADIENT || !(a < c && c >= b) {
             continue;
         }
         let t = 0.5 * (a - b) / (a - 2.0 * c + b);
-        *o = Some(if horizontal { Vec2::new(t, 0.0) } else { Vec2::new(0.0, t) });
+        *o = Some(if horizontal {
+            Vec2::new(t, 0.0)
+        } else {
+            Vec2::new(0.0, t)
+        });
     }
-    let mut maxima: Vec<f32> = offset.iter().zip(&modulus).filter(|(o, _)| o.is_some()).map(|(_, &v)| v).collect();
+    let mut maxima: Vec<f32> = offset
+        .iter()
+        .zip(&modulus)
+        .filter(|(o, _)| o.is_some())
+        .map(|(_, &v)| v)
+        .collect();
     if maxima.is_empty() {
         return vec![];
     }
@@ -166,12 +227,24 @@ pub fn edge_points(image: &Grey) -> Vec<Vec2> {
     let weak = 0.5 * strong;
     // Hysteresis: grow from strong maxima through 8-connected weak ones.
     let mut kept = vec![false; w * h];
-    let mut stack: Vec<usize> = (0..w * h).filter(|&i| offset[i].is_some() && modulus[i] >= strong).collect();
+    let mut stack: Vec<usize> = (0..w * h)
+        .filter(|&i| offset[i].is_some() && modulus[i] >= strong)
+        .collect();
     stack.iter().for_each(|&i| kept[i] = true);
     while let Some(i) = stack.pop() {
         let (x, y) = ((i % w) as isize, (i / w) as isize);
-        for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
-            let j = ((y + dy).rem_euclid(h as isize) * w as isize + (x + dx).rem_euclid(w as isize)) as usize;
+        for (dx, dy) in [
+            (-1, -1),
+            (0, -1),
+            (1, -1),
+            (-1, 0),
+            (1, 0),
+            (-1, 1),
+            (0, 1),
+            (1, 1),
+        ] {
+            let j = ((y + dy).rem_euclid(h as isize) * w as isize + (x + dx).rem_euclid(w as isize))
+                as usize;
             if !kept[j] && offset[j].is_some() && modulus[j] >= weak {
                 kept[j] = true;
                 stack.push(j);
@@ -200,7 +273,12 @@ pub fn contour_points(m: &Material, options: &ContourOptions) -> Vec<Vec2> {
         .channels
         .iter()
         .flat_map(|c| {
-            let grey = Grey { width: m.width as usize, height: m.height as usize, values: c.greyscale(m) }.resampled(options.max_side);
+            let grey = Grey {
+                width: m.width as usize,
+                height: m.height as usize,
+                values: c.greyscale(m),
+            }
+            .resampled(options.max_side);
             edge_points(&grey)
         })
         .collect();
@@ -219,7 +297,11 @@ mod tests {
                 (radius - p.distance(centre) + 0.5).clamp(0.0, 1.0)
             })
             .collect();
-        Grey { width: size, height: size, values }
+        Grey {
+            width: size,
+            height: size,
+            values,
+        }
     }
 
     #[test]
@@ -227,26 +309,46 @@ mod tests {
         let (size, centre, radius) = (128, Vec2::new(61.3, 66.8), 30.0);
         let points = edge_points(&disc(size, centre, radius));
         assert!(points.len() > 150, "{} points", points.len());
-        let errors: Vec<f32> = points.iter().map(|p| ((*p * size as f32).distance(centre) - radius).abs()).collect();
+        let errors: Vec<f32> = points
+            .iter()
+            .map(|p| ((*p * size as f32).distance(centre) - radius).abs())
+            .collect();
         let mean = errors.iter().sum::<f32>() / errors.len() as f32;
         let worst = errors.iter().fold(0.0f32, |a, &b| a.max(b));
-        assert!(mean < 0.1 && worst < 0.35, "mean {mean} worst {worst} texels");
+        assert!(
+            mean < 0.1 && worst < 0.35,
+            "mean {mean} worst {worst} texels"
+        );
     }
 
     #[test]
     fn a_flat_map_has_no_contour() {
-        let flat = Grey { width: 64, height: 64, values: vec![0.5; 64 * 64] };
+        let flat = Grey {
+            width: 64,
+            height: 64,
+            values: vec![0.5; 64 * 64],
+        };
         assert!(edge_points(&flat).is_empty());
-        let gentle = Grey { width: 64, height: 64, values: (0..64 * 64).map(|i| 0.5 + 1e-4 * (i % 64) as f32).collect() };
+        let gentle = Grey {
+            width: 64,
+            height: 64,
+            values: (0..64 * 64).map(|i| 0.5 + 1e-4 * (i % 64) as f32).collect(),
+        };
         assert!(edge_points(&gentle).is_empty());
     }
 
     #[test]
     fn resampling_and_thinning_respect_their_limits() {
-        let big = Grey { width: 3000, height: 1000, values: vec![0.0; 3_000_000] };
+        let big = Grey {
+            width: 3000,
+            height: 1000,
+            values: vec![0.0; 3_000_000],
+        };
         let small = big.resampled(1024);
         assert_eq!((small.width, small.height), (1000, 333));
-        let pts: Vec<Vec2> = (0..10_001).map(|i| Vec2::splat(i as f32 / 10_001.0)).collect();
+        let pts: Vec<Vec2> = (0..10_001)
+            .map(|i| Vec2::splat(i as f32 / 10_001.0))
+            .collect();
         assert!(thin(pts, 3000).len() <= 3000);
     }
 }

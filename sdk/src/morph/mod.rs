@@ -1,5 +1,5 @@
 //! Material morphing (MatMorpher, Gauthier, Thiery & Boubekeur, EGSR 2021;
-//! shared/design/morph.md): structures move from one material's place to
+//! docs/morph.md): structures move from one material's place to
 //! the other's instead of cross-fading.
 //!
 //! Precompute, once per pair: [`contours`] of both materials, the
@@ -48,7 +48,10 @@ impl Alpha {
     pub fn complement(&self) -> Alpha {
         match self {
             Alpha::Uniform(a) => Alpha::Uniform(1.0 - a),
-            Alpha::Map(g) => Alpha::Map(Grey { values: g.values.iter().map(|v| 1.0 - v).collect(), ..g.clone() }),
+            Alpha::Map(g) => Alpha::Map(Grey {
+                values: g.values.iter().map(|v| 1.0 - v).collect(),
+                ..g.clone()
+            }),
         }
     }
 }
@@ -69,12 +72,19 @@ impl Prepared {
         let luts = (0..space.histogram_channels())
             .map(|c| match space {
                 ColourSpace::Rgb => ChannelLuts::of(material.base_color.iter().map(|v| v[c])),
-                ColourSpace::YCbCr => ChannelLuts::of(material.base_color.iter().map(|v| colour::luminance(*v))),
+                ColourSpace::YCbCr => {
+                    ChannelLuts::of(material.base_color.iter().map(|v| colour::luminance(*v)))
+                }
             })
             .collect();
         let height_factor = detail::fit_height_factor(&material);
         let detail = detail::detail_map(&material, height_factor);
-        Prepared { material, luts, height_factor, detail }
+        Prepared {
+            material,
+            luts,
+            height_factor,
+            detail,
+        }
     }
 }
 
@@ -95,13 +105,22 @@ impl Pair {
     /// Prepares `a` and `b` with the grid `grid`: a -> b.
     pub fn new(a: Material, b: Material, grid: Grid, space: ColourSpace) -> Pair {
         let (a, b) = rayon::join(|| Prepared::new(a, space), || Prepared::new(b, space));
-        Pair { a, b, grid, space, reversed: false }
+        Pair {
+            a,
+            b,
+            grid,
+            space,
+            reversed: false,
+        }
     }
 
     /// The pair that morphs `a` into `b` with `grid`, whichever way it goes.
     pub fn with_grid(a: Material, b: Material, grid: Grid, space: ColourSpace) -> Pair {
         if grid.reversed {
-            Pair { reversed: true, ..Pair::new(b, a, grid, space) }
+            Pair {
+                reversed: true,
+                ..Pair::new(b, a, grid, space)
+            }
         } else {
             Pair::new(a, b, grid, space)
         }
@@ -135,28 +154,62 @@ pub fn contours_of(m: &Material, name: &str, options: &ContourOptions) -> Result
     let points = contours::contour_points(m, options);
     if points.is_empty() {
         let tried: Vec<&str> = options.channels.iter().map(|c| c.name()).collect();
-        let others: Vec<&str> = Channel::ALL.iter().filter(|c| !options.channels.contains(c)).map(|c| c.name()).collect();
-        return Err(Error::NoContours { material: name.to_string(), channels: tried.join(","), suggestion: others.join(",") });
+        let others: Vec<&str> = Channel::ALL
+            .iter()
+            .filter(|c| !options.channels.contains(c))
+            .map(|c| c.name())
+            .collect();
+        return Err(Error::NoContours {
+            material: name.to_string(),
+            channels: tried.join(","),
+            suggestion: others.join(","),
+        });
     }
     Ok(points)
 }
 
 /// The transport grid between `a` and `b` (named `names` in errors): both
 /// directions, the less distorted kept.
-pub fn warp_grid(a: &Material, b: &Material, names: (&str, &str), contour: &ContourOptions, transport: &TransportOptions) -> Result<WarpGrid> {
+pub fn warp_grid(
+    a: &Material,
+    b: &Material,
+    names: (&str, &str),
+    contour: &ContourOptions,
+    transport: &TransportOptions,
+) -> Result<WarpGrid> {
     let pa = contours_of(a, names.0, contour)?;
     let pb = contours_of(b, names.1, contour)?;
-    let (forward, backward) = rayon::join(|| transport::solve(&pa, &pb, transport), || transport::solve(&pb, &pa, transport));
+    let (forward, backward) = rayon::join(
+        || transport::solve(&pa, &pb, transport),
+        || transport::solve(&pb, &pa, transport),
+    );
     let ((fg, fr), (bg, br)) = (forward?, backward?);
-    let grid = if br.distortion < fr.distortion { Grid { reversed: true, ..bg } } else { fg };
-    Ok(WarpGrid { grid, points: (pa.len(), pb.len()), forward: fr, backward: br })
+    let grid = if br.distortion < fr.distortion {
+        Grid {
+            reversed: true,
+            ..bg
+        }
+    } else {
+        fg
+    };
+    Ok(WarpGrid {
+        grid,
+        points: (pa.len(), pb.len()),
+        forward: fr,
+        backward: br,
+    })
 }
 
 /// Checks a ratio: uniform in [0, 1], a map with values in [0, 1].
 pub fn check_alpha(alpha: &Alpha) -> Result<()> {
     let ok = match alpha {
         Alpha::Uniform(a) => (0.0..=1.0).contains(a),
-        Alpha::Map(g) => g.width > 0 && g.height > 0 && g.values.len() == g.width * g.height && g.values.iter().all(|v| (0.0..=1.0).contains(v)),
+        Alpha::Map(g) => {
+            g.width > 0
+                && g.height > 0
+                && g.values.len() == g.width * g.height
+                && g.values.iter().all(|v| (0.0..=1.0).contains(v))
+        }
     };
     if ok {
         Ok(())

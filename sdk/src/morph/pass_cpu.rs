@@ -11,12 +11,25 @@ use super::{Alpha, Pair, Prepared, INVERSE_ITERATIONS, INVERSE_STEP};
 use crate::material::{Material, RoughnessTensor};
 
 /// Bilinear sample of a `w x h` plane at `p` in [0, 1]^2, wrapping.
-pub(crate) fn bilinear<const C: usize>(w: u32, h: u32, p: Vec2, fetch: impl Fn(usize) -> [f32; C]) -> [f32; C] {
+pub(crate) fn bilinear<const C: usize>(
+    w: u32,
+    h: u32,
+    p: Vec2,
+    fetch: impl Fn(usize) -> [f32; C],
+) -> [f32; C] {
     let (u, v) = (p.x * w as f32 - 0.5, p.y * h as f32 - 0.5);
     let (x0, y0) = (u.floor(), v.floor());
     let (tx, ty) = (u - x0, v - y0);
-    let index = |x: f32, y: f32| (y as i64).rem_euclid(h as i64) as usize * w as usize + (x as i64).rem_euclid(w as i64) as usize;
-    let (a, b, c, d) = (fetch(index(x0, y0)), fetch(index(x0 + 1.0, y0)), fetch(index(x0, y0 + 1.0)), fetch(index(x0 + 1.0, y0 + 1.0)));
+    let index = |x: f32, y: f32| {
+        (y as i64).rem_euclid(h as i64) as usize * w as usize
+            + (x as i64).rem_euclid(w as i64) as usize
+    };
+    let (a, b, c, d) = (
+        fetch(index(x0, y0)),
+        fetch(index(x0 + 1.0, y0)),
+        fetch(index(x0, y0 + 1.0)),
+        fetch(index(x0 + 1.0, y0 + 1.0)),
+    );
     std::array::from_fn(|i| {
         let top = a[i] + tx * (b[i] - a[i]);
         let bottom = c[i] + tx * (d[i] - c[i]);
@@ -28,7 +41,9 @@ pub(crate) fn bilinear<const C: usize>(w: u32, h: u32, p: Vec2, fetch: impl Fn(u
 pub(crate) fn alpha_at(alpha: &Alpha, p: Vec2) -> f32 {
     match alpha {
         Alpha::Uniform(a) => *a,
-        Alpha::Map(g) => bilinear(g.width as u32, g.height as u32, p, |i| [g.values[i]])[0].clamp(0.0, 1.0),
+        Alpha::Map(g) => {
+            bilinear(g.width as u32, g.height as u32, p, |i| [g.values[i]])[0].clamp(0.0, 1.0)
+        }
     }
 }
 
@@ -46,7 +61,14 @@ pub(crate) fn inverse_warp(pair: &Pair, alpha: &Alpha, q: Vec2, reach: f32) -> V
         let residual = p + t * (f - p) - q;
         let (jx, jy) = ((1.0 - t) * Vec2::X + t * dx, (1.0 - t) * Vec2::Y + t * dy);
         let det = jx.x * jy.y - jy.x * jx.y;
-        let step = if det.abs() > 1e-6 { Vec2::new(jy.y * residual.x - jy.x * residual.y, jx.x * residual.y - jx.y * residual.x) / det } else { residual };
+        let step = if det.abs() > 1e-6 {
+            Vec2::new(
+                jy.y * residual.x - jy.x * residual.y,
+                jx.x * residual.y - jx.y * residual.x,
+            ) / det
+        } else {
+            residual
+        };
         p = (p - step).clamp(q - Vec2::splat(reach), q + Vec2::splat(reach));
         if step.length() < INVERSE_STEP {
             break;
@@ -78,7 +100,13 @@ fn fetch(m: &Prepared, p: Vec2) -> Fetched {
         let t = mat.roughness[i];
         [t.a, t.b, t.c]
     });
-    Fetched { colour: [r, g, b], metallic, height, tensor, detail: Vec3::new(dx, dy, dz).normalize_or(Vec3::Z) }
+    Fetched {
+        colour: [r, g, b],
+        metallic,
+        height,
+        tensor,
+        detail: Vec3::new(dx, dy, dz).normalize_or(Vec3::Z),
+    }
 }
 
 fn mix(a: f32, b: f32, t: f32) -> f32 {
@@ -89,7 +117,9 @@ fn mix(a: f32, b: f32, t: f32) -> f32 {
 fn blend_colour(pair: &Pair, c1: [f32; 3], c2: [f32; 3], t: f32) -> [f32; 3] {
     let (la, lb) = (&pair.a.luts, &pair.b.luts);
     match pair.space {
-        ColourSpace::Rgb => std::array::from_fn(|i| colour::blend(&la[i], &lb[i], c1[i], c2[i], t).max(0.0)),
+        ColourSpace::Rgb => {
+            std::array::from_fn(|i| colour::blend(&la[i], &lb[i], c1[i], c2[i], t).max(0.0))
+        }
         ColourSpace::YCbCr => {
             let (y1, y2) = (colour::to_ycbcr(c1), colour::to_ycbcr(c2));
             let y = colour::blend(&la[0], &lb[0], y1[0], y2[0], t);
@@ -110,7 +140,10 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
     let texels: Vec<(Fetched, f32)> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let q = Vec2::new(((i % w as usize) as f32 + 0.5) / w as f32, ((i / w as usize) as f32 + 0.5) / h as f32);
+            let q = Vec2::new(
+                ((i % w as usize) as f32 + 0.5) / w as f32,
+                ((i / w as usize) as f32 + 0.5) / h as f32,
+            );
             let p1 = inverse_warp(pair, alpha, q, reach);
             let t = alpha_at(alpha, p1);
             let (a, b) = (fetch(&pair.a, p1), fetch(&pair.b, pair.grid.eval(p1)));
@@ -131,8 +164,19 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
         .map(|i| {
             let (f, t) = &texels[i];
             let k = mix(pair.a.height_factor, pair.b.height_factor, *t);
-            let coarse = height_normal(height_gradient(&height_map, w as usize, h as usize, i % w as usize, i / w as usize), k);
-            rotate_from_z(coarse, f.detail).normalize_or(Vec3::Z).to_array()
+            let coarse = height_normal(
+                height_gradient(
+                    &height_map,
+                    w as usize,
+                    h as usize,
+                    i % w as usize,
+                    i / w as usize,
+                ),
+                k,
+            );
+            rotate_from_z(coarse, f.detail)
+                .normalize_or(Vec3::Z)
+                .to_array()
         })
         .collect();
     Ok(Material {
@@ -140,7 +184,14 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
         height: h,
         base_color: texels.iter().map(|(f, _)| f.colour).collect(),
         normal,
-        roughness: texels.iter().map(|(f, _)| RoughnessTensor { a: f.tensor[0], b: f.tensor[1], c: f.tensor[2] }).collect(),
+        roughness: texels
+            .iter()
+            .map(|(f, _)| RoughnessTensor {
+                a: f.tensor[0],
+                b: f.tensor[1],
+                c: f.tensor[2],
+            })
+            .collect(),
         metallic: texels.iter().map(|(f, _)| f.metallic).collect(),
         height_map,
     })
@@ -154,21 +205,60 @@ pub fn linear_blend_cpu(a: &Material, b: &Material, t: f32) -> Material {
     let texels: Vec<([f32; 4], [f32; 4], [f32; 3])> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let q = Vec2::new(((i % w as usize) as f32 + 0.5) / w as f32, ((i / w as usize) as f32 + 0.5) / h as f32);
-            let surface = |m: &Material| bilinear(m.width, m.height, q, |j| [m.base_color[j][0], m.base_color[j][1], m.base_color[j][2], m.metallic[j]]);
-            let normal = |m: &Material| bilinear(m.width, m.height, q, |j| [m.normal[j][0], m.normal[j][1], m.normal[j][2], m.height_map[j]]);
-            let tensor = |m: &Material| bilinear(m.width, m.height, q, |j| [m.roughness[j].a, m.roughness[j].b, m.roughness[j].c]);
+            let q = Vec2::new(
+                ((i % w as usize) as f32 + 0.5) / w as f32,
+                ((i / w as usize) as f32 + 0.5) / h as f32,
+            );
+            let surface = |m: &Material| {
+                bilinear(m.width, m.height, q, |j| {
+                    [
+                        m.base_color[j][0],
+                        m.base_color[j][1],
+                        m.base_color[j][2],
+                        m.metallic[j],
+                    ]
+                })
+            };
+            let normal = |m: &Material| {
+                bilinear(m.width, m.height, q, |j| {
+                    [
+                        m.normal[j][0],
+                        m.normal[j][1],
+                        m.normal[j][2],
+                        m.height_map[j],
+                    ]
+                })
+            };
+            let tensor = |m: &Material| {
+                bilinear(m.width, m.height, q, |j| {
+                    [m.roughness[j].a, m.roughness[j].b, m.roughness[j].c]
+                })
+            };
             let lerp4 = |x: [f32; 4], y: [f32; 4]| std::array::from_fn(|j| mix(x[j], y[j], t));
             let (ta, tb) = (tensor(a), tensor(b));
-            (lerp4(surface(a), surface(b)), lerp4(normal(a), normal(b)), std::array::from_fn(|j| mix(ta[j], tb[j], t)))
+            (
+                lerp4(surface(a), surface(b)),
+                lerp4(normal(a), normal(b)),
+                std::array::from_fn(|j| mix(ta[j], tb[j], t)),
+            )
         })
         .collect();
     Material {
         width: w,
         height: h,
         base_color: texels.iter().map(|(s, _, _)| [s[0], s[1], s[2]]).collect(),
-        normal: texels.iter().map(|(_, n, _)| Vec3::new(n[0], n[1], n[2]).normalize_or(Vec3::Z).to_array()).collect(),
-        roughness: texels.iter().map(|(_, _, r)| RoughnessTensor { a: r[0], b: r[1], c: r[2] }).collect(),
+        normal: texels
+            .iter()
+            .map(|(_, n, _)| Vec3::new(n[0], n[1], n[2]).normalize_or(Vec3::Z).to_array())
+            .collect(),
+        roughness: texels
+            .iter()
+            .map(|(_, _, r)| RoughnessTensor {
+                a: r[0],
+                b: r[1],
+                c: r[2],
+            })
+            .collect(),
         metallic: texels.iter().map(|(s, _, _)| s[3]).collect(),
         height_map: texels.iter().map(|(_, n, _)| n[3]).collect(),
     }

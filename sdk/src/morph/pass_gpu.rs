@@ -13,19 +13,31 @@ use crate::mip::planes::{self, TEXEL_BYTES};
 /// `shaders/morph_blend.comp`.
 pub static MORPH_BLEND: KernelSpec = KernelSpec::linear("morph_blend", spirv::MORPH_BLEND, 12, 84);
 /// `shaders/morph_normal.comp`.
-pub static MORPH_NORMAL: KernelSpec = KernelSpec::linear("morph_normal", spirv::MORPH_NORMAL, 3, 32);
+pub static MORPH_NORMAL: KernelSpec =
+    KernelSpec::linear("morph_normal", spirv::MORPH_NORMAL, 3, 32);
 /// `shaders/morph_linear.comp`.
-pub static MORPH_LINEAR: KernelSpec = KernelSpec::linear("morph_linear", spirv::MORPH_LINEAR, 9, 64);
+pub static MORPH_LINEAR: KernelSpec =
+    KernelSpec::linear("morph_linear", spirv::MORPH_LINEAR, 9, 64);
 
 /// Texels per dispatch (65535 workgroups of 64).
 const TEXELS_PER_DISPATCH: u32 = 65_535 * 64;
 
 type Planes = [Buffer; 3];
 
-fn upload_planes(ctx: &Context, n: usize, texel: impl Fn(usize) -> [[f32; 4]; 3]) -> Result<Planes> {
+fn upload_planes(
+    ctx: &Context,
+    n: usize,
+    texel: impl Fn(usize) -> [[f32; 4]; 3],
+) -> Result<Planes> {
     let texels: Vec<[[f32; 4]; 3]> = (0..n).map(texel).collect();
-    let plane = |j: usize, name: &str| Buffer::upload(ctx, name, &texels.iter().map(|t| t[j]).collect::<Vec<_>>());
-    Ok([plane(0, "morph surface")?, plane(1, "morph normal")?, plane(2, "morph tensor")?])
+    let plane = |j: usize, name: &str| {
+        Buffer::upload(ctx, name, &texels.iter().map(|t| t[j]).collect::<Vec<_>>())
+    };
+    Ok([
+        plane(0, "morph surface")?,
+        plane(1, "morph normal")?,
+        plane(2, "morph tensor")?,
+    ])
 }
 
 /// A prepared material's planes (colour + metallic, detail + height,
@@ -40,14 +52,24 @@ struct Padded {
 
 impl Padded {
     /// The planes of `m`, `texel(j)` giving texel j's three plane values.
-    fn of(ctx: &Context, m: &Material, pad: u32, texel: impl Fn(usize) -> [[f32; 4]; 3]) -> Result<Padded> {
+    fn of(
+        ctx: &Context,
+        m: &Material,
+        pad: u32,
+        texel: impl Fn(usize) -> [[f32; 4]; 3],
+    ) -> Result<Padded> {
         let (w, h) = (m.width as usize, m.height as usize);
         let rows = h + 2 * pad as usize;
         let planes = upload_planes(ctx, rows * w, |i| {
             let y = (i / w) as i64 - pad as i64;
             texel(y.rem_euclid(h as i64) as usize * w + i % w)
         })?;
-        Ok(Padded { planes, width: m.width, height: m.height, pad })
+        Ok(Padded {
+            planes,
+            width: m.width,
+            height: m.height,
+            pad,
+        })
     }
 
     /// Colour + metallic, detail + height, tensor of a prepared material.
@@ -55,7 +77,11 @@ impl Padded {
         let m = &p.material;
         Padded::of(ctx, m, pad, |j| {
             let (c, d, t) = (m.base_color[j], p.detail[j], m.roughness[j]);
-            [[c[0], c[1], c[2], m.metallic[j]], [d.x, d.y, d.z, m.height_map[j]], [t.a, t.b, t.c, 0.0]]
+            [
+                [c[0], c[1], c[2], m.metallic[j]],
+                [d.x, d.y, d.z, m.height_map[j]],
+                [t.a, t.b, t.c, 0.0],
+            ]
         })
     }
 
@@ -63,7 +89,11 @@ impl Padded {
     fn material(ctx: &Context, m: &Material, pad: u32) -> Result<Padded> {
         Padded::of(ctx, m, pad, |j| {
             let (c, n, t) = (m.base_color[j], m.normal[j], m.roughness[j]);
-            [[c[0], c[1], c[2], m.metallic[j]], [n[0], n[1], n[2], m.height_map[j]], [t.a, t.b, t.c, 0.0]]
+            [
+                [c[0], c[1], c[2], m.metallic[j]],
+                [n[0], n[1], n[2], m.height_map[j]],
+                [t.a, t.b, t.c, 0.0],
+            ]
         })
     }
 
@@ -73,7 +103,10 @@ impl Padded {
         let h = self.height as f32;
         let lo = (((r0 as f32 + 0.5) / out_h as f32 - reach) * h - 0.5).floor() as i64 - 1;
         let hi = (((r1 as f32 - 0.5) / out_h as f32 + reach) * h - 0.5).floor() as i64 + 2;
-        (lo.max(-(self.pad as i64)), (hi + 1).min(self.height as i64 + self.pad as i64))
+        (
+            lo.max(-(self.pad as i64)),
+            (hi + 1).min(self.height as i64 + self.pad as i64),
+        )
     }
 
     fn window_bytes(&self, rows: (i64, i64)) -> u64 {
@@ -97,18 +130,29 @@ fn pad_rows(reach: f32, h: u32) -> u32 {
 }
 
 /// Splits `h` output rows into bands whose every window fits a binding.
-fn morph_bands(ctx: &Context, a: &Padded, b: &Padded, (w, h): (u32, u32), reach: f32) -> Result<Vec<(u32, u32)>> {
+fn morph_bands(
+    ctx: &Context,
+    a: &Padded,
+    b: &Padded,
+    (w, h): (u32, u32),
+    reach: f32,
+) -> Result<Vec<(u32, u32)>> {
     let align = ctx.device_info().min_storage_buffer_offset_alignment.max(1);
     let limit = ctx.device.max_binding_bytes.saturating_sub(align);
     let fits = |r0: u32, r1: u32| {
         let out = (r1 - r0 + 2) as u64 * w as u64 * TEXEL_BYTES;
-        out <= limit && a.window_bytes(a.rows_for((r0, r1), h, reach)) <= limit && b.window_bytes(b.rows_for((r0, r1), h, 2.0 * reach)) <= limit
+        out <= limit
+            && a.window_bytes(a.rows_for((r0, r1), h, reach)) <= limit
+            && b.window_bytes(b.rows_for((r0, r1), h, 2.0 * reach)) <= limit
     };
     let mut bands = vec![];
     let mut r0 = 0;
     while r0 < h {
         if !fits(r0, r0 + 1) {
-            return Err(Error::GpuMemory(format!("one output row of the morph reads more than the device's binding limit of {} MiB", limit >> 20)));
+            return Err(Error::GpuMemory(format!(
+                "one output row of the morph reads more than the device's binding limit of {} MiB",
+                limit >> 20
+            )));
         }
         // The largest band from r0 that fits (fits is monotone in r1).
         let (mut lo, mut hi) = (r0 + 1, h);
@@ -127,12 +171,21 @@ fn morph_bands(ctx: &Context, a: &Padded, b: &Padded, (w, h): (u32, u32), reach:
 }
 
 fn output_planes(ctx: &Context, n: usize, count: usize) -> Result<Vec<Buffer>> {
-    (0..count).map(|_| Buffer::upload(ctx, "morph output", &vec![[0.0f32; 4]; n])).collect()
+    (0..count)
+        .map(|_| Buffer::upload(ctx, "morph output", &vec![[0.0f32; 4]; n]))
+        .collect()
 }
 
 /// Dispatches `kernel` over texels `[first, end)` in chunks, `push` getting
 /// the first texel of each.
-fn dispatch_texels(batch: &mut Batch, kernel: &crate::gpu::Kernel, bindings: &[BufferRange<'_>], mut first: u32, end: u32, push: impl Fn(u32) -> Vec<u8>) -> Result<()> {
+fn dispatch_texels(
+    batch: &mut Batch,
+    kernel: &crate::gpu::Kernel,
+    bindings: &[BufferRange<'_>],
+    mut first: u32,
+    end: u32,
+    push: impl Fn(u32) -> Vec<u8>,
+) -> Result<()> {
     while first < end {
         let count = TEXELS_PER_DISPATCH.min(end - first);
         batch.dispatch(kernel, bindings, &push(first), [count.div_ceil(64), 1, 1])?;
@@ -146,16 +199,34 @@ fn dispatch_texels(batch: &mut Batch, kernel: &crate::gpu::Kernel, bindings: &[B
 fn submit(batch: Batch) -> Result<f64> {
     let clock = std::time::Instant::now();
     let spans = batch.submit_and_wait()?;
-    Ok(if spans.is_empty() { clock.elapsed().as_secs_f64() * 1e3 } else { spans.iter().map(|s| s.milliseconds).sum() })
+    Ok(if spans.is_empty() {
+        clock.elapsed().as_secs_f64() * 1e3
+    } else {
+        spans.iter().map(|s| s.milliseconds).sum()
+    })
 }
 
-fn assemble(w: u32, h: u32, surface: Vec<[f32; 4]>, normal: Vec<[f32; 4]>, height: &[[f32; 4]], tensor: Vec<[f32; 4]>) -> Material {
+fn assemble(
+    w: u32,
+    h: u32,
+    surface: Vec<[f32; 4]>,
+    normal: Vec<[f32; 4]>,
+    height: &[[f32; 4]],
+    tensor: Vec<[f32; 4]>,
+) -> Material {
     Material {
         width: w,
         height: h,
         base_color: surface.iter().map(|s| [s[0], s[1], s[2]]).collect(),
         normal: normal.iter().map(|n| [n[0], n[1], n[2]]).collect(),
-        roughness: tensor.iter().map(|t| RoughnessTensor { a: t[0], b: t[1], c: t[2] }).collect(),
+        roughness: tensor
+            .iter()
+            .map(|t| RoughnessTensor {
+                a: t[0],
+                b: t[1],
+                c: t[2],
+            })
+            .collect(),
         metallic: surface.iter().map(|s| s[3]).collect(),
         height_map: height.iter().map(|d| d[3]).collect(),
     }
@@ -171,9 +242,24 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
     let (am, bm) = (&pair.a.material, &pair.b.material);
     let a = Padded::prepared(ctx, &pair.a, pad_rows(reach, am.height))?;
     let b = Padded::prepared(ctx, &pair.b, pad_rows(2.0 * reach, bm.height))?;
-    let luts: Vec<f32> = pair.a.luts.iter().chain(&pair.b.luts).flat_map(|l| l.gaussianise.iter().chain(&l.inverse).copied()).collect();
+    let luts: Vec<f32> = pair
+        .a
+        .luts
+        .iter()
+        .chain(&pair.b.luts)
+        .flat_map(|l| l.gaussianise.iter().chain(&l.inverse).copied())
+        .collect();
     let luts = Buffer::upload(ctx, "morph luts", &luts)?;
-    let nodes = Buffer::upload(ctx, "morph grid", &pair.grid.nodes.iter().flat_map(|p| [p.x, p.y]).collect::<Vec<f32>>())?;
+    let nodes = Buffer::upload(
+        ctx,
+        "morph grid",
+        &pair
+            .grid
+            .nodes
+            .iter()
+            .flat_map(|p| [p.x, p.y])
+            .collect::<Vec<f32>>(),
+    )?;
     let (alpha_value, alpha_size, alpha_values) = match &alpha {
         Alpha::Uniform(v) => (*v, (0, 0), vec![0.0]),
         Alpha::Map(g) => (0.0, (g.width as u32, g.height as u32), g.values.clone()),
@@ -183,27 +269,59 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
     let (n, row) = ((w * h) as usize, w as u64);
     // Surface, detail + height (one padding row above and below), tensor + ratio, normal.
     let mut out = output_planes(ctx, n, 4)?;
-    out[1] = Buffer::upload(ctx, "morph detail out", &vec![[0.0f32; 4]; n + 2 * w as usize])?;
+    out[1] = Buffer::upload(
+        ctx,
+        "morph detail out",
+        &vec![[0.0f32; 4]; n + 2 * w as usize],
+    )?;
     let bands = morph_bands(ctx, &a, &b, (w, h), reach)?;
     let (blend, normal) = (ctx.kernel(&MORPH_BLEND)?, ctx.kernel(&MORPH_NORMAL)?);
     let ycbcr = (pair.space == ColourSpace::YCbCr) as u32;
     let mut batch = Batch::new(ctx, 3)?;
     batch.mark("start");
     for &(r0, r1) in &bands {
-        let (ra, rb) = (a.rows_for((r0, r1), h, reach), b.rows_for((r0, r1), h, 2.0 * reach));
+        let (ra, rb) = (
+            a.rows_for((r0, r1), h, reach),
+            b.rows_for((r0, r1), h, 2.0 * reach),
+        );
         let ((wa, a_base), (wb, b_base)) = (a.windows(ctx, ra), b.windows(ctx, rb));
         let band = (r1 - r0) as u64 * row;
         let (surface, out_base) = planes::window(ctx, &out[0], r0 as u64 * row, band);
         let (detail, _) = planes::window(ctx, &out[1], r0 as u64 * row, band + row);
         let (tensor, _) = planes::window(ctx, &out[2], r0 as u64 * row, band);
-        let fixed = [BufferRange::whole(&luts), BufferRange::whole(&nodes), BufferRange::whole(&alpha_map), surface, detail, tensor];
+        let fixed = [
+            BufferRange::whole(&luts),
+            BufferRange::whole(&nodes),
+            BufferRange::whole(&alpha_map),
+            surface,
+            detail,
+            tensor,
+        ];
         let bindings: Vec<BufferRange> = wa.into_iter().chain(wb).chain(fixed).collect();
         let out_first = r0 * w;
         dispatch_texels(&mut batch, &blend, &bindings, out_first, r1 * w, |first| {
             push_words(&[
-                w, h, am.width, am.height, bm.width, bm.height, pair.grid.n as u32, alpha_size.0, alpha_size.1, ycbcr, first,
-                alpha_value.to_bits(), reach.to_bits(), ra.0 as i32 as u32, a_base, (ra.1 - ra.0) as u32, rb.0 as i32 as u32, b_base,
-                (rb.1 - rb.0) as u32, out_first, out_base,
+                w,
+                h,
+                am.width,
+                am.height,
+                bm.width,
+                bm.height,
+                pair.grid.n as u32,
+                alpha_size.0,
+                alpha_size.1,
+                ycbcr,
+                first,
+                alpha_value.to_bits(),
+                reach.to_bits(),
+                ra.0 as i32 as u32,
+                a_base,
+                (ra.1 - ra.0) as u32,
+                rb.0 as i32 as u32,
+                b_base,
+                (rb.1 - rb.0) as u32,
+                out_first,
+                out_base,
             ])
         })?;
     }
@@ -221,9 +339,25 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
         let (tensor, out_base) = planes::window(ctx, &out[2], r0 as u64 * row, band);
         let (normals, _) = planes::window(ctx, &out[3], r0 as u64 * row, band);
         let band_first = r0 * w;
-        dispatch_texels(&mut batch, &normal, &[detail, tensor, normals], band_first, r1 * w, |first| {
-            push_words(&[w, h, first, ka.to_bits(), kb.to_bits(), band_first, detail_base, out_base])
-        })?;
+        dispatch_texels(
+            &mut batch,
+            &normal,
+            &[detail, tensor, normals],
+            band_first,
+            r1 * w,
+            |first| {
+                push_words(&[
+                    w,
+                    h,
+                    first,
+                    ka.to_bits(),
+                    kb.to_bits(),
+                    band_first,
+                    detail_base,
+                    out_base,
+                ])
+            },
+        )?;
     }
     batch.mark("normal");
     let ms = submit(batch)?;
@@ -231,13 +365,24 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
     let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
     let detail = out[1].download::<[f32; 4]>(ctx, n + w as usize)?;
     let surface = out[0].download::<[f32; 4]>(ctx, n)?;
-    Ok((assemble(w, h, surface, normals, &detail[w as usize..], tensor), ms))
+    Ok((
+        assemble(w, h, surface, normals, &detail[w as usize..], tensor),
+        ms,
+    ))
 }
 
 /// The linear blend of `a` and `b` at `t` on the GPU (on `a`'s texel grid),
 /// and the GPU milliseconds of its pass; in bands of rows like the morph.
-pub fn linear_blend_gpu(ctx: &Context, a: &Material, b: &Material, t: f32) -> Result<(Material, f64)> {
-    let (pa, pb) = (Padded::material(ctx, a, pad_rows(0.0, a.height))?, Padded::material(ctx, b, pad_rows(0.0, b.height))?);
+pub fn linear_blend_gpu(
+    ctx: &Context,
+    a: &Material,
+    b: &Material,
+    t: f32,
+) -> Result<(Material, f64)> {
+    let (pa, pb) = (
+        Padded::material(ctx, a, pad_rows(0.0, a.height))?,
+        Padded::material(ctx, b, pad_rows(0.0, b.height))?,
+    );
     let (w, h) = (a.width, a.height);
     let (n, row) = ((w * h) as usize, w as u64);
     let mut out = output_planes(ctx, n, 3)?;
@@ -251,12 +396,30 @@ pub fn linear_blend_gpu(ctx: &Context, a: &Material, b: &Material, t: f32) -> Re
         let (surface, out_base) = planes::window(ctx, &out[0], r0 as u64 * row, band);
         let (normal, _) = planes::window(ctx, &out[1], r0 as u64 * row, band);
         let (tensor, _) = planes::window(ctx, &out[2], r0 as u64 * row, band);
-        let bindings: Vec<BufferRange> = wa.into_iter().chain(wb).chain([surface, normal, tensor]).collect();
+        let bindings: Vec<BufferRange> = wa
+            .into_iter()
+            .chain(wb)
+            .chain([surface, normal, tensor])
+            .collect();
         let out_first = r0 * w;
         dispatch_texels(&mut batch, &kernel, &bindings, out_first, r1 * w, |first| {
             push_words(&[
-                w, h, a.width, a.height, b.width, b.height, first, t.to_bits(), ra.0 as i32 as u32, a_base, (ra.1 - ra.0) as u32, rb.0 as i32 as u32, b_base,
-                (rb.1 - rb.0) as u32, out_first, out_base,
+                w,
+                h,
+                a.width,
+                a.height,
+                b.width,
+                b.height,
+                first,
+                t.to_bits(),
+                ra.0 as i32 as u32,
+                a_base,
+                (ra.1 - ra.0) as u32,
+                rb.0 as i32 as u32,
+                b_base,
+                (rb.1 - rb.0) as u32,
+                out_first,
+                out_base,
             ])
         })?;
     }

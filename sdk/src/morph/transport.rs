@@ -47,7 +47,14 @@ pub struct TransportOptions {
 
 impl Default for TransportOptions {
     fn default() -> Self {
-        TransportOptions { n: 128, neighbours: 10, sigma: 0.01, sparsity: 1.0, lambda: 1e-3, iterations: 10 }
+        TransportOptions {
+            n: 128,
+            neighbours: 10,
+            sigma: 0.01,
+            sparsity: 1.0,
+            lambda: 1e-3,
+            iterations: 10,
+        }
     }
 }
 
@@ -55,13 +62,23 @@ impl TransportOptions {
     fn check(&self) -> Result<()> {
         let bad = |what: String| Err(Error::InvalidArgument(what));
         if !(3..=super::grid::MAX_N).contains(&self.n) {
-            return bad(format!("grid side {} outside 3..={}", self.n, super::grid::MAX_N));
+            return bad(format!(
+                "grid side {} outside 3..={}",
+                self.n,
+                super::grid::MAX_N
+            ));
         }
         if self.neighbours == 0 || self.iterations == 0 {
             return bad("neighbours and iterations must be at least 1".into());
         }
-        if !(self.sparsity > 0.0 && self.sparsity <= 2.0) || !(self.sigma > 0.0) || !(self.lambda > 0.0) {
-            return bad(format!("need 0 < s <= 2, sigma > 0, lambda > 0 (got s {}, sigma {}, lambda {})", self.sparsity, self.sigma, self.lambda));
+        if !(self.sparsity > 0.0 && self.sparsity <= 2.0)
+            || !(self.sigma > 0.0)
+            || !(self.lambda > 0.0)
+        {
+            return bad(format!(
+                "need 0 < s <= 2, sigma > 0, lambda > 0 (got s {}, sigma {}, lambda {})",
+                self.sparsity, self.sigma, self.lambda
+            ));
         }
         Ok(())
     }
@@ -87,8 +104,18 @@ impl Stencil {
         let (tx, ty) = (u.x - k as f64, u.y - l as f64);
         let node = |k: usize, l: usize| (k % m) + (l % m) * m;
         Stencil {
-            nodes: [node(k, l), node(k + 1, l), node(k, l + 1), node(k + 1, l + 1)],
-            weights: [(1.0 - tx) * (1.0 - ty), tx * (1.0 - ty), (1.0 - tx) * ty, tx * ty],
+            nodes: [
+                node(k, l),
+                node(k + 1, l),
+                node(k, l + 1),
+                node(k + 1, l + 1),
+            ],
+            weights: [
+                (1.0 - tx) * (1.0 - ty),
+                tx * (1.0 - ty),
+                (1.0 - tx) * ty,
+                tx * ty,
+            ],
         }
     }
 
@@ -106,11 +133,19 @@ impl Stencil {
 /// (row, column) -> value.
 fn laplacian_squared(m: usize, lambda: f64) -> BTreeMap<(usize, usize), f64> {
     let mut out = BTreeMap::new();
-    let node = |k: isize, l: isize| (k.rem_euclid(m as isize) + l.rem_euclid(m as isize) * m as isize) as usize;
+    let node = |k: isize, l: isize| {
+        (k.rem_euclid(m as isize) + l.rem_euclid(m as isize) * m as isize) as usize
+    };
     for l in 0..m as isize {
         for k in 0..m as isize {
             // Row of L at node (k, l): -4 at the node, 1 at each neighbour.
-            let row = [(node(k, l), -4.0), (node(k + 1, l), 1.0), (node(k - 1, l), 1.0), (node(k, l + 1), 1.0), (node(k, l - 1), 1.0)];
+            let row = [
+                (node(k, l), -4.0),
+                (node(k + 1, l), 1.0),
+                (node(k - 1, l), 1.0),
+                (node(k, l + 1), 1.0),
+                (node(k, l - 1), 1.0),
+            ];
             for &(i, a) in &row {
                 for &(j, b) in &row {
                     *out.entry((i, j)).or_insert(0.0) += lambda * a * b;
@@ -156,18 +191,34 @@ impl System {
                 }
             }
         }
-        let triplets: Vec<Triplet<usize, usize, f64>> = entries.into_iter().map(|((a, b), v)| Triplet::new(a, b, v)).collect();
+        let triplets: Vec<Triplet<usize, usize, f64>> = entries
+            .into_iter()
+            .map(|((a, b), v)| Triplet::new(a, b, v))
+            .collect();
         let failed = |e: String| Error::InvalidArgument(format!("transport system: {e}"));
-        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(count, count, &triplets).map_err(|e| failed(format!("{e:?}")))?;
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(count, count, &triplets)
+            .map_err(|e| failed(format!("{e:?}")))?;
         let mut position = HashMap::with_capacity(triplets.len());
         let (col_ptr, row_idx) = (matrix.symbolic().col_ptr(), matrix.symbolic().row_idx());
         for col in 0..count {
-            for (k, &row) in row_idx.iter().enumerate().take(col_ptr[col + 1]).skip(col_ptr[col]) {
+            for (k, &row) in row_idx
+                .iter()
+                .enumerate()
+                .take(col_ptr[col + 1])
+                .skip(col_ptr[col])
+            {
                 position.insert((row, col), k);
             }
         }
-        let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower).map_err(|e| failed(format!("{e:?}")))?;
-        Ok(System { unknown, count, matrix, position, symbolic })
+        let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower)
+            .map_err(|e| failed(format!("{e:?}")))?;
+        Ok(System {
+            unknown,
+            count,
+            matrix,
+            position,
+            symbolic,
+        })
     }
 
     /// Solves (regulariser + `data`) d = `rhs`, `data` as (node, node, value).
@@ -176,14 +227,19 @@ impl System {
         for &(i, j, v) in data {
             if let (Some(a), Some(b)) = (self.unknown[i], self.unknown[j]) {
                 if a >= b {
-                    let k = self.position.get(&(a, b)).ok_or_else(|| Error::InvalidArgument("transport system: a coupling outside the pattern".into()))?;
+                    let k = self.position.get(&(a, b)).ok_or_else(|| {
+                        Error::InvalidArgument(
+                            "transport system: a coupling outside the pattern".into(),
+                        )
+                    })?;
                     values[*k] += v;
                 }
             }
         }
         let matrix = SparseColMatRef::new(self.matrix.symbolic(), &values);
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), matrix, Side::Lower)
-            .map_err(|e| Error::InvalidArgument(format!("transport system is not positive definite: {e:?}")))?;
+        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), matrix, Side::Lower).map_err(
+            |e| Error::InvalidArgument(format!("transport system is not positive definite: {e:?}")),
+        )?;
         let mut b = Mat::<f64>::zeros(self.count, 1);
         for (i, u) in self.unknown.iter().enumerate() {
             if let Some(a) = u {
@@ -191,7 +247,11 @@ impl System {
             }
         }
         llt.solve_in_place(b.as_mut());
-        Ok(self.unknown.iter().map(|u| u.map_or(0.0, |a| b[(a, 0)])).collect())
+        Ok(self
+            .unknown
+            .iter()
+            .map(|u| u.map_or(0.0, |a| b[(a, 0)]))
+            .collect())
     }
 }
 
@@ -210,7 +270,11 @@ pub struct TransportReport {
 fn mean_nearest(tree: &ImmutableKdTree<f64, 2>, points: impl Iterator<Item = Vec2>) -> f32 {
     let (mut sum, mut n) = (0.0, 0usize);
     for p in points {
-        let q = tree.query(&[p.x as f64, p.y as f64]).periodic_boundary_condition(&[1.0, 1.0]).nearest_one::<SquaredEuclidean<f64>>().execute();
+        let q = tree
+            .query(&[p.x as f64, p.y as f64])
+            .periodic_boundary_condition(&[1.0, 1.0])
+            .nearest_one::<SquaredEuclidean<f64>>()
+            .execute();
         sum += q.distance.sqrt();
         n += 1;
     }
@@ -219,15 +283,21 @@ fn mean_nearest(tree: &ImmutableKdTree<f64, 2>, points: impl Iterator<Item = Vec
 
 /// The grid f: A -> B that transports `from` (contour points of A) onto `to`
 /// (those of B), both in [0, 1]^2.
-pub fn solve(from: &[Vec2], to: &[Vec2], options: &TransportOptions) -> Result<(Grid, TransportReport)> {
+pub fn solve(
+    from: &[Vec2],
+    to: &[Vec2],
+    options: &TransportOptions,
+) -> Result<(Grid, TransportReport)> {
     options.check()?;
     if from.is_empty() || to.is_empty() {
-        return Err(Error::InvalidArgument("the transport needs contour points in both materials".into()));
+        return Err(Error::InvalidArgument(
+            "the transport needs contour points in both materials".into(),
+        ));
     }
     let (n, m) = (options.n, options.n - 1);
     let entries: Vec<[f64; 2]> = to.iter().map(|q| [q.x as f64, q.y as f64]).collect();
-    let tree: ImmutableKdTree<f64, 2> =
-        ImmutableKdTree::new_from_slice(&entries).map_err(|e| Error::InvalidArgument(format!("kd-tree of the target contours: {e:?}")))?;
+    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&entries)
+        .map_err(|e| Error::InvalidArgument(format!("kd-tree of the target contours: {e:?}")))?;
     let stencils: Vec<Stencil> = from.iter().map(|&p| Stencil::of(p, n)).collect();
     let regular = laplacian_squared(m, options.lambda);
     let systems = [System::new(m, 0, &regular)?, System::new(m, 1, &regular)?];
@@ -242,12 +312,18 @@ pub fn solve(from: &[Vec2], to: &[Vec2], options: &TransportOptions) -> Result<(
         let mut terms: Vec<(usize, f64, Vec2)> = Vec::with_capacity(from.len());
         for (i, (p, s)) in from.iter().zip(&stencils).enumerate() {
             let c = *p + s.apply(&current);
-            let found = tree.query(&[c.x as f64, c.y as f64]).periodic_boundary_condition(&[1.0, 1.0]).nearest_n::<SquaredEuclidean<f64>>(k).within(reach).execute();
+            let found = tree
+                .query(&[c.x as f64, c.y as f64])
+                .periodic_boundary_condition(&[1.0, 1.0])
+                .nearest_n::<SquaredEuclidean<f64>>(k)
+                .within(reach)
+                .execute();
             let (mut weight, mut target) = (0.0f64, glam::DVec2::ZERO);
             for q in found {
                 let r = wrapped(c, to[q.item as usize]).as_dvec2();
                 let dist = r.length();
-                let w = (-dist * dist / (2.0 * options.sigma * options.sigma)).exp() * dist.max(1e-3).powf(options.sparsity - 2.0);
+                let w = (-dist * dist / (2.0 * options.sigma * options.sigma)).exp()
+                    * dist.max(1e-3).powf(options.sparsity - 2.0);
                 weight += w;
                 target += w * (c.as_dvec2() + r);
             }
@@ -269,7 +345,10 @@ pub fn solve(from: &[Vec2], to: &[Vec2], options: &TransportOptions) -> Result<(
                 rhs[1][s.nodes[a]] += w * s.weights[a] * goal.y as f64;
             }
         }
-        let solved = [systems[0].solve(&data, &rhs[0])?, systems[1].solve(&data, &rhs[1])?];
+        let solved = [
+            systems[0].solve(&data, &rhs[0])?,
+            systems[1].solve(&data, &rhs[1])?,
+        ];
         let step = t as f64 / options.iterations as f64;
         for (j, d) in current.iter_mut().enumerate() {
             for (axis, v) in d.iter_mut().enumerate() {
@@ -285,7 +364,10 @@ pub fn solve(from: &[Vec2], to: &[Vec2], options: &TransportOptions) -> Result<(
     }
     let report = TransportReport {
         matching_before: mean_nearest(&tree, from.iter().copied()),
-        matching_after: mean_nearest(&tree, from.iter().map(|&p| grid.eval(p).rem_euclid(Vec2::ONE))),
+        matching_after: mean_nearest(
+            &tree,
+            from.iter().map(|&p| grid.eval(p).rem_euclid(Vec2::ONE)),
+        ),
         distortion: grid.distortion(),
     };
     Ok((grid, report))
@@ -298,24 +380,46 @@ mod tests {
     /// Points on a few circles, and the same circles moved by a smooth
     /// displacement that vanishes on the borders.
     fn circles(shift: f32) -> Vec<Vec2> {
-        let centres = [Vec2::new(0.3, 0.3), Vec2::new(0.7, 0.35), Vec2::new(0.5, 0.72)];
+        let centres = [
+            Vec2::new(0.3, 0.3),
+            Vec2::new(0.7, 0.35),
+            Vec2::new(0.5, 0.72),
+        ];
         centres
             .iter()
-            .flat_map(|&c| (0..400).map(move |i| c + 0.12 * Vec2::from_angle(i as f32 * std::f32::consts::TAU / 400.0)))
-            .map(|p| p + shift * Vec2::new((std::f32::consts::PI * p.x).sin() * (std::f32::consts::PI * p.y).sin(), 0.0))
+            .flat_map(|&c| {
+                (0..400).map(move |i| {
+                    c + 0.12 * Vec2::from_angle(i as f32 * std::f32::consts::TAU / 400.0)
+                })
+            })
+            .map(|p| {
+                p + shift
+                    * Vec2::new(
+                        (std::f32::consts::PI * p.x).sin() * (std::f32::consts::PI * p.y).sin(),
+                        0.0,
+                    )
+            })
             .collect()
     }
 
     #[test]
     fn the_transport_pulls_the_contours_together() {
         let (from, to) = (circles(0.0), circles(0.012));
-        let options = TransportOptions { n: 33, ..Default::default() };
+        let options = TransportOptions {
+            n: 33,
+            ..Default::default()
+        };
         let (grid, report) = solve(&from, &to, &options).expect("solve");
         assert!(report.matching_before > 0.004, "{report:?}");
-        assert!(report.matching_after < 0.35 * report.matching_before, "{report:?}");
+        assert!(
+            report.matching_after < 0.35 * report.matching_before,
+            "{report:?}"
+        );
         // The border stays on the border in its normal coordinate.
         for l in 0..33 {
-            assert!(grid.nodes[l * 33].x.abs() < 1e-6 && (grid.nodes[32 + l * 33].x - 1.0).abs() < 1e-6);
+            assert!(
+                grid.nodes[l * 33].x.abs() < 1e-6 && (grid.nodes[32 + l * 33].x - 1.0).abs() < 1e-6
+            );
         }
         assert!(grid.nodes[0].length() < 1e-6);
     }
@@ -325,14 +429,33 @@ mod tests {
     #[test]
     fn identical_contours_give_nearly_the_identity() {
         let from = circles(0.0);
-        let (_, report) = solve(&from, &from, &TransportOptions { n: 17, ..Default::default() }).expect("solve");
-        assert!(report.distortion < 1e-3 && report.matching_after < 1e-3, "{report:?}");
+        let (_, report) = solve(
+            &from,
+            &from,
+            &TransportOptions {
+                n: 17,
+                ..Default::default()
+            },
+        )
+        .expect("solve");
+        assert!(
+            report.distortion < 1e-3 && report.matching_after < 1e-3,
+            "{report:?}"
+        );
     }
 
     #[test]
     fn bad_options_are_rejected() {
         let p = circles(0.0);
-        assert!(solve(&p, &p, &TransportOptions { sparsity: 0.0, ..Default::default() }).is_err());
+        assert!(solve(
+            &p,
+            &p,
+            &TransportOptions {
+                sparsity: 0.0,
+                ..Default::default()
+            }
+        )
+        .is_err());
         assert!(solve(&p, &[], &TransportOptions::default()).is_err());
     }
 }

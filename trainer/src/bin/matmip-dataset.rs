@@ -9,7 +9,10 @@ use clap::Parser;
 use matmip_trainer::dataset::{build, scan};
 
 #[derive(Parser)]
-#[command(name = "matmip-dataset", about = "Material folders and a split from Cube 2 / Red Eclipse texture packs")]
+#[command(
+    name = "matmip-dataset",
+    about = "Material folders and a split from Cube 2 / Red Eclipse texture packs"
+)]
 struct Args {
     /// Data roots of extracted packages (the folders the cfg paths start from),
     /// e.g. usr/share/games/redeclipse/data.
@@ -32,13 +35,27 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::from(3);
         }
         let found = scan(root);
-        eprintln!("{}: {} texture sets with normal maps", root.display(), found.len());
+        eprintln!(
+            "{}: {} texture sets with normal maps",
+            root.display(),
+            found.len()
+        );
         sets.extend(found);
     }
     match build(&sets, &args.out, args.validation_every) {
         Ok(index) => {
-            let val = index.materials.iter().filter(|m| m.split == "validation").count();
-            println!("{} materials ({} train, {val} validation; validation packs {}) in {}", index.materials.len(), index.materials.len() - val, index.validation_packs.join(", "), args.out.display());
+            let val = index
+                .materials
+                .iter()
+                .filter(|m| m.split == "validation")
+                .count();
+            println!(
+                "{} materials ({} train, {val} validation; validation packs {}) in {}",
+                index.materials.len(),
+                index.materials.len() - val,
+                index.validation_packs.join(", "),
+                args.out.display()
+            );
             std::process::ExitCode::SUCCESS
         }
         Err(e) => {

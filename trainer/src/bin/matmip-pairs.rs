@@ -18,12 +18,18 @@ use matmip_trainer::model::{MipNet, FAST};
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
     let mut net = MipNet::new(FAST, &device);
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../sdk/models/mipnet-ggx-fast.safetensors");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../sdk/models/mipnet-ggx-fast.safetensors"
+    );
     if let Err(e) = net.load_from(&mut SafetensorsStore::from_file(path)) {
         eprintln!("matmip-pairs: {path}: {e:?}");
         std::process::exit(13);
     }
-    let pool: Vec<Tile> = Pattern::ALL.iter().flat_map(|&p| material_tiles(&generate(p, 128, 128, 77))).collect();
+    let pool: Vec<Tile> = Pattern::ALL
+        .iter()
+        .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77)))
+        .collect();
     let mut rng = Rng(5);
     let tiles = draw(&pool, 16, &mut rng);
     let model = BrdfModel::Ggx;
@@ -39,19 +45,33 @@ fn main() {
         let t = Instant::now();
         let b = batch(model, shipped.base, &tiles, pairs, rng, &device);
         let loss = mipnet_loss(objective, &net, &b, pairs);
-        let value = loss.clone().into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN) as f64;
+        let value = loss
+            .clone()
+            .into_data()
+            .try_to_vec::<f32>()
+            .ok()
+            .and_then(|v| v.first().copied())
+            .unwrap_or(f32::NAN) as f64;
         let _ = loss.backward();
         (value, t.elapsed().as_secs_f64())
     };
     let reference = loss_of(1024, &mut rng).0;
     println!("light-view pairs per tile vs the loss over 1024 pairs ({reference:.5}), batch 16 tiles of 32x32, preset fast");
-    println!("{:>6} {:>12} {:>16} {:>14}", "pairs", "s / step", "loss rel. std", "mean rel. err");
+    println!(
+        "{:>6} {:>12} {:>16} {:>14}",
+        "pairs", "s / step", "loss rel. std", "mean rel. err"
+    );
     for pairs in [4usize, 16, 64, 256, 1024] {
         let draws = if pairs >= 256 { 3 } else { 10 };
         let runs: Vec<(f64, f64)> = (0..draws).map(|_| loss_of(pairs, &mut rng)).collect();
         let mean = runs.iter().map(|r| r.0).sum::<f64>() / draws as f64;
-        let std = (runs.iter().map(|r| (r.0 - mean).powi(2)).sum::<f64>() / (draws - 1) as f64).sqrt();
+        let std =
+            (runs.iter().map(|r| (r.0 - mean).powi(2)).sum::<f64>() / (draws - 1) as f64).sqrt();
         let secs = runs.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
-        println!("{pairs:>6} {secs:>12.3} {:>15.1}% {:>13.1}%", 100.0 * std / reference, 100.0 * (mean / reference - 1.0));
+        println!(
+            "{pairs:>6} {secs:>12.3} {:>15.1}% {:>13.1}%",
+            100.0 * std / reference,
+            100.0 * (mean / reference - 1.0)
+        );
     }
 }

@@ -10,17 +10,22 @@ use indicatif::{ProgressBar, ProgressStyle};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{load_folder, LoadOptions};
+use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
 use matmip_trainer::model::{FAST, PAPER, WIDE};
 use matmip_trainer::tiles::crop;
-use matmip::mip::Filter;
 use matmip_trainer::train::{train, ProtocolValidation, TrainOptions};
 
 /// One validation group's table: every method's mean of levels 1-5, its
 /// change against box, and on how many materials it has the lowest FLIP.
 fn print_protocol(group: &str, p: &ProtocolValidation) {
-    println!("  protocol, {group} ({} materials): FLIP / L1 / MSE, mean of levels 1-5", p.materials);
-    let Some(boxed) = p.methods.iter().find(|m| m.method == "box") else { return };
+    println!(
+        "  protocol, {group} ({} materials): FLIP / L1 / MSE, mean of levels 1-5",
+        p.materials
+    );
+    let Some(boxed) = p.methods.iter().find(|m| m.method == "box") else {
+        return;
+    };
     let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
     for m in &p.methods {
         println!(
@@ -31,7 +36,10 @@ fn print_protocol(group: &str, p: &ProtocolValidation) {
 }
 
 #[derive(Parser)]
-#[command(name = "matmip-train", about = "Train MIPNet (burn, ndarray backend, CPU)")]
+#[command(
+    name = "matmip-train",
+    about = "Train MIPNet (burn, ndarray backend, CPU)"
+)]
 struct Args {
     /// Output folder: checkpoint, loss.csv.
     #[arg(long)]
@@ -110,7 +118,10 @@ fn dataset_spec(spec: &str, tiles: usize, protocol: usize) -> Option<(PathBuf, u
 const SCAN_LIKE_VALIDATION_SEEDS: std::ops::RangeInclusive<u32> = 1001..=1004;
 
 fn materials(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<matmip::Material> {
-    Pattern::ALL.iter().flat_map(|&p| seeds.clone().map(move |s| generate(p, size, size, s))).collect()
+    Pattern::ALL
+        .iter()
+        .flat_map(|&p| seeds.clone().map(move |s| generate(p, size, size, s)))
+        .collect()
 }
 
 fn pool(materials: &[matmip::Material]) -> Vec<Tile> {
@@ -133,18 +144,35 @@ fn spread(m: &matmip::Material, n: usize) -> Vec<Tile> {
     all.into_iter().step_by(step).take(n).collect()
 }
 
-fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize, protocol_size: u32) -> Result<DatasetTiles, String> {
+fn load_dataset(
+    dir: &std::path::Path,
+    per_material: usize,
+    protocol: usize,
+    protocol_size: u32,
+) -> Result<DatasetTiles, String> {
     let text = std::fs::read_to_string(dir.join("index.json")).map_err(|e| e.to_string())?;
-    let index: matmip_trainer::dataset::Index = serde_json::from_str(&text).map_err(|e| format!("index.json: {e}"))?;
-    let mut out = DatasetTiles { train: vec![], validation: vec![], protocol: vec![], loaded: 0, skipped: vec![] };
-    let validation_count = index.materials.iter().filter(|m| m.split == "validation").count();
+    let index: matmip_trainer::dataset::Index =
+        serde_json::from_str(&text).map_err(|e| format!("index.json: {e}"))?;
+    let mut out = DatasetTiles {
+        train: vec![],
+        validation: vec![],
+        protocol: vec![],
+        loaded: 0,
+        skipped: vec![],
+    };
+    let validation_count = index
+        .materials
+        .iter()
+        .filter(|m| m.split == "validation")
+        .count();
     let protocol_every = validation_count.div_ceil(protocol.max(1)).max(1);
     let mut validation_seen = 0;
     for entry in &index.materials {
         let m = match load_folder(&entry.folder, &LoadOptions::default()) {
             Ok((m, _)) if m.width >= 32 && m.height >= 32 => m,
             Ok(_) => {
-                out.skipped.push((entry.folder.clone(), "smaller than one 32x32 tile".into()));
+                out.skipped
+                    .push((entry.folder.clone(), "smaller than one 32x32 tile".into()));
                 continue;
             }
             Err(e) => {
@@ -157,7 +185,8 @@ fn load_dataset(dir: &std::path::Path, per_material: usize, protocol: usize, pro
             out.validation.extend(spread(&m, per_material / 4));
             if validation_seen % protocol_every == 0 && out.protocol.len() < protocol {
                 let side = |s: u32| s.min(protocol_size) / 32 * 32;
-                out.protocol.push(crop(&m, 0, 0, side(m.width), side(m.height)));
+                out.protocol
+                    .push(crop(&m, 0, 0, side(m.width), side(m.height)));
             }
             validation_seen += 1;
         } else {
@@ -198,20 +227,43 @@ fn main() -> std::process::ExitCode {
         }
     }
     let Some(base) = Filter::from_name(&args.base) else {
-        eprintln!("matmip-train: unknown base filter {:?} ({})", args.base, Filter::ALL.map(|f| f.name()).join(", "));
+        eprintln!(
+            "matmip-train: unknown base filter {:?} ({})",
+            args.base,
+            Filter::ALL.map(|f| f.name()).join(", ")
+        );
         return std::process::ExitCode::from(2);
     };
-    let (scan_like, classic): (Vec<Pattern>, Vec<Pattern>) = Pattern::ALL.into_iter().partition(|p| Pattern::SCAN_LIKE.contains(p));
+    let (scan_like, classic): (Vec<Pattern>, Vec<Pattern>) = Pattern::ALL
+        .into_iter()
+        .partition(|p| Pattern::SCAN_LIKE.contains(p));
     let validation_of = |patterns: &[Pattern], seeds: std::ops::RangeInclusive<u32>| {
-        patterns.iter().flat_map(|&p| seeds.clone().map(move |s| generate(p, args.size, args.size, s))).collect::<Vec<_>>()
+        patterns
+            .iter()
+            .flat_map(|&p| {
+                seeds
+                    .clone()
+                    .map(move |s| generate(p, args.size, args.size, s))
+            })
+            .collect::<Vec<_>>()
     };
     let mut val_groups = vec![
-        ("procedural".to_string(), validation_of(&classic, 1001..=1001)),
-        ("scan-like procedural".to_string(), validation_of(&scan_like, SCAN_LIKE_VALIDATION_SEEDS)),
+        (
+            "procedural".to_string(),
+            validation_of(&classic, 1001..=1001),
+        ),
+        (
+            "scan-like procedural".to_string(),
+            validation_of(&scan_like, SCAN_LIKE_VALIDATION_SEEDS),
+        ),
     ];
     let mut val_tiles: Vec<Tile> = val_groups.iter().flat_map(|(_, ms)| pool(ms)).collect();
     for spec in &args.dataset {
-        let (dir, per_material, protocol) = match dataset_spec(spec, args.tiles_per_material, args.protocol_materials) {
+        let (dir, per_material, protocol) = match dataset_spec(
+            spec,
+            args.tiles_per_material,
+            args.protocol_materials,
+        ) {
             Some(parsed) => parsed,
             None => {
                 eprintln!("matmip-train: --dataset {spec:?}: expected DIR, DIR:TILES or DIR:TILES:PROTOCOL");
@@ -221,7 +273,14 @@ fn main() -> std::process::ExitCode {
         let dir = &dir;
         match load_dataset(dir, per_material, protocol, args.protocol_size) {
             Ok(set) => {
-                eprintln!("{}: {} materials loaded ({} skipped), {} training and {} validation tiles", dir.display(), set.loaded, set.skipped.len(), set.train.len(), set.validation.len());
+                eprintln!(
+                    "{}: {} materials loaded ({} skipped), {} training and {} validation tiles",
+                    dir.display(),
+                    set.loaded,
+                    set.skipped.len(),
+                    set.train.len(),
+                    set.validation.len()
+                );
                 for (folder, why) in set.skipped.iter().take(5) {
                     eprintln!("  skipped {}: {why}", folder.display());
                 }
@@ -235,7 +294,15 @@ fn main() -> std::process::ExitCode {
             }
         }
     }
-    eprintln!("{} training tiles, {} validation tiles, preset {} ({}/{}), {} BRDF", train_tiles.len(), val_tiles.len(), preset.name, preset.width_a, preset.width_b, model.name());
+    eprintln!(
+        "{} training tiles, {} validation tiles, preset {} ({}/{}), {} BRDF",
+        train_tiles.len(),
+        val_tiles.len(),
+        preset.name,
+        preset.width_a,
+        preset.width_b,
+        model.name()
+    );
     let options = TrainOptions {
         preset,
         model,
@@ -253,8 +320,15 @@ fn main() -> std::process::ExitCode {
     // A bar on a terminal; a log line every 100 steps otherwise (background runs).
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let started = std::time::Instant::now();
-    let bar = if terminal { ProgressBar::new(args.steps as u64) } else { ProgressBar::hidden() };
-    bar.set_style(ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let bar = if terminal {
+        ProgressBar::new(args.steps as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     let data = serde_json::json!({
         "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001 (scan-like: 1001..=1004)"},
         "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
@@ -267,19 +341,37 @@ fn main() -> std::process::ExitCode {
         "validation_tiles": val_tiles.len(),
         "augmentation": "the 8 symmetries of the square",
     });
-    let result = train(&options, &train_tiles, &val_tiles, &val_groups, data, &mut |step, loss, rate| {
-        bar.set_position(step as u64);
-        bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
-        if !terminal && step % 100 == 0 {
-            let eta = (args.steps - step) as f64 / rate.max(1e-9);
-            eprintln!("step {step}/{} loss {loss:.5} {rate:.2} steps/s, {:.0} s elapsed, eta {:.0} s", args.steps, started.elapsed().as_secs_f64(), eta);
-        }
-    });
+    let result = train(
+        &options,
+        &train_tiles,
+        &val_tiles,
+        &val_groups,
+        data,
+        &mut |step, loss, rate| {
+            bar.set_position(step as u64);
+            bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
+            if !terminal && step % 100 == 0 {
+                let eta = (args.steps - step) as f64 / rate.max(1e-9);
+                eprintln!(
+                    "step {step}/{} loss {loss:.5} {rate:.2} steps/s, {:.0} s elapsed, eta {:.0} s",
+                    args.steps,
+                    started.elapsed().as_secs_f64(),
+                    eta
+                );
+            }
+        },
+    );
     bar.finish();
     match result {
         Ok(validations) => {
             for v in validations {
-                println!("step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)", v.step, v.mipnet, v.box_filter, 100.0 * (v.mipnet / v.box_filter - 1.0));
+                println!(
+                    "step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)",
+                    v.step,
+                    v.mipnet,
+                    v.box_filter,
+                    100.0 * (v.mipnet / v.box_filter - 1.0)
+                );
                 for (group, p) in &v.protocol {
                     print_protocol(group, p);
                 }
