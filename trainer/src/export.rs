@@ -46,7 +46,7 @@ pub fn export(
         "width_b": options.preset.width_b,
         "brdf": options.model.name(),
         "base_filter": options.base.name(),
-        "loss": {"l1": 1.0, "flip_colour": options.perceptual},
+        "loss": {"l1": options.l1, "flip_colour": options.perceptual, "flip": options.flip},
         "input_order": INPUT_ORDER,
         "activation": format!("leaky_relu {}", matmip::mipnet::LEAKY_SLOPE),
         "normal_convention": "gl",

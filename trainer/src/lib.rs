@@ -7,6 +7,7 @@ pub mod cascade;
 pub mod data;
 pub mod dataset;
 pub mod export;
+pub mod flip;
 pub mod infer;
 pub mod loss;
 pub mod model;

@@ -1,12 +1,15 @@
 //! The training loss: L1 between tone-mapped renderings of the predicted
-//! levels and of the ground truth, averaged over levels 1..=5, plus an
-//! optional FLIP-like colour term ([`crate::perceptual`]).
+//! levels and of the ground truth, averaged over levels 1..=5, and two
+//! optional perceptual terms on the tone-mapped images: FLIP itself
+//! ([`crate::flip`]) and an earlier stand-in for its colour pipeline
+//! ([`crate::perceptual`]).
 
 use burn::prelude::*;
 use matmip::brdf::BrdfModel;
 
 use crate::cascade::{cascade, Level};
 use crate::data::{level_tensor, texels, Batch, Tile, LEVELS};
+use crate::flip::flip;
 use crate::model::MipNet;
 use crate::perceptual::colour_error;
 use crate::render::{radiance, reinhard, tone_map, V3};
@@ -15,17 +18,24 @@ use crate::render::{radiance, reinhard, tone_map, V3};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Objective {
     pub brdf: BrdfModel,
+    /// Weight of the L1 term.
+    pub l1: f32,
     /// Weight of the FLIP-like colour term (0: none).
     pub perceptual: f32,
+    /// Weight of the FLIP term (0: none).
+    pub flip: f32,
 }
 
 impl Objective {
     /// The objective a model was trained with, from its metadata's "loss".
     pub fn of_model(brdf: BrdfModel, metadata: &serde_json::Value) -> Objective {
-        let weight = |name: &str| metadata["loss"][name].as_f64().unwrap_or(0.0) as f32;
+        let weight =
+            |name: &str, absent: f64| metadata["loss"][name].as_f64().unwrap_or(absent) as f32;
         Objective {
             brdf,
-            perceptual: weight("flip_colour"),
+            l1: weight("l1", 1.0),
+            perceptual: weight("flip_colour", 0.0),
+            flip: weight("flip", 0.0),
         }
     }
 }
@@ -51,14 +61,18 @@ pub fn levels_loss(
         let mut loss = (term(r.x.clone(), targets.truth.x.clone())
             + term(r.y.clone(), targets.truth.y.clone())
             + term(r.z.clone(), targets.truth.z.clone()))
-            / 3.0;
+            * (objective.l1 / 3.0);
+        let linear = |c: &V3<4>| V3 {
+            x: reinhard(c.x.clone()),
+            y: reinhard(c.y.clone()),
+            z: reinhard(c.z.clone()),
+        };
         if objective.perceptual > 0.0 {
-            let linear = |c: &V3<4>| V3 {
-                x: reinhard(c.x.clone()),
-                y: reinhard(c.y.clone()),
-                z: reinhard(c.z.clone()),
-            };
             loss = loss + colour_error(&linear(&r), &linear(&targets.truth)) * objective.perceptual;
+        }
+        if objective.flip > 0.0 {
+            let ppd = matmip::eval::metrics::FLIP_PIXELS_PER_DEGREE;
+            loss = loss + flip(&linear(&r), &linear(&targets.truth), ppd) * objective.flip;
         }
         total = Some(match total {
             Some(t) => t + loss,

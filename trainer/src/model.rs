@@ -4,9 +4,12 @@
 //! estimate and the base texel of level k (132 inputs). LeakyReLU between
 //! layers (the SDK's slope), none on the output.
 
-use burn::nn::{Initializer, Linear, LinearConfig};
+use burn::module::Param;
+use burn::nn::Linear;
 use burn::prelude::*;
 use burn::tensor::activation::leaky_relu;
+
+use crate::data::Rng;
 
 // The network's shape is the SDK's: it checks the weights against it on load.
 pub use matmip::mipnet::{A_INPUTS, B_INPUTS, CHANNELS, LEAKY_SLOPE, OUTPUTS};
@@ -45,21 +48,34 @@ pub struct Mlp {
 }
 
 impl Mlp {
-    /// Layers of sizes `dims[0] -> dims[1] -> ... -> dims[n]`; the output
-    /// layer starts at zero, so an untrained cascade is exactly its base filter.
-    pub fn new(dims: &[usize], device: &Device) -> Mlp {
+    /// Layers of sizes `dims[0] -> dims[1] -> ... -> dims[n]`, drawn from
+    /// `rng`: weights and biases uniform in +-1/sqrt(fan-in) (burn's default
+    /// Kaiming-uniform, but from the run's own seed, so a run is
+    /// reproducible), except the output layer, which starts at zero so that
+    /// an untrained cascade is exactly its base filter.
+    pub fn new(dims: &[usize], rng: &mut Rng, device: &Device) -> Mlp {
         let last = dims.len().saturating_sub(2);
         let layers = dims
             .windows(2)
             .enumerate()
             .map(|(i, d)| {
-                let config = LinearConfig::new(d[0], d[1]);
-                let config = if i == last {
-                    config.with_initializer(Initializer::Zeros)
+                let bound = if i == last {
+                    0.0
                 } else {
-                    config
+                    1.0 / (d[0] as f32).sqrt()
                 };
-                config.init(device)
+                let mut draw = |n: usize| -> Vec<f32> {
+                    (0..n)
+                        .map(|_| bound * (2.0 * rng.uniform() - 1.0))
+                        .collect()
+                };
+                let weight = Tensor::<1>::from_floats(draw(d[0] * d[1]).as_slice(), device)
+                    .reshape([d[0], d[1]]);
+                let bias = Tensor::<1>::from_floats(draw(d[1]).as_slice(), device);
+                Linear {
+                    weight: Param::from_tensor(weight),
+                    bias: Some(Param::from_tensor(bias)),
+                }
             })
             .collect();
         Mlp { layers }
@@ -85,10 +101,16 @@ pub struct MipNet {
 }
 
 impl MipNet {
-    /// A freshly initialised network of `preset`'s widths.
-    pub fn new(preset: Preset, device: &Device) -> MipNet {
+    /// A freshly initialised network of `preset`'s widths, the same for the
+    /// same `seed`.
+    pub fn new(preset: Preset, seed: u64, device: &Device) -> MipNet {
+        let mut rng = Rng(seed);
         MipNet {
-            a: Mlp::new(&[A_INPUTS, preset.width_a, preset.width_a, OUTPUTS], device),
+            a: Mlp::new(
+                &[A_INPUTS, preset.width_a, preset.width_a, OUTPUTS],
+                &mut rng,
+                device,
+            ),
             b: Mlp::new(
                 &[
                     B_INPUTS,
@@ -97,6 +119,7 @@ impl MipNet {
                     preset.width_b,
                     OUTPUTS,
                 ],
+                &mut rng,
                 device,
             ),
         }

@@ -23,8 +23,12 @@ pub struct TrainOptions {
     pub model: BrdfModel,
     /// The analytic filter the residuals sit on.
     pub base: Filter,
+    /// Weight of the loss's L1 term.
+    pub l1: f32,
     /// Weight of the loss's FLIP-like colour term.
     pub perceptual: f32,
+    /// Weight of the loss's FLIP term.
+    pub flip: f32,
     pub steps: usize,
     /// Tiles per batch.
     pub batch: usize,
@@ -43,7 +47,9 @@ impl TrainOptions {
     pub fn objective(&self) -> Objective {
         Objective {
             brdf: self.model,
+            l1: self.l1,
             perceptual: self.perceptual,
+            flip: self.flip,
         }
     }
 }
@@ -280,7 +286,8 @@ pub fn train(
 ) -> Result<Vec<Validation>, String> {
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let device = crate::cpu_device().autodiff();
-    let mut net = MipNet::new(options.preset, &device);
+    // The weights draw from their own stream of the run's seed, the data from another.
+    let mut net = MipNet::new(options.preset, !options.seed, &device);
     let mut start = 0;
     if let Some(step) = checkpoint_step(&options.out) {
         let mut store = SafetensorsStore::from_file(checkpoint_path(&options.out));

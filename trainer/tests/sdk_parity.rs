@@ -46,7 +46,7 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
 #[test]
 fn shipped_model_runs_the_same_in_trainer_and_sdk() {
     let device = matmip_trainer::cpu_device();
-    let mut net = MipNet::new(FAST, &device);
+    let mut net = MipNet::new(FAST, 1, &device);
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../sdk/models/mipnet-ggx-fast.safetensors"
@@ -68,7 +68,9 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         preset: FAST,
         model: BrdfModel::Ggx,
         base,
+        l1: 1.0,
         perceptual: 0.0,
+        flip: 0.0,
         steps: 3,
         batch: 2,
         pairs: 2,
@@ -91,7 +93,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     let model = Model::load(&weights).expect("the SDK loads the trainer's export");
     assert_eq!(model.base, base);
     let device = matmip_trainer::cpu_device();
-    let mut net = MipNet::new(FAST, &device);
+    let mut net = MipNet::new(FAST, 1, &device);
     net.load_from(&mut SafetensorsStore::from_file(&weights))
         .expect("reload");
     assert_agree(&net, &model, &generate(Pattern::Cellular, 96, 64, 5));

@@ -14,7 +14,9 @@ use matmip_trainer::loss::{base_loss, mipnet_loss, Objective};
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
 const GGX: Objective = Objective {
     brdf: BrdfModel::Ggx,
+    l1: 1.0,
     perceptual: 0.5,
+    flip: 0.5,
 };
 use matmip_trainer::model::{MipNet, FAST};
 
@@ -30,7 +32,7 @@ fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
 fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let device = matmip_trainer::cpu_device();
     let tiles = training_tiles(Pattern::Grooves);
-    let net = MipNet::new(FAST, &device);
+    let net = MipNet::new(FAST, 1, &device);
     let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
     let levels = cascade(
         &net,
@@ -59,16 +61,17 @@ fn a_tiny_run_lowers_the_loss() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Grooves);
     let b = batch(BrdfModel::Ggx, TOKSVIG, &tiles, 4, &mut Rng(3), &device);
-    let mut net = MipNet::new(FAST, &device);
+    let mut net = MipNet::new(FAST, 1, &device);
     let mut optim = AdamConfig::new().init();
     let first = values(mipnet_loss(GGX, &net, &b, 4))[0];
     let baseline = values(base_loss(GGX, &b, 4))[0];
-    for _ in 0..40 {
+    for _ in 0..80 {
         let loss = mipnet_loss(GGX, &net, &b, 4);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(1e-3, net, grads);
     }
     let last = values(mipnet_loss(GGX, &net, &b, 4))[0];
+    eprintln!("loss {first} -> {last} (Toksvig {baseline})");
     // The output layers start at zero: the untrained cascade is its base filter.
     assert!(
         (first - baseline).abs() < 1e-6,
@@ -86,7 +89,7 @@ fn export_and_reload_give_the_same_outputs() {
     let tiles = training_tiles(Pattern::Noise);
     let b = batch(BrdfModel::Ggx, TOKSVIG, &tiles, 2, &mut Rng(9), &device);
     // A few steps, so the weights (and the output layer) are no longer their init.
-    let mut net = MipNet::new(FAST, &device);
+    let mut net = MipNet::new(FAST, 1, &device);
     let mut optim = AdamConfig::new().init();
     for _ in 0..5 {
         let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
@@ -96,7 +99,7 @@ fn export_and_reload_give_the_same_outputs() {
         std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
     net.save_into(&mut store).expect("save");
-    let mut loaded = MipNet::new(FAST, &device);
+    let mut loaded = MipNet::new(FAST, 1, &device);
     loaded
         .load_from(&mut SafetensorsStore::from_file(&tmp))
         .expect("load");
@@ -105,7 +108,7 @@ fn export_and_reload_give_the_same_outputs() {
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(
         out(&net),
-        out(&MipNet::new(FAST, &device)),
+        out(&MipNet::new(FAST, 1, &device)),
         "trained weights change the output"
     );
 }
@@ -120,7 +123,9 @@ fn training_checkpoints_resumes_and_exports() {
         preset: FAST,
         model: BrdfModel::Ggx,
         base: TOKSVIG,
+        l1: 1.0,
         perceptual: 0.5,
+        flip: 0.5,
         steps: 3,
         batch: 2,
         pairs: 2,
@@ -186,7 +191,7 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     use matmip_trainer::infer::mipnet_levels;
     let device = matmip_trainer::cpu_device();
     let m = generate(Pattern::Cellular, 96, 64, 2);
-    let levels = mipnet_levels(&MipNet::new(FAST, &device), TOKSVIG, &m, &device);
+    let levels = mipnet_levels(&MipNet::new(FAST, 1, &device), TOKSVIG, &m, &device);
     let boxed = matmip::mip::pyramid_cpu(TOKSVIG, &m);
     for k in 1..=5 {
         let worst = levels[k]

@@ -42,11 +42,15 @@ pub fn to_rgb8(linear: &[Vec3]) -> Vec<u8> {
         .collect()
 }
 
+/// The pixels per degree FLIP is evaluated at (NVIDIA's default: a 0.7 m
+/// viewing distance from a 24-inch 4K monitor, about 67).
+pub const FLIP_PIXELS_PER_DEGREE: f32 = nv_flip::DEFAULT_PIXELS_PER_DEGREE;
+
 /// FLIP error map (per pixel, in [0, 1]) of two 8-bit sRGB images.
 pub fn flip_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<f32> {
     let r = nv_flip::FlipImageRgb8::with_data(width, height, reference);
     let t = nv_flip::FlipImageRgb8::with_data(width, height, test);
-    let map = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let map = nv_flip::flip(r, t, FLIP_PIXELS_PER_DEGREE);
     map.to_vec()
 }
 

@@ -17,7 +17,7 @@ use matmip_trainer::model::{MipNet, FAST};
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
-    let mut net = MipNet::new(FAST, &device);
+    let mut net = MipNet::new(FAST, 1, &device);
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../sdk/models/mipnet-ggx-fast.safetensors"

@@ -83,9 +83,15 @@ struct Args {
     /// The analytic filter the networks' residuals sit on.
     #[arg(long, default_value = "toksvig")]
     base: String,
+    /// Weight of the loss's L1 term (tone-mapped radiance).
+    #[arg(long, default_value_t = 1.0)]
+    l1: f32,
     /// Weight of the loss's FLIP-like colour term (HyAB^0.7 of low-passed Hunt-adjusted CIELAB).
     #[arg(long, default_value_t = 0.0)]
     perceptual: f32,
+    /// Weight of the loss's FLIP term (the evaluation's metric, differentiable).
+    #[arg(long, default_value_t = 0.0)]
+    flip: f32,
     /// Side the protocol's validation materials are cut to (whole when larger than the map).
     #[arg(long, default_value_t = 1024)]
     protocol_size: u32,
@@ -222,7 +228,7 @@ fn main() -> std::process::ExitCode {
             Ok((m, _)) => train_tiles.extend(material_tiles(&m)),
             Err(e) => {
                 eprintln!("matmip-train: {e}");
-                return std::process::ExitCode::from(e.exit_code() as u8);
+                return std::process::ExitCode::FAILURE;
             }
         }
     }
@@ -307,7 +313,9 @@ fn main() -> std::process::ExitCode {
         preset,
         model,
         base,
+        l1: args.l1,
         perceptual: args.perceptual,
+        flip: args.flip,
         steps: args.steps,
         batch: args.batch,
         pairs: args.pairs,
