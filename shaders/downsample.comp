@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // One level into the next: every plane averaged over the texel's footprint.
-// With `renormalise` (the box filter, shared/design/baselines.md) the normal
+// With `renormalise` (the box filter, docs/baselines.md) the normal
 // is made unit again; the other filters average their linear encodings as
 // they are. One invocation per output texel.
 #include "texel.glsl"

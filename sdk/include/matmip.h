@@ -8,9 +8,10 @@
  * and no Rust panic crosses this boundary (MATMIP_STATUS_PANIC).
  *
  * Threads: every function may be called from any thread and handles may be
- * shared. Work on one context is serialised by the context (its queue is locked):
- * two threads using one context wait for each other; separate contexts run in
- * parallel. Progress callbacks run on the calling thread.
+ * shared. Threads sharing one context record their work in parallel (each call
+ * records into its own command pool) and take turns only to submit to its one
+ * queue; separate contexts run fully in parallel. Progress callbacks run on the
+ * calling thread.
  *
  * Link with -lmatmip (pkg-config: matmip).
  */

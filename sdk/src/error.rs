@@ -1,11 +1,12 @@
-//! The one error type of matmip, with a distinct exit code per kind of failure.
+//! The one error type of matmip, and its kinds: what callers (the CLI's exit
+//! codes, the C ABI's statuses) tell apart.
 
 use std::path::PathBuf;
 
 use ash::vk;
 
 /// Everything that can go wrong in matmip. Each variant names the file or the
-/// Vulkan call involved; [`Error::exit_code`] maps it to the CLI's exit code.
+/// Vulkan call involved; [`Error::kind`] says which kind it is.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// An input path does not exist.
@@ -14,6 +15,10 @@ pub enum Error {
     /// A folder was expected.
     #[error("{path}: not a folder")]
     NotAFolder { path: PathBuf },
+    /// A file was expected: `what` the path is instead (a folder, a dangling
+    /// symbolic link, a FIFO).
+    #[error("{path}: {what}, not a file")]
+    NotAFile { path: PathBuf, what: &'static str },
     /// The folder holds no file whose name matches a material map.
     #[error("{path}: no recognisable material maps (expected names such as *_basecolor, *_Color, *_diff, *_normal, *_NormalGL, *_nor_gl, *_roughness, *_rough, *_metallic, *_height, *_disp, *_orm, *_arm with .png, .jpg or .exr)")]
     NoMaps { path: PathBuf },
@@ -53,9 +58,19 @@ pub enum Error {
         call: &'static str,
         result: vk::Result,
     },
-    /// GPU memory could not be allocated or the input exceeds a device limit.
-    #[error("GPU memory: {0}")]
-    GpuMemory(String),
+    /// GPU memory could not be allocated.
+    #[error("out of GPU memory allocating {what} ({bytes} bytes): {source}")]
+    OutOfMemory {
+        what: String,
+        bytes: u64,
+        source: gpu_allocator::AllocationError,
+    },
+    /// The input needs more than a limit of the device allows.
+    #[error("device limit: {0}")]
+    DeviceLimit(String),
+    /// A broken invariant inside matmip (a bug; please report it).
+    #[error("internal error (a bug in matmip): {0}")]
+    Internal(String),
     /// A MIPNet model file is corrupt or does not match this library.
     #[error("{path}: not a usable MIPNet model: {reason}")]
     Model { path: PathBuf, reason: String },
@@ -74,26 +89,78 @@ pub enum Error {
     Grid { path: PathBuf, reason: String },
 }
 
+/// The kinds of [`Error`], one per variant, without their details.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    NotFound,
+    NotAFolder,
+    NotAFile,
+    NoMaps,
+    Decode,
+    InvalidData,
+    SizeMismatch,
+    BadSize,
+    Output,
+    NoDevice,
+    Vulkan,
+    OutOfMemory,
+    DeviceLimit,
+    Internal,
+    Model,
+    InvalidArgument,
+    NoContours,
+    Grid,
+}
+
+impl ErrorKind {
+    /// Every kind.
+    pub const ALL: [ErrorKind; 18] = [
+        ErrorKind::NotFound,
+        ErrorKind::NotAFolder,
+        ErrorKind::NotAFile,
+        ErrorKind::NoMaps,
+        ErrorKind::Decode,
+        ErrorKind::InvalidData,
+        ErrorKind::SizeMismatch,
+        ErrorKind::BadSize,
+        ErrorKind::Output,
+        ErrorKind::NoDevice,
+        ErrorKind::Vulkan,
+        ErrorKind::OutOfMemory,
+        ErrorKind::DeviceLimit,
+        ErrorKind::Internal,
+        ErrorKind::Model,
+        ErrorKind::InvalidArgument,
+        ErrorKind::NoContours,
+        ErrorKind::Grid,
+    ];
+}
+
 /// Result with matmip's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
-    /// The CLI exit code of this error (documented in the README; 2 is clap's usage error).
-    pub fn exit_code(&self) -> i32 {
+    /// The kind of this error.
+    pub fn kind(&self) -> ErrorKind {
         match self {
-            Error::NotFound { .. } | Error::NotAFolder { .. } => 3,
-            Error::NoMaps { .. } => 4,
-            Error::Decode { .. } => 5,
-            Error::InvalidData { .. } => 6,
-            Error::SizeMismatch { .. } => 7,
-            Error::BadSize { .. } => 8,
-            Error::Output { .. } => 9,
-            Error::NoDevice(_) => 10,
-            Error::Vulkan { .. } | Error::GpuMemory(_) => 11,
-            Error::InvalidArgument(_) => 12,
-            Error::Model { .. } => 13,
-            Error::NoContours { .. } => 14,
-            Error::Grid { .. } => 15,
+            Error::NotFound { .. } => ErrorKind::NotFound,
+            Error::NotAFolder { .. } => ErrorKind::NotAFolder,
+            Error::NotAFile { .. } => ErrorKind::NotAFile,
+            Error::NoMaps { .. } => ErrorKind::NoMaps,
+            Error::Decode { .. } => ErrorKind::Decode,
+            Error::InvalidData { .. } => ErrorKind::InvalidData,
+            Error::SizeMismatch { .. } => ErrorKind::SizeMismatch,
+            Error::BadSize { .. } => ErrorKind::BadSize,
+            Error::Output { .. } => ErrorKind::Output,
+            Error::NoDevice(_) => ErrorKind::NoDevice,
+            Error::Vulkan { .. } => ErrorKind::Vulkan,
+            Error::OutOfMemory { .. } => ErrorKind::OutOfMemory,
+            Error::DeviceLimit(_) => ErrorKind::DeviceLimit,
+            Error::Internal(_) => ErrorKind::Internal,
+            Error::Model { .. } => ErrorKind::Model,
+            Error::InvalidArgument(_) => ErrorKind::InvalidArgument,
+            Error::NoContours { .. } => ErrorKind::NoContours,
+            Error::Grid { .. } => ErrorKind::Grid,
         }
     }
 

@@ -21,7 +21,7 @@ pub mod mip;
 pub mod mipnet;
 pub mod morph;
 
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};
 
 /// Every kernel in `shaders/`: the mip filters and the renderers of the
 /// appearance reference (for reflection checks and `matmip info`).

@@ -6,8 +6,8 @@ use std::path::Path;
 use image::{ImageBuffer, Luma, Rgb};
 use matmip::material::procedural::bricks;
 use matmip::material::{
-    load_folder, srgb_to_linear, write_levels, LoadOptions, MapKind, NormalConvention,
-    OutputFormat, PngDepth, WriteOptions,
+    load_folder, srgb_to_linear, write_levels, write_material, LoadOptions, MapKind,
+    NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
 };
 
 fn rgb8(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) {
@@ -115,7 +115,9 @@ fn convention_detected_from_height_and_overridden_by_flag() {
         png_depth: PngDepth::Sixteen,
         normal_convention: NormalConvention::Dx,
     };
-    matmip::material::write_material(&m, p, "wall", &opts).unwrap();
+    let mut out = OutputSet::begin(p).unwrap();
+    write_material(&m, &mut out, "wall", &opts).unwrap();
+    out.commit().unwrap();
     let (loaded, report) = load_folder(p, &LoadOptions::default()).unwrap();
     assert_eq!(report.normal_convention, NormalConvention::Dx);
     assert_eq!(report.convention_source, "height map");
@@ -163,7 +165,9 @@ fn levels_round_trip_through_exr() {
         png_depth: PngDepth::Auto,
         normal_convention: NormalConvention::Gl,
     };
-    let files = write_levels(&levels, dir.path(), &opts, &mut |_, _| {}).unwrap();
+    let mut out = OutputSet::begin(dir.path()).unwrap();
+    let files = write_levels(&levels, &mut out, &opts, &mut |_, _| {}).unwrap();
+    out.commit().unwrap();
     assert_eq!(
         files.len(),
         levels.len() * matmip::material::LEVEL_MAP_NAMES.len()
@@ -225,4 +229,214 @@ fn jpeg_colour_and_half_float_exr_height() {
         "{:?}",
         m.base_color[20]
     );
+}
+
+/// The rules for what a normal map can be (docs/materials.md).
+mod normal_rules {
+    use super::*;
+    use matmip::Error;
+
+    fn exr_normals(path: &Path, w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 3] + Sync) {
+        exr::prelude::write_rgb_file(path, w, h, |x, y| {
+            let v = f(x, y);
+            (v[0], v[1], v[2])
+        })
+        .unwrap();
+    }
+
+    fn load_error(dir: &Path) -> String {
+        match load_folder(dir, &LoadOptions::default()) {
+            Err(e @ Error::InvalidData { .. }) => e.to_string(),
+            other => panic!(
+                "expected InvalidData, got {:?}",
+                other.map(|(_, r)| r.notices)
+            ),
+        }
+    }
+
+    #[test]
+    fn our_own_exr_normals_read_back_as_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut m = bricks(16, 8, 3);
+        let tilted = {
+            let l = (0.3f32 * 0.3 + 0.2 * 0.2 + 1.0).sqrt();
+            [0.3 / l, -0.2 / l, 1.0 / l]
+        };
+        for (i, n) in m.normal.iter_mut().enumerate() {
+            *n = if i % 2 == 0 { [0.0, 0.0, 1.0] } else { tilted };
+        }
+        let opts = WriteOptions {
+            format: OutputFormat::Exr,
+            png_depth: PngDepth::Auto,
+            normal_convention: NormalConvention::Gl,
+        };
+        let mut out = OutputSet::begin(dir.path()).unwrap();
+        write_material(&m, &mut out, "own", &opts).unwrap();
+        out.commit().unwrap();
+        let (back, _) = load_folder(
+            dir.path(),
+            &LoadOptions {
+                normal_convention: Some(NormalConvention::Gl),
+                ..LoadOptions::default()
+            },
+        )
+        .unwrap();
+        for (a, b) in m.normal.iter().zip(&back.normal) {
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() < 1e-6, "{a:?} read back as {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn encoded_float_normals_and_huge_components() {
+        let dir = tempfile::tempdir().unwrap();
+        // 0.5 n + 0.5 in a float file: nearer unit length once decoded.
+        exr_normals(&dir.path().join("a_normal.exr"), 4, 4, |_, _| {
+            [0.5, 0.5, 1.0]
+        });
+        let (m, _) = load_folder(dir.path(), &LoadOptions::default()).unwrap();
+        assert_eq!(m.normal[0], [0.0, 0.0, 1.0]);
+        let dir = tempfile::tempdir().unwrap();
+        exr_normals(&dir.path().join("a_normal.exr"), 4, 4, |_, _| {
+            [1e30, 0.0, 1e30]
+        });
+        let (m, _) = load_folder(dir.path(), &LoadOptions::default()).unwrap();
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!(
+            (m.normal[0][0] - h).abs() < 1e-6 && (m.normal[0][2] - h).abs() < 1e-6,
+            "{:?}",
+            m.normal[0]
+        );
+    }
+
+    #[test]
+    fn maps_that_cannot_be_normals_are_errors() {
+        for (value, needle) in [
+            ([0u8, 0, 0], "unit disc"),
+            ([128, 128, 128], "shorter than unit length"),
+            ([128, 128, 0], ""),
+        ] {
+            let dir = tempfile::tempdir().unwrap();
+            rgb8(&dir.path().join("x_normal.png"), 8, 8, |_, _| value);
+            if value == [128, 128, 0] {
+                // Blue 0 everywhere with X, Y in the disc: a two-channel map, Z rebuilt.
+                let (m, report) = load_folder(dir.path(), &LoadOptions::default()).unwrap();
+                assert!(m.normal[0][2] > 0.99, "{:?}", m.normal[0]);
+                assert!(report.notices.iter().any(|n| n.contains("two-channel")));
+                continue;
+            }
+            let message = load_error(dir.path());
+            assert!(
+                message.contains("x_normal.png") && message.contains(needle),
+                "{message}"
+            );
+        }
+        let dir = tempfile::tempdir().unwrap();
+        rgb8(&dir.path().join("x_normal.png"), 8, 8, |_, _| {
+            [128, 128, 40]
+        });
+        assert!(load_error(dir.path()).contains("into the surface"));
+    }
+
+    #[test]
+    fn layer_prefixed_exr_channels_keep_their_colours() {
+        use exr::prelude::*;
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (4usize, 2usize);
+        let plane = |v: f32| FlatSamples::F32(vec![v; w * h]);
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+            AnyChannel::new("diffuse.R", plane(0.9)),
+            AnyChannel::new("diffuse.G", plane(0.5)),
+            AnyChannel::new("diffuse.B", plane(0.1)),
+        ]));
+        Image::from_channels((w, h), channels)
+            .write()
+            .to_file(dir.path().join("m_basecolor.exr"))
+            .unwrap();
+        let (m, _) = load_folder(dir.path(), &LoadOptions::default()).unwrap();
+        assert_eq!(m.base_color[0], [0.9, 0.5, 0.1]);
+    }
+
+    #[test]
+    fn out_of_range_exr_colour_is_clamped_with_a_notice() {
+        let dir = tempfile::tempdir().unwrap();
+        exr::prelude::write_rgb_file(dir.path().join("m_basecolor.exr"), 8, 8, |x, _| {
+            (1e38f32 * (x % 2) as f32, 0.5f32, 0.25f32)
+        })
+        .unwrap();
+        let (m, report) = load_folder(dir.path(), &LoadOptions::default()).unwrap();
+        assert!(report.notices.iter().any(|n| n.contains("outside [0, 1]")));
+        let levels = matmip::mip::pyramid_cpu(matmip::mip::Filter::Box, &m);
+        assert!(levels.iter().all(|l| l
+            .base_color
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && *v <= 1.0)));
+    }
+}
+
+/// What a folder entry named like a map must be.
+#[cfg(unix)]
+#[test]
+fn map_names_that_are_not_files_are_errors() {
+    let cases: [(&str, fn(&Path)); 3] = [
+        ("a folder", |p| std::fs::create_dir(p).unwrap()),
+        ("a symbolic link to nothing", |p| {
+            std::os::unix::fs::symlink(p.with_extension("missing"), p).unwrap()
+        }),
+        ("a FIFO", |p| {
+            let c = std::ffi::CString::new(p.as_os_str().as_encoded_bytes()).unwrap();
+            // SAFETY: a valid path string.
+            assert_eq!(unsafe { libc_mkfifo(c.as_ptr(), 0o600) }, 0);
+        }),
+    ];
+    for (what, make) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        rgb8(&dir.path().join("m_normal.png"), 4, 4, |_, _| {
+            [128, 128, 255]
+        });
+        make(&dir.path().join("m_basecolor.png"));
+        let e = load_folder(dir.path(), &LoadOptions::default()).expect_err(what);
+        let message = e.to_string();
+        assert!(
+            message.contains("m_basecolor.png") && message.contains(what),
+            "{message}"
+        );
+    }
+}
+
+#[cfg(unix)]
+extern "C" {
+    #[link_name = "mkfifo"]
+    fn libc_mkfifo(path: *const std::ffi::c_char, mode: u32) -> i32;
+}
+
+#[test]
+fn sizes_are_checked_from_the_headers_before_decoding() {
+    let dir = tempfile::tempdir().unwrap();
+    rgb8(&dir.path().join("m_normal.png"), 8, 8, |_, _| {
+        [128, 128, 255]
+    });
+    grey16(&dir.path().join("m_roughness.png"), 8, 8, |_, _| 30000);
+    // A large colour map whose pixel data is missing: only its header is valid.
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(
+            &vec![0u8; 64 * 64 * 3],
+            64,
+            64,
+            image::ExtendedColorType::Rgb8,
+        )
+        .unwrap();
+    bytes.truncate(bytes.len() / 2);
+    std::fs::write(dir.path().join("m_basecolor.png"), bytes).unwrap();
+    match load_folder(dir.path(), &LoadOptions::default()) {
+        Err(matmip::Error::SizeMismatch { path, .. }) => assert!(path.ends_with("m_basecolor.png")),
+        other => panic!(
+            "expected a size mismatch before decoding, got {:?}",
+            other.err()
+        ),
+    }
 }

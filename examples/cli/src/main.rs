@@ -1,13 +1,11 @@
 //! `matmip`: build appearance-preserving mip chains of PBR materials on
 //! Vulkan compute, and inspect the device they run on.
 //!
-//! Exit codes (one meaning each): 0 success, 1 internal error, 2 usage,
-//! 3 input not found, 4 no recognisable maps, 5 undecodable file, 6 invalid
-//! values (NaN/Inf), 7 maps of different sizes, 8 size out of range,
-//! 9 output not writable, 10 no Vulkan device, 11 Vulkan/GPU error,
-//! 12 invalid argument.
+//! Exit codes: one meaning each, listed by `matmip exit-codes` (the table
+//! is in `exit.rs`).
 
 mod eval;
+mod exit;
 mod info;
 mod methods;
 mod mips;
@@ -44,6 +42,8 @@ enum Command {
     Morph(morph::MorphArgs),
     /// Write the halfway morph of every pair of materials in a folder.
     Amplify(morph::AmplifyArgs),
+    /// Print the table of exit codes (Markdown).
+    ExitCodes,
 }
 
 fn main() -> ExitCode {
@@ -57,12 +57,16 @@ fn main() -> ExitCode {
         Command::Warpgrid(args) => morph::run_warpgrid(&args),
         Command::Morph(args) => morph::run_morph(&args),
         Command::Amplify(args) => morph::run_amplify(&args),
+        Command::ExitCodes => {
+            print!("{}", exit::markdown());
+            Ok(())
+        }
     });
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(e)) => {
             eprintln!("matmip: error: {e}");
-            ExitCode::from(e.exit_code() as u8)
+            ExitCode::from(exit::code_of(e.kind()))
         }
         Err(_) => {
             eprintln!("matmip: internal error (a bug: please report it with the command line)");

@@ -7,8 +7,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::material::{
-    check_output_dir, load_folder, write_atomically, write_levels, EdgeMode, LoadOptions,
-    NormalConvention, OutputFormat, PngDepth, WriteOptions, MAP_ENCODINGS,
+    load_folder, write_levels, EdgeMode, LoadOptions, NormalConvention, OutputFormat, OutputSet,
+    PngDepth, WriteOptions, MAP_ENCODINGS,
 };
 use matmip::mip::Method;
 use matmip::{Context, ContextOptions, Result};
@@ -117,7 +117,10 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             "--zstd applies to --format ktx2 only".into(),
         ));
     }
-    check_output_dir(&args.out)?;
+    // Every argument (the model included) and the output folder are checked
+    // before any work; the previous output stays whole until the commit.
+    let method = Method::from_name(&args.filter, args.model.as_deref(), args.brdf.model())?;
+    let mut out = OutputSet::begin(&args.out)?;
     let options = LoadOptions {
         normal_convention: match args.normal_convention {
             ConventionArg::Auto => None,
@@ -165,7 +168,6 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         pipeline_cache_dir: cache_dir(),
         ..ContextOptions::default()
     })?;
-    let method = Method::from_name(&args.filter, args.model.as_deref(), args.brdf.model())?;
     let filtering = bar(args, 1, "filtering");
     let pyramid = method.pyramid(&ctx, &material, &mut |done, total| {
         filtering.set_length(total as u64);
@@ -197,13 +199,13 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         _ => pyramid.levels.len(),
     } * matmip::material::LEVEL_MAP_NAMES.len();
     let writing = bar(args, file_count as u64, "writing");
-    let files = write_levels(&pyramid.levels, &args.out, &write, &mut |done, _| {
+    let files = write_levels(&pyramid.levels, &mut out, &write, &mut |done, _| {
         writing.set_position(done as u64)
     })?;
     writing.finish_and_clear();
     let manifest = serde_json::json!({
         "material": report.name,
-        "source": args.material,
+        "source": args.material.to_string_lossy(),
         "filter": method.name(),
         "model": model_json(&method),
         "brdf": args.brdf.model().name(),
@@ -216,13 +218,13 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
         "files": files,
     });
-    let manifest_path = args.out.join("manifest.json");
-    write_atomically(
-        &manifest_path,
+    let manifest_path = out.stage_bytes(
+        "manifest.json",
         serde_json::to_string_pretty(&manifest)
             .unwrap_or_default()
             .as_bytes(),
     )?;
+    out.commit()?;
     let write_s = t.elapsed().as_secs_f64();
     let total_s = started.elapsed().as_secs_f64();
 
@@ -231,7 +233,7 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             "material": report,
             "filter": method.name(),
             "model": model_json(&method),
-            "manifest": manifest_path,
+            "manifest": manifest_path.to_string_lossy(),
             "device": ctx.device_info().name,
             "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
             "files": files,

@@ -15,8 +15,8 @@ use matmip::eval::plane::{composed_footprints, Plane};
 use matmip::eval::protocol::Config;
 use matmip::eval::render_level_cpu;
 use matmip::material::{
-    check_output_dir, load_folder, write_atomically, write_material, LoadOptions, NormalConvention,
-    OutputFormat, PngDepth, WriteOptions,
+    check_output_dir, load_folder, write_material, LoadOptions, NormalConvention, OutputFormat,
+    OutputSet, PngDepth, WriteOptions,
 };
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::morph::{
@@ -33,6 +33,15 @@ fn parse_channel(c: &str) -> std::result::Result<Channel, String> {
             Channel::ALL.map(|c| c.name()).join(", ")
         )
     })
+}
+
+/// A morph ratio: a number in [0, 1] (NaN and infinities are refused).
+fn parse_ratio(s: &str) -> std::result::Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(t) if (0.0..=1.0).contains(&t) => Ok(t),
+        Ok(t) => Err(format!("ratio {t} is outside [0, 1]")),
+        Err(e) => Err(format!("{s:?} is not a number: {e}")),
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -106,13 +115,13 @@ pub struct MorphArgs {
     #[arg(long)]
     out: PathBuf,
     /// Uniform ratio.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = parse_ratio)]
     alpha: f32,
     /// Per-texel ratio: a greyscale image over A (black = A, white = B); overrides --alpha and --steps.
     #[arg(long)]
     alpha_map: Option<PathBuf>,
     /// Ratios to write (comma-separated), e.g. 0,0.25,0.5,0.75,1 (default: --alpha).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = parse_ratio)]
     steps: Vec<f32>,
     /// Transport grid file (from `matmip warpgrid`, or the reference viewer's text format); computed if absent.
     #[arg(long)]
@@ -348,23 +357,20 @@ fn albedo_contrast(m: &Material) -> f64 {
         / 3.0
 }
 
+/// A greyscale ratio map (PNG, JPEG or EXR; the first channel).
 fn load_alpha_map(path: &Path) -> Result<Alpha> {
-    let img = image::open(path)
-        .map_err(|e| Error::Decode {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?
-        .into_luma16();
-    let values = img.pixels().map(|p| p.0[0] as f32 / 65535.0).collect();
+    let map = matmip::material::read_map(path)?;
+    let n = map.width as usize * map.height as usize;
     Ok(Alpha::Map(Grey {
-        width: img.width() as usize,
-        height: img.height() as usize,
-        values,
+        width: map.width as usize,
+        height: map.height as usize,
+        values: (0..n).map(|i| map.sample(i, 0)).collect(),
     }))
 }
 
 pub fn run_morph(args: &MorphArgs) -> Result<()> {
-    check_output_dir(&args.out)?;
+    let alpha_map = args.alpha_map.as_deref().map(load_alpha_map).transpose()?;
+    let mut out = OutputSet::begin(&args.out)?;
     let (a, b) = (load(&args.a)?, load(&args.b)?);
     let clock = Instant::now();
     let grid = match &args.grid {
@@ -383,8 +389,8 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         clock.elapsed().as_secs_f64()
     );
     let runner = Runner::new(args.cpu)?;
-    let ratios: Vec<(String, Alpha, f32)> = match &args.alpha_map {
-        Some(path) => vec![("alpha-map".into(), load_alpha_map(path)?, 0.5)],
+    let ratios: Vec<(String, Alpha, f32)> = match alpha_map {
+        Some(map) => vec![("alpha-map".into(), map, 0.5)],
         None => {
             let steps = if args.steps.is_empty() {
                 vec![args.alpha]
@@ -403,7 +409,7 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         let clock = Instant::now();
         let m = runner.morph(&pair, alpha)?;
         let seconds = clock.elapsed().as_secs_f64();
-        let files = write_material(&m, &args.out.join(label), "morph", &write_options())?;
+        let files = write_material(&m, &mut out, &format!("{label}/morph"), &write_options())?;
         let linear = runner.linear(&a, &b, *t)?;
         let (cm, cl) = (
             albedo_contrast(&m) / inputs,
@@ -415,19 +421,20 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         morph_row.push((label.clone(), m));
     }
     let sheet = contact_sheet(&[("linear blend", linear_row), ("morph", morph_row)]);
-    write_png(&args.out.join("contact-sheet.png"), &sheet)?;
+    out.stage("contact-sheet.png", |tmp| write_png(tmp, &sheet))?;
     let json = serde_json::json!({
-        "a": args.a, "b": args.b, "grid_reversed": pair.reversed, "grid_n": pair.grid.n, "grid_distortion": pair.grid.distortion(),
+        "a": args.a.to_string_lossy(), "b": args.b.to_string_lossy(), "grid_reversed": pair.reversed, "grid_n": pair.grid.n, "grid_distortion": pair.grid.distortion(),
         "device": runner.ctx.as_ref().map_or("CPU reference".to_string(), |c| c.device_info().name.clone()),
         "albedo_contrast": "mean over R, G, B of the albedo's standard deviation, relative to the mean of the two inputs'",
         "steps": report,
     });
-    write_atomically(
-        &args.out.join("morph.json"),
+    out.stage_bytes(
+        "morph.json",
         serde_json::to_string_pretty(&json)
             .unwrap_or_default()
             .as_bytes(),
     )?;
+    out.commit()?;
     println!("{}", args.out.display());
     Ok(())
 }
@@ -468,7 +475,9 @@ pub fn run_amplify(args: &AmplifyArgs) -> Result<()> {
             let pair = Pair::with_grid(a.clone(), b.clone(), w.grid, ColourSpace::Rgb);
             let m = runner.morph(&pair, &Alpha::Uniform(0.5))?;
             let dir = args.out.join(format!("{na}+{nb}"));
-            write_material(&m, &dir, "morph", &write_options())?;
+            let mut out = OutputSet::begin(&dir)?;
+            write_material(&m, &mut out, "morph", &write_options())?;
+            out.commit()?;
             println!("{}", dir.display());
         }
     }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use matmip::material::{
-    procedural, write_material, NormalConvention, OutputFormat, PngDepth, WriteOptions,
+    procedural, write_material, NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
 };
 use matmip::{Error, Result};
 
@@ -61,7 +61,9 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         png_depth: PngDepth::Auto,
         normal_convention: NormalConvention::Gl,
     };
-    let files = write_material(&material, &args.out, args.pattern.name(), &options)?;
+    let mut out = OutputSet::begin(&args.out)?;
+    let files = write_material(&material, &mut out, args.pattern.name(), &options)?;
+    out.commit()?;
     for f in files {
         println!("{}", f.path.display());
     }

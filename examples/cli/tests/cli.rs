@@ -2,28 +2,11 @@
 //! every kind of bad input, each with its exit code, a message naming the
 //! file, and no output left behind.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn matmip(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_matmip"));
-    cmd.args(args).env("MATMIP_VALIDATION", "1").env(
-        "XDG_CACHE_HOME",
-        std::env::temp_dir().join("matmip-test-cache"),
-    );
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    cmd.output().expect("the matmip binary runs")
-}
+use std::path::Path;
 
-fn sample_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bricks")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{matmip, sample_dir, stderr};
 
 /// Runs `mips` on `material` into a fresh folder and checks the failure:
 /// exit `code`, `needle` in the message, no output folder created.
@@ -484,9 +467,9 @@ fn unusable_model_files() {
         ],
         &[],
     );
-    assert_eq!(o.status.code(), Some(12), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(13), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("was trained for the ggx BRDF, not beckmann"),
+        stderr(&o).contains("trained for the ggx BRDF, not beckmann"),
         "{}",
         stderr(&o)
     );

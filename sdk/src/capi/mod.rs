@@ -66,9 +66,10 @@ pub enum MatmipStatus {
 impl From<&Error> for MatmipStatus {
     fn from(e: &Error) -> Self {
         match e {
-            Error::NotFound { .. } | Error::NotAFolder { .. } | Error::NoMaps { .. } => {
-                MatmipStatus::NotFound
-            }
+            Error::NotFound { .. }
+            | Error::NotAFolder { .. }
+            | Error::NotAFile { .. }
+            | Error::NoMaps { .. } => MatmipStatus::NotFound,
             Error::Decode { .. } => MatmipStatus::Decode,
             Error::InvalidData { .. } | Error::SizeMismatch { .. } => MatmipStatus::InvalidData,
             Error::BadSize { .. } | Error::InvalidArgument(_) | Error::NoContours { .. } => {
@@ -76,7 +77,10 @@ impl From<&Error> for MatmipStatus {
             }
             Error::Output { .. } => MatmipStatus::Output,
             Error::NoDevice(_) => MatmipStatus::NoDevice,
-            Error::Vulkan { .. } | Error::GpuMemory(_) => MatmipStatus::Vulkan,
+            Error::Vulkan { .. } | Error::OutOfMemory { .. } | Error::DeviceLimit(_) => {
+                MatmipStatus::Vulkan
+            }
+            Error::Internal(_) => MatmipStatus::Panic,
             Error::Model { .. } => MatmipStatus::Model,
             Error::Grid { .. } => MatmipStatus::InvalidData,
         }

@@ -25,7 +25,7 @@ impl Atlas {
     fn upload(ctx: &Context, pyramid: &[Material]) -> Result<Atlas> {
         let total: usize = pyramid.iter().map(|l| l.texels()).sum();
         if (total as u64) * TEXEL_BYTES > ctx.device_info().max_storage_buffer_range {
-            return Err(Error::GpuMemory(format!(
+            return Err(Error::DeviceLimit(format!(
                 "the perspective renderer binds a whole pyramid ({} bytes per plane), more than the device's maxStorageBufferRange {}; use a smaller material",
                 total as u64 * TEXEL_BYTES,
                 ctx.device_info().max_storage_buffer_range

@@ -146,11 +146,11 @@ impl<'c> GpuRenderer<'c> {
         })
     }
 
-    fn record_render(
+    fn record_render<'a>(
         &self,
-        batch: &mut Batch,
-        level: &GpuLevel,
-        out: &Buffer,
+        batch: &mut Batch<'a>,
+        level: &'a GpuLevel,
+        out: &'a Buffer,
         config: &Config,
     ) -> Result<()> {
         let ctx = self.ctx;
@@ -176,7 +176,12 @@ impl<'c> GpuRenderer<'c> {
         Ok(())
     }
 
-    fn record_truth(&self, batch: &mut Batch, truth: &TruthLevel, out: &Buffer) -> Result<()> {
+    fn record_truth<'a>(
+        &'a self,
+        batch: &mut Batch<'a>,
+        truth: &'a TruthLevel,
+        out: &'a Buffer,
+    ) -> Result<()> {
         let ctx = self.ctx;
         let kernel = ctx.kernel(&GROUND_TRUTH)?;
         let (w, h, w0) = (truth.width, truth.height, self.level0.width);

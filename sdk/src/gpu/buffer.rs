@@ -32,7 +32,7 @@ impl Buffer {
         }
         let limit = device.info.max_memory_allocation_size;
         if limit > 0 && size > limit {
-            return Err(Error::GpuMemory(format!(
+            return Err(Error::DeviceLimit(format!(
                 "buffer {name} needs {size} bytes, more than the device's maxMemoryAllocationSize {limit}"
             )));
         }
@@ -50,7 +50,7 @@ impl Buffer {
         let allocation = device
             .allocator
             .lock()
-            .map_err(|_| Error::GpuMemory("allocator lock poisoned".into()))
+            .map_err(|_| Error::Internal("allocator lock poisoned".into()))
             .and_then(|mut a| {
                 a.allocate(&AllocationCreateDesc {
                     name,
@@ -59,7 +59,11 @@ impl Buffer {
                     linear: true,
                     allocation_scheme: AllocationScheme::GpuAllocatorManaged,
                 })
-                .map_err(|e| Error::GpuMemory(format!("buffer {name} ({size} bytes): {e}")))
+                .map_err(|source| Error::OutOfMemory {
+                    what: format!("buffer {name}"),
+                    bytes: size,
+                    source,
+                })
             });
         let allocation = match allocation {
             Ok(a) => a,
@@ -77,7 +81,7 @@ impl Buffer {
         let a = buffer
             .allocation
             .as_ref()
-            .ok_or_else(|| Error::GpuMemory("allocation missing".into()))?;
+            .ok_or_else(|| Error::Internal("allocation missing".into()))?;
         // SAFETY: memory and offset come from an allocation for these requirements.
         unsafe {
             buffer
@@ -131,7 +135,7 @@ impl Buffer {
         let mut staging = Buffer::new(ctx, "staging upload", bytes, MemoryLocation::CpuToGpu)?;
         let dst = staging
             .mapped()
-            .ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
+            .ok_or_else(|| Error::Internal("staging buffer is not host-visible".into()))?;
         fill(typed_mut(dst, count)?);
         let mut batch = Batch::new(ctx, 0)?;
         batch.copy(&staging, &buffer, bytes);
@@ -168,7 +172,7 @@ impl Buffer {
         batch.submit_and_wait()?;
         let src = staging
             .mapped()
-            .ok_or_else(|| Error::GpuMemory("staging buffer is not host-visible".into()))?;
+            .ok_or_else(|| Error::Internal("staging buffer is not host-visible".into()))?;
         Ok(read(typed_mut(src, count)?))
     }
 }
@@ -177,7 +181,7 @@ impl Buffer {
 fn typed_mut<T: Plain>(bytes: &mut [u8], count: usize) -> Result<&mut [T]> {
     let size = std::mem::size_of::<T>();
     if bytes.len() < count * size || bytes.as_ptr().align_offset(std::mem::align_of::<T>()) != 0 {
-        return Err(Error::GpuMemory(
+        return Err(Error::Internal(
             "mapped memory is too small or misaligned".into(),
         ));
     }

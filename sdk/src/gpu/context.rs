@@ -92,11 +92,11 @@ impl Drop for Device {
     }
 }
 
-/// A matmip GPU context. Cheap to share by reference; create one per thread
-/// that submits work, or share one (its queue and allocator are locked).
+/// A matmip GPU context. Share one by reference between threads, or create
+/// one per thread: every [`Batch`](super::recorder::Batch) records into its
+/// own command pool, and the queue, allocator and kernel cache are locked.
 pub struct Context {
     pub(crate) device: Arc<Device>,
-    pub(crate) command_pool: Mutex<vk::CommandPool>,
     kernels: Mutex<HashMap<(&'static str, Vec<u32>), Arc<Kernel>>>,
     log: ValidationLog,
 }
@@ -269,7 +269,7 @@ impl Context {
         Self::assemble(parts, options, ValidationLog::default())
     }
 
-    /// The allocator, pipeline cache and command pool around a device.
+    /// The allocator and pipeline cache around a device.
     fn assemble(parts: Parts, options: &ContextOptions, log: ValidationLog) -> Result<Context> {
         let Parts {
             entry,
@@ -305,7 +305,11 @@ impl Context {
                         instance.destroy_instance(None);
                     }
                 }
-                return Err(Error::GpuMemory(format!("allocator: {e}")));
+                return Err(Error::OutOfMemory {
+                    what: "the allocator's first block".into(),
+                    bytes: 0,
+                    source: e,
+                });
             }
         };
         let cache_file = options.pipeline_cache_dir.as_ref().map(|dir| {
@@ -348,17 +352,8 @@ impl Context {
                 device.pipeline_cache_file = Some(file);
             }
         }
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(queue_family)
-            .flags(
-                vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER
-                    | vk::CommandPoolCreateFlags::TRANSIENT,
-            );
-        let command_pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
-            .vk("vkCreateCommandPool")?;
         Ok(Context {
             device: Arc::new(device),
-            command_pool: Mutex::new(command_pool),
             kernels: Mutex::default(),
             log,
         })
@@ -408,7 +403,7 @@ impl Context {
         let mut kernels = self
             .kernels
             .lock()
-            .map_err(|_| Error::GpuMemory("kernel cache poisoned".into()))?;
+            .map_err(|_| Error::Internal("kernel cache poisoned".into()))?;
         let key = (spec.name, constants.to_vec());
         if let Some(k) = kernels.get(&key) {
             return Ok(k.clone());
@@ -424,14 +419,9 @@ impl Drop for Context {
         if let Ok(kernels) = self.kernels.get_mut() {
             kernels.clear();
         }
-        if let Ok(pool) = self.command_pool.get_mut() {
-            // SAFETY: all batches wait for completion before returning.
-            unsafe { self.device.raw.destroy_command_pool(*pool, None) };
-        }
     }
 }
 
-/// Destroys the instance (and messenger) on a failure path unless released.
 /// The raw pieces a [`Context`] is assembled from.
 struct Parts {
     entry: ash::Entry,
@@ -460,6 +450,7 @@ pub struct ExternalDevice {
     pub shader_float16: bool,
 }
 
+/// Destroys the instance (and messenger) on a failure path unless released.
 struct InstanceGuard {
     instance: ash::Instance,
     messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,

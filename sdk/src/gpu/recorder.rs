@@ -19,8 +19,42 @@ pub struct GpuSpan {
 }
 
 /// One submission: dispatches, copies, barriers and timestamps.
-pub struct Batch<'c> {
-    ctx: &'c Context,
+///
+/// Every buffer a batch binds or copies is borrowed for the batch's whole
+/// life `'a`, so none can be dropped before [`Batch::submit_and_wait`] has
+/// waited for the GPU (or before an unsubmitted batch is dropped). This
+/// compiles:
+///
+/// ```no_run
+/// # fn f(ctx: &matmip::gpu::Context, kernel: &matmip::gpu::Kernel) -> matmip::Result<()> {
+/// use matmip::gpu::{Batch, Buffer, BufferRange};
+/// let buffer = Buffer::upload(ctx, "scratch", &[0u32; 16])?;
+/// let mut batch = Batch::new(ctx, 0)?;
+/// batch.dispatch(kernel, &[BufferRange::whole(&buffer)], &[], [1, 1, 1])?;
+/// batch.submit_and_wait()?;
+/// # Ok(()) }
+/// ```
+///
+/// and this, which drops the buffer while the batch still refers to it, does not:
+///
+/// ```compile_fail,E0597
+/// # fn f(ctx: &matmip::gpu::Context, kernel: &matmip::gpu::Kernel) -> matmip::Result<()> {
+/// use matmip::gpu::{Batch, Buffer, BufferRange};
+/// let mut batch = Batch::new(ctx, 0)?;
+/// {
+///     let buffer = Buffer::upload(ctx, "scratch", &[0u32; 16])?;
+///     batch.dispatch(kernel, &[BufferRange::whole(&buffer)], &[], [1, 1, 1])?;
+/// }
+/// batch.submit_and_wait()?;
+/// # Ok(()) }
+/// ```
+///
+/// Each batch records into its own transient command pool, so threads that
+/// share a [`Context`] never use one pool at the same time (Vulkan requires
+/// a pool and its command buffers to be externally synchronised).
+pub struct Batch<'a> {
+    ctx: &'a Context,
+    command_pool: vk::CommandPool,
     cmd: vk::CommandBuffer,
     pools: Vec<vk::DescriptorPool>,
     queries: Option<vk::QueryPool>,
@@ -28,23 +62,40 @@ pub struct Batch<'c> {
     marks: Vec<String>,
 }
 
-impl<'c> Batch<'c> {
+impl<'a> Batch<'a> {
     /// Starts recording; `timestamps` is the most marks [`Batch::mark`] may add
     /// (0: none; also none when the device lacks timestamps).
-    pub fn new(ctx: &'c Context, timestamps: u32) -> Result<Batch<'c>> {
+    pub fn new(ctx: &'a Context, timestamps: u32) -> Result<Batch<'a>> {
         let raw = &ctx.device.raw;
-        let pool = *ctx
-            .command_pool
-            .lock()
-            .map_err(|_| Error::GpuMemory("command pool lock poisoned".into()))?;
+        let family = ctx
+            .device
+            .info
+            .compute_queue_family
+            .ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(family)
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
+        // SAFETY: the family is the context's compute family; Drop destroys the pool.
+        let command_pool =
+            unsafe { raw.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
         let info = vk::CommandBufferAllocateInfo::default()
-            .command_pool(pool)
+            .command_pool(command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
-        // SAFETY: the pool belongs to this device; buffers are freed in Drop.
-        let cmd = unsafe { raw.allocate_command_buffers(&info) }.vk("vkAllocateCommandBuffers")?[0];
+        // SAFETY: the pool is this batch's own; destroying it frees the buffer.
+        let cmd = match unsafe { raw.allocate_command_buffers(&info) } {
+            Ok(buffers) => buffers[0],
+            Err(result) => {
+                unsafe { raw.destroy_command_pool(command_pool, None) };
+                return Err(Error::Vulkan {
+                    call: "vkAllocateCommandBuffers",
+                    result,
+                });
+            }
+        };
         let mut batch = Batch {
             ctx,
+            command_pool,
             cmd,
             pools: vec![],
             queries: None,
@@ -129,7 +180,7 @@ impl<'c> Batch<'c> {
     pub fn dispatch(
         &mut self,
         kernel: &Kernel,
-        bindings: &[BufferRange<'_>],
+        bindings: &[BufferRange<'a>],
         push: &[u8],
         groups: [u32; 3],
     ) -> Result<()> {
@@ -180,8 +231,8 @@ impl<'c> Batch<'c> {
             })
             .collect();
         let raw = &self.ctx.device.raw;
-        // SAFETY: recording state; every handle belongs to this device and
-        // outlives the submission (the caller holds the buffers).
+        // SAFETY: recording state; every handle belongs to this device, and
+        // the buffers are borrowed for the batch's life.
         unsafe {
             raw.update_descriptor_sets(&writes, &[]);
             raw.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, kernel.pipeline);
@@ -232,7 +283,7 @@ impl<'c> Batch<'c> {
     }
 
     /// Copies the first `bytes` of `src` into `dst`.
-    pub fn copy(&mut self, src: &Buffer, dst: &Buffer, bytes: u64) {
+    pub fn copy(&mut self, src: &'a Buffer, dst: &'a Buffer, bytes: u64) {
         let region = vk::BufferCopy::default().size(bytes);
         // SAFETY: recording state; sizes were checked by the callers.
         unsafe {
@@ -246,9 +297,9 @@ impl<'c> Batch<'c> {
     /// Copies `bytes` of `src` from `src_offset` into `dst` at `dst_offset`.
     pub fn copy_region(
         &mut self,
-        src: &Buffer,
+        src: &'a Buffer,
         src_offset: u64,
-        dst: &Buffer,
+        dst: &'a Buffer,
         dst_offset: u64,
         bytes: u64,
     ) {
@@ -281,7 +332,7 @@ impl<'c> Batch<'c> {
                 Ok(queue) => raw
                     .queue_submit(*queue, &[submit], fence)
                     .vk("vkQueueSubmit"),
-                Err(_) => Err(Error::GpuMemory("queue lock poisoned".into())),
+                Err(_) => Err(Error::Internal("queue lock poisoned".into())),
             };
             let waited = submitted.and_then(|_| {
                 raw.wait_for_fences(&[fence], true, u64::MAX)
@@ -333,9 +384,7 @@ impl Drop for Batch<'_> {
             if let Some(q) = self.queries {
                 raw.destroy_query_pool(q, None);
             }
-            if let Ok(pool) = self.ctx.command_pool.lock() {
-                raw.free_command_buffers(*pool, &[self.cmd]);
-            }
+            raw.destroy_command_pool(self.command_pool, None);
         }
     }
 }

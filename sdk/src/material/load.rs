@@ -25,6 +25,7 @@ pub struct LoadOptions {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FoundMap {
     pub kind: MapKind,
+    #[serde(serialize_with = "super::serialize_path")]
     pub path: PathBuf,
     pub width: u32,
     pub height: u32,
@@ -39,6 +40,7 @@ pub struct LoadReport {
     pub name: String,
     pub maps: Vec<FoundMap>,
     /// Files that matched a map kind but were not used (a better candidate won).
+    #[serde(serialize_with = "super::serialize_paths")]
     pub ignored: Vec<PathBuf>,
     /// The input normal convention and where it came from: "flag", "file name",
     /// "height map", "assumed" or "no normal map".
@@ -80,10 +82,9 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
     let entries = std::fs::read_dir(dir).map_err(|e| Error::decode(dir, e))?;
     let mut candidates: BTreeMap<MapKind, Vec<(PathBuf, Option<NormalConvention>)>> =
         BTreeMap::new();
-    let mut names: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file())
-        .collect();
+    // Every entry, files or not: one named like a map that is not a readable
+    // file (a folder, a dangling link, a FIFO) is an error when it is chosen.
+    let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
     names.sort();
     for path in names {
         let Some(file_name) = path.file_name().and_then(|n| n.to_str()) else {
@@ -110,6 +111,12 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
     if chosen.is_empty() {
         return Err(Error::NoMaps { path: dir.into() });
     }
+    // Headers first: a size mismatch or a bad size is found before any decoding.
+    let sizes: Vec<(PathBuf, (u32, u32))> = chosen
+        .iter()
+        .map(|(_, path, _)| Ok((path.clone(), raster::dimensions(path)?)))
+        .collect::<Result<_>>()?;
+    check_sizes(&sizes)?;
     let decoded: Vec<Result<Raster>> = chosen
         .par_iter()
         .map(|(_, path, _)| raster::read(path))
@@ -120,7 +127,6 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
         .zip(decoded)
         .map(|(k, r)| r.map(|r| (k, r)))
         .collect::<Result<_>>()?;
-    check_sizes(&rasters)?;
     let maps = rasters
         .iter()
         .map(|(kind, r)| FoundMap {
@@ -156,20 +162,19 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
 
 /// All maps must share one size; the odd one out (against the most common
 /// size) is the one named.
-fn check_sizes(rasters: &[(MapKind, Raster)]) -> Result<()> {
-    let size = |r: &Raster| (r.width, r.height);
-    let count = |s: (u32, u32)| rasters.iter().filter(|(_, r)| size(r) == s).count();
-    let Some((_, common)) = rasters.iter().max_by_key(|(_, r)| count(size(r))) else {
+fn check_sizes(maps: &[(PathBuf, (u32, u32))]) -> Result<()> {
+    let count = |s: (u32, u32)| maps.iter().filter(|(_, t)| *t == s).count();
+    let Some((reference, common)) = maps.iter().max_by_key(|(_, s)| count(*s)) else {
         return Ok(());
     };
-    match rasters.iter().find(|(_, r)| size(r) != size(common)) {
-        Some((_, odd)) => Err(Error::SizeMismatch {
-            path: odd.path.clone(),
-            width: odd.width,
-            height: odd.height,
-            reference: common.path.clone(),
-            ref_width: common.width,
-            ref_height: common.height,
+    match maps.iter().find(|(_, s)| s != common) {
+        Some((path, (width, height))) => Err(Error::SizeMismatch {
+            path: path.clone(),
+            width: *width,
+            height: *height,
+            reference: reference.clone(),
+            ref_width: common.0,
+            ref_height: common.1,
         }),
         None => Ok(()),
     }
@@ -191,9 +196,18 @@ fn assemble(
 
     let grey = defaults::BASE_COLOR_SRGB;
     let base_color = match rasters.get(&MapKind::BaseColor) {
-        Some(r) if r.float => (0..n)
-            .map(|i| [0, 1, 2].map(|c| r.sample(i, c).max(0.0)))
-            .collect(),
+        Some(r) if r.float => {
+            let outside = r.data.iter().filter(|v| !(0.0..=1.0).contains(*v)).count();
+            if outside > 0 {
+                notices.push(format!(
+                    "{}: {outside} colour value(s) outside [0, 1] (an albedo is a reflectance) clamped",
+                    r.path.display()
+                ));
+            }
+            (0..n)
+                .map(|i| [0, 1, 2].map(|c| r.sample(i, c).clamp(0.0, 1.0)))
+                .collect()
+        }
         Some(r) => (0..n)
             .map(|i| [0, 1, 2].map(|c| srgb_to_linear(r.sample(i, c))))
             .collect(),
@@ -222,19 +236,7 @@ fn assemble(
                     ),
                 });
             }
-            // Float files holding negative values store vectors; others encode n = 2v - 1.
-            let raw_vectors = r.float && r.data.iter().any(|&v| v < 0.0);
-            let stored: Vec<[f32; 3]> = (0..n)
-                .map(|i| {
-                    [0, 1, 2].map(|c| {
-                        if raw_vectors {
-                            r.sample(i, c)
-                        } else {
-                            2.0 * r.sample(i, c) - 1.0
-                        }
-                    })
-                })
-                .collect();
+            let stored = stored_normals(r, &mut report.notices)?;
             let convention = resolve_convention(
                 options,
                 name_convention,
@@ -375,12 +377,116 @@ fn resolve_convention(
     convention
 }
 
-/// Normalises `v`; a zero vector becomes the flat normal.
+/// Normalises `v`, exactly also for huge components; a zero vector becomes
+/// the flat normal.
 pub(crate) fn unit(v: [f32; 3]) -> [f32; 3] {
-    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if len > 1e-12 {
-        [v[0] / len, v[1] / len, v[2] / len]
-    } else {
-        defaults::NORMAL
+    let scale = v[0].abs().max(v[1].abs()).max(v[2].abs());
+    if !(scale > 0.0 && scale.is_finite()) {
+        return defaults::NORMAL;
     }
+    let w = v.map(|c| c / scale);
+    let len = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    w.map(|c| c / len)
+}
+
+/// Length of `v`, without overflow.
+fn length(v: [f32; 3]) -> f32 {
+    let scale = v[0].abs().max(v[1].abs()).max(v[2].abs());
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let w = v.map(|c| c / scale);
+    scale * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt()
+}
+
+/// Median of `values` (which it reorders).
+fn median(values: &mut [f32]) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let mid = values.len() / 2;
+    *values.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
+/// The normal map's vectors as stored, before the convention and the
+/// normalisation (docs/materials.md gives the rules):
+/// - integer files encode n = 2v - 1;
+/// - float (EXR) files hold either vectors or that encoding, whichever is
+///   nearer unit length (matmip's own EXR output holds vectors);
+/// - a map whose blue channel is 0 everywhere holds only X and Y (BC5-style
+///   two-channel maps): Z is rebuilt as sqrt(1 - x^2 - y^2), with a notice;
+/// - a map that cannot be a tangent-space normal map is an error: most
+///   vectors far shorter than unit length (a grey or height map under a normal
+///   map's name), or most pointing into the surface (z < 0). Float vectors
+///   longer than 1 are only unnormalised and are accepted.
+fn stored_normals(r: &Raster, notices: &mut Vec<String>) -> Result<Vec<[f32; 3]>> {
+    let n = r.width as usize * r.height as usize;
+    let read = |encoded: bool| -> Vec<[f32; 3]> {
+        (0..n)
+            .map(|i| {
+                [0, 1, 2].map(|c| {
+                    let v = r.sample(i, c);
+                    if encoded {
+                        2.0 * v - 1.0
+                    } else {
+                        v
+                    }
+                })
+            })
+            .collect()
+    };
+    let median_length = |vectors: &[[f32; 3]]| {
+        let stride = (vectors.len() / 65536).max(1);
+        median(
+            &mut vectors
+                .iter()
+                .step_by(stride)
+                .map(|&v| length(v))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let mut stored = read(true);
+    if r.float {
+        let vectors = read(false);
+        if (median_length(&vectors) - 1.0).abs() < (median_length(&stored) - 1.0).abs() {
+            stored = vectors;
+        }
+    }
+    let invalid = |reason: String| Error::InvalidData {
+        path: r.path.clone(),
+        reason,
+    };
+    if stored.iter().all(|v| v[2] <= -1.0 + 1e-6) {
+        let outside = stored
+            .iter()
+            .filter(|v| v[0] * v[0] + v[1] * v[1] > 1.05)
+            .count();
+        if 2 * outside > n {
+            return Err(invalid(
+                "not a normal map: blue is 0 everywhere and most (X, Y) lie outside the unit disc"
+                    .into(),
+            ));
+        }
+        notices.push(format!(
+            "{}: blue is 0 everywhere: a two-channel (X, Y) normal map; Z rebuilt as sqrt(1 - x^2 - y^2)",
+            r.path.display()
+        ));
+        for v in &mut stored {
+            v[2] = (1.0 - v[0] * v[0] - v[1] * v[1]).max(0.0).sqrt();
+        }
+    }
+    let typical = median_length(&stored);
+    if !(typical >= 0.5) {
+        return Err(invalid(format!(
+            "not a normal map: its vectors are far shorter than unit length (median length {typical:.3}); a grey or height map under a normal map's name?"
+        )));
+    }
+    let inward = stored.iter().filter(|v| v[2] < 0.0).count();
+    if 2 * inward > n {
+        return Err(invalid(format!(
+            "not a tangent-space normal map: {:.0} % of its normals point into the surface (z < 0)",
+            100.0 * inward as f64 / n as f64
+        )));
+    }
+    Ok(stored)
 }

@@ -15,11 +15,29 @@ pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub(crate) use load::unit;
 pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
+pub use raster::{read as read_map, Raster};
 pub(crate) use write::map_values;
 pub use write::{
-    check_output_dir, write_atomically, write_levels, write_material, OutputFormat, PngDepth,
-    WriteOptions, WrittenFile, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES,
+    check_output_dir, write_atomically, write_levels, write_material, OutputFormat, OutputSet,
+    PngDepth, WriteOptions, WrittenFile, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES,
 };
+
+/// Serialises a path as text, with U+FFFD for bytes that are not UTF-8
+/// (serde refuses such paths, and a report must never fail on a file name).
+pub fn serialize_path<S: serde::Serializer>(
+    path: &std::path::Path,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(&path.to_string_lossy())
+}
+
+/// [`serialize_path`] for a list of paths.
+pub fn serialize_paths<S: serde::Serializer>(
+    paths: &[std::path::PathBuf],
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    serializer.collect_seq(paths.iter().map(|p| p.to_string_lossy()))
+}
 
 /// Smallest perceptual roughness: alpha >= EPS = 0.045^2 (docs/mipnet.md).
 pub const MIN_ROUGHNESS: f32 = 0.045;

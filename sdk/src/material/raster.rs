@@ -52,13 +52,57 @@ fn check_size(path: &Path, width: u32, height: u32) -> Result<()> {
     Ok(())
 }
 
+fn is_exr(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// Fails unless `path` is a readable regular file (following symlinks):
+/// a missing file, a dangling symlink, a folder or a FIFO under a map's name
+/// is an error, never a silently skipped map.
+fn check_file(path: &Path) -> Result<()> {
+    let what = match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => return Ok(()),
+        Ok(m) if m.is_dir() => "a folder",
+        Ok(_) => "a FIFO, socket or device",
+        Err(_) if path.symlink_metadata().is_ok() => "a symbolic link to nothing (or a loop)",
+        Err(_) => return Err(Error::NotFound { path: path.into() }),
+    };
+    Err(Error::NotAFile {
+        path: path.into(),
+        what,
+    })
+}
+
+/// The width and height in `path`'s header, without decoding the pixels.
+pub fn dimensions(path: &Path) -> Result<(u32, u32)> {
+    check_file(path)?;
+    let (width, height) = if is_exr(path) {
+        let meta = exr::prelude::MetaData::read_from_file(path, false)
+            .map_err(|e| Error::decode(path, e))?;
+        let header = meta
+            .headers
+            .first()
+            .ok_or_else(|| Error::decode(path, "no layer"))?;
+        let side = |v: usize| v.min(u32::MAX as usize) as u32;
+        (side(header.layer_size.0), side(header.layer_size.1))
+    } else {
+        image::ImageReader::open(path)
+            .map_err(|e| Error::decode(path, e))?
+            .with_guessed_format()
+            .map_err(|e| Error::decode(path, e))?
+            .into_dimensions()
+            .map_err(|e| Error::decode(path, e))?
+    };
+    check_size(path, width, height)?;
+    Ok((width, height))
+}
+
 /// Decodes `path`, choosing the decoder from the file's content.
 pub fn read(path: &Path) -> Result<Raster> {
-    let is_exr = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    let raster = if is_exr {
+    dimensions(path)?;
+    let raster = if is_exr(path) {
         read_exr(path)?
     } else {
         read_image(path)?
@@ -79,19 +123,13 @@ pub fn read(path: &Path) -> Result<Raster> {
 }
 
 fn read_image(path: &Path) -> Result<Raster> {
-    let open = || {
-        image::ImageReader::open(path)
-            .map_err(|e| Error::decode(path, e))?
-            .with_guessed_format()
-            .map_err(|e| Error::decode(path, e))
-    };
-    let (width, height) = open()?
-        .into_dimensions()
+    let mut reader = image::ImageReader::open(path)
+        .map_err(|e| Error::decode(path, e))?
+        .with_guessed_format()
         .map_err(|e| Error::decode(path, e))?;
-    check_size(path, width, height)?;
-    let mut reader = open()?;
     reader.no_limits();
     let image = reader.decode().map_err(|e| Error::decode(path, e))?;
+    let (width, height) = (image.width(), image.height());
     let channels = image.color().channel_count() as usize;
     let (bits, data): (u8, Vec<f32>) = match image {
         DynamicImage::ImageLuma8(b) => (8, unorm8(b.as_raw())),
@@ -130,40 +168,52 @@ fn unorm16(v: &[u16]) -> Vec<f32> {
     v.iter().map(|&x| x as f32 / 65535.0).collect()
 }
 
+/// Which EXR channels to read, in order: R, G, B (and A), X, Y, Z (a
+/// vector), or Y (grey), matched by
+/// the last part of the name, so that a layer's `diffuse.R` counts as R; of
+/// several layers, the first (in the file's sorted order) that has R or Y.
+/// A file with a single channel of any name is read as that channel.
+fn channel_order(names: &[String]) -> Option<Vec<usize>> {
+    let split = |n: &str| match n.rsplit_once('.') {
+        Some((layer, channel)) => (layer.to_string(), channel.to_string()),
+        None => (String::new(), n.to_string()),
+    };
+    let parts: Vec<(String, String)> = names.iter().map(|n| split(n)).collect();
+    let find = |layer: &str, channel: &str| {
+        parts
+            .iter()
+            .position(|(l, c)| l == layer && c.eq_ignore_ascii_case(channel))
+    };
+    for (layer, _) in &parts {
+        for names in [["R", "G", "B"], ["X", "Y", "Z"]] {
+            let rgb: Vec<usize> = names.iter().filter_map(|c| find(layer, c)).collect();
+            if rgb.len() == 3 {
+                return Some(rgb.into_iter().chain(find(layer, "A")).collect());
+            }
+        }
+        if let Some(y) = find(layer, "Y").or_else(|| find(layer, "R")) {
+            return Some(vec![y]);
+        }
+    }
+    (names.len() == 1).then(|| vec![0])
+}
+
 fn read_exr(path: &Path) -> Result<Raster> {
-    use exr::prelude::{read_first_flat_layer_from_file, FlatSamples, MetaData};
-    let meta = MetaData::read_from_file(path, false).map_err(|e| Error::decode(path, e))?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| Error::decode(path, "no layer"))?;
-    let (w, h) = (header.layer_size.0, header.layer_size.1);
-    check_size(
-        path,
-        w.min(u32::MAX as usize) as u32,
-        h.min(u32::MAX as usize) as u32,
-    )?;
+    use exr::prelude::{read_first_flat_layer_from_file, FlatSamples};
     let image = read_first_flat_layer_from_file(path).map_err(|e| Error::decode(path, e))?;
     let layer = image.layer_data;
     let (width, height) = (layer.size.0 as u32, layer.size.1 as u32);
-    // Pick R, G, B, A (or Y, or the first channels) in that order.
     let list = &layer.channel_data.list;
-    let find = |name: &str| list.iter().position(|c| c.name.eq_case_insensitive(name));
-    let mut order: Vec<usize> = ["R", "G", "B"].iter().filter_map(|n| find(n)).collect();
-    if order.is_empty() {
-        order = find("Y").into_iter().collect();
-    }
-    if order.is_empty() {
-        order = (0..list.len().min(3)).collect();
-    }
-    if let Some(a) = find("A") {
-        if order.len() == 3 {
-            order.push(a);
-        }
-    }
-    if order.is_empty() {
-        return Err(Error::decode(path, "no channels"));
-    }
+    let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+    let order = channel_order(&names).ok_or_else(|| {
+        Error::decode(
+            path,
+            format!(
+                "channels {}: no R, G, B or Y channel to read (matmip reads R/G/B[/A], Y, or a single channel, optionally in a layer such as diffuse.R)",
+                names.join(", ")
+            ),
+        )
+    })?;
     let bits = match list[order[0]].sample_data {
         FlatSamples::F16(_) => 16,
         _ => 32,

@@ -1,7 +1,8 @@
 //! Writes mip levels as per-level PNG or EXR files, `<map>_mip<k>.<ext>`, or
 //! as one KTX2 file per map holding the whole chain, `<map>.ktx2`.
-//! Each file is written under a temporary name and renamed; if any file
-//! fails, the files of this call are removed again, so no partial set remains.
+//! The files of one output folder form a set ([`OutputSet`]): written under
+//! temporary names and renamed into place together once all are written, so
+//! a failed or killed run never damages the previous output.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -53,6 +54,7 @@ pub struct WrittenFile {
     pub level: usize,
     pub width: u32,
     pub height: u32,
+    #[serde(serialize_with = "super::serialize_path")]
     pub path: PathBuf,
 }
 
@@ -84,22 +86,168 @@ pub const MAP_ENCODINGS: [(&str, &str); 8] = [
     ("anisotropy-roughness", "the base perceptual roughness KHR_materials_anisotropy pairs with the anisotropy map (the smoother axis): put it in the metallicRoughness texture's G"),
 ];
 
-/// Removes the files (and the folder, if this call made it) of an unfinished call on drop.
-struct Rollback {
-    paths: Vec<PathBuf>,
-    created: Option<PathBuf>,
-    done: bool,
+/// The temporary name a file `name` is staged under by this process.
+fn temp_name(name: &str) -> String {
+    format!(".{name}.matmip-{}.tmp", std::process::id())
 }
 
-impl Drop for Rollback {
+/// The process that staged `file_name`, if it is one of matmip's temporaries
+/// (also the `.<name>.tmp<pid>` names of matmip before 0.3).
+fn temp_owner(file_name: &str) -> Option<u32> {
+    let rest = file_name.strip_prefix('.')?;
+    if let Some(stem) = rest.strip_suffix(".tmp") {
+        let (_, pid) = stem.rsplit_once(".matmip-")?;
+        return pid.parse().ok();
+    }
+    let (_, pid) = rest.rsplit_once(".tmp")?;
+    pid.parse().ok()
+}
+
+/// Whether process `pid` is still running (where the platform can tell;
+/// elsewhere only this process counts as running).
+fn running(pid: u32) -> bool {
+    pid == std::process::id()
+        || (cfg!(target_os = "linux") && Path::new("/proc").join(pid.to_string()).exists())
+}
+
+/// Removes the temporaries that dead matmip processes left in `dir`.
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let stale = name
+            .to_str()
+            .and_then(temp_owner)
+            .is_some_and(|pid| !running(pid));
+        if stale && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// An output folder whose files are replaced as one set: each file is first
+/// written under a temporary name (`.<name>.matmip-<pid>.tmp`) and only
+/// [`OutputSet::commit`] renames them into place, in the order they were
+/// staged. The last file staged is the set's record (the manifest): its old
+/// version is removed before the first rename and the new one goes in last,
+/// so a folder that has a manifest always holds the whole set it lists.
+///
+/// Until the commit the previous output is untouched: a failed write (a full
+/// disk, a bad argument found late) or a killed process leaves it as it was.
+/// Dropping an uncommitted set removes its temporaries (and the folders it
+/// made); temporaries of a killed run are removed by the next
+/// [`OutputSet::begin`] on that folder. Two processes must not write one
+/// folder at the same time.
+pub struct OutputSet {
+    dir: PathBuf,
+    /// Folders this set made, deepest last (removed again if it is dropped).
+    created: Vec<PathBuf>,
+    /// (temporary, final) paths, in staging order.
+    staged: Vec<(PathBuf, PathBuf)>,
+    committed: bool,
+}
+
+impl OutputSet {
+    /// Opens `dir` (made if needed) for a new set, after checking that it is
+    /// writable and removing stale temporaries. Call it before any long work,
+    /// so that an unwritable output is found first.
+    pub fn begin(dir: &Path) -> Result<OutputSet> {
+        check_output_dir(dir)?;
+        let mut set = OutputSet {
+            dir: dir.to_path_buf(),
+            created: vec![],
+            staged: vec![],
+            committed: false,
+        };
+        set.make_dir(dir)?;
+        remove_stale_temporaries(dir);
+        let probe = dir.join(temp_name("write-probe"));
+        File::create(&probe).map_err(|e| Error::output(dir, e))?;
+        let _ = std::fs::remove_file(&probe);
+        Ok(set)
+    }
+
+    /// The output folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Makes `dir` and its missing parents, remembering which it made.
+    fn make_dir(&mut self, dir: &Path) -> Result<()> {
+        let mut missing = vec![];
+        let mut probe = Some(dir);
+        while let Some(p) = probe.filter(|p| !p.as_os_str().is_empty() && !p.exists()) {
+            missing.push(p.to_path_buf());
+            probe = p.parent();
+        }
+        for d in missing.into_iter().rev() {
+            std::fs::create_dir(&d).map_err(|e| Error::output(&d, e))?;
+            self.created.push(d);
+        }
+        Ok(())
+    }
+
+    /// Stages the file `name` (relative to the folder; it may name a
+    /// subfolder): `write` writes it at the temporary path it is given.
+    /// Returns the path the file will have once committed.
+    pub fn stage(
+        &mut self,
+        name: &str,
+        write: impl FnOnce(&Path) -> Result<()>,
+    ) -> Result<PathBuf> {
+        let path = self.dir.join(name);
+        let (Some(parent), Some(file)) = (path.parent(), path.file_name()) else {
+            return Err(Error::output(&path, "not a file name"));
+        };
+        let parent = parent.to_path_buf();
+        self.make_dir(&parent)?;
+        let tmp = parent.join(temp_name(&file.to_string_lossy()));
+        self.staged.push((tmp.clone(), path.clone()));
+        // Errors name the file the user asked for, not its temporary.
+        write(&tmp).map_err(|e| match e {
+            Error::Output { path: p, reason } if p == tmp => Error::output(&path, reason),
+            e => e,
+        })?;
+        Ok(path)
+    }
+
+    /// Stages a file holding `bytes`.
+    pub fn stage_bytes(&mut self, name: &str, bytes: &[u8]) -> Result<PathBuf> {
+        self.stage(name, |tmp| {
+            std::fs::write(tmp, bytes).map_err(|e| Error::output(tmp, e))
+        })
+    }
+
+    /// Renames every staged file into place, the last one (the record) last.
+    pub fn commit(mut self) -> Result<()> {
+        if let Some((_, record)) = self.staged.last() {
+            match std::fs::remove_file(record) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(Error::output(record, e))
+                }
+                _ => {}
+            }
+        }
+        for (tmp, path) in &self.staged {
+            std::fs::rename(tmp, path).map_err(|e| Error::output(path, e))?;
+        }
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for OutputSet {
     fn drop(&mut self) {
-        if !self.done {
-            for p in &self.paths {
-                let _ = std::fs::remove_file(p);
-            }
-            if let Some(dir) = &self.created {
-                let _ = std::fs::remove_dir(dir);
-            }
+        if self.committed {
+            return;
+        }
+        for (tmp, _) in &self.staged {
+            let _ = std::fs::remove_file(tmp);
+        }
+        for dir in self.created.iter().rev() {
+            let _ = std::fs::remove_dir(dir);
         }
     }
 }
@@ -110,7 +258,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let tmp = path.with_file_name(temp_name(&name));
     let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
@@ -147,12 +295,12 @@ fn extension(format: OutputFormat) -> &'static str {
     }
 }
 
-/// Writes every level of `levels` into `dir` (created if needed) as
-/// `<map>_mip<k>.<ext>`. `on_file` is called after each file with the count
-/// so far and the total.
+/// Stages every level of `levels` in `out` as `<map>_mip<k>.<ext>` (one
+/// `<map>.ktx2` per map for KTX2); they appear when `out` is committed.
+/// `on_file` is called after each file with the count so far and the total.
 pub fn write_levels(
     levels: &[Material],
-    dir: &Path,
+    out: &mut OutputSet,
     options: &WriteOptions,
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<WrittenFile>> {
@@ -169,14 +317,15 @@ pub fn write_levels(
             })
             .collect()
     };
-    write_set(dir, files, options, on_file)
+    write_set(out, files, options, on_file)
 }
 
-/// Writes one material's maps into `dir` as `<prefix>_<map>.<ext>` (the
-/// Substance-style names matmip reads back).
+/// Stages one material's maps in `out` as `<prefix>_<map>.<ext>` (the
+/// Substance-style names matmip reads back); `prefix` may start with a
+/// subfolder (`alpha-0.50/morph`).
 pub fn write_material(
     material: &Material,
-    dir: &Path,
+    out: &mut OutputSet,
     prefix: &str,
     options: &WriteOptions,
 ) -> Result<Vec<WrittenFile>> {
@@ -186,7 +335,7 @@ pub fn write_material(
         .map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}")))
         .into_iter()
         .collect();
-    write_set(dir, files, options, &mut |_, _| {})
+    write_set(out, files, options, &mut |_, _| {})
 }
 
 /// Files to write: the levels each holds (one, or the chain for KTX2), the
@@ -194,31 +343,15 @@ pub fn write_material(
 type FileSet<'a> = Vec<(&'a [Material], &'static str, usize, String)>;
 
 fn write_set(
-    dir: &Path,
+    out: &mut OutputSet,
     files: FileSet<'_>,
     options: &WriteOptions,
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<WrittenFile>> {
-    check_output_dir(dir)?;
-    let created = !dir.exists();
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
-    let mut rollback = Rollback {
-        paths: vec![],
-        created: created.then(|| dir.to_path_buf()),
-        done: false,
-    };
     let total = files.len();
     let mut written = vec![];
     for (levels, map, k, name) in files {
-        let path = dir.join(&name);
-        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-        let result = write_one(levels, map, &tmp, options)
-            .and_then(|_| std::fs::rename(&tmp, &path).map_err(|e| Error::output(&path, e)));
-        if let Err(e) = result {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
-        }
-        rollback.paths.push(path.clone());
+        let path = out.stage(&name, |tmp| write_one(levels, map, tmp, options))?;
         written.push(WrittenFile {
             map,
             level: k,
@@ -228,7 +361,6 @@ fn write_set(
         });
         on_file(written.len(), total);
     }
-    rollback.done = true;
     Ok(written)
 }
 

@@ -44,7 +44,7 @@ fn upload_planes(ctx: &Context, m: &Material) -> Result<Planes> {
             },
         ));
     })?;
-    let missing = || crate::Error::GpuMemory("plane upload did not run".into());
+    let missing = || crate::Error::Internal("plane upload did not run".into());
     let normal = normal.ok_or_else(missing)??;
     let tensor = tensor.ok_or_else(missing)??;
     Ok([surface, normal, tensor])
@@ -60,11 +60,11 @@ fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
 }
 
 /// Records the dispatches of one level, banded to fit the binding limit.
-pub(crate) fn record_level(
+pub(crate) fn record_level<'a>(
     ctx: &Context,
-    batch: &mut Batch,
-    src: &Planes,
-    dst: &Planes,
+    batch: &mut Batch<'a>,
+    src: &'a Planes,
+    dst: &'a Planes,
     (sw, sh): (u32, u32),
     (dw, dh): (u32, u32),
     renormalise: bool,
@@ -101,11 +101,11 @@ pub(crate) fn record_level(
 
 /// Records a per-texel kernel (encode or decode) over all `texels` of a
 /// level, in windows that fit the binding limit.
-fn record_texels(
+fn record_texels<'a>(
     ctx: &Context,
-    batch: &mut Batch,
+    batch: &mut Batch<'a>,
     spec: &'static KernelSpec,
-    planes: &Planes,
+    planes: &'a Planes,
     texels: u64,
     filter: Filter,
 ) -> Result<()> {

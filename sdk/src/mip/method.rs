@@ -37,6 +37,12 @@ impl Method {
             };
             return Method::mipnet(Arc::new(model), brdf);
         }
+        if let Some(path) = model {
+            return Err(Error::InvalidArgument(format!(
+                "a model ({}) applies to the mipnet method only, not {name}",
+                path.display()
+            )));
+        }
         Filter::from_name(name).map(Method::Filter).ok_or_else(|| {
             Error::InvalidArgument(format!(
                 "unknown mip method {name:?}; methods: {}",
@@ -48,12 +54,15 @@ impl Method {
     /// MIPNet with `model`, which must have been trained for `brdf`.
     pub fn mipnet(model: Arc<Model>, brdf: BrdfModel) -> Result<Method> {
         if model.brdf != brdf {
-            return Err(Error::InvalidArgument(format!(
-                "{} was trained for the {} BRDF, not {}",
-                model.source,
-                model.brdf.name(),
-                brdf.name()
-            )));
+            return Err(Error::Model {
+                path: model.source.clone().into(),
+                reason: format!(
+                    "trained for the {} BRDF, not {} (pass --brdf {})",
+                    model.brdf.name(),
+                    brdf.name(),
+                    model.brdf.name()
+                ),
+            });
         }
         Ok(Method::MipNet(model))
     }

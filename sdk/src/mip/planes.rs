@@ -185,7 +185,7 @@ pub fn bands(
     let mut row0 = 0;
     while row0 < dst_rows {
         if !fits(row0, row0) {
-            return Err(Error::GpuMemory(format!(
+            return Err(Error::DeviceLimit(format!(
                 "one output row needs source rows of {src_width} texels beyond the device's binding limit of {limit} bytes"
             )));
         }

@@ -381,7 +381,7 @@ fn run_chain(
         levels[k] = Some([alloc("surface")?, alloc("normal")?, alloc("tensor")?]);
         bases.push(upload_rect(ctx, &base[k], at(k))?);
     }
-    let missing = || Error::GpuMemory("mipnet level planes missing".into());
+    let missing = || Error::Internal("mipnet level planes missing".into());
     let largest = (first + 1..=last)
         .map(|k| at(k).texels() as u32)
         .max()
@@ -488,10 +488,10 @@ struct LevelPlanes<'a> {
 
 /// Records the dense layers of `plans`, ping-ponging between x and y
 /// starting from x; returns whether the result is in y.
-fn record_mlp(
-    batch: &mut Batch,
-    net: &Network,
-    scratch: &Scratch,
+fn record_mlp<'a>(
+    batch: &mut Batch<'a>,
+    net: &'a Network,
+    scratch: &'a Scratch,
     plans: &[LayerPlan],
     count: u32,
 ) -> Result<bool> {
@@ -500,7 +500,7 @@ fn record_mlp(
         let kernel = net
             .dense
             .get(&plan.inputs)
-            .ok_or_else(|| Error::GpuMemory("dense kernel missing".into()))?;
+            .ok_or_else(|| Error::Internal("dense kernel missing".into()))?;
         let (src, dst) = if in_y {
             (&scratch.y, &scratch.x)
         } else {
@@ -534,11 +534,11 @@ fn record_mlp(
 }
 
 /// Records one MIPNet level, chunk by chunk: inputs, H_A, (H_B's inputs, H_B,) finish.
-fn record_mipnet_level(
-    batch: &mut Batch,
-    net: &Network,
-    scratch: &Scratch,
-    planes: LevelPlanes,
+fn record_mipnet_level<'a>(
+    batch: &mut Batch<'a>,
+    net: &'a Network,
+    scratch: &'a Scratch,
+    planes: LevelPlanes<'a>,
     size: Sizes,
 ) -> Result<()> {
     let whole = BufferRange::whole;
@@ -578,7 +578,7 @@ fn record_mipnet_level(
         let mut in_y = record_mlp(batch, net, scratch, &net.a, count)?;
         if planes.has_b {
             if !in_y {
-                return Err(Error::GpuMemory(
+                return Err(Error::Internal(
                     "H_A's output must end in the y scratch buffer".into(),
                 ));
             }

@@ -120,6 +120,12 @@ impl Model {
     pub fn load(weights: &Path) -> Result<Model> {
         let metadata_path = weights.with_extension("json");
         let read = |p: &Path| {
+            if p.is_dir() {
+                return Err(Error::NotAFile {
+                    path: p.to_path_buf(),
+                    what: "a folder",
+                });
+            }
             std::fs::read(p).map_err(|e| {
                 if e.kind() == std::io::ErrorKind::NotFound {
                     Error::NotFound {
@@ -134,36 +140,42 @@ impl Model {
         let meta = read(&metadata_path)?;
         let meta = String::from_utf8(meta)
             .map_err(|_| model_error(&metadata_path, "metadata is not UTF-8"))?;
-        Model::from_bytes(&bytes, &meta, &weights.display().to_string())
+        Model::from_parts(&bytes, &meta, weights, &metadata_path)
     }
 
     /// A model from the bytes of its safetensors file and the text of its
     /// metadata; `source` names it in errors.
     pub fn from_bytes(weights: &[u8], metadata: &str, source: &str) -> Result<Model> {
         let at = PathBuf::from(source);
+        Model::from_parts(weights, metadata, &at, &at.with_extension("json"))
+    }
+
+    /// [`Model::from_bytes`], each error naming the file it is about.
+    fn from_parts(weights: &[u8], metadata: &str, at: &Path, meta_at: &Path) -> Result<Model> {
         let meta: serde_json::Value = serde_json::from_str(metadata)
-            .map_err(|e| model_error(&at, format!("metadata is not JSON: {e}")))?;
+            .map_err(|e| model_error(meta_at, format!("metadata is not JSON: {e}")))?;
         let field = |name: &str| {
             meta.get(name)
-                .ok_or_else(|| model_error(&at, format!("metadata lacks \"{name}\"")))
+                .ok_or_else(|| model_error(meta_at, format!("metadata lacks \"{name}\"")))
         };
         let text = |name: &str| {
             field(name).and_then(|v| {
-                v.as_str()
-                    .map(str::to_owned)
-                    .ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a string")))
+                v.as_str().map(str::to_owned).ok_or_else(|| {
+                    model_error(meta_at, format!("metadata \"{name}\" is not a string"))
+                })
             })
         };
         let number = |name: &str| {
             field(name).and_then(|v| {
-                v.as_f64()
-                    .ok_or_else(|| model_error(&at, format!("metadata \"{name}\" is not a number")))
+                v.as_f64().ok_or_else(|| {
+                    model_error(meta_at, format!("metadata \"{name}\" is not a number"))
+                })
             })
         };
         let version = number("format_version")?;
         if version != FORMAT_VERSION as f64 {
             return Err(model_error(
-                &at,
+                meta_at,
                 format!("format version {version}, this library reads version {FORMAT_VERSION}"),
             ));
         }
@@ -173,7 +185,7 @@ impl Model {
                 Ok(())
             } else {
                 Err(model_error(
-                    &at,
+                    meta_at,
                     format!("metadata \"{name}\" is {got:?}, expected {want:?}"),
                 ))
             }
@@ -186,7 +198,7 @@ impl Model {
             let got = number(name)?;
             if (got - want as f64).abs() > 1e-6 {
                 return Err(model_error(
-                    &at,
+                    meta_at,
                     format!("metadata \"{name}\" is {got}, this library uses {want}"),
                 ));
             }
@@ -199,14 +211,14 @@ impl Model {
         ]
         .into_iter()
         .find(|b| b.name() == brdf_name)
-        .ok_or_else(|| model_error(&at, format!("unknown BRDF {brdf_name:?}")))?;
+        .ok_or_else(|| model_error(meta_at, format!("unknown BRDF {brdf_name:?}")))?;
         let width = |name: &str| -> Result<usize> {
             let w = number(name)?;
             if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 {
                 Ok(w as usize)
             } else {
                 Err(model_error(
-                    &at,
+                    meta_at,
                     format!("metadata \"{name}\" = {w} is not a width in 1..=4096"),
                 ))
             }
@@ -214,14 +226,14 @@ impl Model {
         let (width_a, width_b) = (width("width_a")?, width("width_b")?);
         let base_name = text("base_filter")?;
         let base = Filter::from_name(&base_name)
-            .ok_or_else(|| model_error(&at, format!("unknown base filter {base_name:?}")))?;
+            .ok_or_else(|| model_error(meta_at, format!("unknown base filter {base_name:?}")))?;
 
         let tensors = SafeTensors::deserialize(weights)
-            .map_err(|e| model_error(&at, format!("not a safetensors file: {e}")))?;
-        let a = read_mlp(&tensors, &at, "a", &[A_INPUTS, width_a, width_a, OUTPUTS])?;
+            .map_err(|e| model_error(at, format!("not a safetensors file: {e}")))?;
+        let a = read_mlp(&tensors, at, "a", &[A_INPUTS, width_a, width_a, OUTPUTS])?;
         let b = read_mlp(
             &tensors,
-            &at,
+            at,
             "b",
             &[B_INPUTS, width_b, width_b, width_b, OUTPUTS],
         )?;
@@ -230,7 +242,7 @@ impl Model {
             let mut names = tensors.names();
             names.sort();
             return Err(model_error(
-                &at,
+                at,
                 format!(
                     "{} tensors, expected {expected} for widths {width_a}/{width_b}: {names:?}",
                     tensors.len()
@@ -238,7 +250,7 @@ impl Model {
             ));
         }
         Ok(Model {
-            source: source.to_string(),
+            source: at.display().to_string(),
             brdf,
             preset: text("preset")?,
             width_a,

@@ -149,7 +149,7 @@ fn morph_bands(
     let mut r0 = 0;
     while r0 < h {
         if !fits(r0, r0 + 1) {
-            return Err(Error::GpuMemory(format!(
+            return Err(Error::DeviceLimit(format!(
                 "one output row of the morph reads more than the device's binding limit of {} MiB",
                 limit >> 20
             )));
@@ -178,10 +178,10 @@ fn output_planes(ctx: &Context, n: usize, count: usize) -> Result<Vec<Buffer>> {
 
 /// Dispatches `kernel` over texels `[first, end)` in chunks, `push` getting
 /// the first texel of each.
-fn dispatch_texels(
-    batch: &mut Batch,
+fn dispatch_texels<'a>(
+    batch: &mut Batch<'a>,
     kernel: &crate::gpu::Kernel,
-    bindings: &[BufferRange<'_>],
+    bindings: &[BufferRange<'a>],
     mut first: u32,
     end: u32,
     push: impl Fn(u32) -> Vec<u8>,

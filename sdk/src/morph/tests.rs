@@ -206,7 +206,7 @@ fn a_flat_height_map_is_reported_not_warped_as_identity() {
         text.contains("marble") && text.contains("height") && text.contains("colour"),
         "{text}"
     );
-    assert_eq!(err.exit_code(), 14);
+    assert_eq!(err.kind(), crate::ErrorKind::NoContours);
 }
 
 #[test]
