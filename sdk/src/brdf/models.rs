@@ -19,6 +19,18 @@ pub enum BrdfModel {
 }
 
 impl BrdfModel {
+    /// Every BRDF, in the order reports list them.
+    pub const ALL: [BrdfModel; 3] = [
+        BrdfModel::Ggx,
+        BrdfModel::Beckmann,
+        BrdfModel::AshikhminShirley,
+    ];
+
+    /// The BRDF called `name` ([`BrdfModel::name`]).
+    pub fn from_name(name: &str) -> Option<BrdfModel> {
+        BrdfModel::ALL.into_iter().find(|b| b.name() == name)
+    }
+
     /// The name the CLI takes: "ggx", "beckmann", "as".
     pub fn name(self) -> &'static str {
         match self {

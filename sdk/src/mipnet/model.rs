@@ -204,14 +204,8 @@ impl Model {
             }
         }
         let brdf_name = text("brdf")?;
-        let brdf = [
-            BrdfModel::Ggx,
-            BrdfModel::Beckmann,
-            BrdfModel::AshikhminShirley,
-        ]
-        .into_iter()
-        .find(|b| b.name() == brdf_name)
-        .ok_or_else(|| model_error(meta_at, format!("unknown BRDF {brdf_name:?}")))?;
+        let brdf = BrdfModel::from_name(&brdf_name)
+            .ok_or_else(|| model_error(meta_at, format!("unknown BRDF {brdf_name:?}")))?;
         let width = |name: &str| -> Result<usize> {
             let w = number(name)?;
             if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 {

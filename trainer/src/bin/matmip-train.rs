@@ -213,14 +213,12 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::from(2);
         }
     };
-    let model = match args.brdf.as_str() {
-        "ggx" => BrdfModel::Ggx,
-        "beckmann" => BrdfModel::Beckmann,
-        "as" => BrdfModel::AshikhminShirley,
-        other => {
-            eprintln!("matmip-train: unknown BRDF {other:?} (ggx, beckmann, as)");
-            return std::process::ExitCode::from(2);
-        }
+    let Some(model) = BrdfModel::from_name(&args.brdf) else {
+        eprintln!(
+            "matmip-train: unknown BRDF {:?} (ggx, beckmann, as)",
+            args.brdf
+        );
+        return std::process::ExitCode::from(2);
     };
     let mut train_tiles = pool(&materials(args.size, 1..=args.per_pattern));
     for dir in &args.data {
