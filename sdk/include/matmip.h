@@ -101,9 +101,6 @@ typedef enum MatmipMap {
   MATMIP_MAP_ANISOTROPY_ROUGHNESS = 7,
 } MatmipMap;
 
-// Where contour points are taken from (docs/morph.md).
-typedef struct Channel Channel;
-
 // A Vulkan device matmip runs its kernels on. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 typedef struct MatmipContext MatmipContext;
 
@@ -121,13 +118,6 @@ typedef struct MatmipPyramid MatmipPyramid;
 
 // A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 typedef struct MatmipWarpGrid MatmipWarpGrid;
-
-// The procedural patterns.
-typedef struct Pattern Pattern;
-
-// The plane: level 0 has square texels, its longer side spans [-1, 1];
-// +x to the right, +y up the image, z = 0.01 (h - 0.5).
-typedef struct Plane Plane;
 
 // The engine's Vulkan objects for `matmip_context_create_from_vulkan`.
 // Dispatchable handles are passed as pointers (VkInstance, VkPhysicalDevice,
