@@ -1,6 +1,6 @@
 //! The CLI's exit codes: one table, the only place they are defined. The
-//! README's table is checked against it by a test, and every row is
-//! exercised by the CLI tests.
+//! README's table is checked against it by a test; the CLI tests exercise
+//! every row but 1 (a bug) and 11 (a failing GPU or an exhausted device).
 
 use matmip::ErrorKind;
 
