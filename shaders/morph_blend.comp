@@ -111,6 +111,13 @@ float soft_clip(float g, float w) {
 
 // Histogram blend of channel c (LUTs of A first, then of B).
 float blend_channel(uint c, uint channels, float x1, float x2, float t) {
+    // The ends are the inputs themselves (see colour.rs blend).
+    if (t <= 0.0) {
+        return x1;
+    }
+    if (t >= 1.0) {
+        return x2;
+    }
     uint a = 2u * c, b = 2u * (channels + c);
     float g = (1.0 - t) * lookup(a, x1) + t * lookup(b, x2);
     float w = sqrt((1.0 - t) * (1.0 - t) + t * t);

@@ -185,6 +185,16 @@ pub fn soft_clip(g: f32, w: f32) -> f32 {
 /// The histogram blend of one channel: `x1` of the first material and `x2`
 /// of the second at ratio `alpha`.
 pub fn blend(a: &ChannelLuts, b: &ChannelLuts, x1: f32, x2: f32, alpha: f32) -> f32 {
+    // The ends are the inputs themselves. The LUT round trip is only close to
+    // the identity: across a gap in a histogram the inverse is steep between
+    // two LUT samples, and interpolating it there gives values the material
+    // never had (65 codes off on a photographed colour map).
+    if alpha <= 0.0 {
+        return x1;
+    }
+    if alpha >= 1.0 {
+        return x2;
+    }
     let g = (1.0 - alpha) * lookup(&a.gaussianise, x1) + alpha * lookup(&b.gaussianise, x2);
     let w = ((1.0 - alpha) * (1.0 - alpha) + alpha * alpha).sqrt();
     let g = soft_clip(g, w);
@@ -214,6 +224,20 @@ mod tests {
         // A value inside a gap lands between its neighbours, not on a bin.
         let mid = lookup(&luts.inverse, lookup(&luts.gaussianise, 3.0 / 255.0));
         assert!(mid > 2.2 / 255.0 && mid < 3.8 / 255.0, "{}", mid * 255.0);
+    }
+
+    #[test]
+    fn the_ends_of_a_blend_are_exactly_the_inputs() {
+        // Two clusters of 8-bit codes with a wide gap between them.
+        let codes: Vec<f32> = (0..4096)
+            .map(|i| if i % 7 == 0 { 230 + i % 5 } else { 20 + i % 40 } as f32 / 255.0)
+            .collect();
+        let a = ChannelLuts::of(codes.iter().copied());
+        let b = ChannelLuts::of(codes.iter().rev().map(|v| 1.0 - v));
+        for (&x1, &x2) in codes.iter().zip(codes.iter().rev()) {
+            assert_eq!(blend(&a, &b, x1, x2, 0.0), x1);
+            assert_eq!(blend(&a, &b, x1, x2, 1.0), x2);
+        }
     }
 
     #[test]
