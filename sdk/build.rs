@@ -130,8 +130,16 @@ fn generate_header(manifest: &Path, out_dir: &Path) {
         manifest.join("cbindgen.toml").display()
     );
     println!("cargo:rerun-if-env-changed=MATMIP_WRITE_HEADER");
-    let config = cbindgen::Config::from_file(manifest.join("cbindgen.toml"))
+    let mut config = cbindgen::Config::from_file(manifest.join("cbindgen.toml"))
         .expect("sdk/cbindgen.toml is valid");
+    // The version macros come from Cargo.toml, the one place it is written.
+    let part = |name: &str| std::env::var(name).unwrap_or_else(|_| "0".into());
+    config.after_includes = Some(format!(
+        "\n// The version of matmip this header belongs to (matmip_version() gives the library's).\n#define MATMIP_VERSION_MAJOR {}\n#define MATMIP_VERSION_MINOR {}\n#define MATMIP_VERSION_PATCH {}",
+        part("CARGO_PKG_VERSION_MAJOR"),
+        part("CARGO_PKG_VERSION_MINOR"),
+        part("CARGO_PKG_VERSION_PATCH")
+    ));
     let bindings = cbindgen::Builder::new()
         .with_crate(manifest)
         .with_config(config)

@@ -40,6 +40,14 @@ static int write_ppm(const char *path, const uint8_t *rgb, uint32_t w, uint32_t 
 int main(int argc, char **argv) {
     const char *out_dir = argc > 1 ? argv[1] : ".";
     printf("matmip %s\n", matmip_version());
+    /* The header's version macros must name the library it is linked with. */
+    char header_version[32];
+    snprintf(header_version, sizeof header_version, "%d.%d.%d", MATMIP_VERSION_MAJOR,
+             MATMIP_VERSION_MINOR, MATMIP_VERSION_PATCH);
+    if (strcmp(header_version, matmip_version()) != 0) {
+        fprintf(stderr, "header %s, library %s\n", header_version, matmip_version());
+        return 1;
+    }
 
     /* Normals of round bumps every 16 texels (RGB8, 0.5 n + 0.5, GL), roughness 0.2. */
     uint8_t *normal = malloc(SIZE * SIZE * 3);

@@ -26,6 +26,11 @@
 #include <stdint.h>
 #include <stdlib.h>
 
+// The version of matmip this header belongs to (matmip_version() gives the library's).
+#define MATMIP_VERSION_MAJOR 0
+#define MATMIP_VERSION_MINOR 1
+#define MATMIP_VERSION_PATCH 0
+
 // What a call returned: 0 on success, else the kind of failure; the text
 // is in `matmip_last_error_message()`.
 typedef enum MatmipStatus {
