@@ -223,7 +223,7 @@ fn lab_f(t: Tensor<4>) -> Tensor<4> {
 }
 
 /// Hunt-adjusted CIELAB of linear RGB.
-fn hunt_lab(c: &V3<4>) -> V3<4> {
+pub(crate) fn hunt_lab(c: &V3<4>) -> V3<4> {
     let xyz = mix(&RGB_TO_XYZ, c);
     let fx = lab_f(xyz.x / WHITE[0]);
     let fy = lab_f(xyz.y);
@@ -237,7 +237,7 @@ fn hunt_lab(c: &V3<4>) -> V3<4> {
 }
 
 /// HyAB^qc of two Hunt-adjusted CIELAB colours (a small floor keeps it differentiable).
-fn compressed_hyab(p: &V3<4>, g: &V3<4>) -> Tensor<4> {
+pub(crate) fn compressed_hyab(p: &V3<4>, g: &V3<4>) -> Tensor<4> {
     let chroma = ((p.y.clone() - g.y.clone()).powi_scalar(2)
         + (p.z.clone() - g.z.clone()).powi_scalar(2)
         + FLOOR)
@@ -246,7 +246,7 @@ fn compressed_hyab(p: &V3<4>, g: &V3<4>) -> Tensor<4> {
 }
 
 /// FLIP's largest colour difference, green against blue.
-fn largest_difference() -> f32 {
+pub(crate) fn largest_difference() -> f32 {
     let lab = |rgb: [f32; 3]| {
         let f = |t: f32| {
             let d: f32 = 6.0 / 29.0;

@@ -164,7 +164,8 @@ pub fn validate_protocol(
     }
 }
 
-fn scalar(t: Tensor<1>) -> f32 {
+/// The value of a one-element tensor (NaN if it has none).
+pub fn scalar(t: Tensor<1>) -> f32 {
     t.into_data()
         .try_to_vec::<f32>()
         .ok()

@@ -75,36 +75,22 @@ fn arguments_are_checked_before_any_work() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("morph");
     let s = sample_dir();
-    let o = matmip(
-        &[
-            "morph",
-            s.to_str().unwrap(),
-            s.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--steps",
-            "0,NaN,1",
-        ],
-        &[],
-    );
+    // A morph of the sample with itself, with `extra` options.
+    let morph = |extra: &[&str]| {
+        let mut args: Vec<OsString> = vec!["morph".into(), s.clone().into(), s.clone().into()];
+        args.extend(["--out".into(), out.clone().into()]);
+        args.extend(extra.iter().map(OsString::from));
+        matmip(&args, &[])
+    };
+    let o = morph(&["--steps", "0,NaN,1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("NaN"), "{}", stderr(&o));
     assert!(
         !out.exists(),
         "nothing is written before the arguments are checked"
     );
-    let o = matmip(
-        &[
-            "morph",
-            s.to_str().unwrap(),
-            s.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--alpha-map",
-            tmp.path().join("missing.png").to_str().unwrap(),
-        ],
-        &[],
-    );
+    let missing_map = tmp.path().join("missing.png");
+    let o = morph(&["--alpha-map", missing_map.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("missing.png"), "{}", stderr(&o));
     assert!(!out.exists());

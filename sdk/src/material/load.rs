@@ -119,7 +119,7 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
     check_sizes(&sizes)?;
     let decoded: Vec<Result<Raster>> = chosen
         .par_iter()
-        .map(|(_, path, _)| raster::read(path))
+        .map(|(_, path, _)| raster::decode(path))
         .collect();
     let rasters: Vec<(MapKind, Raster)> = chosen
         .iter()

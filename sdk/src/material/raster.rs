@@ -99,9 +99,15 @@ pub fn dimensions(path: &Path) -> Result<(u32, u32)> {
     Ok((width, height))
 }
 
-/// Decodes `path`, choosing the decoder from the file's content.
+/// Decodes `path`, choosing the decoder from the file's content, after
+/// checking it as [`dimensions`] does.
 pub fn read(path: &Path) -> Result<Raster> {
     dimensions(path)?;
+    decode(path)
+}
+
+/// Decodes `path` whose header [`dimensions`] has already checked.
+pub(crate) fn decode(path: &Path) -> Result<Raster> {
     let raster = if is_exr(path) {
         read_exr(path)?
     } else {

@@ -7,7 +7,6 @@
 
 use std::process::ExitCode;
 
-use burn::prelude::*;
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{load_folder, LoadOptions};
@@ -15,19 +14,12 @@ use matmip::mip::Filter;
 use matmip_trainer::data::{batch, material_tiles, Rng};
 use matmip_trainer::loss::{base_loss, Objective};
 use matmip_trainer::tiles::crop;
+use matmip_trainer::train::scalar;
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
 const SIDE: u32 = 256;
 const PAIRS: usize = 16;
 const FILTERS: [&str; 4] = ["box", "toksvig", "lean", "sggx-linear"];
-
-fn scalar(t: Tensor<1>) -> f32 {
-    t.into_data()
-        .try_to_vec::<f32>()
-        .ok()
-        .and_then(|v| v.first().copied())
-        .unwrap_or(f32::NAN)
-}
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
