@@ -106,7 +106,7 @@ typedef enum MatmipMap {
   MATMIP_MAP_ANISOTROPY_ROUGHNESS = 7,
 } MatmipMap;
 
-// A Vulkan device matmip runs its kernels on. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// Where matmip builds chains: a Vulkan device or the CPU backend. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 typedef struct MatmipContext MatmipContext;
 
 // Levels staged for an engine's image. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
@@ -172,6 +172,9 @@ typedef struct MatmipContextOptions {
   uint32_t validation;
   // Device index or name substring (as MATMIP_DEVICE); null: the best device.
   const char *device;
+  // 0: auto (Vulkan on a physical GPU, else the CPU backend), 1: Vulkan
+  // (lavapipe included), 2: the CPU backend (no Vulkan).
+  uint32_t backend;
 } MatmipContextOptions;
 
 // Progress of a long call: `done` of `total` steps, with the caller's `user` pointer.
@@ -323,7 +326,8 @@ enum MatmipStatus matmip_material_read(const struct MatmipMaterial *material,
                                        uintptr_t row_stride,
                                        uintptr_t dst_size);
 
-// Creates a context on matmip's own Vulkan instance and device.
+// Creates a context: matmip's own Vulkan instance and device, or the CPU
+// backend (`options.backend`; null options: auto).
 //
 // # Safety
 // `options` is null or valid (its `device` null or NUL-terminated); `out` is writable.
@@ -351,7 +355,8 @@ enum MatmipStatus matmip_model_from_memory(const uint8_t *weights,
 // Destroys a model (null is ignored).
 enum MatmipStatus matmip_model_destroy(struct MatmipModel *model);
 
-// Builds the mip chain of `material` on `context` down to 1x1.
+// Builds the mip chain of `material` on `context` (its Vulkan device or the
+// CPU backend) down to 1x1.
 // `filter` and `brdf` are `MatmipFilter` and `MatmipBrdf` values; `model`
 // (null: the built-in model for `brdf`) is used by MATMIP_FILTER_MIPNET;
 // `progress` (may be null) is called on this thread.

@@ -3,6 +3,7 @@
 //!
 //! The crate is organised by concern:
 //! - [`material`]: the texel model, loading folders of maps, writing levels;
+//! - [`backend`]: where chains are built: Vulkan, or the CPU backend;
 //! - [`gpu`]: the Vulkan compute core (the only place `ash` is used);
 //! - [`brdf`]: the tensor-form BRDFs and roughness-tensor maths;
 //! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it;
@@ -11,6 +12,7 @@
 //! - [`morph`]: MatMorpher, morphing one material into another (GPU + CPU reference);
 //! - [`capi`]: the C ABI (`include/matmip.h`).
 
+pub mod backend;
 pub mod brdf;
 pub mod capi;
 pub mod error;
@@ -46,5 +48,6 @@ pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
     ];
     &KERNELS
 }
+pub use backend::{Backend, BackendKind};
 pub use gpu::{Context, ContextOptions, Validation};
 pub use material::{Material, RoughnessTensor};

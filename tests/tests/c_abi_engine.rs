@@ -465,6 +465,7 @@ fn morphing_through_the_c_abi() {
     let options = MatmipContextOptions {
         validation: 1,
         device: null(),
+        backend: 1,
     };
     // SAFETY: valid pointers throughout.
     unsafe {

@@ -1,7 +1,8 @@
 //! The C ABI from several threads: separate contexts in parallel, and one
 //! context shared by two threads (calls are serialised by the context), on
 //! contexts that require the validation layer. Results must equal a
-//! single-thread run bit for bit.
+//! single-thread run bit for bit. And the CPU backend's context, which
+//! must give the Vulkan result within the backends' tolerance.
 
 use std::ffi::c_void;
 
@@ -17,10 +18,17 @@ fn ok(status: MatmipStatus, what: &str) {
     assert_eq!(status, MatmipStatus::Success, "{what}: {message}");
 }
 
+/// A Vulkan context that requires the validation layer.
 fn context() -> usize {
+    context_on(1)
+}
+
+/// A context on `backend` (1: Vulkan, 2: the CPU backend).
+fn context_on(backend: u32) -> usize {
     let options = MatmipContextOptions {
         validation: 1,
         device: std::ptr::null(),
+        backend,
     };
     let mut ctx = std::ptr::null_mut();
     // SAFETY: valid options and out pointer.
@@ -31,7 +39,7 @@ fn context() -> usize {
     ctx as usize
 }
 
-/// A material from memory, MIPNet mips, and level 1's tensor as floats.
+/// A material from memory, MIPNet mips, and the tensors of levels 1-4 as floats.
 fn run(ctx: usize, seed: u8) -> Vec<f32> {
     let normal: Vec<u8> = (0..SIZE * SIZE)
         .flat_map(|i| [(i as u8).wrapping_mul(seed), 128, 220])
@@ -73,27 +81,30 @@ fn run(ctx: usize, seed: u8) -> Vec<f32> {
             "pyramid",
         );
     }
-    let n = (SIZE / 2 * SIZE / 2) as usize;
-    let mut tensor = vec![0.0f32; n * 3];
-    let stride = (SIZE / 2) as usize * 12;
-    // SAFETY: `tensor` holds n * 12 bytes.
-    ok(
-        unsafe {
-            matmip_pyramid_read(
-                pyramid,
-                1,
-                MatmipMap::Tensor as u32,
-                MatmipPixelFormat::Rgb32Float as u32,
-                tensor.as_mut_ptr().cast(),
-                stride,
-                n * 12,
-            )
-        },
-        "read",
-    );
+    let mut tensors = vec![];
+    for level in 1..=4 {
+        let side = (SIZE >> level) as usize;
+        let mut tensor = vec![0.0f32; side * side * 3];
+        // SAFETY: `tensor` holds side * side * 12 bytes.
+        ok(
+            unsafe {
+                matmip_pyramid_read(
+                    pyramid,
+                    level,
+                    MatmipMap::Tensor as u32,
+                    MatmipPixelFormat::Rgb32Float as u32,
+                    tensor.as_mut_ptr().cast(),
+                    side * 12,
+                    tensor.len() * 4,
+                )
+            },
+            "read",
+        );
+        tensors.extend(tensor);
+    }
     ok(matmip_pyramid_destroy(pyramid), "destroy pyramid");
     ok(matmip_material_destroy(material), "destroy material");
-    tensor
+    tensors
 }
 
 #[test]
@@ -212,4 +223,34 @@ fn recording_into_an_image_needs_an_engines_context() {
         matmip_context_destroy(ctx as *mut MatmipContext),
         "destroy context",
     );
+}
+
+#[test]
+fn the_cpu_backend_gives_the_vulkan_result() {
+    let (vulkan, cpu) = (context(), context_on(2));
+    for seed in 1..=2 {
+        let (a, b) = (run(vulkan, seed), run(cpu, seed));
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
+        // The backends' tolerance (tests/tests/mipnet.rs): the same f32 maths, summed in other orders.
+        assert!(worst <= 1e-4, "seed {seed}: max difference {worst}");
+    }
+    let options = MatmipContextOptions {
+        validation: 0,
+        device: std::ptr::null(),
+        backend: 3,
+    };
+    let mut ctx = std::ptr::null_mut();
+    // SAFETY: valid options and out pointer.
+    let status = unsafe { matmip_context_create(&options, &mut ctx) };
+    assert_eq!(status, MatmipStatus::InvalidArgument, "unknown backend 3");
+    for c in [vulkan, cpu] {
+        ok(
+            matmip_context_destroy(c as *mut MatmipContext),
+            "destroy context",
+        );
+    }
 }

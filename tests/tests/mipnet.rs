@@ -1,8 +1,9 @@
-//! MIPNet on the GPU vs its CPU reference, at real, odd and tiled sizes.
+//! MIPNet on the GPU vs its CPU reference and the CPU backend, at real, odd
+//! and tiled sizes.
 
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip::mipnet::{pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
+use matmip::mipnet::{pyramid_batched, pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
 use matmip::{ContextOptions, Material};
 use matmip_tests::{max_difference, test_options, with_context};
 
@@ -112,6 +113,35 @@ fn tiles_give_the_whole_map_result() {
         1e-6,
         "256 KiB bindings",
     );
+}
+
+#[test]
+fn the_cpu_backend_matches_the_gpu_and_the_reference() {
+    let model = Model::builtin(BrdfModel::Ggx).unwrap();
+    for (pattern, w, h) in [
+        (Pattern::Grooves, 512, 256),
+        (Pattern::Bricks, 333, 171),
+        (Pattern::Weave, 9, 1),
+    ] {
+        let m = generate(pattern, w, h, 4);
+        let backend = pyramid_batched(&model, &m, &mut |_, _| {});
+        assert_close(
+            &backend,
+            &pyramid_cpu(&model, &m),
+            TOLERANCE,
+            &format!("{w}x{h} vs the reference"),
+        );
+        let tiled = GpuOptions {
+            tile: Some(64),
+            ..F32
+        };
+        assert_close(
+            &backend,
+            &gpu(test_options(), &model, &m, tiled),
+            TOLERANCE,
+            &format!("{w}x{h} vs the GPU in 64-texel tiles"),
+        );
+    }
 }
 
 #[test]

@@ -1,10 +1,10 @@
-//! The trainer's forward pass and the SDK's MIPNet inference agree: on the
-//! shipped model, and after an export from the trainer loaded by the SDK.
+//! The trainer's forward pass and the SDK's MIPNet inference (the reference
+//! and the CPU backend) agree: on the shipped model, and after an export from the trainer loaded by the SDK.
 
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip::mipnet::{pyramid_cpu, Model};
+use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model};
 use matmip::Material;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::model::{MipNet, FAST};
@@ -31,15 +31,18 @@ fn worst(a: &Material, b: &Material) -> f32 {
 fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
     let device = matmip_trainer::cpu_device();
     let trainer = mipnet_levels(net, model.base, m, &device);
-    let sdk = pyramid_cpu(model, m);
-    for k in 1..=5 {
-        let d = worst(&trainer[k], &sdk[k]);
-        assert!(
-            d <= TOLERANCE,
-            "level {k} ({}x{}): max difference {d} > {TOLERANCE}",
-            sdk[k].width,
-            sdk[k].height
-        );
+    let reference = pyramid_cpu(model, m);
+    let backend = pyramid_batched(model, m, &mut |_, _| {});
+    for (what, sdk) in [("reference", reference), ("CPU backend", backend)] {
+        for k in 1..=5 {
+            let d = worst(&trainer[k], &sdk[k]);
+            assert!(
+                d <= TOLERANCE,
+                "{what}, level {k} ({}x{}): max difference {d} > {TOLERANCE}",
+                sdk[k].width,
+                sdk[k].height
+            );
+        }
     }
 }
 

@@ -36,27 +36,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// MIPNet pyramid vs box on the same device, GFLOP/s vs the measured FMA peak, vs the CPU reference.
-    Mipnet {
-        /// Sides of the square materials.
-        #[arg(long, value_delimiter = ',', default_value = "1024,2048,4096")]
-        sizes: Vec<u32>,
-        /// Largest side also run on the CPU reference (it is slow).
-        #[arg(long, default_value_t = 1024)]
-        cpu_max: u32,
-        /// Repetitions of the GPU runs; the best is reported.
-        #[arg(long, default_value_t = 2)]
-        runs: usize,
-        /// A model file (.safetensors with its .json) instead of the built-in GGX model.
-        #[arg(long)]
-        model: Option<std::path::PathBuf>,
-        /// Also time the f16 storage path (needs storageBuffer16BitAccess).
-        #[arg(long)]
-        f16: bool,
-        /// Print JSON instead of a table.
-        #[arg(long)]
-        json: bool,
-    },
+    /// MIPNet pyramid vs box on the same device, GFLOP/s vs the measured FMA peak, vs the CPU backend and reference.
+    Mipnet(mipnet::MipnetArgs),
     /// Morph precompute (contours + grids) and the morph pass vs a linear-blend pass.
     Morph {
         /// Side of the square pair whose grid is precomputed.
@@ -69,7 +50,7 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         runs: usize,
     },
-    /// The device's FMA throughput.
+    /// The device's FMA throughput and the CPU's SGEMM ceiling.
     Peak,
 }
 
@@ -85,14 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     })?;
     match Cli::parse().command {
         Command::Box { size, runs, json } => box_pyramid::run(&ctx, size, runs, json),
-        Command::Mipnet {
-            sizes,
-            cpu_max,
-            runs,
-            model,
-            f16,
-            json,
-        } => mipnet::run(&ctx, &sizes, cpu_max, runs, model.as_deref(), f16, json),
+        Command::Mipnet(args) => mipnet::run(&ctx, &args),
         Command::Morph {
             precompute_size,
             sizes,
@@ -103,6 +77,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "FMA peak on {}: {gflops:.1} GFLOP/s",
                 ctx.device_info().name
+            );
+            println!(
+                "CPU SGEMM ceiling ({}, 1024^3 per thread): {:.1} GFLOP/s",
+                matmip::Backend::Cpu.description(),
+                matmip::backend::measure_cpu_peak(1024, 3)
             );
             Ok(())
         }

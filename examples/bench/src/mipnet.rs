@@ -1,14 +1,17 @@
 //! `matmip-bench mipnet`: the MIPNet pyramid against the box pyramid on the
 //! same device, its GFLOP/s against the device's measured FMA peak, and the
-//! CPU reference, for several sizes in one run.
+//! CPU backend (batched GEMMs) and the CPU reference, for several sizes in
+//! one run.
 
 use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::time::Instant;
 
 use matmip::brdf::BrdfModel;
 use matmip::material::{level_sizes, procedural};
 use matmip::mip::{pyramid_gpu as box_gpu, Filter};
-use matmip::mipnet::{pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
+use matmip::mipnet::{pyramid_batched, pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
 use matmip::Context;
 
 use crate::best_ms;
@@ -31,61 +34,181 @@ fn pyramid_flops(model: &Model, size: u32) -> f64 {
         .sum()
 }
 
-pub fn run(
-    ctx: &Context,
-    sizes: &[u32],
+#[derive(clap::Args)]
+pub struct MipnetArgs {
+    /// Sides of the square materials.
+    #[arg(long, value_delimiter = ',', default_value = "1024,2048,4096")]
+    sizes: Vec<u32>,
+    /// Largest side also run on the CPU reference (it is slow).
+    #[arg(long, default_value_t = 1024)]
     cpu_max: u32,
+    /// Largest side also run on the Vulkan device.
+    #[arg(long, default_value_t = 4096)]
+    vulkan_max: u32,
+    /// Repetitions of each run; the best is reported.
+    #[arg(long, default_value_t = 2)]
     runs: usize,
-    model: Option<&std::path::Path>,
+    /// A model file (.safetensors with its .json) instead of the built-in GGX model.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Also time the f16 storage path (needs storageBuffer16BitAccess).
+    #[arg(long)]
     f16: bool,
+    /// Also time the ONNX Runtime anchor (examples/bench/anchors/onnx-mipnet)
+    /// with this Python, which has onnxruntime, onnx and numpy.
+    #[arg(long)]
+    onnx_python: Option<PathBuf>,
+    /// Intra-op threads of the ONNX Runtime anchor.
+    #[arg(long, default_value_t = 1)]
+    onnx_threads: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
     json: bool,
-) -> Result<(), Box<dyn std::error::Error>> {
+}
+
+/// Seconds of the ONNX Runtime anchor's whole pyramid at `size`.
+fn onnx_seconds(
+    python: &Path,
+    size: u32,
+    threads: usize,
+    runs: usize,
+) -> Result<f64, Box<dyn std::error::Error>> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/anchors/onnx-mipnet");
+    let out = Command::new(python)
+        .args([
+            script,
+            "--sizes",
+            &size.to_string(),
+            "--threads",
+            &threads.to_string(),
+            "--runs",
+            &runs.max(1).to_string(),
+        ])
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let seconds = text
+        .lines()
+        .last()
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|s| s.parse().ok());
+    match (out.status.success(), seconds) {
+        (true, Some(s)) => Ok(s),
+        _ => Err(format!(
+            "{script} failed: {}{}",
+            text,
+            String::from_utf8_lossy(&out.stderr)
+        )
+        .into()),
+    }
+}
+
+/// Best-of-`runs` times of the box and MIPNet pyramids on the Vulkan device, in ms.
+struct VulkanTimes {
+    box_kernels: f64,
+    box_wall: f64,
+    mipnet_kernels: f64,
+    mipnet_wall: f64,
+    f16_kernels: Option<f64>,
+}
+
+fn vulkan_times(
+    ctx: &Context,
+    model: &Model,
+    material: &matmip::Material,
+    runs: usize,
+    f16: bool,
+) -> matmip::Result<VulkanTimes> {
+    let f32_run = GpuOptions {
+        precision: Some(Precision::F32),
+        ..GpuOptions::default()
+    };
+    let gpu_best = |options: &GpuOptions| -> matmip::Result<(f64, f64)> {
+        let (mut kernels, mut wall) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..runs.max(1) {
+            let t = Instant::now();
+            let p = pyramid_gpu(ctx, model, material, options, &mut |_, _| {})?;
+            wall = wall.min(t.elapsed().as_secs_f64() * 1e3);
+            kernels = kernels.min(p.gpu_milliseconds());
+        }
+        Ok((kernels, wall))
+    };
+    let (mut box_kernels, mut box_wall) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        let p = box_gpu(ctx, Filter::Box, material)?;
+        box_wall = box_wall.min(t.elapsed().as_secs_f64() * 1e3);
+        box_kernels = box_kernels.min(p.gpu_milliseconds());
+    }
+    let (mipnet_kernels, mipnet_wall) = gpu_best(&f32_run)?;
+    let f16_kernels = if f16 {
+        Some(
+            gpu_best(&GpuOptions {
+                precision: Some(Precision::F16),
+                ..f32_run
+            })?
+            .0,
+        )
+    } else {
+        None
+    };
+    Ok(VulkanTimes {
+        box_kernels,
+        box_wall,
+        mipnet_kernels,
+        mipnet_wall,
+        f16_kernels,
+    })
+}
+
+pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let MipnetArgs {
+        ref sizes,
+        cpu_max,
+        runs,
+        ref model,
+        f16,
+        json,
+        ..
+    } = *args;
+    let model = model.as_deref();
     let model = match model {
         Some(path) => Model::load(path)?,
         None => Model::builtin(BrdfModel::Ggx)?,
     };
     let device = ctx.device_info().name.clone();
     let peak = peak(ctx)?;
+    let cpu_peak = matmip::backend::measure_cpu_peak(1024, 2);
+    // A first MIPNet call on this context builds its pipelines (the pipeline cache is empty).
+    let t = Instant::now();
+    pyramid_gpu(
+        ctx,
+        &model,
+        &procedural::bricks(8, 8, 1),
+        &GpuOptions::default(),
+        &mut |_, _| {},
+    )?;
+    let first_call_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut rows = vec![];
     for &size in sizes {
         let material = procedural::bricks(size, size, 1);
-        // Warm-up builds the pipelines.
-        box_gpu(ctx, Filter::Box, &material)?;
-        let f32_run = GpuOptions {
-            precision: Some(Precision::F32),
-            ..GpuOptions::default()
-        };
-        let f16_run = GpuOptions {
-            precision: Some(Precision::F16),
-            ..GpuOptions::default()
-        };
-        pyramid_gpu(ctx, &model, &material, &f32_run, &mut |_, _| {})?;
-        let (mut box_kernels, mut mipnet_kernels) = (f64::INFINITY, f64::INFINITY);
-        let box_wall = best_ms(runs, || {
-            let t = Instant::now();
-            let p = box_gpu(ctx, Filter::Box, &material).expect("box pyramid");
-            box_kernels = box_kernels.min(p.gpu_milliseconds());
-            t.elapsed().as_secs_f64() * 1e3
-        });
-        let mipnet_wall = best_ms(runs, || {
-            let t = Instant::now();
-            let p = pyramid_gpu(ctx, &model, &material, &f32_run, &mut |_, _| {})
-                .expect("MIPNet pyramid");
-            mipnet_kernels = mipnet_kernels.min(p.gpu_milliseconds());
-            t.elapsed().as_secs_f64() * 1e3
-        });
-        let f16_kernels = if f16 {
-            pyramid_gpu(ctx, &model, &material, &f16_run, &mut |_, _| {})?;
-            let mut best = f64::INFINITY;
-            for _ in 0..runs.max(1) {
-                best = best.min(
-                    pyramid_gpu(ctx, &model, &material, &f16_run, &mut |_, _| {})?
-                        .gpu_milliseconds(),
-                );
-            }
-            Some(best)
+        let vulkan = if size <= args.vulkan_max {
+            Some(vulkan_times(ctx, &model, &material, runs, f16)?)
         } else {
             None
+        };
+        let cpu_box_ms = best_ms(runs, || {
+            let t = Instant::now();
+            black_box(matmip::mip::pyramid_cpu(Filter::Box, &material));
+            t.elapsed().as_secs_f64() * 1e3
+        });
+        let backend_ms = best_ms(runs, || {
+            let t = Instant::now();
+            black_box(pyramid_batched(&model, &material, &mut |_, _| {}));
+            t.elapsed().as_secs_f64() * 1e3
+        });
+        let onnx_s = match &args.onnx_python {
+            Some(python) => Some(onnx_seconds(python, size, args.onnx_threads, runs)?),
+            None => None,
         };
         let cpu_ms = (size <= cpu_max).then(|| {
             let t = Instant::now();
@@ -93,23 +216,31 @@ pub fn run(
             t.elapsed().as_secs_f64() * 1e3
         });
         let flops = pyramid_flops(&model, size);
-        let gflops = flops / (mipnet_kernels * 1e-3) / 1e9;
+        let v = |f: fn(&VulkanTimes) -> f64| vulkan.as_ref().map(f);
+        let gflops = v(|t| t.mipnet_kernels).map(|ms| flops / (ms * 1e-3) / 1e9);
         rows.push(serde_json::json!({
             "size": size,
-            "box_kernels_ms": box_kernels,
-            "box_wall_ms": box_wall,
-            "mipnet_kernels_ms": mipnet_kernels,
-            "mipnet_wall_ms": mipnet_wall,
-            "kernel_ratio": mipnet_kernels / box_kernels,
-            "wall_ratio": mipnet_wall / box_wall,
+            "box_kernels_ms": v(|t| t.box_kernels),
+            "box_wall_ms": v(|t| t.box_wall),
+            "mipnet_kernels_ms": v(|t| t.mipnet_kernels),
+            "mipnet_wall_ms": v(|t| t.mipnet_wall),
+            "kernel_ratio": v(|t| t.mipnet_kernels / t.box_kernels),
+            "wall_ratio": v(|t| t.mipnet_wall / t.box_wall),
             "network_gflop": flops / 1e9,
             "mipnet_gflops": gflops,
-            "fraction_of_peak": gflops / peak,
+            "fraction_of_peak": gflops.map(|g| g / peak),
+            "cpu_box_ms": cpu_box_ms,
+            "cpu_backend_ms": backend_ms,
+            "cpu_backend_over_box": backend_ms / cpu_box_ms,
+            "cpu_backend_gflops": flops / (backend_ms * 1e-3) / 1e9,
+            "cpu_backend_fraction_of_peak": flops / (backend_ms * 1e-3) / 1e9 / cpu_peak,
+            "onnx_runtime_ms": onnx_s.map(|s| s * 1e3),
+            "onnx_over_cpu_backend": onnx_s.map(|s| s * 1e3 / backend_ms),
             "cpu_reference_ms": cpu_ms,
-            "mipnet_f16_kernels_ms": f16_kernels,
+            "mipnet_f16_kernels_ms": vulkan.as_ref().and_then(|t| t.f16_kernels),
         }));
     }
-    let report = serde_json::json!({"device": device, "model": model.source, "widths": [model.width_a, model.width_b], "fma_peak_gflops": peak, "rows": rows});
+    let report = serde_json::json!({"device": device, "model": model.source, "widths": [model.width_a, model.width_b], "fma_peak_gflops": peak, "cpu_peak_gflops": cpu_peak, "first_call_ms": first_call_ms, "rows": rows});
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
@@ -118,9 +249,9 @@ pub fn run(
         "MIPNet ({}, W_A {} / W_B {}) vs box, bricks materials, best of {runs}, on {device}",
         model.source, model.width_a, model.width_b
     );
-    println!("measured FMA peak: {peak:.1} GFLOP/s");
+    println!("measured FMA peak: {peak:.1} GFLOP/s; CPU SGEMM ceiling: {cpu_peak:.1} GFLOP/s; first MIPNet call (pipelines built, empty cache): {first_call_ms:.0} ms");
     println!(
-        "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10}",
+        "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10} {:>9} {:>7} {:>10} {:>8} {:>10} {:>10}",
         "size",
         "box ms",
         "box wall",
@@ -131,7 +262,13 @@ pub fn run(
         "GFLOP",
         "GFLOP/s",
         "% peak",
-        "CPU ms",
+        "CPU box ms",
+        "CPU bk ms",
+        "GFLOP/s",
+        "% CPU",
+        "ONNX ms",
+        "ONNX x",
+        "CPU ref ms",
         "f16 ms"
     );
     for r in &rows {
@@ -141,12 +278,19 @@ pub fn run(
                 .map(|v| format!("{v:.0}"))
                 .unwrap_or_else(|| "-".into())
         };
+        let opt1 = |k: &str| {
+            r[k].as_f64()
+                .map(|v| format!("{v:.1}"))
+                .unwrap_or_else(|| "-".into())
+        };
         println!(
-            "{:>6} {:>10.1} {:>10.1} {:>12.1} {:>12.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>7.1} {:>10} {:>10}",
-            r["size"], f("box_kernels_ms"), f("box_wall_ms"), f("mipnet_kernels_ms"), f("mipnet_wall_ms"), f("kernel_ratio"), f("wall_ratio"), f("network_gflop"), f("mipnet_gflops"), 100.0 * f("fraction_of_peak"), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
+            "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8.1} {:>8} {:>7} {:>10.1} {:>10.1} {:>9.1} {:>7.1} {:>10} {:>8} {:>10} {:>10}",
+            r["size"], opt1("box_kernels_ms"), opt1("box_wall_ms"), opt1("mipnet_kernels_ms"), opt1("mipnet_wall_ms"), opt1("kernel_ratio"), opt1("wall_ratio"), f("network_gflop"), opt1("mipnet_gflops"), r["fraction_of_peak"].as_f64().map(|v| format!("{:.1}", 100.0 * v)).unwrap_or_else(|| "-".into()), f("cpu_box_ms"), f("cpu_backend_ms"), f("cpu_backend_gflops"), 100.0 * f("cpu_backend_fraction_of_peak"), opt("onnx_runtime_ms"), r["onnx_over_cpu_backend"].as_f64().map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
         );
     }
     println!("ms: GPU timestamps of all dispatches (f32 path); wall: upload + kernels + download into Materials; ratio = mipnet / box;");
+    println!("CPU box / CPU bk: the {}'s box and MIPNet pyramids (base filter + batched GEMMs), wall; % CPU: of the SGEMM ceiling;", matmip::Backend::Cpu.description());
+    println!("ONNX: ONNX Runtime on the same weights (anchors/onnx-mipnet), whole pyramid, and its time over the CPU backend's; CPU ref: the per-texel reference;");
     println!(
         "GFLOP counts the networks' multiply-adds x 2; f16 ms: the 16-bit storage path's kernels."
     );

@@ -1,5 +1,5 @@
-//! `matmip mips`: load a material folder, build its mip chain on the GPU,
-//! write every level and print a summary.
+//! `matmip mips`: load a material folder, build its mip chain (Vulkan or
+//! the CPU backend), write every level and print a summary.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -11,7 +11,7 @@ use matmip::material::{
     PngDepth, WriteOptions, MAP_ENCODINGS,
 };
 use matmip::mip::Method;
-use matmip::{Context, ContextOptions, Result};
+use matmip::{Backend, BackendKind, ContextOptions, Result};
 
 use crate::eval::BrdfArg;
 use crate::methods::parse_method_name;
@@ -55,6 +55,26 @@ enum DepthArg {
     Sixteen,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BackendArg {
+    /// Vulkan on a physical GPU; the CPU backend where the only Vulkan device is a CPU, or there is none.
+    Auto,
+    /// Vulkan on the device MATMIP_DEVICE or the ranking picks, lavapipe included.
+    Vulkan,
+    /// The CPU backend (batched SIMD GEMMs on every core), no Vulkan.
+    Cpu,
+}
+
+impl BackendArg {
+    pub fn kind(self) -> BackendKind {
+        match self {
+            BackendArg::Auto => BackendKind::Auto,
+            BackendArg::Vulkan => BackendKind::Vulkan,
+            BackendArg::Cpu => BackendKind::Cpu,
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct MipsArgs {
     /// Folder of one material's maps (ambientCG, Poly Haven, Substance or plain names).
@@ -71,6 +91,9 @@ pub struct MipsArgs {
     /// MIPNet model (.safetensors with its .json beside it) instead of the built-in one.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Where the chain is built.
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
     /// Output file format.
     #[arg(long, value_enum, default_value = "png")]
     format: FormatArg,
@@ -108,6 +131,26 @@ fn bar(args: &MipsArgs, len: u64, message: &'static str) -> ProgressBar {
             .progress_chars("=> "),
     );
     bar
+}
+
+/// A "compiling kernels (first run)" bar that appears once building the
+/// pipelines has taken more than a second (an empty pipeline cache).
+fn compile_progress(args: &MipsArgs) -> matmip::gpu::CompileProgress {
+    let bar = bar(args, 1, "compiling kernels (first run)");
+    let visible = !bar.is_hidden();
+    bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    let started = std::sync::OnceLock::new();
+    Box::new(move |done, total| {
+        let started = started.get_or_init(Instant::now);
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        if visible && bar.is_hidden() && started.elapsed().as_secs_f64() > 1.0 {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        if done == total {
+            bar.finish_and_clear();
+        }
+    })
 }
 
 pub fn run(args: &MipsArgs) -> Result<()> {
@@ -164,17 +207,23 @@ pub fn run(args: &MipsArgs) -> Result<()> {
     }
 
     let t = Instant::now();
-    let ctx = Context::new(&ContextOptions {
-        pipeline_cache_dir: cache_dir(),
-        ..ContextOptions::default()
-    })?;
+    let backend = Backend::open(
+        args.backend.kind(),
+        &ContextOptions {
+            pipeline_cache_dir: cache_dir(),
+            ..ContextOptions::default()
+        },
+    )?;
+    if let Some(ctx) = backend.context() {
+        ctx.on_compile(compile_progress(args))?;
+    }
     let filtering = bar(args, 1, "filtering");
-    let pyramid = method.pyramid(&ctx, &material, &mut |done, total| {
+    let pyramid = backend.pyramid(&method, &material, &mut |done, total| {
         filtering.set_length(total as u64);
         filtering.set_position(done as u64);
     })?;
     filtering.finish_and_clear();
-    let gpu_wall_s = t.elapsed().as_secs_f64();
+    let filter_s = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let write = WriteOptions {
@@ -209,7 +258,7 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         "filter": method.name(),
         "model": model_json(&method),
         "brdf": args.brdf.model().name(),
-        "device": ctx.device_info().name,
+        "device": backend.description(),
         "normal_convention": write.normal_convention.name(),
         "format": match args.format { FormatArg::Png => "png", FormatArg::Exr => "exr", FormatArg::Ktx2 => "ktx2" },
         "supercompression": if args.zstd { "zstd" } else { "none" },
@@ -234,10 +283,10 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             "filter": method.name(),
             "model": model_json(&method),
             "manifest": manifest_path.to_string_lossy(),
-            "device": ctx.device_info().name,
+            "device": backend.description(),
             "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
             "files": files,
-            "seconds": {"load": load_s, "gpu_wall": gpu_wall_s, "gpu": pyramid.gpu_milliseconds() / 1e3, "write": write_s, "total": total_s},
+            "seconds": {"load": load_s, "filter": filter_s, "upload": pyramid.wall.upload_ms / 1e3, "execute": pyramid.wall.execute_ms / 1e3, "kernels": pyramid.gpu_milliseconds() / 1e3, "download": pyramid.wall.download_ms / 1e3, "write": write_s, "total": total_s},
         });
         println!(
             "{}",
@@ -258,20 +307,19 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         pyramid.levels.len(),
         sizes.join(", "),
         method.name(),
-        ctx.device_info().name
+        backend.description()
     );
     println!(
         "{} files and manifest.json in {}",
         files.len(),
         args.out.display()
     );
+    let kernels = match backend {
+        Backend::Vulkan(_) => format!(" ({:.1} ms in kernels)", pyramid.gpu_milliseconds()),
+        Backend::Cpu => String::new(),
+    };
     println!(
-        "time: load {:.2} s, GPU {:.2} s wall ({:.1} ms in kernels), write {:.2} s, total {:.2} s",
-        load_s,
-        gpu_wall_s,
-        pyramid.gpu_milliseconds(),
-        write_s,
-        total_s
+        "time: load {load_s:.2} s, filter {filter_s:.2} s wall{kernels}, write {write_s:.2} s, total {total_s:.2} s"
     );
     Ok(())
 }

@@ -322,18 +322,25 @@ fn unwritable_output_folder() {
 #[test]
 fn no_vulkan_device() {
     let tmp = tempfile::tempdir().expect("temp dir");
-    let out = tmp.path().join("out");
     let missing = tmp.path().join("no-such-icd.json");
     let missing = missing.to_str().unwrap();
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)],
-    );
+    let no_driver = [("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)];
+    let run = |backend: &str, out: &std::path::Path| {
+        matmip(
+            &[
+                "mips",
+                sample_dir().to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--backend",
+                backend,
+            ],
+            &no_driver,
+        )
+    };
+    // Vulkan asked for: exit 10, nothing written.
+    let out = tmp.path().join("vulkan");
+    let o = run("vulkan", &out);
     assert_eq!(o.status.code(), Some(10), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("no usable Vulkan device"),
@@ -341,6 +348,16 @@ fn no_vulkan_device() {
         stderr(&o)
     );
     assert!(!out.exists());
+    // Auto: the CPU backend builds the chain.
+    let out = tmp.path().join("auto");
+    let o = run("auto", &out);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("on CPU backend"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(out.join("manifest.json").is_file());
 }
 
 #[test]

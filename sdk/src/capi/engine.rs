@@ -91,7 +91,9 @@ pub unsafe extern "C" fn matmip_context_create_from_vulkan(
         let ctx = unsafe { Context::from_external(&external, &ContextOptions::default()) }?;
         write_out(
             out,
-            handle_of(insert(Object::Context(Arc::new(ctx)))?),
+            handle_of(insert(Object::Context(Arc::new(crate::Backend::Vulkan(
+                ctx,
+            ))))?),
             "out",
         )
     })
@@ -156,10 +158,10 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
     out: *mut *mut MatmipImageUpload,
 ) -> MatmipStatus {
     guard("matmip_pyramid_record_image", || {
-        let ctx = super::context(id(context))?;
-        if !ctx.is_borrowed() {
+        let backend = super::context(id(context))?;
+        let Some(ctx) = backend.context().filter(|c| c.is_borrowed()) else {
             return Err(Failure::new(MatmipStatus::InvalidArgument, "the context was made by matmip_context_create; recording into an engine's image needs one from matmip_context_create_from_vulkan"));
-        }
+        };
         let levels = super::pyramid(id(pyramid))?;
         let name = map_name(map)?;
         let format = Ktx2Format::of_map(name);

@@ -176,7 +176,7 @@ pub extern "C" fn matmip_version() -> *const c_char {
 
 /// One live object behind a handle.
 pub(crate) enum Object {
-    Context(Arc<crate::Context>),
+    Context(Arc<crate::Backend>),
     Material(Arc<crate::Material>),
     Model(Arc<crate::mipnet::Model>),
     Pyramid(Arc<Vec<crate::Material>>),
@@ -249,7 +249,7 @@ fn lookup<T>(id: u64, what: &str, pick: impl FnOnce(&Object) -> Option<T>) -> Re
 }
 
 /// The object behind handle `id` of each kind.
-pub(crate) fn context(id: u64) -> Result<Arc<crate::Context>, Failure> {
+pub(crate) fn context(id: u64) -> Result<Arc<crate::Backend>, Failure> {
     lookup(id, "context", |o| {
         if let Object::Context(c) = o {
             Some(c.clone())

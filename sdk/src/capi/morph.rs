@@ -11,7 +11,8 @@ use super::{
     Object,
 };
 use crate::morph::{
-    morph_gpu, warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair, TransportOptions,
+    morph_cpu, morph_gpu, warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair,
+    TransportOptions,
 };
 
 /// A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
@@ -134,14 +135,18 @@ pub unsafe extern "C" fn matmip_morph(
     out: *mut *mut MatmipMaterial,
 ) -> MatmipStatus {
     guard("matmip_morph", || {
-        let ctx = super::context(id(context))?;
+        let backend = super::context(id(context))?;
         let (ma, mb, g) = (
             super::material(id(a))?,
             super::material(id(b))?,
             super::grid(id(grid))?,
         );
         let pair = Pair::with_grid((*ma).clone(), (*mb).clone(), (*g).clone(), ColourSpace::Rgb);
-        let (m, _) = morph_gpu(&ctx, &pair, &Alpha::Uniform(alpha))?;
+        let alpha = Alpha::Uniform(alpha);
+        let m = match backend.context() {
+            Some(ctx) => morph_gpu(ctx, &pair, &alpha)?.0,
+            None => morph_cpu(&pair, &alpha)?,
+        };
         write_out(
             out,
             handle_of(insert(Object::Material(Arc::new(m)))?),

@@ -10,9 +10,9 @@ use crate::brdf::BrdfModel;
 use crate::material::{map_values, NormalConvention, LEVEL_MAP_NAMES};
 use crate::mip::{Filter, Method};
 use crate::mipnet::Model;
-use crate::{Context, ContextOptions, Material, Validation};
+use crate::{Backend, BackendKind, ContextOptions, Material, Validation};
 
-/// A Vulkan device matmip runs its kernels on. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// Where matmip builds chains: a Vulkan device or the CPU backend. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 pub struct MatmipContext {
     _private: [u8; 0],
 }
@@ -35,6 +35,9 @@ pub struct MatmipContextOptions {
     pub validation: u32,
     /// Device index or name substring (as MATMIP_DEVICE); null: the best device.
     pub device: *const c_char,
+    /// 0: auto (Vulkan on a physical GPU, else the CPU backend), 1: Vulkan
+    /// (lavapipe included), 2: the CPU backend (no Vulkan).
+    pub backend: u32,
 }
 
 /// Mip methods of `matmip_pyramid_generate`.
@@ -92,7 +95,8 @@ pub(crate) fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Fail
     })
 }
 
-/// Creates a context on matmip's own Vulkan instance and device.
+/// Creates a context: matmip's own Vulkan instance and device, or the CPU
+/// backend (`options.backend`; null options: auto).
 ///
 /// # Safety
 /// `options` is null or valid (its `device` null or NUL-terminated); `out` is writable.
@@ -103,6 +107,7 @@ pub unsafe extern "C" fn matmip_context_create(
 ) -> MatmipStatus {
     guard("matmip_context_create", || {
         let mut o = ContextOptions::default();
+        let mut kind = BackendKind::Auto;
         if !options.is_null() {
             // SAFETY: non-null, valid per the contract.
             let given = unsafe { *options };
@@ -120,11 +125,19 @@ pub unsafe extern "C" fn matmip_context_create(
             if !given.device.is_null() {
                 o.device = Some(text_arg(given.device, "options.device")?.to_string());
             }
+            kind = *BackendKind::ALL
+                .get(given.backend as usize)
+                .ok_or_else(|| {
+                    Failure::new(
+                        MatmipStatus::InvalidArgument,
+                        format!("unknown backend {}", given.backend),
+                    )
+                })?;
         }
-        let ctx = Context::new(&o)?;
+        let backend = Backend::open(kind, &o)?;
         write_out(
             out,
-            handle_of(insert(Object::Context(Arc::new(ctx)))?),
+            handle_of(insert(Object::Context(Arc::new(backend)))?),
             "out",
         )
     })
@@ -211,7 +224,8 @@ fn method(filter: u32, brdf: BrdfModel, model: u64) -> Result<Method, Failure> {
     Ok(Method::Filter(*f))
 }
 
-/// Builds the mip chain of `material` on `context` down to 1x1.
+/// Builds the mip chain of `material` on `context` (its Vulkan device or the
+/// CPU backend) down to 1x1.
 /// `filter` and `brdf` are `MatmipFilter` and `MatmipBrdf` values; `model`
 /// (null: the built-in model for `brdf`) is used by MATMIP_FILTER_MIPNET;
 /// `progress` (may be null) is called on this thread.
@@ -230,7 +244,7 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
     out: *mut *mut MatmipPyramid,
 ) -> MatmipStatus {
     guard("matmip_pyramid_generate", || {
-        let ctx = super::context(id(context))?;
+        let backend = super::context(id(context))?;
         let m = super::material(id(material))?;
         let brdf = match brdf {
             0 => BrdfModel::Ggx,
@@ -244,7 +258,7 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
             }
         };
         let method = method(filter, brdf, id(model))?;
-        let pyramid = method.pyramid(&ctx, &m, &mut |done, total| {
+        let pyramid = backend.pyramid(&method, &m, &mut |done, total| {
             if let Some(cb) = progress {
                 cb(done as u32, total as u32, user);
             }

@@ -12,6 +12,8 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
 use super::device::{self, DeviceInfo};
+use rayon::prelude::*;
+
 use super::kernel::{Kernel, KernelSpec};
 use super::validation::{self, Validation, ValidationLog};
 use crate::error::{Error, Result, VkContext};
@@ -98,8 +100,15 @@ impl Drop for Device {
 pub struct Context {
     pub(crate) device: Arc<Device>,
     kernels: Mutex<HashMap<(&'static str, Vec<u32>), Arc<Kernel>>>,
+    compile_progress: Mutex<Option<CompileProgress>>,
     log: ValidationLog,
 }
+
+/// Called with (built, total) while a call builds pipelines that were not cached.
+pub type CompileProgress = Box<dyn Fn(usize, usize) + Send + Sync>;
+
+/// A kernel and its specialization constants (constant_id i = `.1[i]`).
+pub type KernelRequest = (&'static KernelSpec, Vec<u32>);
 
 impl Context {
     /// Creates a headless compute context (no surface, no window system).
@@ -355,6 +364,7 @@ impl Context {
         Ok(Context {
             device: Arc::new(device),
             kernels: Mutex::default(),
+            compile_progress: Mutex::default(),
             log,
         })
     }
@@ -400,17 +410,78 @@ impl Context {
         spec: &'static KernelSpec,
         constants: &[u32],
     ) -> Result<Arc<Kernel>> {
-        let mut kernels = self
-            .kernels
-            .lock()
-            .map_err(|_| Error::Internal("kernel cache poisoned".into()))?;
-        let key = (spec.name, constants.to_vec());
-        if let Some(k) = kernels.get(&key) {
-            return Ok(k.clone());
+        let mut built = self.kernels_for(&[(spec, constants.to_vec())])?;
+        built
+            .pop()
+            .ok_or_else(|| Error::Internal("no kernel built".into()))
+    }
+
+    /// The pipelines of `requests`, in order: those not cached yet are built
+    /// in parallel (drivers compile each on the calling thread), reporting
+    /// to the [`Context::on_compile`] callback as each finishes.
+    pub fn kernels_for(&self, requests: &[KernelRequest]) -> Result<Vec<Arc<Kernel>>> {
+        let key = |(spec, constants): &KernelRequest| (spec.name, constants.clone());
+        let missing: Vec<&KernelRequest> = {
+            let kernels = self.lock_kernels()?;
+            let mut seen = std::collections::HashSet::new();
+            requests
+                .iter()
+                .filter(|r| !kernels.contains_key(&key(r)) && seen.insert(key(r)))
+                .collect()
+        };
+        if !missing.is_empty() {
+            let progress = self
+                .compile_progress
+                .lock()
+                .map_err(|_| Error::Internal("compile callback poisoned".into()))?;
+            let report = |done: usize| {
+                if let Some(f) = progress.as_ref() {
+                    f(done, missing.len());
+                }
+            };
+            report(0);
+            let done = std::sync::atomic::AtomicUsize::new(0);
+            let built: Vec<Result<Kernel>> = missing
+                .par_iter()
+                .map(|(spec, constants)| {
+                    let kernel = Kernel::new(self.device.clone(), spec, constants);
+                    report(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+                    kernel
+                })
+                .collect();
+            let mut kernels = self.lock_kernels()?;
+            for (request, kernel) in missing.iter().zip(built) {
+                kernels.entry(key(request)).or_insert(Arc::new(kernel?));
+            }
         }
-        let kernel = Arc::new(Kernel::new(self.device.clone(), spec, constants)?);
-        kernels.insert(key, kernel.clone());
-        Ok(kernel)
+        let kernels = self.lock_kernels()?;
+        requests
+            .iter()
+            .map(|r| {
+                kernels
+                    .get(&key(r))
+                    .cloned()
+                    .ok_or_else(|| Error::Internal(format!("kernel {} not built", r.0.name)))
+            })
+            .collect()
+    }
+
+    /// Sets the callback told (built, total) while pipelines that were not
+    /// cached are built (the CLI's "compiling kernels" bar).
+    pub fn on_compile(&self, progress: CompileProgress) -> Result<()> {
+        *self
+            .compile_progress
+            .lock()
+            .map_err(|_| Error::Internal("compile callback poisoned".into()))? = Some(progress);
+        Ok(())
+    }
+
+    fn lock_kernels(
+        &self,
+    ) -> Result<std::sync::MutexGuard<'_, HashMap<(&'static str, Vec<u32>), Arc<Kernel>>>> {
+        self.kernels
+            .lock()
+            .map_err(|_| Error::Internal("kernel cache poisoned".into()))
     }
 }
 

@@ -11,7 +11,7 @@ mod recorder;
 mod validation;
 
 pub use buffer::{Buffer, BufferRange, Plain};
-pub use context::{Context, ContextOptions, ExternalDevice};
+pub use context::{CompileProgress, Context, ContextOptions, ExternalDevice, KernelRequest};
 pub use device::DeviceInfo;
 pub use image_upload::ImageUpload;
 pub use kernel::{Kernel, KernelSpec};

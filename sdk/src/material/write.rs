@@ -9,6 +9,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use image::{ImageBuffer, ImageFormat, Luma, Rgb};
+use rayon::prelude::*;
 
 use super::color::linear_to_srgb;
 use super::convention::NormalConvention;
@@ -197,6 +198,14 @@ impl OutputSet {
         name: &str,
         write: impl FnOnce(&Path) -> Result<()>,
     ) -> Result<PathBuf> {
+        let target = self.reserve(name)?;
+        target.write(write)?;
+        Ok(target.path)
+    }
+
+    /// Registers `name` as staged and returns where to write it, for
+    /// callers that write several files in parallel ([`Staged::write`]).
+    fn reserve(&mut self, name: &str) -> Result<Staged> {
         let path = self.dir.join(name);
         let (Some(parent), Some(file)) = (path.parent(), path.file_name()) else {
             return Err(Error::output(&path, "not a file name"));
@@ -205,12 +214,7 @@ impl OutputSet {
         self.make_dir(&parent)?;
         let tmp = parent.join(temp_name(&file.to_string_lossy()));
         self.staged.push((tmp.clone(), path.clone()));
-        // Errors name the file the user asked for, not its temporary.
-        write(&tmp).map_err(|e| match e {
-            Error::Output { path: p, reason } if p == tmp => Error::output(&path, reason),
-            e => e,
-        })?;
-        Ok(path)
+        Ok(Staged { tmp, path })
     }
 
     /// Stages a file holding `bytes`.
@@ -338,6 +342,23 @@ pub fn write_material(
     write_set(out, files, options, &mut |_, _| {})
 }
 
+/// A file registered in an [`OutputSet`]: its temporary and final paths.
+struct Staged {
+    tmp: PathBuf,
+    path: PathBuf,
+}
+
+impl Staged {
+    /// Runs `write` on the temporary; errors name the file the user asked
+    /// for, not its temporary.
+    fn write(&self, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+        write(&self.tmp).map_err(|e| match e {
+            Error::Output { path: p, reason } if p == self.tmp => Error::output(&self.path, reason),
+            e => e,
+        })
+    }
+}
+
 /// Files to write: the levels each holds (one, or the chain for KTX2), the
 /// map, the first level's index and the file name.
 type FileSet<'a> = Vec<(&'a [Material], &'static str, usize, String)>;
@@ -349,19 +370,35 @@ fn write_set(
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<WrittenFile>> {
     let total = files.len();
-    let mut written = vec![];
-    for (levels, map, k, name) in files {
-        let path = out.stage(&name, |tmp| write_one(levels, map, tmp, options))?;
-        written.push(WrittenFile {
+    let targets = files
+        .iter()
+        .map(|(.., name)| out.reserve(name))
+        .collect::<Result<Vec<_>>>()?;
+    // Encoding is the cost (PNG deflate, EXR compression): files are written
+    // in parallel, a few per thread between progress reports.
+    let jobs: Vec<_> = files.iter().zip(&targets).collect();
+    let mut done = 0;
+    for batch in jobs.chunks(2 * rayon::current_num_threads().max(1)) {
+        batch
+            .par_iter()
+            .map(|((levels, map, ..), target)| {
+                target.write(|tmp| write_one(levels, map, tmp, options))
+            })
+            .collect::<Result<Vec<()>>>()?;
+        done += batch.len();
+        on_file(done, total);
+    }
+    Ok(files
+        .iter()
+        .zip(targets)
+        .map(|((levels, map, k, _), target)| WrittenFile {
             map,
-            level: k,
+            level: *k,
             width: levels[0].width,
             height: levels[0].height,
-            path,
-        });
-        on_file(written.len(), total);
-    }
-    Ok(written)
+            path: target.path,
+        })
+        .collect())
 }
 
 /// Per-texel values of `map`: 3 channels (colour, normal) or 1 (grey), as written.

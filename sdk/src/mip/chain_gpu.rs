@@ -8,7 +8,7 @@ use gpu_allocator::MemoryLocation;
 use super::planes::{self, TEXEL_BYTES};
 use super::{footprint, Filter, Pyramid, WallTimes};
 use crate::error::Result;
-use crate::gpu::{push_words, spirv, Batch, Buffer, Context, KernelSpec};
+use crate::gpu::{push_words, spirv, Batch, Buffer, Context, KernelRequest, KernelSpec};
 use crate::material::{level_sizes, Material};
 
 /// `shaders/downsample.comp`.
@@ -57,6 +57,15 @@ fn alloc_planes(ctx: &Context, texels: u64) -> Result<Planes> {
         Buffer::new(ctx, "normal", bytes, MemoryLocation::GpuOnly)?,
         Buffer::new(ctx, "tensor", bytes, MemoryLocation::GpuOnly)?,
     ])
+}
+
+/// The kernels a chain of `filter` runs.
+pub(crate) fn kernel_requests(filter: Filter) -> Vec<KernelRequest> {
+    let mut requests = vec![(&DOWNSAMPLE, vec![])];
+    if filter != Filter::Box {
+        requests.extend([(&FILTER_ENCODE, vec![]), (&FILTER_DECODE, vec![])]);
+    }
+    requests
 }
 
 /// Records the dispatches of one level, banded to fit the binding limit.
@@ -132,6 +141,7 @@ fn record_texels<'a>(
 
 /// The chain of `level0` by `filter` down to 1x1 on the GPU, level 0 included.
 pub fn pyramid_gpu(ctx: &Context, filter: Filter, level0: &Material) -> Result<Pyramid> {
+    ctx.kernels_for(&kernel_requests(filter))?;
     let sizes = level_sizes(level0.width, level0.height);
     let clock = Instant::now();
     let mut levels: Vec<Planes> = vec![upload_planes(ctx, level0)?];

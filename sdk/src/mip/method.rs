@@ -75,6 +75,14 @@ impl Method {
         }
     }
 
+    /// The name pyramids give this method: the filter's, or "mipnet (<model>)".
+    pub fn label(&self) -> String {
+        match self {
+            Method::Filter(f) => f.name().to_string(),
+            Method::MipNet(model) => model.label(),
+        }
+    }
+
     /// The chain of `level0` down to 1x1 on the GPU; `progress(done, total)`
     /// reports tiles of long MIPNet runs.
     pub fn pyramid(

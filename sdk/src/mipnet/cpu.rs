@@ -63,14 +63,41 @@ fn block4(k2: &LevelRef, k1: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
     }
 }
 
-fn residual(base: [f32; OUTPUTS], delta: &[f32]) -> [f32; OUTPUTS] {
+/// `base + delta`, projected: (nx, ny, a, b, c).
+pub(super) fn residual(base: &[f32; CHANNELS], delta: &[f32]) -> [f32; OUTPUTS] {
     project(std::array::from_fn(|i| base[i] + delta[i]))
+}
+
+/// H_A's input for output texel (x, y): the 2x2 block of `k1`, then the base
+/// filter's texel (`A_INPUTS` values into `out`).
+pub(super) fn a_input(k1: &LevelRef, x: u32, y: u32, base: &[f32; CHANNELS], out: &mut [f32]) {
+    block2(k1, x, y, &mut out[..4 * CHANNELS]);
+    out[4 * CHANNELS..A_INPUTS].copy_from_slice(base);
+}
+
+/// H_B's input for output texel (x, y): the 4x4 block of `k2`, the 2x2 block
+/// of `k1`, H_A's estimate with the base's h', then the base filter's texel
+/// (`B_INPUTS` values into `out`).
+pub(super) fn b_input(
+    k2: &LevelRef,
+    k1: &LevelRef,
+    (x, y): (u32, u32),
+    estimate: &[f32; OUTPUTS],
+    base: &[f32; CHANNELS],
+    out: &mut [f32],
+) {
+    let (blocks, rest) = out[..B_INPUTS].split_at_mut(16 * CHANNELS);
+    block4(k2, k1, x, y, blocks);
+    block2(k1, x, y, &mut rest[..4 * CHANNELS]);
+    rest[4 * CHANNELS..5 * CHANNELS - 1].copy_from_slice(estimate);
+    rest[5 * CHANNELS - 1] = base[CHANNELS - 1];
+    rest[5 * CHANNELS..].copy_from_slice(base);
 }
 
 /// Output texel (x, y) of level k from level k-1 (`k1`), past level 1
 /// level k-2 (`k2`), and the base filter's texel of level k (`base`, a
 /// network texel). Returns (nx, ny, a, b, c).
-pub(crate) fn texel_step(
+fn texel_step(
     model: &Model,
     k2: Option<&LevelRef>,
     k1: &LevelRef,
@@ -78,55 +105,67 @@ pub(crate) fn texel_step(
     y: u32,
     base: [f32; CHANNELS],
 ) -> [f32; OUTPUTS] {
-    let base5: [f32; OUTPUTS] = std::array::from_fn(|i| base[i]);
     let mut input = [0.0f32; B_INPUTS];
-    let (blocks, rest) = input.split_at_mut(16 * CHANNELS);
-    block2(k1, x, y, &mut rest[..4 * CHANNELS]);
-    rest[4 * CHANNELS..A_INPUTS].copy_from_slice(&base);
-    let estimate = residual(base5, &model.a.forward(&rest[..A_INPUTS]));
+    a_input(k1, x, y, &base, &mut input);
+    let estimate = residual(&base, &model.a.forward(&input[..A_INPUTS]));
     let Some(k2) = k2 else { return estimate };
-    block4(k2, k1, x, y, blocks);
-    rest[4 * CHANNELS..5 * CHANNELS - 1].copy_from_slice(&estimate);
-    rest[5 * CHANNELS - 1] = base[CHANNELS - 1];
-    rest[5 * CHANNELS..].copy_from_slice(&base);
-    residual(base5, &model.b.forward(&input))
+    b_input(k2, k1, (x, y), &estimate, &base, &mut input);
+    residual(&base, &model.b.forward(&input))
+}
+
+/// The network texel of texel `i` of the base filter's level.
+pub(super) fn base_texel(base: &Material, i: usize) -> [f32; CHANNELS] {
+    let (n, t) = (base.normal[i], base.roughness[i]);
+    network_texel([n[0], n[1], n[2], base.height_map[i]], [t.a, t.b, t.c, 0.0])
+}
+
+/// Writes a network result (nx, ny, a, b, c) into a level's normal texel
+/// (keeping its height) and tensor texel.
+pub(super) fn store(v: [f32; OUTPUTS], normal: &mut [f32; 4], tensor: &mut [f32; 4]) {
+    let s = stored_normal(v[0], v[1]);
+    *normal = [s[0], s[1], s[2], normal[3]];
+    *tensor = [v[2], v[3], v[4], 0.0];
 }
 
 /// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
-/// on top of `base` (the base filter's level k).
+/// on top of `base` (the base filter's level k), one texel at a time.
 fn mipnet_level(
     model: &Model,
     k2: Option<LevelRef>,
     k1: LevelRef,
     base: &Material,
     next: &mut Planes,
-    size: (u32, u32),
 ) {
     let [_, normal, tensor] = next;
-    let w = size.0 as usize;
+    let w = base.width as usize;
     normal
         .par_chunks_mut(w)
         .zip(tensor.par_chunks_mut(w))
         .enumerate()
         .for_each(|(y, (nrow, trow))| {
             for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
-                let i = y * w + x;
-                let b = base.normal[i];
-                let bt = base.roughness[i];
-                let base_texel = network_texel(
-                    [b[0], b[1], b[2], base.height_map[i]],
-                    [bt.a, bt.b, bt.c, 0.0],
+                let b = base_texel(base, y * w + x);
+                store(
+                    texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, b),
+                    n,
+                    t,
                 );
-                let v = texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, base_texel);
-                let s = stored_normal(v[0], v[1]);
-                *n = [s[0], s[1], s[2], n[3]];
-                *t = [v[2], v[3], v[4], 0.0];
             }
         });
 }
 
-/// The MIPNet chain of `level0` down to 1x1, level 0 included.
-pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
+/// Rewrites level k's normal and tensor (box level `next`) from levels k-1,
+/// k-2 and the base filter's level k.
+pub(super) type LevelStep = fn(&Model, Option<LevelRef>, LevelRef, &Material, &mut Planes);
+
+/// The MIPNet chain of `level0` down to 1x1, level 0 included, each level's
+/// networks run by `step`; `progress(done, total)` counts levels.
+pub(super) fn chain(
+    model: &Model,
+    level0: &Material,
+    step: LevelStep,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Material> {
     let sizes = level_sizes(level0.width, level0.height);
     let base = filter_pyramid(model.base, level0);
     let mut planes = vec![to_planes(level0)];
@@ -134,15 +173,15 @@ pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
         let (w, h) = sizes[k - 1];
         let mut next = downsample_cpu(&planes[k - 1], w, h, true);
         let k2 = (k >= 2).then(|| LevelRef::of(&planes[k - 2], sizes[k - 2]));
-        mipnet_level(
+        step(
             model,
             k2,
             LevelRef::of(&planes[k - 1], sizes[k - 1]),
             &base[k],
             &mut next,
-            sizes[k],
         );
         planes.push(next);
+        progress(k, sizes.len() - 1);
     }
     let mut levels = vec![level0.clone()];
     levels.extend(
@@ -153,6 +192,12 @@ pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
             .map(|(p, &(w, h))| to_material(w, h, p)),
     );
     levels
+}
+
+/// The MIPNet chain of `level0` down to 1x1, level 0 included: the
+/// reference, one texel at a time.
+pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
+    chain(model, level0, mipnet_level, &mut |_, _| {})
 }
 
 #[cfg(test)]

@@ -17,7 +17,8 @@ use std::sync::Arc;
 use super::Model;
 use crate::error::{Error, Result};
 use crate::gpu::{
-    push_words, spirv, Batch, Buffer, BufferRange, Context, GpuSpan, Kernel, KernelSpec,
+    push_words, spirv, Batch, Buffer, BufferRange, Context, GpuSpan, Kernel, KernelRequest,
+    KernelSpec,
 };
 use crate::material::{level_sizes, Material, RoughnessTensor};
 use crate::mip::planes::{self, Rect, TEXEL_BYTES};
@@ -181,12 +182,18 @@ impl Network {
             .max()
             .unwrap_or(B_ROWS as u32)
             .max(B_ROWS as u32);
-        let mut dense = HashMap::new();
-        for l in a.iter().chain(&b) {
-            if let std::collections::hash_map::Entry::Vacant(e) = dense.entry(l.inputs) {
-                e.insert(ctx.kernel_specialized(dense_spec, &[l.inputs])?);
-            }
-        }
+        // Every pipeline of the run (the base filter's too), built in parallel.
+        let mut inputs_counts: Vec<u32> = a.iter().chain(&b).map(|l| l.inputs).collect();
+        inputs_counts.sort_unstable();
+        inputs_counts.dedup();
+        let mut requests: Vec<KernelRequest> = vec![(inputs_spec, vec![]), (finish_spec, vec![])];
+        requests.extend(inputs_counts.iter().map(|&n| (dense_spec, vec![n])));
+        let built = ctx.kernels_for(&requests)?;
+        ctx.kernels_for(&crate::mip::kernel_requests(model.base))?;
+        let dense: HashMap<u32, Arc<Kernel>> = inputs_counts
+            .into_iter()
+            .zip(built[2..].iter().cloned())
+            .collect();
         let weights = match precision {
             Precision::F32 => Buffer::upload(ctx, "mipnet weights", &packed)?,
             Precision::F16 => {
@@ -205,8 +212,8 @@ impl Network {
             a,
             b,
             rows,
-            inputs: ctx.kernel(inputs_spec)?,
-            finish: ctx.kernel(finish_spec)?,
+            inputs: built[0].clone(),
+            finish: built[1].clone(),
             dense,
         })
     }
@@ -322,7 +329,7 @@ pub fn pyramid_gpu(
         download_ms: 0.0,
     };
     Ok(Pyramid {
-        method: format!("mipnet ({})", model.source),
+        method: model.label(),
         levels: out,
         gpu_spans,
         wall,

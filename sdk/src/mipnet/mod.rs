@@ -9,7 +9,8 @@
 //! normal and the tensor; base colour, metallic and height are box filtered.
 //! A network whose output layer is zero is therefore exactly its base filter.
 //! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`]) with a CPU twin beside
-//! it ([`pyramid_cpu`]): per level and chunk of texels, `mipnet_inputs.comp`
+//! it ([`pyramid_cpu`], one texel at a time) and the CPU backend
+//! ([`pyramid_batched`], texels batched into GEMMs): per level and chunk of texels, `mipnet_inputs.comp`
 //! gathers the blocks, `mipnet_dense.comp` runs each layer (16 outputs per
 //! invocation, inputs unrolled), `mipnet_finish.comp` projects.
 //!
@@ -24,10 +25,12 @@
 //! remainder at the last row/column): aligned tiles give the same result
 //! as the whole map, which is how maps larger than the device's buffers run.
 
+mod batched;
 mod cpu;
 mod gpu;
 mod model;
 
+pub use batched::pyramid_batched;
 pub use cpu::pyramid_cpu;
 pub use gpu::{
     pyramid_gpu, GpuOptions, Precision, MIPNET_DENSE, MIPNET_DENSE_F16, MIPNET_FINISH,

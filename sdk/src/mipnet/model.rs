@@ -94,6 +94,11 @@ pub struct Model {
 }
 
 impl Model {
+    /// The name pyramids and reports give this model's method.
+    pub fn label(&self) -> String {
+        format!("mipnet ({})", self.source)
+    }
+
     /// The model shipped in the library for `brdf`.
     pub fn builtin(brdf: BrdfModel) -> Result<Model> {
         match brdf {

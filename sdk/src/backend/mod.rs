@@ -1,0 +1,116 @@
+//! Where mip chains are built: a Vulkan device or the CPU backend.
+//!
+//! The CPU backend runs the filters' rayon chains ([`crate::mip::pyramid_cpu`])
+//! and MIPNet's batched GEMMs ([`crate::mipnet::pyramid_batched`]). It is
+//! what [`BackendKind::Auto`] picks when the only Vulkan device is itself a
+//! CPU (lavapipe, SwiftShader) or there is none: there, the GEMMs are several
+//! times faster than the same maths as compute shaders.
+
+mod peak;
+
+use std::time::Instant;
+
+use crate::error::Result;
+use crate::gpu::{Context, ContextOptions};
+use crate::material::Material;
+use crate::mip::{self, Method, Pyramid, WallTimes};
+use crate::mipnet;
+
+pub use peak::measure_cpu_peak;
+
+/// The backend a user asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendKind {
+    /// Vulkan on a physical GPU, else the CPU backend.
+    Auto,
+    /// Vulkan, on whatever device [`ContextOptions`] picks (lavapipe included).
+    Vulkan,
+    /// The CPU backend, with no Vulkan at all.
+    Cpu,
+}
+
+impl BackendKind {
+    /// Every kind, in the order help texts list them.
+    pub const ALL: [BackendKind; 3] = [BackendKind::Auto, BackendKind::Vulkan, BackendKind::Cpu];
+
+    /// The name the CLI takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Auto => "auto",
+            BackendKind::Vulkan => "vulkan",
+            BackendKind::Cpu => "cpu",
+        }
+    }
+
+    /// The kind called `name`.
+    pub fn from_name(name: &str) -> Option<BackendKind> {
+        BackendKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// An opened backend.
+pub enum Backend {
+    Vulkan(Context),
+    Cpu,
+}
+
+impl Backend {
+    /// Opens `kind`. `Auto` opens the Vulkan device `options` picks and keeps
+    /// it if it is not a CPU; a device named in `options` (or
+    /// `MATMIP_DEVICE`) is always kept, and its errors are reported.
+    pub fn open(kind: BackendKind, options: &ContextOptions) -> Result<Backend> {
+        let named = options.device.is_some() || std::env::var_os("MATMIP_DEVICE").is_some();
+        match kind {
+            BackendKind::Cpu => Ok(Backend::Cpu),
+            BackendKind::Vulkan => Ok(Backend::Vulkan(Context::new(options)?)),
+            BackendKind::Auto if named => Ok(Backend::Vulkan(Context::new(options)?)),
+            BackendKind::Auto => Ok(match Context::new(options) {
+                Ok(ctx) if ctx.device_info().kind != "cpu" => Backend::Vulkan(ctx),
+                _ => Backend::Cpu,
+            }),
+        }
+    }
+
+    /// The Vulkan context, if this backend has one.
+    pub fn context(&self) -> Option<&Context> {
+        match self {
+            Backend::Vulkan(ctx) => Some(ctx),
+            Backend::Cpu => None,
+        }
+    }
+
+    /// What reports name: the Vulkan device, or the CPU backend and its threads.
+    pub fn description(&self) -> String {
+        match self {
+            Backend::Vulkan(ctx) => ctx.device_info().name.clone(),
+            Backend::Cpu => format!("CPU backend ({} threads)", rayon::current_num_threads()),
+        }
+    }
+
+    /// The chain of `level0` by `method` down to 1x1; `progress(done, total)`
+    /// reports tiles (Vulkan) or levels (CPU) of long runs.
+    pub fn pyramid(
+        &self,
+        method: &Method,
+        level0: &Material,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Pyramid> {
+        let Backend::Vulkan(ctx) = self else {
+            let clock = Instant::now();
+            let levels = match method {
+                Method::Filter(f) => mip::pyramid_cpu(*f, level0),
+                Method::MipNet(model) => mipnet::pyramid_batched(model, level0, progress),
+            };
+            return Ok(Pyramid {
+                method: method.label(),
+                levels,
+                gpu_spans: vec![],
+                wall: WallTimes {
+                    execute_ms: clock.elapsed().as_secs_f64() * 1e3,
+                    ..WallTimes::default()
+                },
+            });
+        };
+        method.pyramid(ctx, level0, progress)
+    }
+}

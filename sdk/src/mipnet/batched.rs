@@ -1,0 +1,150 @@
+//! MIPNet on the CPU backend: the same cascade as the reference
+//! ([`super::pyramid_cpu`]), with the texels of a level batched into
+//! matrices. Per chunk of [`CHUNK`] texels, H_A's and H_B's inputs are
+//! gathered into row-major matrices and every layer is one GEMM (the `gemm`
+//! crate, whose AVX2 / AVX-512 / NEON microkernels are picked at run time)
+//! into a destination preloaded with the bias; the leaky ReLU runs in place
+//! while the chunk's activations are still in cache. Chunks are spread over
+//! rayon's threads.
+
+use rayon::prelude::*;
+
+use super::cpu::{a_input, b_input, base_texel, chain, residual, store, LevelRef};
+use super::{Mlp, Model, A_INPUTS, B_INPUTS, CHANNELS, LEAKY_SLOPE, OUTPUTS};
+use crate::material::Material;
+use crate::mip::Planes;
+
+/// Texels per batch: H_B's widest activations (128 x 128 f32, 64 KiB) and
+/// its inputs stay in L2.
+const CHUNK: usize = 128;
+
+/// One thread's matrices, reused from chunk to chunk.
+#[derive(Default)]
+struct Scratch {
+    input: Vec<f32>,
+    activations: [Vec<f32>; 2],
+    base: Vec<[f32; CHANNELS]>,
+    estimate: Vec<[f32; OUTPUTS]>,
+}
+
+/// `y = x W + bias` for `rows` rows of `x` (row-major, `layer.inputs` wide)
+/// into `y` (resized to `rows x layer.outputs`).
+fn dense(layer: &super::Layer, x: &[f32], rows: usize, y: &mut Vec<f32>) {
+    assert!(x.len() >= rows * layer.inputs && layer.weight.len() == layer.inputs * layer.outputs);
+    y.clear();
+    for _ in 0..rows {
+        y.extend_from_slice(&layer.bias);
+    }
+    // SAFETY: dst is rows x outputs, lhs rows x inputs, rhs inputs x outputs,
+    // all row-major (column stride 1) and within the lengths asserted above;
+    // the three do not overlap.
+    unsafe {
+        gemm::gemm(
+            rows,
+            layer.outputs,
+            layer.inputs,
+            y.as_mut_ptr(),
+            1,
+            layer.outputs as isize,
+            true,
+            x.as_ptr(),
+            1,
+            layer.inputs as isize,
+            layer.weight.as_ptr(),
+            1,
+            layer.outputs as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// The network on `rows` input rows; returns `rows x outputs`, row-major.
+fn forward<'s>(
+    mlp: &Mlp,
+    input: &[f32],
+    rows: usize,
+    activations: &'s mut [Vec<f32>; 2],
+) -> &'s [f32] {
+    let [mut from, mut to] = activations.each_mut();
+    let last = mlp.layers.len() - 1;
+    for (i, layer) in mlp.layers.iter().enumerate() {
+        dense(layer, if i == 0 { input } else { from }, rows, to);
+        if i < last {
+            to.iter_mut()
+                .for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
+        }
+        std::mem::swap(&mut from, &mut to);
+    }
+    from
+}
+
+/// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
+/// on top of `base` (the base filter's level k), a chunk of texels at a time.
+fn mipnet_level(
+    model: &Model,
+    k2: Option<LevelRef>,
+    k1: LevelRef,
+    base: &Material,
+    next: &mut Planes,
+) {
+    let [_, normal, tensor] = next;
+    let w = base.width as usize;
+    let at = |i: usize| ((i % w) as u32, (i / w) as u32);
+    normal
+        .par_chunks_mut(CHUNK)
+        .zip(tensor.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each_init(Scratch::default, |s, (chunk, (normals, tensors))| {
+            let first = chunk * CHUNK;
+            let rows = normals.len();
+            s.base.clear();
+            s.base
+                .extend((first..first + rows).map(|i| base_texel(base, i)));
+            s.input.resize(rows * B_INPUTS, 0.0);
+            for (r, b) in s.base.iter().enumerate() {
+                let (x, y) = at(first + r);
+                a_input(&k1, x, y, b, &mut s.input[r * A_INPUTS..]);
+            }
+            let deltas = forward(&model.a, &s.input, rows, &mut s.activations);
+            s.estimate.clear();
+            s.estimate.extend(
+                s.base
+                    .iter()
+                    .zip(deltas.chunks_exact(OUTPUTS))
+                    .map(|(b, d)| residual(b, d)),
+            );
+            if let Some(k2) = &k2 {
+                for (r, (b, e)) in s.base.iter().zip(&s.estimate).enumerate() {
+                    b_input(k2, &k1, at(first + r), e, b, &mut s.input[r * B_INPUTS..]);
+                }
+                let deltas = forward(&model.b, &s.input, rows, &mut s.activations);
+                for ((e, b), d) in s
+                    .estimate
+                    .iter_mut()
+                    .zip(&s.base)
+                    .zip(deltas.chunks_exact(OUTPUTS))
+                {
+                    *e = residual(b, d);
+                }
+            }
+            for ((v, n), t) in s.estimate.iter().zip(normals).zip(tensors) {
+                store(*v, n, t);
+            }
+        });
+}
+
+/// The MIPNet chain of `level0` down to 1x1, level 0 included, on the CPU
+/// backend; `progress(done, total)` counts levels. Agrees with
+/// [`super::pyramid_cpu`] to float rounding.
+pub fn pyramid_batched(
+    model: &Model,
+    level0: &Material,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Material> {
+    chain(model, level0, mipnet_level, progress)
+}
