@@ -206,10 +206,11 @@ pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::E
             black_box(pyramid_batched(&model, &material, &mut |_, _| {}));
             t.elapsed().as_secs_f64() * 1e3
         });
-        let onnx_s = match &args.onnx_python {
-            Some(python) => Some(onnx_seconds(python, size, args.onnx_threads, runs)?),
-            None => None,
-        };
+        let onnx_s = args.onnx_python.as_ref().and_then(|python| {
+            onnx_seconds(python, size, args.onnx_threads, runs)
+                .map_err(|e| eprintln!("ONNX Runtime anchor at {size}: {e}"))
+                .ok()
+        });
         let cpu_ms = (size <= cpu_max).then(|| {
             let t = Instant::now();
             black_box(pyramid_cpu(&model, &material));
