@@ -1,13 +1,13 @@
 //! `matmip-bench morph`: the precompute of a pair (contours + both transport
-//! grids) and the morph pass vs a plain linear-blend pass, on the same device
-//! in one run.
+//! grids) and the morph pass vs a plain linear-blend pass, on the Vulkan
+//! device and on the CPU backend, in one run.
 
 use std::time::Instant;
 
 use matmip::material::procedural::{generate, Pattern};
 use matmip::morph::{
-    contours_of, linear_blend_gpu, morph_gpu, warp_grid, Alpha, ColourSpace, ContourOptions, Pair,
-    TransportOptions,
+    contours_of, linear_blend_cpu, linear_blend_gpu, morph_cpu, morph_gpu, warp_grid, Alpha,
+    ColourSpace, ContourOptions, Pair, TransportOptions,
 };
 use matmip::Context;
 
@@ -49,9 +49,9 @@ pub fn run(
         w.backward.distortion,
         if w.grid.reversed { "B->A" } else { "A->B" }
     );
-    println!("\nmorph pass vs linear blend at alpha 0.5 on {device} (GPU ms, best of {runs}):");
-    println!("| size | linear ms | morph ms | ratio |");
-    println!("|---|---|---|---|");
+    println!("\nmorph pass vs linear blend at alpha 0.5 on {device} (GPU ms) and on the CPU backend (wall ms), best of {runs}:");
+    println!("| size | linear ms | morph ms | ratio | CPU linear ms | CPU morph ms | CPU ratio |");
+    println!("|---|---|---|---|---|---|---|");
     for &size in sizes {
         let (a, b) = (
             generate(Pattern::Tiles, size, size, 1),
@@ -70,13 +70,27 @@ pub fn run(
                     .unwrap_or(f64::NAN)
             }),
             Err(e) => {
-                println!("| {size} | {linear:.1} | {e} | - |");
+                println!("| {size} | {linear:.1} | {e} | - | - | - | - |");
                 continue;
             }
         };
+        let wall = |f: &dyn Fn()| {
+            best_ms(runs, || {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64() * 1e3
+            })
+        };
+        let cpu_linear = wall(&|| {
+            std::hint::black_box(linear_blend_cpu(&a, &b, 0.5));
+        });
+        let cpu_morph = wall(&|| {
+            std::hint::black_box(morph_cpu(&pair, &Alpha::Uniform(0.5)).ok());
+        });
         println!(
-            "| {size} | {linear:.1} | {morph:.1} | {:.2}x |",
-            morph / linear
+            "| {size} | {linear:.1} | {morph:.1} | {:.2}x | {cpu_linear:.1} | {cpu_morph:.1} | {:.2}x |",
+            morph / linear,
+            cpu_morph / cpu_linear
         );
     }
     Ok(())

@@ -4,6 +4,7 @@
 //! Exit codes: one meaning each, listed by `matmip exit-codes` (the table
 //! is in `exit.rs`).
 
+mod backend;
 mod eval;
 mod exit;
 mod info;

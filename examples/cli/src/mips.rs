@@ -11,8 +11,9 @@ use matmip::material::{
     PngDepth, WriteOptions, MAP_ENCODINGS,
 };
 use matmip::mip::Method;
-use matmip::{Backend, BackendKind, ContextOptions, Result};
+use matmip::{Backend, ContextOptions, Result};
 
+use crate::backend::BackendArg;
 use crate::eval::BrdfArg;
 use crate::methods::parse_method_name;
 
@@ -53,26 +54,6 @@ enum DepthArg {
     Eight,
     #[value(name = "16")]
     Sixteen,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum BackendArg {
-    /// Vulkan on a physical GPU; the CPU backend where the only Vulkan device is a CPU, or there is none.
-    Auto,
-    /// Vulkan on the device MATMIP_DEVICE or the ranking picks, lavapipe included.
-    Vulkan,
-    /// The CPU backend (batched SIMD GEMMs on every core), no Vulkan.
-    Cpu,
-}
-
-impl BackendArg {
-    pub fn kind(self) -> BackendKind {
-        match self {
-            BackendArg::Auto => BackendKind::Auto,
-            BackendArg::Vulkan => BackendKind::Vulkan,
-            BackendArg::Cpu => BackendKind::Cpu,
-        }
-    }
 }
 
 #[derive(Args)]

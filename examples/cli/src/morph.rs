@@ -22,8 +22,9 @@ use matmip::mip::{pyramid_cpu, Filter};
 use matmip::morph::{
     self, Alpha, Channel, ColourSpace, ContourOptions, Grey, Grid, Pair, TransportOptions,
 };
-use matmip::{Context, ContextOptions, Error, Material, Result};
+use matmip::{Backend, ContextOptions, Error, Material, Result};
 
+use crate::backend::BackendArg;
 use crate::eval::write_png;
 
 fn parse_channel(c: &str) -> std::result::Result<Channel, String> {
@@ -131,9 +132,9 @@ pub struct MorphArgs {
     /// Colour space of the histogram blend.
     #[arg(long, value_enum, default_value = "rgb")]
     colour_space: SpaceArg,
-    /// Run the pass on the CPU reference instead of the GPU.
-    #[arg(long)]
-    cpu: bool,
+    /// Where the pass runs.
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
 }
 
 #[derive(Args)]
@@ -145,9 +146,9 @@ pub struct AmplifyArgs {
     out: PathBuf,
     #[command(flatten)]
     grid: GridArgs,
-    /// Run the pass on the CPU reference instead of the GPU.
-    #[arg(long)]
-    cpu: bool,
+    /// Where the pass runs.
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
 }
 
 fn load(dir: &Path) -> Result<Material> {
@@ -242,37 +243,6 @@ pub fn run_warpgrid(args: &WarpgridArgs) -> Result<()> {
     w.grid.save(&args.out)?;
     println!("{}", args.out.display());
     Ok(())
-}
-
-/// Runs the pass on the GPU or the CPU reference.
-struct Runner {
-    ctx: Option<Context>,
-}
-
-impl Runner {
-    fn new(cpu: bool) -> Result<Runner> {
-        Ok(Runner {
-            ctx: if cpu {
-                None
-            } else {
-                Some(Context::new(&ContextOptions::default())?)
-            },
-        })
-    }
-
-    fn morph(&self, pair: &Pair, alpha: &Alpha) -> Result<Material> {
-        match &self.ctx {
-            Some(ctx) => Ok(morph::morph_gpu(ctx, pair, alpha)?.0),
-            None => morph::morph_cpu(pair, alpha),
-        }
-    }
-
-    fn linear(&self, a: &Material, b: &Material, t: f32) -> Result<Material> {
-        match &self.ctx {
-            Some(ctx) => Ok(morph::linear_blend_gpu(ctx, a, b, t)?.0),
-            None => Ok(morph::linear_blend_cpu(a, b, t)),
-        }
-    }
 }
 
 /// `m` rendered under one point light, at most 192 texels tall.
@@ -388,7 +358,7 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         pair.b.height_factor,
         clock.elapsed().as_secs_f64()
     );
-    let runner = Runner::new(args.cpu)?;
+    let runner = Backend::open(args.backend.kind(), &ContextOptions::default())?;
     let ratios: Vec<(String, Alpha, f32)> = match alpha_map {
         Some(map) => vec![("alpha-map".into(), map, 0.5)],
         None => {
@@ -410,7 +380,7 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         let m = runner.morph(&pair, alpha)?;
         let seconds = clock.elapsed().as_secs_f64();
         let files = write_material(&m, &mut out, &format!("{label}/morph"), &write_options())?;
-        let linear = runner.linear(&a, &b, *t)?;
+        let linear = runner.linear_blend(&a, &b, *t)?;
         let (cm, cl) = (
             albedo_contrast(&m) / inputs,
             albedo_contrast(&linear) / inputs,
@@ -424,7 +394,7 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
     out.stage("contact-sheet.png", |tmp| write_png(tmp, &sheet))?;
     let json = serde_json::json!({
         "a": args.a.to_string_lossy(), "b": args.b.to_string_lossy(), "grid_reversed": pair.reversed, "grid_n": pair.grid.n, "grid_distortion": pair.grid.distortion(),
-        "device": runner.ctx.as_ref().map_or("CPU reference".to_string(), |c| c.device_info().name.clone()),
+        "device": runner.description(),
         "albedo_contrast": "mean over R, G, B of the albedo's standard deviation, relative to the mean of the two inputs'",
         "steps": report,
     });
@@ -467,7 +437,7 @@ pub fn run_amplify(args: &AmplifyArgs) -> Result<()> {
             args.materials.display()
         )));
     }
-    let runner = Runner::new(args.cpu)?;
+    let runner = Backend::open(args.backend.kind(), &ContextOptions::default())?;
     for i in 0..materials.len() {
         for j in i + 1..materials.len() {
             let ((na, a), (nb, b)) = (&materials[i], &materials[j]);

@@ -1,7 +1,8 @@
-//! Where mip chains are built: a Vulkan device or the CPU backend.
+//! Where mip chains and morphs are built: a Vulkan device or the CPU backend.
 //!
-//! The CPU backend runs the filters' rayon chains ([`crate::mip::pyramid_cpu`])
-//! and MIPNet's batched GEMMs ([`crate::mipnet::pyramid_batched`]). It is
+//! The CPU backend runs the filters' rayon chains ([`crate::mip::pyramid_cpu`]),
+//! MIPNet's batched GEMMs ([`crate::mipnet::pyramid_batched`]) and the
+//! morph pass's rayon loops ([`crate::morph::morph_cpu`]). It is
 //! what [`BackendKind::Auto`] picks when the only Vulkan device is itself a
 //! CPU (lavapipe, SwiftShader) or there is none: there, the GEMMs are several
 //! times faster than the same maths as compute shaders.
@@ -11,10 +12,11 @@ mod peak;
 use std::time::Instant;
 
 use crate::error::Result;
-use crate::gpu::{Context, ContextOptions};
+use crate::gpu::{Context, ContextOptions, DeviceKind};
 use crate::material::Material;
 use crate::mip::{self, Method, Pyramid, WallTimes};
 use crate::mipnet;
+use crate::morph::{self, Alpha, Pair};
 
 pub use peak::measure_cpu_peak;
 
@@ -65,7 +67,7 @@ impl Backend {
             BackendKind::Vulkan => Ok(Backend::Vulkan(Context::new(options)?)),
             BackendKind::Auto if named => Ok(Backend::Vulkan(Context::new(options)?)),
             BackendKind::Auto => Ok(match Context::new(options) {
-                Ok(ctx) if ctx.device_info().kind != "cpu" => Backend::Vulkan(ctx),
+                Ok(ctx) if ctx.device_info().kind != DeviceKind::Cpu => Backend::Vulkan(ctx),
                 _ => Backend::Cpu,
             }),
         }
@@ -112,5 +114,21 @@ impl Backend {
             });
         };
         method.pyramid(ctx, level0, progress)
+    }
+
+    /// `pair` morphed at `alpha` (the MatMorpher pass).
+    pub fn morph(&self, pair: &Pair, alpha: &Alpha) -> Result<Material> {
+        match self {
+            Backend::Vulkan(ctx) => Ok(morph::morph_gpu(ctx, pair, alpha)?.0),
+            Backend::Cpu => morph::morph_cpu(pair, alpha),
+        }
+    }
+
+    /// The linear blend (1 - t) a + t b, the pass morphing is compared with.
+    pub fn linear_blend(&self, a: &Material, b: &Material, t: f32) -> Result<Material> {
+        match self {
+            Backend::Vulkan(ctx) => Ok(morph::linear_blend_gpu(ctx, a, b, t)?.0),
+            Backend::Cpu => Ok(morph::linear_blend_cpu(a, b, t)),
+        }
     }
 }

@@ -11,8 +11,7 @@ use super::{
     Object,
 };
 use crate::morph::{
-    morph_cpu, morph_gpu, warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair,
-    TransportOptions,
+    warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair, TransportOptions,
 };
 
 /// A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
@@ -142,11 +141,7 @@ pub unsafe extern "C" fn matmip_morph(
             super::grid(id(grid))?,
         );
         let pair = Pair::with_grid((*ma).clone(), (*mb).clone(), (*g).clone(), ColourSpace::Rgb);
-        let alpha = Alpha::Uniform(alpha);
-        let m = match backend.context() {
-            Some(ctx) => morph_gpu(ctx, &pair, &alpha)?.0,
-            None => morph_cpu(&pair, &alpha)?,
-        };
+        let m = backend.morph(&pair, &Alpha::Uniform(alpha))?;
         write_out(
             out,
             handle_of(insert(Object::Material(Arc::new(m)))?),

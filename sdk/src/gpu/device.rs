@@ -6,14 +6,54 @@ use ash::vk;
 
 use crate::error::{Error, Result, VkContext};
 
+/// The kind of a Vulkan device, best first (the order devices are ranked in).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DeviceKind {
+    Discrete,
+    Integrated,
+    Virtual,
+    /// A CPU implementation (lavapipe, SwiftShader).
+    Cpu,
+    Other,
+}
+
+impl DeviceKind {
+    fn of(t: vk::PhysicalDeviceType) -> DeviceKind {
+        match t {
+            vk::PhysicalDeviceType::DISCRETE_GPU => DeviceKind::Discrete,
+            vk::PhysicalDeviceType::INTEGRATED_GPU => DeviceKind::Integrated,
+            vk::PhysicalDeviceType::VIRTUAL_GPU => DeviceKind::Virtual,
+            vk::PhysicalDeviceType::CPU => DeviceKind::Cpu,
+            _ => DeviceKind::Other,
+        }
+    }
+
+    /// The name `matmip info` prints.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviceKind::Discrete => "discrete",
+            DeviceKind::Integrated => "integrated",
+            DeviceKind::Virtual => "virtual",
+            DeviceKind::Cpu => "cpu",
+            DeviceKind::Other => "other",
+        }
+    }
+}
+
+impl std::fmt::Display for DeviceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What matmip knows about one Vulkan device.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DeviceInfo {
     /// Index in the instance's enumeration order (what `MATMIP_DEVICE=<index>` selects).
     pub index: usize,
     pub name: String,
-    /// "discrete", "integrated", "virtual", "cpu" or "other".
-    pub kind: &'static str,
+    pub kind: DeviceKind,
     pub api_version: String,
     pub driver_name: String,
     pub driver_info: String,
@@ -51,26 +91,6 @@ impl DeviceInfo {
             return Some(format!("Vulkan {} < 1.2", self.api_version));
         }
         None
-    }
-
-    fn rank(&self) -> u32 {
-        match self.kind {
-            "discrete" => 0,
-            "integrated" => 1,
-            "virtual" => 2,
-            "cpu" => 3,
-            _ => 4,
-        }
-    }
-}
-
-fn kind_name(t: vk::PhysicalDeviceType) -> &'static str {
-    match t {
-        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete",
-        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated",
-        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual",
-        vk::PhysicalDeviceType::CPU => "cpu",
-        _ => "other",
     }
 }
 
@@ -133,7 +153,7 @@ pub(crate) fn describe(
     DeviceInfo {
         index,
         name: c_str(&p.device_name),
-        kind: kind_name(p.device_type),
+        kind: DeviceKind::of(p.device_type),
         api_version: version(api),
         driver_name: c_str(&driver.driver_name),
         driver_info: c_str(&driver.driver_info),
@@ -228,7 +248,7 @@ pub(crate) fn choose(
     devices
         .iter()
         .filter(|(_, d)| d.unusable_reason().is_none())
-        .min_by_key(|(_, d)| (d.rank(), d.index))
+        .min_by_key(|(_, d)| (d.kind, d.index))
         .map(|(pd, d)| (*pd, d.clone()))
         .ok_or_else(|| {
             Error::NoDevice(format!(

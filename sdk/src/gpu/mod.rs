@@ -12,7 +12,7 @@ mod validation;
 
 pub use buffer::{Buffer, BufferRange, Plain};
 pub use context::{CompileProgress, Context, ContextOptions, ExternalDevice, KernelRequest};
-pub use device::DeviceInfo;
+pub use device::{DeviceInfo, DeviceKind};
 pub use image_upload::ImageUpload;
 pub use kernel::{Kernel, KernelSpec};
 pub use peak::{fma_peak_cpu, fma_peak_gpu, measure_fma_peak, FMA_PEAK};

@@ -17,8 +17,8 @@ use std::sync::Arc;
 use super::Model;
 use crate::error::{Error, Result};
 use crate::gpu::{
-    push_words, spirv, Batch, Buffer, BufferRange, Context, GpuSpan, Kernel, KernelRequest,
-    KernelSpec,
+    push_words, spirv, Batch, Buffer, BufferRange, Context, DeviceKind, GpuSpan, Kernel,
+    KernelRequest, KernelSpec,
 };
 use crate::material::{level_sizes, Material, RoughnessTensor};
 use crate::mip::planes::{self, Rect, TEXEL_BYTES};
@@ -56,7 +56,7 @@ impl Precision {
     /// the bandwidth it saves there).
     pub fn default_for(ctx: &Context) -> Precision {
         let info = ctx.device_info();
-        if info.storage_buffer_16bit && info.kind != "cpu" {
+        if info.storage_buffer_16bit && info.kind != DeviceKind::Cpu {
             Precision::F16
         } else {
             Precision::F32
