@@ -380,7 +380,8 @@ mod normal_rules {
 #[cfg(unix)]
 #[test]
 fn map_names_that_are_not_files_are_errors() {
-    let cases: [(&str, fn(&Path)); 3] = [
+    type Case = (&'static str, fn(&Path));
+    let cases: [Case; 3] = [
         ("a folder", |p| std::fs::create_dir(p).unwrap()),
         ("a symbolic link to nothing", |p| {
             std::os::unix::fs::symlink(p.with_extension("missing"), p).unwrap()

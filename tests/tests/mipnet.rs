@@ -159,9 +159,9 @@ fn bad_tile_and_chunk_sizes_are_errors() {
                 ..F32
             },
         ] {
-            let e = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {})
-                .err()
-                .expect("an error");
+            let Err(e) = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}) else {
+                panic!("{run:?} gave a pyramid, not an error");
+            };
             assert!(matches!(e, matmip::Error::InvalidArgument(_)), "{e}");
         }
     });

@@ -153,10 +153,10 @@ fn perspective_scene_on_the_gpu_matches_the_cpu() {
         // GPU's pow (exp2 of a log2) loses more relative precision.
         for (model, tolerance) in [(BrdfModel::Ggx, 1e-3), (BrdfModel::AshikhminShirley, 3e-3)] {
             let mut r = PerspectiveRenderer::new(ctx, model, camera, &pyramids).expect("renderer");
-            for f in 0..2 {
+            for (f, pyramid) in pyramids.iter().enumerate().take(2) {
                 let e = worst_relative(
                     &r.mips(f, &light).expect("mips"),
-                    &render_mips_cpu(model, &camera, &pyramids[f], &light),
+                    &render_mips_cpu(model, &camera, pyramid, &light),
                 );
                 assert!(e < tolerance, "{model:?} filter {f}: relative error {e}");
             }

@@ -19,7 +19,7 @@ const SIZE: u32 = 32;
 /// four materials.
 fn run(ctx: &Context, model: &Model, materials: &[Material], i: u32) -> Vec<Material> {
     let material = &materials[i as usize % materials.len()];
-    if i % 2 == 0 {
+    if i.is_multiple_of(2) {
         pyramid_gpu(ctx, Filter::Box, material)
             .expect("box pyramid")
             .levels

@@ -224,7 +224,7 @@ fn write_checkpoint_if_due(
     options: &TrainOptions,
     step: usize,
 ) -> Result<(), String> {
-    if step % options.checkpoint_every != 0 && step != options.steps {
+    if !step.is_multiple_of(options.checkpoint_every) && step != options.steps {
         return Ok(());
     }
     save(net, &checkpoint_path(&options.out))?;

@@ -10,7 +10,9 @@ use matmip_trainer::render::V3;
 
 /// A smooth random image with sharp features, as sRGB bytes.
 fn image(side: usize, rng: &mut Rng) -> Vec<u8> {
-    let phase: Vec<f32> = (0..9).map(|_| 6.28 * rng.uniform()).collect();
+    let phase: Vec<f32> = (0..9)
+        .map(|_| std::f32::consts::TAU * rng.uniform())
+        .collect();
     (0..side * side)
         .flat_map(|i| {
             let (x, y) = (

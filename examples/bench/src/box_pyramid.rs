@@ -59,8 +59,8 @@ pub fn run(
     let cpu_chain_ms = best_ms(runs, || {
         let t = Instant::now();
         let mut level = downsample_cpu(&planes, size, size, true);
-        for k in 1..sizes.len() - 1 {
-            level = downsample_cpu(&level, sizes[k].0, sizes[k].1, true);
+        for &(w, h) in &sizes[1..sizes.len() - 1] {
+            level = downsample_cpu(&level, w, h, true);
         }
         black_box(level);
         t.elapsed().as_secs_f64() * 1e3

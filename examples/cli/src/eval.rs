@@ -279,8 +279,8 @@ fn write_figures(
             &figures::side_by_side(&title, w, h, &panels, &heat),
         )?;
     }
-    let plots: [(&str, fn(&Metrics) -> f64); 3] =
-        [("flip", |x| x.flip), ("l1", |x| x.l1), ("mse", |x| x.mse)];
+    type Plot = (&'static str, fn(&Metrics) -> f64);
+    let plots: [Plot; 3] = [("flip", |x| x.flip), ("l1", |x| x.l1), ("mse", |x| x.mse)];
     for (metric, get) in plots {
         let img = figures::error_plot(
             &format!("{}: {metric} per level", m.name),

@@ -203,11 +203,11 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
                 )
             })
             .collect();
-        let upload = ImageUpload::new(&ctx, &staged, format.texel_bytes(), first_level)?;
+        let upload = ImageUpload::new(ctx, &staged, format.texel_bytes(), first_level)?;
         // SAFETY: a recording command buffer and an image of this device, per the contract.
         unsafe {
             upload.record(
-                &ctx,
+                ctx,
                 vk::CommandBuffer::from_raw(command_buffer as u64),
                 vk::Image::from_raw(image),
             )

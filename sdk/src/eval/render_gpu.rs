@@ -13,6 +13,9 @@ use crate::gpu::{push_words, spirv, Batch, Buffer, BufferRange, Context, KernelS
 use crate::material::Material;
 use crate::mip::planes::{self, Band, TEXEL_BYTES};
 
+/// Ground truth per level and every filter's renderings per level.
+pub type Renderings = (Vec<Vec<Vec3>>, Vec<Vec<Vec<Vec3>>>);
+
 /// `shaders/render_plane.comp`.
 pub static RENDER_PLANE: KernelSpec =
     KernelSpec::linear("render_plane", spirv::RENDER_PLANE, 5, 56);
@@ -123,8 +126,8 @@ impl<'c> GpuRenderer<'c> {
         let mut levels = vec![];
         for pyramid in pyramids {
             let mut per = vec![];
-            for k in 1..=max_level {
-                let l = GpuLevel::upload(ctx, &plane, &pyramid[k], k)?;
+            for (k, level) in pyramid.iter().enumerate().take(max_level + 1).skip(1) {
+                let l = GpuLevel::upload(ctx, &plane, level, k)?;
                 outputs.push(Buffer::new(
                     ctx,
                     "render",
@@ -218,7 +221,7 @@ impl<'c> GpuRenderer<'c> {
 
     /// Ground truth (`[k - 1]`) and every filter's renderings (`[f][k - 1]`)
     /// of levels 1..=max_level, linear, for one configuration.
-    pub fn images(&mut self, config: &Config) -> Result<(Vec<Vec<Vec3>>, Vec<Vec<Vec<Vec3>>>)> {
+    pub fn images(&mut self, config: &Config) -> Result<Renderings> {
         let ctx = self.ctx;
         let mut batch = Batch::new(ctx, 0)?;
         self.record_render(&mut batch, &self.level0, &self.radiance0, config)?;

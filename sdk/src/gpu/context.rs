@@ -99,10 +99,13 @@ impl Drop for Device {
 /// own command pool, and the queue, allocator and kernel cache are locked.
 pub struct Context {
     pub(crate) device: Arc<Device>,
-    kernels: Mutex<HashMap<(&'static str, Vec<u32>), Arc<Kernel>>>,
+    kernels: Mutex<KernelCache>,
     compile_progress: Mutex<Option<CompileProgress>>,
     log: ValidationLog,
 }
+
+/// Built pipelines by kernel name and specialization constants.
+type KernelCache = HashMap<(&'static str, Vec<u32>), Arc<Kernel>>;
 
 /// Called with (built, total) while a call builds pipelines that were not cached.
 pub type CompileProgress = Box<dyn Fn(usize, usize) + Send + Sync>;
@@ -476,9 +479,7 @@ impl Context {
         Ok(())
     }
 
-    fn lock_kernels(
-        &self,
-    ) -> Result<std::sync::MutexGuard<'_, HashMap<(&'static str, Vec<u32>), Arc<Kernel>>>> {
+    fn lock_kernels(&self) -> Result<std::sync::MutexGuard<'_, KernelCache>> {
         self.kernels
             .lock()
             .map_err(|_| Error::Internal("kernel cache poisoned".into()))

@@ -97,12 +97,10 @@ pub fn detect_convention(
     }
     let (corr_x, corr_y) = (correlation(&xs), correlation(&ys));
     let decided = corr_x.abs() >= MIN_CORRELATION && corr_y.abs() >= MIN_CORRELATION;
-    let convention = decided.then(|| {
-        if (corr_x < 0.0) != (corr_y < 0.0) {
-            NormalConvention::Gl
-        } else {
-            NormalConvention::Dx
-        }
+    let convention = decided.then_some(if (corr_x < 0.0) != (corr_y < 0.0) {
+        NormalConvention::Gl
+    } else {
+        NormalConvention::Dx
     });
     ConventionEvidence {
         corr_x,

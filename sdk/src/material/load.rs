@@ -476,7 +476,7 @@ fn stored_normals(r: &Raster, notices: &mut Vec<String>) -> Result<Vec<[f32; 3]>
         }
     }
     let typical = median_length(&stored);
-    if !(typical >= 0.5) {
+    if typical.is_nan() || typical < 0.5 {
         return Err(invalid(format!(
             "not a normal map: its vectors are far shorter than unit length (median length {typical:.3}); a grey or height map under a normal map's name?"
         )));

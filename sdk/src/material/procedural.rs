@@ -454,7 +454,7 @@ mod tests {
             .fold(0.0, f32::max);
         let wrap = (0..h).map(|y| step(w - 1, 0, y)).fold(0.0, f32::max);
         assert!(wrap <= inner + 1e-6, "wrap {wrap} > inner {inner}");
-        assert!(a.metallic.iter().any(|&m| m > 0.99) && a.metallic.iter().any(|&m| m == 0.0));
+        assert!(a.metallic.iter().any(|&m| m > 0.99) && a.metallic.contains(&0.0));
         assert!(a
             .normal
             .iter()

@@ -213,7 +213,7 @@ impl Model {
             .ok_or_else(|| model_error(meta_at, format!("unknown BRDF {brdf_name:?}")))?;
         let width = |name: &str| -> Result<usize> {
             let w = number(name)?;
-            if w >= 1.0 && w <= 4096.0 && w.fract() == 0.0 {
+            if (1.0..=4096.0).contains(&w) && w.fract() == 0.0 {
                 Ok(w as usize)
             } else {
                 Err(model_error(

@@ -242,7 +242,7 @@ mod tests {
 
     #[test]
     fn soft_clip_is_continuous_identity_at_one_and_stays_in_range() {
-        for w in [1.0f32, 0.9, 0.75, 0.7071, 0.6, 0.5] {
+        for w in [1.0f32, 0.9, 0.75, std::f32::consts::FRAC_1_SQRT_2, 0.6, 0.5] {
             let mut last = soft_clip(0.0, w);
             for i in 1..=1000 {
                 let g = i as f32 / 1000.0;

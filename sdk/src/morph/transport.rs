@@ -71,10 +71,10 @@ impl TransportOptions {
         if self.neighbours == 0 || self.iterations == 0 {
             return bad("neighbours and iterations must be at least 1".into());
         }
-        if !(self.sparsity > 0.0 && self.sparsity <= 2.0)
-            || !(self.sigma > 0.0)
-            || !(self.lambda > 0.0)
-        {
+        // Written so that NaN fails every test.
+        let valid =
+            self.sparsity > 0.0 && self.sparsity <= 2.0 && self.sigma > 0.0 && self.lambda > 0.0;
+        if !valid {
             return bad(format!(
                 "need 0 < s <= 2, sigma > 0, lambda > 0 (got s {}, sigma {}, lambda {})",
                 self.sparsity, self.sigma, self.lambda
