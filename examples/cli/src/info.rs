@@ -1,7 +1,7 @@
 //! `matmip info`: the device, its driver, limits and the features matmip uses.
 
 use clap::Args;
-use matmip::{Context, ContextOptions, Result};
+use matmip::{BackendKind, Context, ContextOptions, Result};
 
 #[derive(Args)]
 pub struct InfoArgs {
@@ -15,8 +15,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let chosen = ctx.device_info();
     let devices = ctx.list_devices()?;
     let kernels: Vec<&str> = matmip::kernels().iter().map(|k| k.name).collect();
+    let auto = BackendKind::auto_on(chosen);
     if args.json {
-        let json = serde_json::json!({ "device": chosen, "devices": devices, "validation": ctx.validation_enabled(), "kernels": kernels });
+        let json = serde_json::json!({ "device": chosen, "devices": devices, "validation": ctx.validation_enabled(), "kernels": kernels, "auto_backend": auto.name() });
         println!(
             "{}",
             serde_json::to_string_pretty(&json).unwrap_or_default()
@@ -53,6 +54,14 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         }
     );
     println!("kernels       {}", kernels.join(", "));
+    println!(
+        "backend auto  {}",
+        match auto {
+            BackendKind::Cpu =>
+                "the CPU backend (this device is a CPU; --backend vulkan runs on it)",
+            _ => "Vulkan on this device",
+        }
+    );
     println!("all devices   (MATMIP_DEVICE=<index|name> picks one)");
     for dev in &devices {
         let usable = dev

@@ -150,6 +150,13 @@ fn info_names_the_device() {
     assert!(info["device"]["name"]
         .as_str()
         .is_some_and(|n| !n.is_empty()));
+    // Auto takes the CPU backend exactly when the chosen device is a CPU.
+    let expected = if info["device"]["kind"] == "cpu" {
+        "cpu"
+    } else {
+        "vulkan"
+    };
+    assert_eq!(info["auto_backend"], expected, "{info}");
     assert!(info["device"]["max_storage_buffer_range"]
         .as_u64()
         .is_some_and(|r| r > 0));

@@ -12,7 +12,7 @@ mod peak;
 use std::time::Instant;
 
 use crate::error::Result;
-use crate::gpu::{Context, ContextOptions, DeviceKind};
+use crate::gpu::{Context, ContextOptions, DeviceInfo, DeviceKind};
 use crate::material::Material;
 use crate::mip::{self, Method, Pyramid, WallTimes};
 use crate::mipnet;
@@ -48,6 +48,15 @@ impl BackendKind {
     pub fn from_name(name: &str) -> Option<BackendKind> {
         BackendKind::ALL.into_iter().find(|k| k.name() == name)
     }
+
+    /// What `Auto` picks when the best Vulkan device is `device`.
+    pub fn auto_on(device: &DeviceInfo) -> BackendKind {
+        if device.kind == DeviceKind::Cpu {
+            BackendKind::Cpu
+        } else {
+            BackendKind::Vulkan
+        }
+    }
 }
 
 /// An opened backend.
@@ -67,7 +76,9 @@ impl Backend {
             BackendKind::Vulkan => Ok(Backend::Vulkan(Context::new(options)?)),
             BackendKind::Auto if named => Ok(Backend::Vulkan(Context::new(options)?)),
             BackendKind::Auto => Ok(match Context::new(options) {
-                Ok(ctx) if ctx.device_info().kind != DeviceKind::Cpu => Backend::Vulkan(ctx),
+                Ok(ctx) if BackendKind::auto_on(ctx.device_info()) == BackendKind::Vulkan => {
+                    Backend::Vulkan(ctx)
+                }
                 _ => Backend::Cpu,
             }),
         }
