@@ -8,6 +8,14 @@ use std::path::Path;
 
 use common::{matmip, sample_dir, stderr};
 
+/// Runs `mips` on the bundled sample into `out` with `extra` arguments.
+fn sample_mips(out: &Path, extra: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let (material, out) = (sample_dir(), out.to_str().unwrap().to_string());
+    let mut args = vec!["mips", material.to_str().unwrap(), "--out", &out];
+    args.extend_from_slice(extra);
+    matmip(&args, env)
+}
+
 /// Runs `mips` on `material` into a fresh folder and checks the failure:
 /// exit `code`, `needle` in the message, no output folder created.
 fn fails_with(material: &Path, code: i32, needle: &str) {
@@ -43,16 +51,7 @@ fn sample_copy() -> tempfile::TempDir {
 fn mips_of_the_bundled_sample() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("mips");
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ],
-        &[],
-    );
+    let o = sample_mips(&out, &["--json"], &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON summary");
     let levels = summary["levels"].as_array().expect("levels");
@@ -101,18 +100,7 @@ fn mips_of_the_bundled_sample() {
 fn exr_output_holds_linear_floats() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("exr");
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--format",
-            "exr",
-            "--quiet",
-        ],
-        &[],
-    );
+    let o = sample_mips(&out, &["--format", "exr", "--quiet"], &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let image = exr::prelude::read_first_flat_layer_from_file(out.join("normal_mip2.exr"))
         .expect("EXR reads back");
@@ -309,15 +297,7 @@ fn unwritable_output_folder() {
     let blocker = tmp.path().join("a-file");
     std::fs::write(&blocker, "x").unwrap();
     let out = blocker.join("mips");
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[],
-    );
+    let o = sample_mips(&out, &[], &[]);
     assert_eq!(o.status.code(), Some(9), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("a-file is not a folder"),
@@ -333,17 +313,7 @@ fn no_vulkan_device() {
     let missing = missing.to_str().unwrap();
     let no_driver = [("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)];
     let run = |backend: &str, out: &std::path::Path| {
-        matmip(
-            &[
-                "mips",
-                sample_dir().to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--backend",
-                backend,
-            ],
-            &no_driver,
-        )
+        sample_mips(&out, &["--backend", backend], &no_driver)
     };
     // Vulkan asked for: exit 10, nothing written.
     let out = tmp.path().join("vulkan");
@@ -441,19 +411,7 @@ fn unusable_model_files() {
     let weights = tmp.path().join("broken.safetensors");
     std::fs::write(&weights, b"not a model").unwrap();
     let out = tmp.path().join("out");
-    let run = || {
-        matmip(
-            &[
-                "mips",
-                sample_dir().to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--model",
-                weights.to_str().unwrap(),
-            ],
-            &[],
-        )
-    };
+    let run = || sample_mips(&out, &["--model", weights.to_str().unwrap()], &[]);
     // The metadata beside the weights is missing: not found.
     let o = run();
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
@@ -478,19 +436,7 @@ fn unusable_model_files() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../sdk/models/mipnet-ggx-fast.safetensors"
     );
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--model",
-            ggx,
-            "--brdf",
-            "beckmann",
-        ],
-        &[],
-    );
+    let o = sample_mips(&out, &["--model", ggx, "--brdf", "beckmann"], &[]);
     assert_eq!(o.status.code(), Some(13), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("trained for the ggx BRDF, not beckmann"),
@@ -677,18 +623,9 @@ fn morph_errors_name_the_material_or_the_grid_file() {
 fn ktx2_output_holds_each_map_s_chain_with_its_vulkan_format() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("ktx2");
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--filter",
-            "box",
-            "--format",
-            "ktx2",
-            "--zstd",
-        ],
+    let o = sample_mips(
+        &out,
+        &["--filter", "box", "--format", "ktx2", "--zstd"],
         &[],
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -723,16 +660,7 @@ fn ktx2_output_holds_each_map_s_chain_with_its_vulkan_format() {
             .expect("JSON");
     assert_eq!(manifest["format"], "ktx2");
     assert_eq!(manifest["supercompression"], "zstd");
-    let o = matmip(
-        &[
-            "mips",
-            sample_dir().to_str().unwrap(),
-            "--out",
-            tmp.path().join("png").to_str().unwrap(),
-            "--zstd",
-        ],
-        &[],
-    );
+    let o = sample_mips(&tmp.path().join("png"), &["--zstd"], &[]);
     assert_eq!(
         o.status.code(),
         Some(12),
