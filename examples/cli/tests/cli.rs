@@ -313,7 +313,7 @@ fn no_vulkan_device() {
     let missing = missing.to_str().unwrap();
     let no_driver = [("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)];
     let run = |backend: &str, out: &std::path::Path| {
-        sample_mips(&out, &["--backend", backend], &no_driver)
+        sample_mips(out, &["--backend", backend], &no_driver)
     };
     // Vulkan asked for: exit 10, nothing written.
     let out = tmp.path().join("vulkan");

@@ -32,7 +32,7 @@ pub enum BackendKind {
 }
 
 impl BackendKind {
-    /// Every kind, in the order help texts list them.
+    /// Every kind, numbered as the C ABI's `options.backend`.
     pub const ALL: [BackendKind; 3] = [BackendKind::Auto, BackendKind::Vulkan, BackendKind::Cpu];
 
     /// The name the CLI takes.
@@ -42,11 +42,6 @@ impl BackendKind {
             BackendKind::Vulkan => "vulkan",
             BackendKind::Cpu => "cpu",
         }
-    }
-
-    /// The kind called `name`.
-    pub fn from_name(name: &str) -> Option<BackendKind> {
-        BackendKind::ALL.into_iter().find(|k| k.name() == name)
     }
 
     /// What `Auto` picks when the best Vulkan device is `device`.
@@ -70,17 +65,16 @@ impl Backend {
     /// it if it is not a CPU; a device named in `options` (or
     /// `MATMIP_DEVICE`) is always kept, and its errors are reported.
     pub fn open(kind: BackendKind, options: &ContextOptions) -> Result<Backend> {
-        let named = options.device.is_some() || std::env::var_os("MATMIP_DEVICE").is_some();
+        let named = options.device_selector().is_some();
         match kind {
             BackendKind::Cpu => Ok(Backend::Cpu),
-            BackendKind::Vulkan => Ok(Backend::Vulkan(Context::new(options)?)),
-            BackendKind::Auto if named => Ok(Backend::Vulkan(Context::new(options)?)),
-            BackendKind::Auto => Ok(match Context::new(options) {
+            BackendKind::Auto if !named => Ok(match Context::new(options) {
                 Ok(ctx) if BackendKind::auto_on(ctx.device_info()) == BackendKind::Vulkan => {
                     Backend::Vulkan(ctx)
                 }
                 _ => Backend::Cpu,
             }),
+            BackendKind::Vulkan | BackendKind::Auto => Ok(Backend::Vulkan(Context::new(options)?)),
         }
     }
 
@@ -108,23 +102,23 @@ impl Backend {
         level0: &Material,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<Pyramid> {
-        let Backend::Vulkan(ctx) = self else {
-            let clock = Instant::now();
-            let levels = match method {
-                Method::Filter(f) => mip::pyramid_cpu(*f, level0),
-                Method::MipNet(model) => mipnet::pyramid_batched(model, level0, progress),
-            };
-            return Ok(Pyramid {
-                method: method.label(),
-                levels,
-                gpu_spans: vec![],
-                wall: WallTimes {
-                    execute_ms: clock.elapsed().as_secs_f64() * 1e3,
-                    ..WallTimes::default()
-                },
-            });
+        if let Backend::Vulkan(ctx) = self {
+            return method.pyramid(ctx, level0, progress);
+        }
+        let clock = Instant::now();
+        let levels = match method {
+            Method::Filter(f) => mip::pyramid_cpu(*f, level0),
+            Method::MipNet(model) => mipnet::pyramid_batched(model, level0, progress),
         };
-        method.pyramid(ctx, level0, progress)
+        Ok(Pyramid {
+            method: method.label(),
+            levels,
+            gpu_spans: vec![],
+            wall: WallTimes {
+                execute_ms: clock.elapsed().as_secs_f64() * 1e3,
+                ..WallTimes::default()
+            },
+        })
     }
 
     /// `pair` morphed at `alpha` (the MatMorpher pass).

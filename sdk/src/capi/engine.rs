@@ -15,7 +15,7 @@ use super::{
 use crate::gpu::{ExternalDevice, ImageUpload};
 use crate::material::ktx2::{level_bytes, Ktx2Format};
 use crate::material::{NormalConvention, LEVEL_MAP_NAMES};
-use crate::{Context, ContextOptions};
+use crate::{Backend, Context, ContextOptions};
 
 /// Levels staged for an engine's image. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
 pub struct MatmipImageUpload {
@@ -91,9 +91,7 @@ pub unsafe extern "C" fn matmip_context_create_from_vulkan(
         let ctx = unsafe { Context::from_external(&external, &ContextOptions::default()) }?;
         write_out(
             out,
-            handle_of(insert(Object::Context(Arc::new(crate::Backend::Vulkan(
-                ctx,
-            ))))?),
+            handle_of(insert(Object::Context(Arc::new(Backend::Vulkan(ctx))))?),
             "out",
         )
     })

@@ -10,10 +10,9 @@ use std::sync::{Arc, Mutex};
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
-
-use super::device::{self, DeviceInfo};
 use rayon::prelude::*;
 
+use super::device::{self, DeviceInfo};
 use super::kernel::{Kernel, KernelSpec};
 use super::validation::{self, Validation, ValidationLog};
 use crate::error::{Error, Result, VkContext};
@@ -34,6 +33,16 @@ pub struct ContextOptions {
     /// Transfer through staging buffers even where device memory is
     /// host-visible, as on discrete GPUs (lets tests cover that path anywhere).
     pub force_staging: bool,
+}
+
+impl ContextOptions {
+    /// The device asked for: `device`, else `MATMIP_DEVICE`; `None` lets
+    /// the ranking pick.
+    pub fn device_selector(&self) -> Option<String> {
+        self.device
+            .clone()
+            .or_else(|| std::env::var("MATMIP_DEVICE").ok())
+    }
 }
 
 impl Default for ContextOptions {
@@ -187,10 +196,7 @@ impl Context {
             messenger,
             armed: true,
         };
-        let selector = options
-            .device
-            .clone()
-            .or_else(|| std::env::var("MATMIP_DEVICE").ok());
+        let selector = options.device_selector();
         let devices = device::enumerate(&guard.instance)?;
         let (physical, info) = device::choose(&devices, selector.as_deref())?;
         let queue_family = info

@@ -10,7 +10,8 @@
 use rayon::prelude::*;
 
 use super::cpu::{a_input, b_input, base_texel, chain, residual, store, LevelRef};
-use super::{Mlp, Model, A_INPUTS, B_INPUTS, CHANNELS, LEAKY_SLOPE, OUTPUTS};
+use super::model::leaky_relu;
+use super::{Mlp, Model, A_INPUTS, B_INPUTS, CHANNELS, OUTPUTS};
 use crate::material::Material;
 use crate::mip::Planes;
 
@@ -75,8 +76,7 @@ fn forward<'s>(
     for (i, layer) in mlp.layers.iter().enumerate() {
         dense(layer, if i == 0 { input } else { from }, rows, to);
         if i < last {
-            to.iter_mut()
-                .for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
+            leaky_relu(to);
         }
         std::mem::swap(&mut from, &mut to);
     }
@@ -107,8 +107,7 @@ fn mipnet_level(
                 .extend((first..first + rows).map(|i| base_texel(base, i)));
             s.input.resize(rows * B_INPUTS, 0.0);
             for (r, b) in s.base.iter().enumerate() {
-                let (x, y) = at(first + r);
-                a_input(&k1, x, y, b, &mut s.input[r * A_INPUTS..]);
+                a_input(&k1, at(first + r), b, &mut s.input[r * A_INPUTS..]);
             }
             let deltas = forward(&model.a, &s.input, rows, &mut s.activations);
             s.estimate.clear();

@@ -70,7 +70,7 @@ pub(super) fn residual(base: &[f32; CHANNELS], delta: &[f32]) -> [f32; OUTPUTS] 
 
 /// H_A's input for output texel (x, y): the 2x2 block of `k1`, then the base
 /// filter's texel (`A_INPUTS` values into `out`).
-pub(super) fn a_input(k1: &LevelRef, x: u32, y: u32, base: &[f32; CHANNELS], out: &mut [f32]) {
+pub(super) fn a_input(k1: &LevelRef, (x, y): (u32, u32), base: &[f32; CHANNELS], out: &mut [f32]) {
     block2(k1, x, y, &mut out[..4 * CHANNELS]);
     out[4 * CHANNELS..A_INPUTS].copy_from_slice(base);
 }
@@ -106,7 +106,7 @@ fn texel_step(
     base: [f32; CHANNELS],
 ) -> [f32; OUTPUTS] {
     let mut input = [0.0f32; B_INPUTS];
-    a_input(k1, x, y, &base, &mut input);
+    a_input(k1, (x, y), &base, &mut input);
     let estimate = residual(&base, &model.a.forward(&input[..A_INPUTS]));
     let Some(k2) = k2 else { return estimate };
     b_input(k2, k1, (x, y), &estimate, &base, &mut input);

@@ -22,6 +22,13 @@ pub const DISK: f32 = 0.999;
 /// Slope of the LeakyReLU between layers.
 pub const LEAKY_SLOPE: f32 = 0.01;
 
+/// The LeakyReLU between layers, in place.
+pub(crate) fn leaky_relu(values: &mut [f32]) {
+    values
+        .iter_mut()
+        .for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
+}
+
 const DEFAULT_GGX_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-ggx-fast.safetensors");
 const DEFAULT_GGX_METADATA: &str = include_str!("../../models/mipnet-ggx-fast.json");
 const DEFAULT_BECKMANN_WEIGHTS: &[u8] =
@@ -59,8 +66,7 @@ impl Mlp {
                 }
             }
             if i < last {
-                y.iter_mut()
-                    .for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
+                leaky_relu(&mut y);
             }
             x = y;
         }
