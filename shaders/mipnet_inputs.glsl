@@ -2,12 +2,12 @@
 // scratch); ACT is the scratch element type.
 // MIPNet network inputs for a chunk of a level's texels (CPU twin:
 // texel_step in sdk/src/mipnet/cpu.rs).
-// Stage 0: the base filter's texel of level k, (nx, ny, a, b, c), into
+// Stage 0: each base filter's texel of level k, (nx, ny, a, b, c), into
 // `base`, and H_A's input into `x`: the 2x2 block of level k-1 (24
-// features), the base texel (6), two zeros (32 rows).
-// Stage 1: H_A's estimate project(base + delta) from `delta`, then H_B's
-// input into `x`: the 4x4 block of level k-2 (96), the 2x2 block of k-1
-// (24), the estimate (6), the base texel (6): 132 features.
+// features), the K base texels (6 each), zeros up to a_rows.
+// Stage 1: H_A's estimate project(gate(bases) + delta) from `delta`, then
+// H_B's input into `x`: the 4x4 block of level k-2 (96), the 2x2 block of
+// k-1 (24), the estimate (6), the K base texels (6 each), zeros up to b_rows.
 #include "mipnet.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -16,9 +16,10 @@ layout(std430, set = 0, binding = 0) readonly buffer K2Normal { vec4 k2_normal[]
 layout(std430, set = 0, binding = 1) readonly buffer K2Tensor { vec4 k2_tensor[]; };
 layout(std430, set = 0, binding = 2) readonly buffer K1Normal { vec4 k1_normal[]; };
 layout(std430, set = 0, binding = 3) readonly buffer K1Tensor { vec4 k1_tensor[]; };
-layout(std430, set = 0, binding = 4) readonly buffer BaseNormal { vec4 base_normal[]; };  // level k of the base filter
+// Level k of each base filter, one after the other (width x height texels each).
+layout(std430, set = 0, binding = 4) readonly buffer BaseNormal { vec4 base_normal[]; };
 layout(std430, set = 0, binding = 5) readonly buffer BaseTensor { vec4 base_tensor[]; };
-layout(std430, set = 0, binding = 6) buffer Base { float base[]; };   // 5 features
+layout(std430, set = 0, binding = 6) buffer Base { float base[]; };   // 5 features per base
 layout(std430, set = 0, binding = 7) readonly buffer Delta { ACT delta[]; };  // H_A's output
 layout(std430, set = 0, binding = 8) writeonly buffer X { ACT x[]; };
 
@@ -33,7 +34,12 @@ layout(push_constant) uniform Push {
     uint count;   // texels in the chunk
     uint stride;  // scratch row length
     uint stage;
+    uint bases;   // base filters K
+    uint a_rows;  // H_A's input rows (24 + 6K rounded up to 4)
+    uint b_rows;  // H_B's input rows (126 + 6K rounded up to 4)
 } pc;
+
+#include "mipnet_residual.glsl"
 
 void put_texel(uint at, uint t, vec4 normal, vec4 tensor) {
     x[at * pc.stride + t] = ACT(normal.x);
@@ -51,6 +57,20 @@ void put_block2(uint at, uint t, uvec2 p) {
     }
 }
 
+void put_zeros(uint from, uint to, uint t) {
+    for (uint r = from; r < to; ++r) {
+        x[r * pc.stride + t] = ACT(0.0);
+    }
+}
+
+// The K base texels into x from feature `at`, 6 features each.
+void put_bases(uint at, uint t, uint index) {
+    uint texels = pc.width * pc.height;
+    for (uint j = 0u; j < pc.bases; ++j) {
+        put_texel(at + j * CHANNELS, t, base_normal[j * texels + index], base_tensor[j * texels + index]);
+    }
+}
+
 void main() {
     uint t = gl_GlobalInvocationID.x;
     if (t >= pc.count) {
@@ -58,24 +78,26 @@ void main() {
     }
     uint index = pc.first + t;
     uvec2 p = coords(index, pc.width);
-    vec4 bn = base_normal[index];
-    vec4 bt = base_tensor[index];
+    uint texels = pc.width * pc.height;
     if (pc.stage == 0u) {
-        base[t] = bn.x;
-        base[pc.stride + t] = bn.y;
-        base[2u * pc.stride + t] = bt.x;
-        base[3u * pc.stride + t] = bt.y;
-        base[4u * pc.stride + t] = bt.z;
+        for (uint j = 0u; j < pc.bases; ++j) {
+            vec4 bn = base_normal[j * texels + index];
+            vec4 bt = base_tensor[j * texels + index];
+            uint row = 5u * j;
+            base[row * pc.stride + t] = bn.x;
+            base[(row + 1u) * pc.stride + t] = bn.y;
+            base[(row + 2u) * pc.stride + t] = bt.x;
+            base[(row + 3u) * pc.stride + t] = bt.y;
+            base[(row + 4u) * pc.stride + t] = bt.z;
+        }
         put_block2(0u, t, p);
-        put_texel(4u * CHANNELS, t, bn, bt);
-        x[30u * pc.stride + t] = ACT(0.0);
-        x[31u * pc.stride + t] = ACT(0.0);
+        put_bases(4u * CHANNELS, t, index);
+        put_zeros((4u + pc.bases) * CHANNELS, pc.a_rows, t);
         return;
     }
-    vec2 n = vec2(base[t], base[pc.stride + t]) + vec2(float(delta[t]), float(delta[pc.stride + t]));
-    vec3 s = vec3(base[2u * pc.stride + t], base[3u * pc.stride + t], base[4u * pc.stride + t])
-        + vec3(float(delta[2u * pc.stride + t]), float(delta[3u * pc.stride + t]), float(delta[4u * pc.stride + t]));
-    project(n, s);
+    vec2 n;
+    vec3 s;
+    gated_residual(t, n, s);
     for (uint d1 = 0u; d1 < 4u; ++d1) {
         uvec2 c1 = coords(child(p, d1, pc.k1_width, pc.k1_height), pc.k1_width);
         for (uint d2 = 0u; d2 < 4u; ++d2) {
@@ -86,6 +108,7 @@ void main() {
         }
     }
     put_block2(96u, t, p);
-    put_texel(120u, t, vec4(n, 0.0, bn.w), vec4(s, 0.0));
-    put_texel(126u, t, bn, bt);
+    put_texel(120u, t, vec4(n, 0.0, base_normal[index].w), vec4(s, 0.0));
+    put_bases(126u, t, index);
+    put_zeros(126u + pc.bases * CHANNELS, pc.b_rows, t);
 }

@@ -3,9 +3,10 @@
 
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
+use matmip::mip::Filter;
 use matmip::mipnet::{pyramid_batched, pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
 use matmip::{ContextOptions, Material};
-use matmip_tests::{max_difference, test_options, with_context};
+use matmip_tests::{max_difference, random_model, test_options, with_context};
 
 /// GPU vs CPU: the same f32 operations in nearly the same order; differences
 /// come from FMA contraction and the GPU's sqrt/division, amplified through
@@ -141,6 +142,38 @@ fn the_cpu_backend_matches_the_gpu_and_the_reference() {
             TOLERANCE,
             &format!("{w}x{h} vs the GPU in 64-texel tiles"),
         );
+    }
+}
+
+#[test]
+fn gated_models_of_two_and_four_bases_agree_on_every_path() {
+    let toksvig = Filter::from_name("toksvig").unwrap();
+    let sggx = Filter::from_name("sggx-linear").unwrap();
+    let lean = Filter::from_name("lean").unwrap();
+    for bases in [vec![toksvig, sggx], vec![Filter::Box, toksvig, lean, sggx]] {
+        let model = random_model(&bases, bases.len() as u64);
+        for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 67, 37)] {
+            let m = generate(pattern, w, h, 5);
+            let what = format!("{} bases, {w}x{h}", bases.len());
+            let reference = pyramid_cpu(&model, &m);
+            assert_close(
+                &pyramid_batched(&model, &m, &mut |_, _| {}),
+                &reference,
+                TOLERANCE,
+                &format!("{what}: CPU backend vs the reference"),
+            );
+            let tiled = GpuOptions {
+                tile: Some(32),
+                chunk: Some(64),
+                ..F32
+            };
+            assert_close(
+                &gpu(test_options(), &model, &m, tiled),
+                &reference,
+                TOLERANCE,
+                &format!("{what}: GPU in 32-texel tiles vs the reference"),
+            );
+        }
     }
 }
 

@@ -1,26 +1,30 @@
 //! The MIPNet cascade on batches of tiles, unrolled over five levels of a
-//! 32x32 tile, on top of the base filter's levels B1..B5 (computed from
-//! level 0 by the SDK, constants here): L1 = A(L0, B1); then
-//! L~(k+2) = A(L(k+1), B(k+2)) and L(k+2) = B(L(k), L(k+1), L~(k+2), B(k+2)).
-//! Every level is project(base + delta): the network only changes the normal
-//! and the tensor; height is box filtered.
+//! 32x32 tile, on top of the base filters' levels B1..B5 (computed from
+//! level 0 by the SDK, constants here, the K filters' texels side by side in
+//! the channels): L1 = A(L0, B1); then L~(k+2) = A(L(k+1), B(k+2)) and
+//! L(k+2) = B(L(k), L(k+1), L~(k+2), B(k+2)). Every level is
+//! project(gate(bases) + delta), the gate the softmax of the network's last K
+//! outputs (for K > 1): the network only changes the normal and the tensor;
+//! height is box filtered.
 //!
 //! Flattening order (part of the weights format, `matmip::mipnet::INPUT_ORDER`):
 //! block texels row-major (top row first, left to right), and within a texel
 //! the channels (nx, ny, a, b, c, h'). H_A's input is the 2x2 block of level
-//! k-1, then the base texel; H_B's the 4x4 block of level k-2, the 2x2 block
-//! of level k-1, H_A's estimate, then the base texel.
+//! k-1, then the base texels; H_B's the 4x4 block of level k-2, the 2x2 block
+//! of level k-1, H_A's estimate, then the base texels.
 
 use burn::prelude::*;
+use burn::tensor::activation::softmax;
 
-use crate::model::{MipNet, OUTPUTS};
+use crate::model::{MipNet, CHANNELS, OUTPUTS};
 
 /// Smallest linear roughness, as in the SDK.
 pub const EPS: f32 = matmip::material::ALPHA_EPS;
 /// Network normals live on the disk of this radius, as in the SDK.
 pub const DISK: f32 = matmip::mipnet::DISK;
 
-/// A level of a batch of tiles: [tiles, rows, columns, (nx, ny, a, b, c, h')].
+/// A level of a batch of tiles: [tiles, rows, columns, (nx, ny, a, b, c, h')]
+/// (base levels: those six channels of each base filter in turn).
 pub type Level = Tensor<4>;
 
 /// Every aligned `k x k` block as one row of `k * k * 6` inputs, row-major.
@@ -71,12 +75,30 @@ pub fn project(level: Level) -> Level {
     Tensor::cat(vec![nx, ny, a, b, c, channel(&level, 5)], 3)
 }
 
-/// box(prev) + delta (on the first five channels), projected.
-fn residual(base: Level, delta: Tensor<2>) -> Level {
-    let [n, h, w, _] = base.dims();
-    let delta = delta.reshape([n, h, w, OUTPUTS]);
-    let changed = base.clone().narrow(3, 0, OUTPUTS) + delta;
-    project(Tensor::cat(vec![changed, channel(&base, 5)], 3))
+/// The gate of `bases` (a base level, K filters) by the network's output
+/// `out` ([texels, 5 + K], the logits last): the filters' (nx, ny, a, b, c)
+/// weighted by the softmax of the logits; one filter is taken as it is. As
+/// `matmip::mipnet::blend`.
+fn gate(bases: &Level, out: Tensor<2>) -> Tensor<2> {
+    let [n, h, w, c] = bases.dims();
+    let k = c / CHANNELS;
+    let rows = bases
+        .clone()
+        .reshape([n * h * w, k, CHANNELS])
+        .narrow(2, 0, OUTPUTS);
+    if k == 1 {
+        return rows.reshape([n * h * w, OUTPUTS]);
+    }
+    let weights = softmax(out.narrow(1, OUTPUTS, k), 1).reshape([n * h * w, k, 1]);
+    (rows * weights).sum_dim(1).reshape([n * h * w, OUTPUTS])
+}
+
+/// gate(bases) + the network's deltas, projected, with the bases' height.
+fn residual(bases: &Level, out: Tensor<2>) -> Level {
+    let [n, h, w, _] = bases.dims();
+    let deltas = out.clone().narrow(1, 0, OUTPUTS);
+    let changed = (gate(bases, out) + deltas).reshape([n, h, w, OUTPUTS]);
+    project(Tensor::cat(vec![changed, channel(bases, 5)], 3))
 }
 
 /// One texel per row.
@@ -85,13 +107,13 @@ fn texel_rows(level: &Level) -> Tensor<2> {
     level.clone().reshape([n * h * w, c])
 }
 
-/// H_A: level k from level k-1 and the base filter's level k.
+/// H_A: level k from level k-1 and the base filters' level k.
 pub fn step_a(net: &MipNet, prev: &Level, base: &Level) -> Level {
     let x = Tensor::cat(vec![blocks(prev.clone(), 2), texel_rows(base)], 1);
-    residual(base.clone(), net.a.forward(x))
+    residual(base, net.a.forward(x))
 }
 
-/// H_B: level k from levels k-2, k-1, H_A's estimate and the base filter's level k.
+/// H_B: level k from levels k-2, k-1, H_A's estimate and the base filters' level k.
 pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level, base: &Level) -> Level {
     let x = Tensor::cat(
         vec![
@@ -102,11 +124,11 @@ pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level, base: &Lev
         ],
         1,
     );
-    residual(base.clone(), net.b.forward(x))
+    residual(base, net.b.forward(x))
 }
 
 /// Levels 1..=`bases.len()` of the cascade from level 0 on top of the base
-/// filter's levels 1.. (`bases[k - 1]` is level k).
+/// filters' levels 1.. (`bases[k - 1]` is level k).
 pub fn cascade(net: &MipNet, level0: &Level, bases: &[Level]) -> Vec<Level> {
     let mut levels = vec![level0.clone()];
     for (i, base) in bases.iter().enumerate() {

@@ -108,7 +108,7 @@ pub fn level_tensor(levels: &[&Material], device: &Device) -> Level {
 /// ground truth radiance, all as [tiles, pairs, rows, columns].
 pub struct Batch {
     pub level0: Level,
-    /// The base filter's levels 1..=5 of the tiles (constants of the cascade).
+    /// The base filters' levels 1..=5 of the tiles (constants of the cascade).
     pub bases: Vec<Level>,
     pub levels: Vec<LevelTargets>,
 }
@@ -129,11 +129,21 @@ fn t4(data: Vec<f32>, shape: [usize; 4], device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data, shape), device)
 }
 
-/// The levels 1..=5 of `base`'s pyramid of each of `tiles`, as network levels.
-pub fn base_levels(base: Filter, tiles: &[&Material], device: &Device) -> Vec<Level> {
-    let pyramids: Vec<Vec<Material>> = tiles.par_iter().map(|t| pyramid_cpu(base, t)).collect();
-    (1..=LEVELS)
-        .map(|k| level_tensor(&pyramids.iter().map(|p| &p[k]).collect::<Vec<_>>(), device))
+/// The levels 1..=5 of the pyramids of each of `tiles` by each of `bases`,
+/// as network levels with the filters' channels side by side.
+pub fn base_levels(bases: &[Filter], tiles: &[&Material], device: &Device) -> Vec<Level> {
+    let per_filter: Vec<Vec<Level>> = bases
+        .iter()
+        .map(|&base| {
+            let pyramids: Vec<Vec<Material>> =
+                tiles.par_iter().map(|t| pyramid_cpu(base, t)).collect();
+            (1..=LEVELS)
+                .map(|k| level_tensor(&pyramids.iter().map(|p| &p[k]).collect::<Vec<_>>(), device))
+                .collect()
+        })
+        .collect();
+    (0..LEVELS)
+        .map(|k| Tensor::cat(per_filter.iter().map(|l| l[k].clone()).collect(), 3))
         .collect()
 }
 
@@ -141,7 +151,7 @@ pub fn base_levels(base: Filter, tiles: &[&Material], device: &Device) -> Vec<Le
 /// random light-view pairs per tile, on top of the `base` filter.
 pub fn batch(
     model: BrdfModel,
-    base: Filter,
+    bases: &[Filter],
     tiles: &[Tile],
     pairs: usize,
     rng: &mut Rng,
@@ -199,7 +209,7 @@ pub fn batch(
         .collect();
     let inputs: Vec<&Material> = tiles.iter().map(|t| &t.levels[0]).collect();
     let level0 = level_tensor(&inputs, device);
-    let bases = base_levels(base, &inputs, device);
+    let bases = base_levels(bases, &inputs, device);
     let levels = (1..=LEVELS)
         .map(|k| {
             let s = tiles[0].levels[k].width as usize;

@@ -45,7 +45,7 @@ pub fn export(
         "width_a": options.preset.width_a,
         "width_b": options.preset.width_b,
         "brdf": options.model.name(),
-        "base_filter": options.base.name(),
+        "base_filters": options.bases.iter().map(|f| f.name()).collect::<Vec<_>>(),
         "loss": {"l1": options.l1, "flip_colour": options.perceptual, "flip": options.flip},
         "input_order": INPUT_ORDER,
         "activation": format!("leaky_relu {}", matmip::mipnet::LEAKY_SLOPE),

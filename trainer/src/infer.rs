@@ -14,9 +14,14 @@ use crate::model::MipNet;
 use crate::tiles::{tiles, TILE};
 
 /// Levels 0..=5 of `m` (sides multiples of 32): level 0 as given, levels 1..5
-/// with MIPNet's (on top of `base`) normals and tensors and the box filter's colour, metallic
+/// with MIPNet's (on top of `bases`) normals and tensors and the box filter's colour, metallic
 /// and height.
-pub fn mipnet_levels(net: &MipNet, base: Filter, m: &Material, device: &Device) -> Vec<Material> {
+pub fn mipnet_levels(
+    net: &MipNet,
+    bases: &[Filter],
+    m: &Material,
+    device: &Device,
+) -> Vec<Material> {
     let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m)
         .into_iter()
         .take(LEVELS + 1)
@@ -28,7 +33,7 @@ pub fn mipnet_levels(net: &MipNet, base: Filter, m: &Material, device: &Device) 
         let predicted = cascade(
             net,
             &level_tensor(&tiles, device),
-            &base_levels(base, &tiles, device),
+            &base_levels(bases, &tiles, device),
         );
         for (k, level) in predicted.into_iter().enumerate() {
             let [n, s, _, _] = level.dims();

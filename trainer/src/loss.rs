@@ -92,10 +92,15 @@ pub fn mipnet_loss(objective: Objective, net: &MipNet, batch: &Batch, pairs: usi
     )
 }
 
-/// The same loss for the base filter's levels of the batch (what an
-/// untrained network gives).
+/// The same loss for the first base filter's levels of the batch (what an
+/// untrained network over that one base gives).
 pub fn base_loss(objective: Objective, batch: &Batch, pairs: usize) -> Tensor<1> {
-    levels_loss(objective, &batch.bases, batch, pairs)
+    let first: Vec<Level> = batch
+        .bases
+        .iter()
+        .map(|b| b.clone().narrow(3, 0, crate::model::CHANNELS))
+        .collect();
+    levels_loss(objective, &first, batch, pairs)
 }
 
 /// The same loss for the box pyramids of the batch's tiles (the baseline).

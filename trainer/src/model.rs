@@ -1,8 +1,9 @@
 //! The two MLPs of MIPNet (docs/mipnet.md): H_A maps a 2x2 block of level
-//! k-1 and the base filter's texel of level k (30 inputs) to a residual of
-//! level k, H_B the 4x4 block of level k-2, the 2x2 block of level k-1, H_A's
-//! estimate and the base texel of level k (132 inputs). LeakyReLU between
-//! layers (the SDK's slope), none on the output.
+//! k-1 and the base filters' texels of level k (24 + 6K inputs) to a
+//! residual of level k and the gate logits, H_B the 4x4 block of level k-2,
+//! the 2x2 block of level k-1, H_A's estimate and the base texels of level k
+//! (126 + 6K inputs). LeakyReLU between layers (the SDK's slope), none on the
+//! output.
 
 use burn::module::Param;
 use burn::nn::Linear;
@@ -12,7 +13,7 @@ use burn::tensor::activation::leaky_relu;
 use crate::data::Rng;
 
 // The network's shape is the SDK's: it checks the weights against it on load.
-pub use matmip::mipnet::{A_INPUTS, B_INPUTS, CHANNELS, LEAKY_SLOPE, OUTPUTS};
+pub use matmip::mipnet::{a_inputs, b_inputs, net_outputs, CHANNELS, LEAKY_SLOPE, OUTPUTS};
 
 /// Widths of the hidden layers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -52,7 +53,7 @@ impl Mlp {
     /// `rng`: weights and biases uniform in +-1/sqrt(fan-in) (burn's default
     /// Kaiming-uniform, but from the run's own seed, so a run is
     /// reproducible), except the output layer, which starts at zero so that
-    /// an untrained cascade is exactly its base filter.
+    /// an untrained cascade is exactly its base filter (the mean of its bases).
     pub fn new(dims: &[usize], rng: &mut Rng, device: &Device) -> Mlp {
         let last = dims.len().saturating_sub(2);
         let layers = dims
@@ -101,23 +102,24 @@ pub struct MipNet {
 }
 
 impl MipNet {
-    /// A freshly initialised network of `preset`'s widths, the same for the
-    /// same `seed`.
-    pub fn new(preset: Preset, seed: u64, device: &Device) -> MipNet {
+    /// A freshly initialised network of `preset`'s widths over `bases` base
+    /// filters, the same for the same `seed`.
+    pub fn new(preset: Preset, bases: usize, seed: u64, device: &Device) -> MipNet {
         let mut rng = Rng(seed);
+        let outputs = net_outputs(bases);
         MipNet {
             a: Mlp::new(
-                &[A_INPUTS, preset.width_a, preset.width_a, OUTPUTS],
+                &[a_inputs(bases), preset.width_a, preset.width_a, outputs],
                 &mut rng,
                 device,
             ),
             b: Mlp::new(
                 &[
-                    B_INPUTS,
+                    b_inputs(bases),
                     preset.width_b,
                     preset.width_b,
                     preset.width_b,
-                    OUTPUTS,
+                    outputs,
                 ],
                 &mut rng,
                 device,

@@ -21,8 +21,8 @@ use crate::model::{MipNet, Preset};
 pub struct TrainOptions {
     pub preset: Preset,
     pub model: BrdfModel,
-    /// The analytic filter the residuals sit on.
-    pub base: Filter,
+    /// The analytic filters whose gated blend the residuals sit on.
+    pub bases: Vec<Filter>,
     /// Weight of the loss's L1 term.
     pub l1: f32,
     /// Weight of the loss's FLIP-like colour term.
@@ -93,7 +93,7 @@ const COMPARED: [&str; 4] = ["box", "toksvig", "lean", "sggx-linear"];
 /// evaluation protocol of `matmip eval` (CPU reference renderer).
 pub fn validate_protocol(
     model: BrdfModel,
-    base: Filter,
+    bases: &[Filter],
     net: &MipNet,
     materials: &[matmip::Material],
     device: &Device,
@@ -110,7 +110,7 @@ pub fn validate_protocol(
             .filter_map(|n| Filter::from_name(n))
             .map(|f| matmip::mip::pyramid_cpu(f, m))
             .collect();
-        pyramids.push(crate::infer::mipnet_levels(net, base, m, device));
+        pyramids.push(crate::infer::mipnet_levels(net, bases, m, device));
         let Ok(e) = evaluate(
             Backend::Cpu,
             model,
@@ -185,7 +185,7 @@ pub fn validate(
     for chunk in tiles.chunks(options.batch) {
         let b = batch(
             options.model,
-            options.base,
+            &options.bases,
             chunk,
             options.pairs,
             &mut rng,
@@ -288,7 +288,7 @@ pub fn train(
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let device = crate::cpu_device().autodiff();
     // The weights draw from their own stream of the run's seed, the data from another.
-    let mut net = MipNet::new(options.preset, !options.seed, &device);
+    let mut net = MipNet::new(options.preset, options.bases.len(), !options.seed, &device);
     let mut start = 0;
     if let Some(step) = checkpoint_step(&options.out) {
         let mut store = SafetensorsStore::from_file(checkpoint_path(&options.out));
@@ -314,7 +314,7 @@ pub fn train(
         let tiles = draw(train_tiles, options.batch, &mut rng);
         let b = batch(
             options.model,
-            options.base,
+            &options.bases,
             &tiles,
             options.pairs,
             &mut rng,
@@ -345,7 +345,7 @@ pub fn train(
                         name.clone(),
                         validate_protocol(
                             options.model,
-                            options.base,
+                            &options.bases,
                             &net.valid(),
                             ms,
                             &crate::cpu_device(),

@@ -1,5 +1,7 @@
 //! The trainer's forward pass and the SDK's MIPNet inference (the reference
-//! and the CPU backend) agree: on the shipped model, and after an export from the trainer loaded by the SDK.
+//! and the CPU backend) agree: on the shipped model (format version 2, one
+//! base), and after an export from the trainer (version 3, a gate over two
+//! bases) loaded by the SDK.
 
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
@@ -30,7 +32,7 @@ fn worst(a: &Material, b: &Material) -> f32 {
 
 fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
     let device = matmip_trainer::cpu_device();
-    let trainer = mipnet_levels(net, model.base, m, &device);
+    let trainer = mipnet_levels(net, &model.bases, m, &device);
     let reference = pyramid_cpu(model, m);
     let backend = pyramid_batched(model, m, &mut |_, _| {});
     for (what, sdk) in [("reference", reference), ("CPU backend", backend)] {
@@ -49,7 +51,7 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
 #[test]
 fn shipped_model_runs_the_same_in_trainer_and_sdk() {
     let device = matmip_trainer::cpu_device();
-    let mut net = MipNet::new(FAST, 1, &device);
+    let mut net = MipNet::new(FAST, 1, 1, &device);
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../sdk/models/mipnet-ggx-fast.safetensors"
@@ -66,11 +68,15 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     let out = std::env::temp_dir().join(format!("matmip-parity-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let tiles: Vec<_> = matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2));
-    let base = matmip::mip::Filter::SggxLinear;
+    // Two bases: the gate's softmax runs in both, after three steps away from zero.
+    let bases = vec![
+        matmip::mip::Filter::from_name("toksvig").unwrap(),
+        matmip::mip::Filter::SggxLinear,
+    ];
     let options = TrainOptions {
         preset: FAST,
         model: BrdfModel::Ggx,
-        base,
+        bases: bases.clone(),
         l1: 1.0,
         perceptual: 0.0,
         flip: 0.0,
@@ -94,9 +100,9 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     .expect("train");
     let weights = out.join("mipnet-ggx-fast.safetensors");
     let model = Model::load(&weights).expect("the SDK loads the trainer's export");
-    assert_eq!(model.base, base);
+    assert_eq!(model.bases, bases);
     let device = matmip_trainer::cpu_device();
-    let mut net = MipNet::new(FAST, 1, &device);
+    let mut net = MipNet::new(FAST, bases.len(), 1, &device);
     net.load_from(&mut SafetensorsStore::from_file(&weights))
         .expect("reload");
     assert_agree(&net, &model, &generate(Pattern::Cellular, 96, 64, 5));

@@ -32,12 +32,12 @@ fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
 fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let device = matmip_trainer::cpu_device();
     let tiles = training_tiles(Pattern::Grooves);
-    let net = MipNet::new(FAST, 1, &device);
+    let net = MipNet::new(FAST, 1, 1, &device);
     let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
     let levels = cascade(
         &net,
         &level_tensor(&inputs, &device),
-        &base_levels(TOKSVIG, &inputs, &device),
+        &base_levels(&[TOKSVIG], &inputs, &device),
     );
     for (k, level) in levels.iter().enumerate() {
         let s = 32 >> (k + 1);
@@ -60,8 +60,8 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
 fn a_tiny_run_lowers_the_loss() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Grooves);
-    let b = batch(BrdfModel::Ggx, TOKSVIG, &tiles, 4, &mut Rng(3), &device);
-    let mut net = MipNet::new(FAST, 1, &device);
+    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let mut net = MipNet::new(FAST, 1, 1, &device);
     let mut optim = AdamConfig::new().init();
     let first = values(mipnet_loss(GGX, &net, &b, 4))[0];
     let baseline = values(base_loss(GGX, &b, 4))[0];
@@ -87,9 +87,9 @@ fn a_tiny_run_lowers_the_loss() {
 fn export_and_reload_give_the_same_outputs() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Noise);
-    let b = batch(BrdfModel::Ggx, TOKSVIG, &tiles, 2, &mut Rng(9), &device);
+    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 2, &mut Rng(9), &device);
     // A few steps, so the weights (and the output layer) are no longer their init.
-    let mut net = MipNet::new(FAST, 1, &device);
+    let mut net = MipNet::new(FAST, 1, 1, &device);
     let mut optim = AdamConfig::new().init();
     for _ in 0..5 {
         let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
@@ -99,7 +99,7 @@ fn export_and_reload_give_the_same_outputs() {
         std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
     net.save_into(&mut store).expect("save");
-    let mut loaded = MipNet::new(FAST, 1, &device);
+    let mut loaded = MipNet::new(FAST, 1, 1, &device);
     loaded
         .load_from(&mut SafetensorsStore::from_file(&tmp))
         .expect("load");
@@ -108,7 +108,7 @@ fn export_and_reload_give_the_same_outputs() {
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(
         out(&net),
-        out(&MipNet::new(FAST, 1, &device)),
+        out(&MipNet::new(FAST, 1, 1, &device)),
         "trained weights change the output"
     );
 }
@@ -122,7 +122,7 @@ fn training_checkpoints_resumes_and_exports() {
     let mut options = TrainOptions {
         preset: FAST,
         model: BrdfModel::Ggx,
-        base: TOKSVIG,
+        bases: vec![TOKSVIG],
         l1: 1.0,
         perceptual: 0.5,
         flip: 0.5,
@@ -163,7 +163,7 @@ fn training_checkpoints_resumes_and_exports() {
         serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap())
             .unwrap();
     assert_eq!(meta["format_version"], matmip::mipnet::FORMAT_VERSION);
-    assert_eq!(meta["base_filter"], "toksvig");
+    assert_eq!(meta["base_filters"], serde_json::json!(["toksvig"]));
     assert_eq!(
         (meta["width_a"].as_u64(), meta["width_b"].as_u64()),
         (Some(64), Some(128))
@@ -191,7 +191,7 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     use matmip_trainer::infer::mipnet_levels;
     let device = matmip_trainer::cpu_device();
     let m = generate(Pattern::Cellular, 96, 64, 2);
-    let levels = mipnet_levels(&MipNet::new(FAST, 1, &device), TOKSVIG, &m, &device);
+    let levels = mipnet_levels(&MipNet::new(FAST, 1, 1, &device), &[TOKSVIG], &m, &device);
     let boxed = matmip::mip::pyramid_cpu(TOKSVIG, &m);
     for k in 1..=5 {
         let worst = levels[k]

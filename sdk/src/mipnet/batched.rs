@@ -9,9 +9,9 @@
 
 use rayon::prelude::*;
 
-use super::cpu::{a_input, b_input, base_texel, chain, residual, store, LevelRef};
+use super::cpu::{a_input, b_input, base_texels, chain, store, LevelRef};
 use super::model::leaky_relu;
-use super::{Mlp, Model, A_INPUTS, B_INPUTS, CHANNELS, OUTPUTS};
+use super::{residual, Mlp, Model, CHANNELS, OUTPUTS};
 use crate::material::Material;
 use crate::mip::Planes;
 
@@ -24,7 +24,8 @@ const CHUNK: usize = 128;
 struct Scratch {
     input: Vec<f32>,
     activations: [Vec<f32>; 2],
-    base: Vec<[f32; CHANNELS]>,
+    /// The base filters' texels, one row of them per texel.
+    bases: Vec<[f32; CHANNELS]>,
     estimate: Vec<[f32; OUTPUTS]>,
 }
 
@@ -84,17 +85,22 @@ fn forward<'s>(
 }
 
 /// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
-/// on top of `base` (the base filter's level k), a chunk of texels at a time.
+/// on top of `bases` (the base filters' levels k), a chunk of texels at a time.
 fn mipnet_level(
     model: &Model,
     k2: Option<LevelRef>,
     k1: LevelRef,
-    base: &Material,
+    bases: &[&Material],
     next: &mut Planes,
 ) {
     let [_, normal, tensor] = next;
-    let w = base.width as usize;
+    let w = bases[0].width as usize;
     let at = |i: usize| ((i % w) as u32, (i / w) as u32);
+    let (k, a_width, b_width) = (
+        bases.len(),
+        model.a.layers[0].inputs,
+        model.b.layers[0].inputs,
+    );
     normal
         .par_chunks_mut(CHUNK)
         .zip(tensor.par_chunks_mut(CHUNK))
@@ -102,33 +108,35 @@ fn mipnet_level(
         .for_each_init(Scratch::default, |s, (chunk, (normals, tensors))| {
             let first = chunk * CHUNK;
             let rows = normals.len();
-            s.base.clear();
-            s.base
-                .extend((first..first + rows).map(|i| base_texel(base, i)));
-            s.input.resize(rows * B_INPUTS, 0.0);
-            for (r, b) in s.base.iter().enumerate() {
-                a_input(&k1, at(first + r), b, &mut s.input[r * A_INPUTS..]);
+            s.bases.resize(rows * k, [0.0; CHANNELS]);
+            for (r, b) in s.bases.chunks_exact_mut(k).enumerate() {
+                base_texels(bases, first + r, b);
             }
-            let deltas = forward(&model.a, &s.input, rows, &mut s.activations);
+            s.input.resize(rows * b_width, 0.0);
+            for (r, b) in s.bases.chunks_exact(k).enumerate() {
+                a_input(&k1, at(first + r), b, &mut s.input[r * a_width..]);
+            }
+            let outputs = forward(&model.a, &s.input, rows, &mut s.activations);
+            let per_row = outputs.len() / rows;
             s.estimate.clear();
             s.estimate.extend(
-                s.base
-                    .iter()
-                    .zip(deltas.chunks_exact(OUTPUTS))
-                    .map(|(b, d)| residual(b, d)),
+                s.bases
+                    .chunks_exact(k)
+                    .zip(outputs.chunks_exact(per_row))
+                    .map(|(b, o)| residual(b, o)),
             );
             if let Some(k2) = &k2 {
-                for (r, (b, e)) in s.base.iter().zip(&s.estimate).enumerate() {
-                    b_input(k2, &k1, at(first + r), e, b, &mut s.input[r * B_INPUTS..]);
+                for (r, (b, e)) in s.bases.chunks_exact(k).zip(&s.estimate).enumerate() {
+                    b_input(k2, &k1, at(first + r), e, b, &mut s.input[r * b_width..]);
                 }
-                let deltas = forward(&model.b, &s.input, rows, &mut s.activations);
-                for ((e, b), d) in s
+                let outputs = forward(&model.b, &s.input, rows, &mut s.activations);
+                for ((e, b), o) in s
                     .estimate
                     .iter_mut()
-                    .zip(&s.base)
-                    .zip(deltas.chunks_exact(OUTPUTS))
+                    .zip(s.bases.chunks_exact(k))
+                    .zip(outputs.chunks_exact(per_row))
                 {
-                    *e = residual(b, d);
+                    *e = residual(b, o);
                 }
             }
             for ((v, n), t) in s.estimate.iter().zip(normals).zip(tensors) {

@@ -3,7 +3,9 @@
 
 use rayon::prelude::*;
 
-use super::{network_texel, project, stored_normal, Model, A_INPUTS, B_INPUTS, CHANNELS, OUTPUTS};
+use super::{
+    b_inputs, network_texel, residual, stored_normal, Model, CHANNELS, MAX_BASES, OUTPUTS,
+};
 use crate::material::{level_sizes, Material};
 use crate::mip::{downsample_cpu, pyramid_cpu as filter_pyramid, to_material, to_planes, Planes};
 
@@ -63,60 +65,70 @@ fn block4(k2: &LevelRef, k1: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
     }
 }
 
-/// `base + delta`, projected: (nx, ny, a, b, c).
-pub(super) fn residual(base: &[f32; CHANNELS], delta: &[f32]) -> [f32; OUTPUTS] {
-    project(std::array::from_fn(|i| base[i] + delta[i]))
+/// Copies the bases' network texels after `at` in `out`, one after the other.
+fn put_bases(bases: &[[f32; CHANNELS]], at: usize, out: &mut [f32]) {
+    for (j, b) in bases.iter().enumerate() {
+        out[at + j * CHANNELS..at + (j + 1) * CHANNELS].copy_from_slice(b);
+    }
 }
 
 /// H_A's input for output texel (x, y): the 2x2 block of `k1`, then the base
-/// filter's texel (`A_INPUTS` values into `out`).
-pub(super) fn a_input(k1: &LevelRef, (x, y): (u32, u32), base: &[f32; CHANNELS], out: &mut [f32]) {
+/// filters' texels (`a_inputs(bases.len())` values into `out`).
+pub(super) fn a_input(
+    k1: &LevelRef,
+    (x, y): (u32, u32),
+    bases: &[[f32; CHANNELS]],
+    out: &mut [f32],
+) {
     block2(k1, x, y, &mut out[..4 * CHANNELS]);
-    out[4 * CHANNELS..A_INPUTS].copy_from_slice(base);
+    put_bases(bases, 4 * CHANNELS, out);
 }
 
 /// H_B's input for output texel (x, y): the 4x4 block of `k2`, the 2x2 block
-/// of `k1`, H_A's estimate with the base's h', then the base filter's texel
-/// (`B_INPUTS` values into `out`).
+/// of `k1`, H_A's estimate with the bases' h', then the base filters' texels
+/// (`b_inputs(bases.len())` values into `out`).
 pub(super) fn b_input(
     k2: &LevelRef,
     k1: &LevelRef,
     (x, y): (u32, u32),
     estimate: &[f32; OUTPUTS],
-    base: &[f32; CHANNELS],
+    bases: &[[f32; CHANNELS]],
     out: &mut [f32],
 ) {
-    let (blocks, rest) = out[..B_INPUTS].split_at_mut(16 * CHANNELS);
+    let (blocks, rest) = out.split_at_mut(16 * CHANNELS);
     block4(k2, k1, x, y, blocks);
     block2(k1, x, y, &mut rest[..4 * CHANNELS]);
     rest[4 * CHANNELS..5 * CHANNELS - 1].copy_from_slice(estimate);
-    rest[5 * CHANNELS - 1] = base[CHANNELS - 1];
-    rest[5 * CHANNELS..].copy_from_slice(base);
+    rest[5 * CHANNELS - 1] = bases[0][CHANNELS - 1];
+    put_bases(bases, 5 * CHANNELS, rest);
 }
 
 /// Output texel (x, y) of level k from level k-1 (`k1`), past level 1
-/// level k-2 (`k2`), and the base filter's texel of level k (`base`, a
-/// network texel). Returns (nx, ny, a, b, c).
+/// level k-2 (`k2`), and the base filters' network texels of level k
+/// (`bases`). Returns (nx, ny, a, b, c).
 fn texel_step(
     model: &Model,
     k2: Option<&LevelRef>,
     k1: &LevelRef,
     x: u32,
     y: u32,
-    base: [f32; CHANNELS],
+    bases: &[[f32; CHANNELS]],
 ) -> [f32; OUTPUTS] {
-    let mut input = [0.0f32; B_INPUTS];
-    a_input(k1, (x, y), &base, &mut input);
-    let estimate = residual(&base, &model.a.forward(&input[..A_INPUTS]));
+    let mut input = [0.0f32; b_inputs(MAX_BASES)];
+    a_input(k1, (x, y), bases, &mut input);
+    let estimate = residual(bases, &model.a.forward(&input[..model.a.layers[0].inputs]));
     let Some(k2) = k2 else { return estimate };
-    b_input(k2, k1, (x, y), &estimate, &base, &mut input);
-    residual(&base, &model.b.forward(&input))
+    b_input(k2, k1, (x, y), &estimate, bases, &mut input);
+    residual(bases, &model.b.forward(&input[..model.b.layers[0].inputs]))
 }
 
-/// The network texel of texel `i` of the base filter's level.
-pub(super) fn base_texel(base: &Material, i: usize) -> [f32; CHANNELS] {
-    let (n, t) = (base.normal[i], base.roughness[i]);
-    network_texel([n[0], n[1], n[2], base.height_map[i]], [t.a, t.b, t.c, 0.0])
+/// The network texels of texel `i` of the base filters' levels, into `out`
+/// (one per base).
+pub(super) fn base_texels(bases: &[&Material], i: usize, out: &mut [[f32; CHANNELS]]) {
+    for (o, base) in out.iter_mut().zip(bases) {
+        let (n, t) = (base.normal[i], base.roughness[i]);
+        *o = network_texel([n[0], n[1], n[2], base.height_map[i]], [t.a, t.b, t.c, 0.0]);
+    }
 }
 
 /// Writes a network result (nx, ny, a, b, c) into a level's normal texel
@@ -128,23 +140,25 @@ pub(super) fn store(v: [f32; OUTPUTS], normal: &mut [f32; 4], tensor: &mut [f32;
 }
 
 /// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
-/// on top of `base` (the base filter's level k), one texel at a time.
+/// on top of `bases` (the base filters' levels k), one texel at a time.
 fn mipnet_level(
     model: &Model,
     k2: Option<LevelRef>,
     k1: LevelRef,
-    base: &Material,
+    bases: &[&Material],
     next: &mut Planes,
 ) {
     let [_, normal, tensor] = next;
-    let w = base.width as usize;
+    let w = bases[0].width as usize;
     normal
         .par_chunks_mut(w)
         .zip(tensor.par_chunks_mut(w))
         .enumerate()
         .for_each(|(y, (nrow, trow))| {
+            let mut b = [[0.0; CHANNELS]; MAX_BASES];
+            let b = &mut b[..bases.len()];
             for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
-                let b = base_texel(base, y * w + x);
+                base_texels(bases, y * w + x, b);
                 store(
                     texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, b),
                     n,
@@ -155,8 +169,8 @@ fn mipnet_level(
 }
 
 /// Rewrites level k's normal and tensor (box level `next`) from levels k-1,
-/// k-2 and the base filter's level k.
-pub(super) type LevelStep = fn(&Model, Option<LevelRef>, LevelRef, &Material, &mut Planes);
+/// k-2 and the base filters' levels k.
+pub(super) type LevelStep = fn(&Model, Option<LevelRef>, LevelRef, &[&Material], &mut Planes);
 
 /// The MIPNet chain of `level0` down to 1x1, level 0 included, each level's
 /// networks run by `step`; `progress(done, total)` counts levels.
@@ -167,7 +181,11 @@ pub(super) fn chain(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
     let sizes = level_sizes(level0.width, level0.height);
-    let base = filter_pyramid(model.base, level0);
+    let bases: Vec<Vec<Material>> = model
+        .bases
+        .iter()
+        .map(|&f| filter_pyramid(f, level0))
+        .collect();
     let mut planes = vec![to_planes(level0)];
     for k in 1..sizes.len() {
         let (w, h) = sizes[k - 1];
@@ -177,7 +195,7 @@ pub(super) fn chain(
             model,
             k2,
             LevelRef::of(&planes[k - 1], sizes[k - 1]),
-            &base[k],
+            &bases.iter().map(|p| &p[k]).collect::<Vec<_>>(),
             &mut next,
         );
         planes.push(next);
@@ -224,7 +242,7 @@ mod tests {
             let m = generate(Pattern::Bricks, w, h, 3);
             let model = untrained();
             let mipnet = pyramid_cpu(&model, &m);
-            let base = filter_pyramid(model.base, &m);
+            let base = filter_pyramid(model.bases[0], &m);
             assert_eq!(mipnet.len(), base.len());
             for (k, (a, b)) in mipnet.iter().zip(&base).enumerate().skip(1) {
                 for i in 0..a.texels() {
@@ -248,11 +266,60 @@ mod tests {
     }
 
     #[test]
+    fn an_untrained_gate_over_two_bases_is_their_mean() {
+        use crate::mip::Filter;
+        use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp};
+        let zeros = |dims: &[usize]| Mlp {
+            layers: dims
+                .windows(2)
+                .map(|d| Layer {
+                    inputs: d[0],
+                    outputs: d[1],
+                    weight: vec![0.0; d[0] * d[1]],
+                    bias: vec![0.0; d[1]],
+                })
+                .collect(),
+        };
+        let bases = vec![Filter::from_name("toksvig").unwrap(), Filter::SggxLinear];
+        let model = Model::from_networks(
+            BrdfModel::Ggx,
+            bases.clone(),
+            zeros(&[a_inputs(2), 8, 8, net_outputs(2)]),
+            zeros(&[b_inputs(2), 8, 8, 8, net_outputs(2)]),
+            "zeros",
+        )
+        .unwrap();
+        let m = generate(Pattern::Cellular, 48, 40, 2);
+        let mipnet = pyramid_cpu(&model, &m);
+        let [p, q] = [0, 1].map(|j| filter_pyramid(bases[j], &m));
+        for k in 1..mipnet.len() {
+            for i in 0..mipnet[k].texels() {
+                let (n, t) = (mipnet[k].normal[i], mipnet[k].roughness[i]);
+                let (np, nq) = (p[k].normal[i], q[k].normal[i]);
+                let (tp, tq) = (p[k].roughness[i], q[k].roughness[i]);
+                // The stored normal is the unit normal of the mean (nx, ny).
+                let mean = [(np[0] + nq[0]) / 2.0, (np[1] + nq[1]) / 2.0];
+                let s = crate::mipnet::stored_normal(mean[0], mean[1]);
+                assert!(
+                    (0..3).all(|c| (n[c] - s[c]).abs() < 1e-5),
+                    "level {k} texel {i}"
+                );
+                assert!(
+                    (t.a - (tp.a + tq.a) / 2.0).abs() < 1e-6
+                        && (t.b - (tp.b + tq.b) / 2.0).abs() < 1e-6
+                        && (t.c - (tp.c + tq.c) / 2.0).abs() < 1e-6,
+                    "level {k} texel {i}: {t:?} vs {tp:?}, {tq:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn trained_model_corrects_its_base_where_normals_vary() {
         let m = generate(Pattern::Grooves, 64, 64, 1);
         let model = Model::builtin(BrdfModel::Ggx).unwrap();
         let mipnet = pyramid_cpu(&model, &m);
-        let base = filter_pyramid(model.base, &m);
+        let base = filter_pyramid(model.bases[0], &m);
         let diff: f32 = mipnet[3]
             .roughness
             .iter()

@@ -26,20 +26,20 @@ use crate::mip::{record_level, Pyramid, WallTimes};
 
 /// `shaders/mipnet_inputs.comp`: base term and network inputs of a chunk.
 pub static MIPNET_INPUTS: KernelSpec =
-    KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 40);
+    KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 52);
 /// `shaders/mipnet_dense.comp`: 16 outputs of a dense layer, specialised on its input count.
 pub static MIPNET_DENSE: KernelSpec =
     KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
 /// `shaders/mipnet_finish.comp`: residual and projection into the level.
 pub static MIPNET_FINISH: KernelSpec =
-    KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 12);
+    KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 16);
 /// The 16-bit-storage twins of the three kernels above.
 pub static MIPNET_INPUTS_F16: KernelSpec =
-    KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 40);
+    KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 52);
 pub static MIPNET_DENSE_F16: KernelSpec =
     KernelSpec::linear("mipnet_dense_f16", spirv::MIPNET_DENSE_F16, 3, 24);
 pub static MIPNET_FINISH_F16: KernelSpec =
-    KernelSpec::linear("mipnet_finish_f16", spirv::MIPNET_FINISH_F16, 4, 12);
+    KernelSpec::linear("mipnet_finish_f16", spirv::MIPNET_FINISH_F16, 4, 16);
 
 /// How weights and activations are stored on the device; arithmetic is f32 in both.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,10 +73,12 @@ impl Precision {
 
 /// Outputs per invocation of `mipnet_dense`.
 const BLOCK: usize = 16;
-/// Feature rows of H_A's input in the scratch buffers (30 used, a multiple of 4).
-const A_ROWS: usize = 32;
-/// Feature rows of H_B's input in the scratch buffers.
-const B_ROWS: usize = super::B_INPUTS;
+
+/// Feature rows of `inputs` inputs in the scratch buffers: `mipnet_dense`
+/// reads them four at a time, the rows past `inputs` hold zeros.
+fn input_rows(inputs: usize) -> usize {
+    inputs.div_ceil(4) * 4
+}
 
 /// How [`pyramid_gpu`] runs.
 #[derive(Clone, Copy, Debug, Default)]
@@ -154,6 +156,10 @@ struct Network {
     b: Vec<LayerPlan>,
     /// Feature rows the scratch buffers need.
     rows: u32,
+    /// Base filters, and H_A's and H_B's input rows.
+    bases: u32,
+    a_rows: u32,
+    b_rows: u32,
     inputs: Arc<Kernel>,
     finish: Arc<Kernel>,
     /// `mipnet_dense` per input count.
@@ -172,24 +178,29 @@ impl Network {
             Precision::F32 => (&MIPNET_DENSE, &MIPNET_INPUTS, &MIPNET_FINISH),
             Precision::F16 => (&MIPNET_DENSE_F16, &MIPNET_INPUTS_F16, &MIPNET_FINISH_F16),
         };
+        let (a_rows, b_rows) = (
+            input_rows(model.a.layers[0].inputs),
+            input_rows(model.b.layers[0].inputs),
+        );
         let mut packed = vec![];
-        let a = pack_mlp(&model.a, A_ROWS, &mut packed);
-        let b = pack_mlp(&model.b, B_ROWS, &mut packed);
+        let a = pack_mlp(&model.a, a_rows, &mut packed);
+        let b = pack_mlp(&model.b, b_rows, &mut packed);
         let rows = a
             .iter()
             .chain(&b)
             .map(|l| l.inputs.max(l.blocks * BLOCK as u32))
             .max()
-            .unwrap_or(B_ROWS as u32)
-            .max(B_ROWS as u32);
+            .unwrap_or(b_rows as u32);
         // Every pipeline of the run (the base filter's too), built in parallel.
         let mut inputs_counts: Vec<u32> = a.iter().chain(&b).map(|l| l.inputs).collect();
         inputs_counts.sort_unstable();
         inputs_counts.dedup();
         let mut requests: Vec<KernelRequest> = vec![(inputs_spec, vec![]), (finish_spec, vec![])];
         requests.extend(inputs_counts.iter().map(|&n| (dense_spec, vec![n])));
+        for &base in &model.bases {
+            requests.extend(crate::mip::kernel_requests(base));
+        }
         let built = ctx.kernels_for(&requests)?;
-        ctx.kernels_for(&crate::mip::kernel_requests(model.base))?;
         let dense: HashMap<u32, Arc<Kernel>> = inputs_counts
             .into_iter()
             .zip(built[2..].iter().cloned())
@@ -212,6 +223,9 @@ impl Network {
             a,
             b,
             rows,
+            bases: model.bases.len() as u32,
+            a_rows: a_rows as u32,
+            b_rows: b_rows as u32,
             inputs: built[0].clone(),
             finish: built[1].clone(),
             dense,
@@ -261,7 +275,13 @@ pub fn pyramid_gpu(
             .precision
             .unwrap_or_else(|| Precision::default_for(ctx)),
     )?;
-    let base = crate::mip::pyramid_gpu(ctx, model.base, level0)?;
+    let mut gpu_spans = vec![];
+    let mut bases = vec![];
+    for &filter in &model.bases {
+        let pyramid = crate::mip::pyramid_gpu(ctx, filter, level0)?;
+        gpu_spans.extend(pyramid.gpu_spans);
+        bases.push(pyramid.levels);
+    }
     let sizes = level_sizes(level0.width, level0.height);
     let mut out: Vec<Material> = vec![level0.clone()];
     out.extend(sizes[1..].iter().map(|&(w, h)| {
@@ -286,7 +306,6 @@ pub fn pyramid_gpu(
         sizes.len() - 1
     };
     let total = xs.len() * ys.len() + tiled as usize;
-    let mut gpu_spans = base.gpu_spans;
     for (t, (&(y, h), &(x, w))) in ys
         .iter()
         .flat_map(|y| xs.iter().map(move |x| (y, x)))
@@ -295,7 +314,7 @@ pub fn pyramid_gpu(
         gpu_spans.extend(run_chain(
             ctx,
             &net,
-            &base.levels,
+            &bases,
             &mut out,
             0,
             tile_levels,
@@ -314,7 +333,7 @@ pub fn pyramid_gpu(
         gpu_spans.extend(run_chain(
             ctx,
             &net,
-            &base.levels,
+            &bases,
             &mut out,
             tile_levels,
             sizes.len() - 1,
@@ -356,14 +375,31 @@ fn upload_rect(ctx: &Context, m: &Material, rect: Rect) -> Result<Planes> {
     ])
 }
 
+/// The normal and tensor planes of `rect` of each of `bases`, one after the
+/// other in one buffer per plane (as `mipnet_inputs` reads them).
+fn upload_bases(ctx: &Context, bases: &[&Material], rect: Rect) -> Result<[Buffer; 2]> {
+    let n = rect.texels();
+    let upload = |name: &str, plane: planes::Plane| {
+        Buffer::upload_with(ctx, name, n * bases.len(), |p: &mut [[f32; 4]]| {
+            for (base, part) in bases.iter().zip(p.chunks_exact_mut(n)) {
+                planes::pack_rect(base, rect, plane, part);
+            }
+        })
+    };
+    Ok([
+        upload("base normals", planes::Plane::Normal)?,
+        upload("base tensors", planes::Plane::Tensor)?,
+    ])
+}
+
 /// Levels `first + 1..=last` of `rect` (level-0 coordinates) from levels
-/// `first - 1` (past level 0) and `first` of `out` and the base filter's
-/// levels `base`, written back into `out`.
+/// `first - 1` (past level 0) and `first` of `out` and the base filters'
+/// pyramids `bases`, written back into `out`.
 #[allow(clippy::too_many_arguments)]
 fn run_chain(
     ctx: &Context,
     net: &Network,
-    base: &[Material],
+    bases: &[Vec<Material>],
     out: &mut [Material],
     first: usize,
     last: usize,
@@ -381,12 +417,13 @@ fn run_chain(
     for k in first.saturating_sub(1)..=first {
         levels[k] = Some(upload_rect(ctx, &out[k], at(k))?);
     }
-    let mut bases = vec![];
+    let mut base_planes = vec![];
     for k in first + 1..=last {
         let bytes = at(k).texels() as u64 * TEXEL_BYTES;
         let alloc = |name| Buffer::new(ctx, name, bytes, MemoryLocation::GpuOnly);
         levels[k] = Some([alloc("surface")?, alloc("normal")?, alloc("tensor")?]);
-        bases.push(upload_rect(ctx, &base[k], at(k))?);
+        let level: Vec<&Material> = bases.iter().map(|p| &p[k]).collect();
+        base_planes.push(upload_bases(ctx, &level, at(k))?);
     }
     let missing = || Error::Internal("mipnet level planes missing".into());
     let largest = (first + 1..=last)
@@ -412,7 +449,7 @@ fn run_chain(
         let planes = LevelPlanes {
             k2: k2.unwrap_or(src),
             k1: src,
-            base: &bases[k - first - 1],
+            base: &base_planes[k - first - 1],
             dst,
             has_b: k2.is_some(),
         };
@@ -470,7 +507,12 @@ impl Scratch {
                 bytes(net.rows, element),
                 MemoryLocation::GpuOnly,
             )?,
-            base: Buffer::new(ctx, "mipnet base", bytes(5, 4), MemoryLocation::GpuOnly)?,
+            base: Buffer::new(
+                ctx,
+                "mipnet base",
+                bytes(5 * net.bases, 4),
+                MemoryLocation::GpuOnly,
+            )?,
             stride,
         })
     }
@@ -484,11 +526,11 @@ struct Sizes {
 }
 
 /// Planes of one MIPNet step (k2 = k1 at level 1, where H_B does not run);
-/// `base` is the base filter's level.
+/// `base` holds the base filters' normals and tensors of the level.
 struct LevelPlanes<'a> {
     k2: &'a Planes,
     k1: &'a Planes,
-    base: &'a Planes,
+    base: &'a [Buffer; 2],
     dst: &'a Planes,
     has_b: bool,
 }
@@ -556,8 +598,8 @@ fn record_mipnet_level<'a>(
         whole(&planes.k2[2]),
         whole(&planes.k1[1]),
         whole(&planes.k1[2]),
+        whole(&planes.base[0]),
         whole(&planes.base[1]),
-        whole(&planes.base[2]),
         whole(&scratch.base),
         whole(&scratch.y),
         whole(&scratch.x),
@@ -578,6 +620,9 @@ fn record_mipnet_level<'a>(
                 count,
                 scratch.stride,
                 stage,
+                net.bases,
+                net.a_rows,
+                net.b_rows,
             ])
         };
         batch.dispatch(&net.inputs, &input_bindings, &inputs(0), groups)?;
@@ -603,7 +648,7 @@ fn record_mipnet_level<'a>(
         batch.dispatch(
             &net.finish,
             &bindings,
-            &push_words(&[first, count, scratch.stride]),
+            &push_words(&[first, count, scratch.stride, net.bases]),
             groups,
         )?;
         batch.barrier();

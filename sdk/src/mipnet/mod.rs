@@ -1,13 +1,16 @@
 //! MIPNet inference (docs/mipnet.md): normal-map detail lost in coarse
 //! mips becomes anisotropic roughness.
 //!
-//! Every step is a residual on top of an analytic filter, the model's
-//! *base* (Toksvig, SGGX-linear, LEAN or box, named in its metadata): the
-//! base filter's pyramid of level 0 is built first, then level 1 =
-//! project(base_1 + H_A(level 0, base_1)) and every later level k =
-//! project(base_k + H_B(level k-2, level k-1, H_A's estimate, base_k)) on the
-//! normal and the tensor; base colour, metallic and height are box filtered.
-//! A network whose output layer is zero is therefore exactly its base filter.
+//! Every step is a residual on top of analytic filters, the model's
+//! *bases* (one to four of box, Toksvig, LEAN and SGGX-linear, named in its
+//! metadata): each base filter's pyramid of level 0 is built first, then
+//! level 1 = project(gate(base_1) + H_A(level 0, base_1)) and every later
+//! level k = project(gate(base_k) + H_B(level k-2, level k-1, H_A's
+//! estimate, base_k)) on the normal and the tensor, where `gate` blends the
+//! bases' texels by the softmax of the network's last outputs ([`blend`]);
+//! base colour, metallic and height are box filtered. A network whose
+//! output layer is zero is therefore exactly its base filter (or the mean
+//! of its bases).
 //! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`]) with a CPU twin beside
 //! it ([`pyramid_cpu`], one texel at a time) and the CPU backend
 //! ([`pyramid_batched`], texels batched into GEMMs): per level and chunk of texels, `mipnet_inputs.comp`
@@ -42,14 +45,65 @@ pub use model::{Layer, Mlp, Model, DISK, FORMAT_VERSION, LEAKY_SLOPE};
 pub const CHANNELS: usize = 6;
 /// Channels the networks change: (nx, ny, a, b, c).
 pub const OUTPUTS: usize = 5;
-/// H_A's inputs: a 2x2 block and the base filter's texel.
-pub const A_INPUTS: usize = 4 * CHANNELS + CHANNELS;
-/// H_B's inputs: a 4x4 block, a 2x2 block, H_A's estimate and the base filter's texel.
-pub const B_INPUTS: usize = 16 * CHANNELS + 4 * CHANNELS + CHANNELS + CHANNELS;
+/// Most base filters a model can blend.
+pub const MAX_BASES: usize = 4;
 
-/// The flattening order of the networks' inputs; part of the weights format,
-/// written by the trainer into the metadata and checked on load.
-pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then the base filter's texel of level k; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then the base filter's texel of level k";
+/// H_A's inputs: a 2x2 block and the texel of each of `bases` base filters.
+pub const fn a_inputs(bases: usize) -> usize {
+    4 * CHANNELS + bases * CHANNELS
+}
+
+/// H_B's inputs: a 4x4 block, a 2x2 block, H_A's estimate and the texel of
+/// each of `bases` base filters.
+pub const fn b_inputs(bases: usize) -> usize {
+    16 * CHANNELS + 4 * CHANNELS + CHANNELS + bases * CHANNELS
+}
+
+/// Gate logits after the [`OUTPUTS`] deltas: one per base when there are
+/// several, none for a single base.
+pub const fn gate_logits(bases: usize) -> usize {
+    if bases > 1 {
+        bases
+    } else {
+        0
+    }
+}
+
+/// Outputs of both networks over `bases` base filters: the deltas, then the gate logits.
+pub const fn net_outputs(bases: usize) -> usize {
+    OUTPUTS + gate_logits(bases)
+}
+
+/// The gate: the bases' (nx, ny, a, b, c) weighted by the softmax of
+/// `logits` (one per base; a single base is taken as it is).
+pub(crate) fn blend(bases: &[[f32; CHANNELS]], logits: &[f32]) -> [f32; OUTPUTS] {
+    if bases.len() == 1 {
+        return std::array::from_fn(|c| bases[0][c]);
+    }
+    let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let weights: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
+    let total: f32 = weights.iter().sum();
+    std::array::from_fn(|c| {
+        bases
+            .iter()
+            .zip(&weights)
+            .map(|(b, w)| b[c] * w)
+            .sum::<f32>()
+            / total
+    })
+}
+
+/// The level texel of network output `out` (deltas, then gate logits) on
+/// top of the bases' texels: project(gate(bases) + delta).
+pub(crate) fn residual(bases: &[[f32; CHANNELS]], out: &[f32]) -> [f32; OUTPUTS] {
+    let gated = blend(bases, &out[OUTPUTS..OUTPUTS + gate_logits(bases.len())]);
+    project(std::array::from_fn(|i| gated[i] + out[i]))
+}
+
+/// The flattening order of the networks' inputs and outputs; part of the
+/// weights format, written by the trainer into the metadata and checked on
+/// load.
+pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several";
 
 /// The network texel of a normal plane texel (xyz, height) and a tensor texel.
 pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {

@@ -5,16 +5,20 @@ use std::path::{Path, PathBuf};
 
 use safetensors::{Dtype, SafeTensors};
 
-use super::{A_INPUTS, B_INPUTS, INPUT_ORDER, OUTPUTS};
+use super::{a_inputs, b_inputs, net_outputs, INPUT_ORDER, MAX_BASES};
 use crate::brdf::BrdfModel;
 use crate::error::{Error, Result};
 use crate::material::ALPHA_EPS;
 use crate::mip::Filter;
 
-/// Version of the weights format this library reads. Version 2: residuals
-/// on top of a base filter named in the metadata, whose texel both networks
-/// also take as input.
-pub const FORMAT_VERSION: u64 = 2;
+/// Version of the weights format the trainer writes. Version 3: residuals
+/// on top of a learned blend of one to four base filters (`base_filters`),
+/// whose texels both networks take as input. Version 2 files (one
+/// `base_filter`) are read as version 3 with that one base.
+pub const FORMAT_VERSION: u64 = 3;
+
+/// The input order version 2 files recorded: version 3's for one base.
+const INPUT_ORDER_V2: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then the base filter's texel of level k; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then the base filter's texel of level k";
 
 /// Network normals live on the disk of this radius (docs/mipnet.md).
 pub const DISK: f32 = 0.999;
@@ -91,8 +95,8 @@ pub struct Model {
     pub preset: String,
     pub width_a: usize,
     pub width_b: usize,
-    /// The analytic filter the networks' residuals sit on.
-    pub base: Filter,
+    /// The analytic filters whose gated blend the networks' residuals sit on.
+    pub bases: Vec<Filter>,
     pub a: Mlp,
     pub b: Mlp,
     /// The metadata file as written by the trainer.
@@ -184,12 +188,15 @@ impl Model {
             })
         };
         let version = number("format_version")?;
-        if version != FORMAT_VERSION as f64 {
+        if version != 2.0 && version != FORMAT_VERSION as f64 {
             return Err(model_error(
                 meta_at,
-                format!("format version {version}, this library reads version {FORMAT_VERSION}"),
+                format!(
+                    "format version {version}, this library reads versions 2 and {FORMAT_VERSION}"
+                ),
             ));
         }
+        let v2 = version == 2.0;
         let require = |name: &str, want: &str| -> Result<()> {
             let got = text(name)?;
             if got == want {
@@ -202,7 +209,7 @@ impl Model {
             }
         };
         require("model", "mipnet")?;
-        require("input_order", INPUT_ORDER)?;
+        require("input_order", if v2 { INPUT_ORDER_V2 } else { INPUT_ORDER })?;
         require("activation", &format!("leaky_relu {LEAKY_SLOPE}"))?;
         require("normal_convention", "gl")?;
         for (name, want) in [("eps", ALPHA_EPS), ("disk_radius", DISK)] {
@@ -229,18 +236,49 @@ impl Model {
             }
         };
         let (width_a, width_b) = (width("width_a")?, width("width_b")?);
-        let base_name = text("base_filter")?;
-        let base = Filter::from_name(&base_name)
-            .ok_or_else(|| model_error(meta_at, format!("unknown base filter {base_name:?}")))?;
+        let base_names = if v2 {
+            vec![text("base_filter")?]
+        } else {
+            field("base_filters")?
+                .as_array()
+                .and_then(|names| {
+                    names
+                        .iter()
+                        .map(|n| n.as_str().map(str::to_owned))
+                        .collect()
+                })
+                .ok_or_else(|| {
+                    model_error(meta_at, "metadata \"base_filters\" is not a list of names")
+                })?
+        };
+        let bases = base_names
+            .iter()
+            .map(|name| {
+                Filter::from_name(name)
+                    .ok_or_else(|| model_error(meta_at, format!("unknown base filter {name:?}")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        if bases.is_empty() || bases.len() > MAX_BASES {
+            return Err(model_error(
+                meta_at,
+                format!("{} base filters, expected 1 to {MAX_BASES}", bases.len()),
+            ));
+        }
+        let outputs = net_outputs(bases.len());
 
         let tensors = SafeTensors::deserialize(weights)
             .map_err(|e| model_error(at, format!("not a safetensors file: {e}")))?;
-        let a = read_mlp(&tensors, at, "a", &[A_INPUTS, width_a, width_a, OUTPUTS])?;
+        let a = read_mlp(
+            &tensors,
+            at,
+            "a",
+            &[a_inputs(bases.len()), width_a, width_a, outputs],
+        )?;
         let b = read_mlp(
             &tensors,
             at,
             "b",
-            &[B_INPUTS, width_b, width_b, width_b, OUTPUTS],
+            &[b_inputs(bases.len()), width_b, width_b, width_b, outputs],
         )?;
         let expected = a.layers.len() * 2 + b.layers.len() * 2;
         if tensors.len() != expected {
@@ -260,11 +298,73 @@ impl Model {
             preset: text("preset")?,
             width_a,
             width_b,
-            base,
+            bases,
             a,
             b,
             metadata: meta,
         })
+    }
+
+    /// A model from networks made elsewhere (a converter, a test), checked
+    /// against the shapes the format gives `bases`: H_A three layers, H_B
+    /// four, hidden widths constant.
+    pub fn from_networks(
+        brdf: BrdfModel,
+        bases: Vec<Filter>,
+        a: Mlp,
+        b: Mlp,
+        source: &str,
+    ) -> Result<Model> {
+        let at = Path::new(source);
+        if bases.is_empty() || bases.len() > MAX_BASES {
+            return Err(model_error(
+                at,
+                format!("{} base filters, expected 1 to {MAX_BASES}", bases.len()),
+            ));
+        }
+        let outputs = net_outputs(bases.len());
+        let shape = |net: &Mlp, name: &str, inputs: usize, layers: usize| -> Result<usize> {
+            let width = net.layers.first().map_or(0, |l| l.outputs);
+            let mut dims = vec![inputs];
+            dims.extend(std::iter::repeat_n(width, layers - 1));
+            dims.push(outputs);
+            let fits = net.layers.len() == layers
+                && net.layers.iter().zip(dims.windows(2)).all(|(l, d)| {
+                    (l.inputs, l.outputs) == (d[0], d[1])
+                        && l.weight.len() == d[0] * d[1]
+                        && l.bias.len() == d[1]
+                });
+            if fits {
+                Ok(width)
+            } else {
+                Err(model_error(
+                    at,
+                    format!("{name} does not have the layer sizes {dims:?}"),
+                ))
+            }
+        };
+        let width_a = shape(&a, "H_A", a_inputs(bases.len()), 3)?;
+        let width_b = shape(&b, "H_B", b_inputs(bases.len()), 4)?;
+        Ok(Model {
+            source: source.to_owned(),
+            brdf,
+            preset: "custom".to_owned(),
+            width_a,
+            width_b,
+            bases,
+            a,
+            b,
+            metadata: serde_json::Value::Null,
+        })
+    }
+
+    /// The names of the base filters, joined by '+'.
+    pub fn bases_label(&self) -> String {
+        self.bases
+            .iter()
+            .map(|f| f.name())
+            .collect::<Vec<_>>()
+            .join("+")
     }
 
     /// Multiply-adds per texel of a level k >= 2 (H_A's estimate, then H_B).

@@ -68,7 +68,7 @@ fn main() -> ExitCode {
             let mut rng = Rng(0x5eed);
             let chunks = tiles.chunks(16).count().max(1);
             for chunk in tiles.chunks(16) {
-                let b = batch(brdf, filter, chunk, PAIRS, &mut rng, &device);
+                let b = batch(brdf, &[filter], chunk, PAIRS, &mut rng, &device);
                 for (s, o) in sums.iter_mut().zip([
                     term(1.0, 0.0, 0.0),
                     term(0.0, 1.0, 0.0),

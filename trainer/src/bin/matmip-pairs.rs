@@ -17,15 +17,10 @@ use matmip_trainer::model::{MipNet, FAST};
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
-    let mut net = MipNet::new(FAST, 1, &device);
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../sdk/models/mipnet-ggx-fast.safetensors"
     );
-    if let Err(e) = net.load_from(&mut SafetensorsStore::from_file(path)) {
-        eprintln!("matmip-pairs: {path}: {e:?}");
-        std::process::exit(13);
-    }
     let pool: Vec<Tile> = Pattern::ALL
         .iter()
         .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77)))
@@ -40,10 +35,15 @@ fn main() {
             std::process::exit(13);
         }
     };
+    let mut net = MipNet::new(FAST, shipped.bases.len(), 1, &device);
+    if let Err(e) = net.load_from(&mut SafetensorsStore::from_file(path)) {
+        eprintln!("matmip-pairs: {path}: {e:?}");
+        std::process::exit(13);
+    }
     let objective = Objective::of_model(model, &shipped.metadata);
     let loss_of = |pairs: usize, rng: &mut Rng| -> (f64, f64) {
         let t = Instant::now();
-        let b = batch(model, shipped.base, &tiles, pairs, rng, &device);
+        let b = batch(model, &shipped.bases, &tiles, pairs, rng, &device);
         let loss = mipnet_loss(objective, &net, &b, pairs);
         let value = loss
             .clone()

@@ -80,9 +80,11 @@ struct Args {
     /// materials join the training set, validation-split ones the validation set.
     #[arg(long)]
     dataset: Vec<String>,
-    /// The analytic filter the networks' residuals sit on.
-    #[arg(long, default_value = "toksvig")]
-    base: String,
+    /// The analytic filters whose learned per-texel blend the networks'
+    /// residuals sit on, comma-separated (1 to 4 of box, toksvig, lean,
+    /// sggx-linear).
+    #[arg(long, default_value = "toksvig", value_delimiter = ',')]
+    base: Vec<String>,
     /// Weight of the loss's L1 term (tone-mapped radiance).
     #[arg(long, default_value_t = 1.0)]
     l1: f32,
@@ -230,10 +232,17 @@ fn main() -> std::process::ExitCode {
             }
         }
     }
-    let Some(base) = Filter::from_name(&args.base) else {
+    let Some(bases) = args
+        .base
+        .iter()
+        .map(|name| Filter::from_name(name))
+        .collect::<Option<Vec<_>>>()
+        .filter(|b| (1..=matmip::mipnet::MAX_BASES).contains(&b.len()))
+    else {
         eprintln!(
-            "matmip-train: unknown base filter {:?} ({})",
-            args.base,
+            "matmip-train: --base {:?} is not 1 to {} of {}",
+            args.base.join(","),
+            matmip::mipnet::MAX_BASES,
             Filter::ALL.map(|f| f.name()).join(", ")
         );
         return std::process::ExitCode::from(2);
@@ -310,7 +319,7 @@ fn main() -> std::process::ExitCode {
     let options = TrainOptions {
         preset,
         model,
-        base,
+        bases,
         l1: args.l1,
         perceptual: args.perceptual,
         flip: args.flip,
