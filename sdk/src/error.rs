@@ -164,14 +164,16 @@ impl Error {
         }
     }
 
-    pub(crate) fn output(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
+    /// [`Error::Output`] at `path` for `reason`.
+    pub fn output(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
         Error::Output {
             path: path.into(),
             reason: reason.to_string(),
         }
     }
 
-    pub(crate) fn decode(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
+    /// [`Error::Decode`] of `path` for `reason`.
+    pub fn decode(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
         Error::Decode {
             path: path.into(),
             reason: reason.to_string(),

@@ -12,7 +12,7 @@ pub struct ExitCode {
 }
 
 /// Every exit code of `matmip`.
-pub const EXIT_CODES: [ExitCode; 16] = [
+pub const EXIT_CODES: [ExitCode; 17] = [
     row(0, "success", &[]),
     row(1, "internal error (a bug in matmip; please report it)", &[ErrorKind::Internal]),
     row(2, "usage: an unknown option or a value out of its range (clap's message)", &[]),
@@ -41,7 +41,15 @@ pub const EXIT_CODES: [ExitCode; 16] = [
     row(13, "a MIPNet model file is unusable (the message names the file)", &[ErrorKind::Model]),
     row(14, "no contour found for a morph (the message suggests other channels)", &[ErrorKind::NoContours]),
     row(15, "a transport grid file is unusable", &[ErrorKind::Grid]),
+    row(
+        BATCH_FAILURES,
+        "`matmip batch`: some materials failed (each is reported; all others were built or skipped)",
+        &[],
+    ),
 ];
+
+/// The exit code of a batch in which some materials failed.
+pub const BATCH_FAILURES: u8 = 16;
 
 const fn row(code: u8, meaning: &'static str, kinds: &'static [ErrorKind]) -> ExitCode {
     ExitCode {

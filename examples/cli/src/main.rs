@@ -5,6 +5,7 @@
 //! is in `exit.rs`).
 
 mod backend;
+mod batch;
 mod eval;
 mod exit;
 mod info;
@@ -29,6 +30,10 @@ struct Cli {
 enum Command {
     /// Build the mip chain of a material folder and write every level.
     Mips(mips::MipsArgs),
+    /// Build every material of a library: skips what is up to date, shards over a farm.
+    Batch(batch::BatchArgs),
+    /// Merge the event logs of batch runs into one report.
+    BatchReport(batch::report::BatchReportArgs),
     /// Measure mip filters against supersampled ground truth (FLIP, L1, MSE per level).
     Eval(eval::EvalArgs),
     /// Print the Vulkan device matmip would use, its driver, limits and features.
@@ -50,21 +55,23 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = std::panic::catch_unwind(|| match cli.command {
-        Command::Mips(args) => mips::run(&args),
-        Command::Eval(args) => eval::run(&args),
-        Command::Info(args) => info::run(&args),
-        Command::Render(args) => render::run(&args),
-        Command::Sample(args) => sample::run(&args),
-        Command::Warpgrid(args) => morph::run_warpgrid(&args),
-        Command::Morph(args) => morph::run_morph(&args),
-        Command::Amplify(args) => morph::run_amplify(&args),
+        Command::Batch(args) => batch::run(&args),
+        Command::Mips(args) => mips::run(&args).map(|()| 0),
+        Command::BatchReport(args) => batch::report::run(&args).map(|()| 0),
+        Command::Eval(args) => eval::run(&args).map(|()| 0),
+        Command::Info(args) => info::run(&args).map(|()| 0),
+        Command::Render(args) => render::run(&args).map(|()| 0),
+        Command::Sample(args) => sample::run(&args).map(|()| 0),
+        Command::Warpgrid(args) => morph::run_warpgrid(&args).map(|()| 0),
+        Command::Morph(args) => morph::run_morph(&args).map(|()| 0),
+        Command::Amplify(args) => morph::run_amplify(&args).map(|()| 0),
         Command::ExitCodes => {
             print!("{}", exit::markdown());
-            Ok(())
+            Ok(0)
         }
     });
     match result {
-        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Ok(code)) => ExitCode::from(code),
         Ok(Err(e)) => {
             eprintln!("matmip: error: {e}");
             ExitCode::from(exit::code_of(e.kind()))

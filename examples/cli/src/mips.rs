@@ -1,17 +1,17 @@
 //! `matmip mips`: load a material folder, build its mip chain (Vulkan or
 //! the CPU backend), write every level and print a summary.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::material::{
-    load_folder, write_levels, EdgeMode, LoadOptions, NormalConvention, OutputFormat, OutputSet,
-    PngDepth, WriteOptions, MAP_ENCODINGS,
+    load_folder, write_levels, EdgeMode, LoadOptions, LoadReport, NormalConvention, OutputFormat,
+    OutputSet, PngDepth, WriteOptions, WrittenFile, MAP_ENCODINGS,
 };
 use matmip::mip::Method;
-use matmip::{Backend, ContextOptions, Result};
+use matmip::{Backend, ContextOptions, Material, Result};
 
 use crate::backend::BackendArg;
 use crate::eval::BrdfArg;
@@ -56,13 +56,9 @@ enum DepthArg {
     Sixteen,
 }
 
-#[derive(Args)]
-pub struct MipsArgs {
-    /// Folder of one material's maps (ambientCG, Poly Haven, Substance or plain names).
-    material: PathBuf,
-    /// Output folder for `<map>_mip<k>.<ext>` files.
-    #[arg(long)]
-    out: PathBuf,
+/// What decides a material's outputs: shared by `mips` and `batch`.
+#[derive(Args, Clone)]
+pub struct BuildArgs {
     /// Mip filter: mipnet (MIPNet, the default), box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear.
     #[arg(long, default_value = "mipnet", value_parser = parse_method_name)]
     filter: String,
@@ -93,6 +89,17 @@ pub struct MipsArgs {
     /// Border handling where neighbours are read: repeat (tileable maps) or clamp.
     #[arg(long, value_enum, default_value = "repeat")]
     edge: EdgeArg,
+}
+
+#[derive(Args)]
+pub struct MipsArgs {
+    /// Folder of one material's maps (ambientCG, Poly Haven, Substance or plain names).
+    material: PathBuf,
+    /// Output folder for `<map>_mip<k>.<ext>` files.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    build: BuildArgs,
     /// Print the summary as JSON on stdout (no progress bar, notices in the JSON).
     #[arg(long)]
     json: bool,
@@ -101,8 +108,9 @@ pub struct MipsArgs {
     quiet: bool,
 }
 
-fn bar(args: &MipsArgs, len: u64, message: &'static str) -> ProgressBar {
-    if args.quiet || args.json {
+/// A progress bar on stderr, or a hidden one when `visible` is false.
+pub fn bar(visible: bool, len: u64, message: &'static str) -> ProgressBar {
+    if !visible {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len).with_message(message);
@@ -116,8 +124,8 @@ fn bar(args: &MipsArgs, len: u64, message: &'static str) -> ProgressBar {
 
 /// A "compiling kernels (first run)" bar that appears once building the
 /// pipelines has taken more than a second (an empty pipeline cache).
-fn compile_progress(args: &MipsArgs) -> matmip::gpu::CompileProgress {
-    let bar = bar(args, 1, "compiling kernels (first run)");
+pub fn compile_progress(visible: bool) -> matmip::gpu::CompileProgress {
+    let bar = bar(visible, 1, "compiling kernels (first run)");
     let visible = !bar.is_hidden();
     bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     let started = std::sync::OnceLock::new();
@@ -134,120 +142,189 @@ fn compile_progress(args: &MipsArgs) -> matmip::gpu::CompileProgress {
     })
 }
 
-pub fn run(args: &MipsArgs) -> Result<()> {
-    let started = Instant::now();
-    if args.zstd && !matches!(args.format, FormatArg::Ktx2) {
-        return Err(matmip::Error::InvalidArgument(
-            "--zstd applies to --format ktx2 only".into(),
-        ));
+impl BuildArgs {
+    /// Checks the arguments that need no input (the model included) and
+    /// returns the method.
+    pub fn method(&self) -> Result<Method> {
+        if self.zstd && !matches!(self.format, FormatArg::Ktx2) {
+            return Err(matmip::Error::InvalidArgument(
+                "--zstd applies to --format ktx2 only".into(),
+            ));
+        }
+        Method::from_name(&self.filter, self.model.as_deref(), self.brdf.model())
     }
-    // Every argument (the model included) and the output folder are checked
-    // before any work; the previous output stays whole until the commit.
-    let method = Method::from_name(&args.filter, args.model.as_deref(), args.brdf.model())?;
-    let mut out = OutputSet::begin(&args.out)?;
-    let options = LoadOptions {
-        normal_convention: match args.normal_convention {
-            ConventionArg::Auto => None,
-            ConventionArg::Gl => Some(NormalConvention::Gl),
-            ConventionArg::Dx => Some(NormalConvention::Dx),
-        },
-        edge: match args.edge {
-            EdgeArg::Repeat => EdgeMode::Repeat,
-            EdgeArg::Clamp => EdgeMode::Clamp,
-        },
-    };
-    let loading = bar(args, 1, "loading");
-    let (material, report) = load_folder(&args.material, &options)?;
-    loading.finish_and_clear();
-    let load_s = started.elapsed().as_secs_f64();
-    if !args.quiet && !args.json {
-        eprintln!(
-            "material {} ({}x{})",
-            report.name, material.width, material.height
-        );
-        for m in &report.maps {
-            eprintln!(
-                "  {:<16} {} ({} ch, {}-bit)",
-                m.kind.name(),
-                m.path.display(),
-                m.channels,
-                m.bits
-            );
+
+    /// Opens the backend these arguments ask for.
+    pub fn open_backend(&self, show_compiling: bool) -> Result<Backend> {
+        let backend = Backend::open(
+            self.backend.kind(),
+            &ContextOptions {
+                pipeline_cache_dir: cache_dir(),
+                ..ContextOptions::default()
+            },
+        )?;
+        if let Some(ctx) = backend.context() {
+            ctx.on_compile(compile_progress(show_compiling))?;
         }
-        eprintln!(
-            "  normal convention {} ({})",
-            report.normal_convention.name(),
-            report.convention_source
-        );
-        for n in &report.notices {
-            eprintln!("  notice: {n}");
-        }
-        for p in &report.ignored {
-            eprintln!("  ignored: {}", p.display());
+        Ok(backend)
+    }
+
+    fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            normal_convention: match self.normal_convention {
+                ConventionArg::Auto => None,
+                ConventionArg::Gl => Some(NormalConvention::Gl),
+                ConventionArg::Dx => Some(NormalConvention::Dx),
+            },
+            edge: match self.edge {
+                EdgeArg::Repeat => EdgeMode::Repeat,
+                EdgeArg::Clamp => EdgeMode::Clamp,
+            },
         }
     }
 
-    let t = Instant::now();
-    let backend = Backend::open(
-        args.backend.kind(),
-        &ContextOptions {
-            pipeline_cache_dir: cache_dir(),
-            ..ContextOptions::default()
-        },
-    )?;
-    if let Some(ctx) = backend.context() {
-        ctx.on_compile(compile_progress(args))?;
+    fn write_options(&self, input: NormalConvention) -> WriteOptions {
+        WriteOptions {
+            format: match self.format {
+                FormatArg::Png => OutputFormat::Png,
+                FormatArg::Exr => OutputFormat::Exr,
+                FormatArg::Ktx2 => OutputFormat::Ktx2 { zstd: self.zstd },
+            },
+            png_depth: match self.png_depth {
+                DepthArg::Auto => PngDepth::Auto,
+                DepthArg::Eight => PngDepth::Eight,
+                DepthArg::Sixteen => PngDepth::Sixteen,
+            },
+            normal_convention: match self.out_normal_convention {
+                OutConventionArg::Same => input,
+                OutConventionArg::Gl => NormalConvention::Gl,
+                OutConventionArg::Dx => NormalConvention::Dx,
+            },
+        }
     }
-    let filtering = bar(args, 1, "filtering");
-    let pyramid = backend.pyramid(&method, &material, &mut |done, total| {
+
+    fn format_name(&self) -> &'static str {
+        match self.format {
+            FormatArg::Png => "png",
+            FormatArg::Exr => "exr",
+            FormatArg::Ktx2 => "ktx2",
+        }
+    }
+
+    /// Every option that changes the files written, by name (the backend
+    /// is not one: both give the same levels to 1e-4).
+    pub fn output_options(&self) -> serde_json::Value {
+        let name = |v: &dyn ValueEnumName| v.value_name();
+        serde_json::json!({
+            "filter": self.filter,
+            "brdf": self.brdf.model().name(),
+            "format": self.format_name(),
+            "zstd": self.zstd,
+            "normal_convention": name(&self.normal_convention),
+            "out_normal_convention": name(&self.out_normal_convention),
+            "png_depth": name(&self.png_depth),
+            "edge": name(&self.edge),
+        })
+    }
+}
+
+/// The clap name of an argument's value.
+trait ValueEnumName {
+    fn value_name(&self) -> String;
+}
+
+impl<T: ValueEnum> ValueEnumName for T {
+    fn value_name(&self) -> String {
+        self.to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_owned())
+    }
+}
+
+/// Seconds spent in each stage of one material.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Seconds {
+    pub load: f64,
+    pub filter: f64,
+    pub upload: f64,
+    pub execute: f64,
+    pub kernels: f64,
+    pub download: f64,
+    pub write: f64,
+    pub total: f64,
+}
+
+/// What building one material gave.
+pub struct Built {
+    pub report: LoadReport,
+    pub method: String,
+    /// (width, height) of every level.
+    pub levels: Vec<(u32, u32)>,
+    pub files: Vec<WrittenFile>,
+    pub manifest: PathBuf,
+    pub seconds: Seconds,
+}
+
+/// Loads the material in `dir`, builds its chain by `method` on `backend`
+/// and writes every level and `manifest.json` (with `extra`'s fields added)
+/// into `out`, all or nothing. `visible` shows the progress bars;
+/// `on_loaded` sees the material before it is filtered.
+#[allow(clippy::too_many_arguments)]
+pub fn build_material(
+    dir: &Path,
+    mut out: OutputSet,
+    args: &BuildArgs,
+    method: &Method,
+    backend: &Backend,
+    extra: serde_json::Map<String, serde_json::Value>,
+    visible: bool,
+    on_loaded: &mut dyn FnMut(&Material, &LoadReport),
+) -> Result<Built> {
+    let started = Instant::now();
+    let loading = bar(visible, 1, "loading");
+    let (material, report) = load_folder(dir, &args.load_options())?;
+    loading.finish_and_clear();
+    let load = started.elapsed().as_secs_f64();
+    on_loaded(&material, &report);
+
+    let t = Instant::now();
+    let filtering = bar(visible, 1, "filtering");
+    let pyramid = backend.pyramid(method, &material, &mut |done, total| {
         filtering.set_length(total as u64);
         filtering.set_position(done as u64);
     })?;
     filtering.finish_and_clear();
-    let filter_s = t.elapsed().as_secs_f64();
+    let filter = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    let write = WriteOptions {
-        format: match args.format {
-            FormatArg::Png => OutputFormat::Png,
-            FormatArg::Exr => OutputFormat::Exr,
-            FormatArg::Ktx2 => OutputFormat::Ktx2 { zstd: args.zstd },
-        },
-        png_depth: match args.png_depth {
-            DepthArg::Auto => PngDepth::Auto,
-            DepthArg::Eight => PngDepth::Eight,
-            DepthArg::Sixteen => PngDepth::Sixteen,
-        },
-        normal_convention: match args.out_normal_convention {
-            OutConventionArg::Same => report.normal_convention,
-            OutConventionArg::Gl => NormalConvention::Gl,
-            OutConventionArg::Dx => NormalConvention::Dx,
-        },
-    };
+    let write = args.write_options(report.normal_convention);
     let file_count = match args.format {
         FormatArg::Ktx2 => 1,
         _ => pyramid.levels.len(),
     } * matmip::material::LEVEL_MAP_NAMES.len();
-    let writing = bar(args, file_count as u64, "writing");
+    let writing = bar(visible, file_count as u64, "writing");
     let files = write_levels(&pyramid.levels, &mut out, &write, &mut |done, _| {
         writing.set_position(done as u64)
     })?;
     writing.finish_and_clear();
-    let manifest = serde_json::json!({
+    let levels: Vec<(u32, u32)> = pyramid.levels.iter().map(|l| (l.width, l.height)).collect();
+    let mut manifest = serde_json::json!({
         "material": report.name,
-        "source": args.material.to_string_lossy(),
+        "source": dir.to_string_lossy(),
         "filter": method.name(),
-        "model": model_json(&method),
+        "model": model_json(method),
         "brdf": args.brdf.model().name(),
         "device": backend.description(),
         "normal_convention": write.normal_convention.name(),
-        "format": match args.format { FormatArg::Png => "png", FormatArg::Exr => "exr", FormatArg::Ktx2 => "ktx2" },
+        "format": args.format_name(),
         "supercompression": if args.zstd { "zstd" } else { "none" },
         "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| matmip::material::LEVEL_MAP_NAMES.iter().map(|m| serde_json::json!({"map": m, "vk_format": matmip::material::ktx2::Ktx2Format::of_map(m).name()})).collect::<Vec<_>>()),
         "maps": MAP_ENCODINGS.iter().map(|(map, encoding)| serde_json::json!({"map": map, "encoding": encoding})).collect::<Vec<_>>(),
-        "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
+        "levels": levels_json(&levels),
         "files": files,
     });
+    if let Some(fields) = manifest.as_object_mut() {
+        fields.extend(extra);
+    }
     let manifest_path = out.stage_bytes(
         "manifest.json",
         serde_json::to_string_pretty(&manifest)
@@ -255,19 +332,94 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             .as_bytes(),
     )?;
     out.commit()?;
-    let write_s = t.elapsed().as_secs_f64();
-    let total_s = started.elapsed().as_secs_f64();
+    let seconds = Seconds {
+        load,
+        filter,
+        upload: pyramid.wall.upload_ms / 1e3,
+        execute: pyramid.wall.execute_ms / 1e3,
+        kernels: pyramid.gpu_milliseconds() / 1e3,
+        download: pyramid.wall.download_ms / 1e3,
+        write: t.elapsed().as_secs_f64(),
+        total: started.elapsed().as_secs_f64(),
+    };
+    Ok(Built {
+        report,
+        method: method.name().to_string(),
+        levels,
+        files,
+        manifest: manifest_path,
+        seconds,
+    })
+}
 
+fn levels_json(levels: &[(u32, u32)]) -> serde_json::Value {
+    levels
+        .iter()
+        .enumerate()
+        .map(|(k, (w, h))| serde_json::json!({"level": k, "width": w, "height": h}))
+        .collect()
+}
+
+/// Prints what loading found (the material, its maps, notices).
+fn print_report(material: &Material, report: &LoadReport) {
+    eprintln!(
+        "material {} ({}x{})",
+        report.name, material.width, material.height
+    );
+    for m in &report.maps {
+        eprintln!(
+            "  {:<16} {} ({} ch, {}-bit)",
+            m.kind.name(),
+            m.path.display(),
+            m.channels,
+            m.bits
+        );
+    }
+    eprintln!(
+        "  normal convention {} ({})",
+        report.normal_convention.name(),
+        report.convention_source
+    );
+    for n in &report.notices {
+        eprintln!("  notice: {n}");
+    }
+    for p in &report.ignored {
+        eprintln!("  ignored: {}", p.display());
+    }
+}
+
+pub fn run(args: &MipsArgs) -> Result<()> {
+    // Every argument (the model included) and the output folder are checked
+    // before any work; the previous output stays whole until the commit.
+    let method = args.build.method()?;
+    let out = OutputSet::begin(&args.out)?;
+    let visible = !args.quiet && !args.json;
+    let backend = args.build.open_backend(visible)?;
+    let built = build_material(
+        &args.material,
+        out,
+        &args.build,
+        &method,
+        &backend,
+        serde_json::Map::new(),
+        visible,
+        &mut |material, report| {
+            if visible {
+                print_report(material, report);
+            }
+        },
+    )?;
+    let s = built.seconds;
     if args.json {
         let summary = serde_json::json!({
-            "material": report,
-            "filter": method.name(),
+            "material": built.report,
+            "filter": built.method,
             "model": model_json(&method),
-            "manifest": manifest_path.to_string_lossy(),
+            "manifest": built.manifest.to_string_lossy(),
             "device": backend.description(),
-            "levels": pyramid.levels.iter().enumerate().map(|(k, l)| serde_json::json!({"level": k, "width": l.width, "height": l.height})).collect::<Vec<_>>(),
-            "files": files,
-            "seconds": {"load": load_s, "filter": filter_s, "upload": pyramid.wall.upload_ms / 1e3, "execute": pyramid.wall.execute_ms / 1e3, "kernels": pyramid.gpu_milliseconds() / 1e3, "download": pyramid.wall.download_ms / 1e3, "write": write_s, "total": total_s},
+            "levels": levels_json(&built.levels),
+            "files": built.files,
+            "seconds": s,
         });
         println!(
             "{}",
@@ -278,29 +430,30 @@ pub fn run(args: &MipsArgs) -> Result<()> {
     if args.quiet {
         return Ok(());
     }
-    let sizes: Vec<String> = pyramid
+    let sizes: Vec<String> = built
         .levels
         .iter()
-        .map(|l| format!("{}x{}", l.width, l.height))
+        .map(|(w, h)| format!("{w}x{h}"))
         .collect();
     println!(
         "{} levels ({}) with {} on {}",
-        pyramid.levels.len(),
+        built.levels.len(),
         sizes.join(", "),
-        method.name(),
+        built.method,
         backend.description()
     );
     println!(
         "{} files and manifest.json in {}",
-        files.len(),
+        built.files.len(),
         args.out.display()
     );
     let kernels = match backend {
-        Backend::Vulkan(_) => format!(" ({:.1} ms in kernels)", pyramid.gpu_milliseconds()),
+        Backend::Vulkan(_) => format!(" ({:.1} ms in kernels)", s.kernels * 1e3),
         Backend::Cpu => String::new(),
     };
     println!(
-        "time: load {load_s:.2} s, filter {filter_s:.2} s wall{kernels}, write {write_s:.2} s, total {total_s:.2} s"
+        "time: load {:.2} s, filter {:.2} s wall{kernels}, write {:.2} s, total {:.2} s",
+        s.load, s.filter, s.write, s.total
     );
     Ok(())
 }

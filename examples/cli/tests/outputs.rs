@@ -10,21 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{matmip, sample_dir, stderr};
-
-/// Every file of `dir` (recursively, hidden ones included) with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut files = BTreeMap::new();
-    for entry in std::fs::read_dir(dir).expect("readable folder") {
-        let path = entry.expect("entry").path();
-        if path.is_dir() {
-            files.extend(snapshot(&path));
-        } else {
-            files.insert(path.clone(), std::fs::read(&path).expect("readable file"));
-        }
-    }
-    files
-}
+use common::{matmip, sample_dir, snapshot, stderr};
 
 fn temporaries(dir: &Path) -> Vec<PathBuf> {
     snapshot(dir)

@@ -71,8 +71,19 @@ fn preference(path: &Path, convention: Option<NormalConvention>) -> (u8, u8) {
     (conv, format)
 }
 
-/// Loads the material in `dir`.
-pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadReport)> {
+/// The map files a material folder's load uses, chosen as [`load_folder`]
+/// chooses them (one per kind, by [`classify`] and preference), and the
+/// files that matched a kind but lost to a better candidate.
+#[derive(Clone, Debug)]
+pub struct FolderMaps {
+    /// (kind, file, normal convention its name gives), in kind order.
+    pub chosen: Vec<(MapKind, PathBuf, Option<NormalConvention>)>,
+    pub ignored: Vec<PathBuf>,
+}
+
+/// Which files of `dir` make its material, without decoding any: what
+/// [`load_folder`] will read. A folder with no map gives [`Error::NoMaps`].
+pub fn find_maps(dir: &Path) -> Result<FolderMaps> {
     if !dir.exists() {
         return Err(Error::NotFound { path: dir.into() });
     }
@@ -95,7 +106,7 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
         }
     }
     let mut ignored = vec![];
-    let mut chosen: Vec<(MapKind, PathBuf, Option<NormalConvention>)> = vec![];
+    let mut chosen = vec![];
     for (kind, mut list) in candidates {
         list.sort_by_key(|(p, c)| preference(p, *c));
         let mut it = list.into_iter();
@@ -111,6 +122,12 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
     if chosen.is_empty() {
         return Err(Error::NoMaps { path: dir.into() });
     }
+    Ok(FolderMaps { chosen, ignored })
+}
+
+/// Loads the material in `dir`.
+pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadReport)> {
+    let FolderMaps { chosen, ignored } = find_maps(dir)?;
     // Headers first: a size mismatch or a bad size is found before any decoding.
     let sizes: Vec<(PathBuf, (u32, u32))> = chosen
         .iter()

@@ -13,7 +13,7 @@ mod write;
 pub use color::{linear_to_srgb, srgb_to_linear};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub(crate) use load::unit;
-pub use load::{load_folder, FoundMap, LoadOptions, LoadReport};
+pub use load::{find_maps, load_folder, FolderMaps, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
 pub use raster::{read as read_map, Raster};
 pub(crate) use write::map_values;

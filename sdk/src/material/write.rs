@@ -184,8 +184,12 @@ impl OutputSet {
             probe = p.parent();
         }
         for d in missing.into_iter().rev() {
-            std::fs::create_dir(&d).map_err(|e| Error::output(&d, e))?;
-            self.created.push(d);
+            match std::fs::create_dir(&d) {
+                Ok(()) => self.created.push(d),
+                // Made meanwhile by another writer: theirs, not this set's.
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+                Err(e) => return Err(Error::output(&d, e)),
+            }
         }
         Ok(())
     }

@@ -1,11 +1,13 @@
-//! Helpers shared by the CLI's test files.
+//! Helpers shared by the CLI's test files (each test file uses some of them).
+#![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// Runs the `matmip` binary with the validation layer on and a test cache.
-pub fn matmip<S: AsRef<OsStr>>(args: &[S], env: &[(&str, &str)]) -> Output {
+/// The `matmip` binary with `args` and `env`, the validation layer on and a test cache.
+pub fn matmip_command<S: AsRef<OsStr>>(args: &[S], env: &[(&str, &str)]) -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_matmip"));
     cmd.args(args).env("MATMIP_VALIDATION", "1").env(
         "XDG_CACHE_HOME",
@@ -14,7 +16,14 @@ pub fn matmip<S: AsRef<OsStr>>(args: &[S], env: &[(&str, &str)]) -> Output {
     for (k, v) in env {
         cmd.env(k, v);
     }
-    cmd.output().expect("the matmip binary runs")
+    cmd
+}
+
+/// Runs the `matmip` binary (see [`matmip_command`]) to its end.
+pub fn matmip<S: AsRef<OsStr>>(args: &[S], env: &[(&str, &str)]) -> Output {
+    matmip_command(args, env)
+        .output()
+        .expect("the matmip binary runs")
 }
 
 /// The bundled sample material.
@@ -24,4 +33,18 @@ pub fn sample_dir() -> PathBuf {
 
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every file of `dir` (recursively, hidden ones included) with its bytes.
+pub fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).expect("readable folder") {
+        let path = entry.expect("entry").path();
+        if path.is_dir() {
+            files.extend(snapshot(&path));
+        } else {
+            files.insert(path.clone(), std::fs::read(&path).expect("readable file"));
+        }
+    }
+    files
 }
