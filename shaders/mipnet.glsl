@@ -4,8 +4,8 @@
 // x[feature * stride + texel of the chunk], so neighbouring invocations
 // touch neighbouring words.
 #include "texel.glsl"
+#include "tensor.glsl"
 
-const float EPS = 0.002025;  // 0.045^2
 const float DISK = 0.999;
 const uint CHANNELS = 6u;
 
@@ -16,11 +16,9 @@ vec3 disk_normal(vec2 n) {
     return vec3(d, sqrt(max(1.0 - dot(d, d), 1e-3)));
 }
 
-// The spec's projection, in its order: a, b into [eps, 1], then c, then the normal.
+// The spec's projection, in its order: the tensor onto its valid set, then the normal onto the disk.
 void project(inout vec2 n, inout vec3 t) {
-    t.xy = clamp(t.xy, vec2(EPS), vec2(1.0));
-    float cmax = sqrt(max(min((1.0 - t.x) * (1.0 - t.y), (t.x - EPS) * (t.y - EPS)), 0.0));
-    t.z = min(max(t.z, -cmax), cmax);
+    t = project_tensor(t);
     n = disk_normal(n).xy;
 }
 
