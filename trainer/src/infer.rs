@@ -45,10 +45,8 @@ pub fn mipnet_levels(
                 for i in 0..s * s {
                     let (x, y) = (tx * s + i % s, ty * s + i / s);
                     let v = &values[(t * s * s + i) * 6..(t * s * s + i + 1) * 6];
-                    let nz = (1.0 - v[0] * v[0] - v[1] * v[1]).max(1e-3).sqrt();
-                    let len = (v[0] * v[0] + v[1] * v[1] + nz * nz).sqrt();
                     let j = y * target.width as usize + x;
-                    target.normal[j] = [v[0] / len, v[1] / len, nz / len];
+                    target.normal[j] = matmip::mipnet::stored_normal(v[0], v[1]);
                     target.roughness[j] = RoughnessTensor {
                         a: v[2],
                         b: v[3],

@@ -139,7 +139,7 @@ pub(crate) fn project(v: [f32; OUTPUTS]) -> [f32; OUTPUTS] {
 }
 
 /// The unit normal stored for network normal (nx, ny) (already on the disk).
-pub(crate) fn stored_normal(nx: f32, ny: f32) -> [f32; 3] {
+pub fn stored_normal(nx: f32, ny: f32) -> [f32; 3] {
     let nz = (1.0 - nx * nx - ny * ny).max(1e-3).sqrt();
     let len = (nx * nx + ny * ny + nz * nz).sqrt();
     [nx / len, ny / len, nz / len]
