@@ -1,10 +1,8 @@
 // The tensor-form BRDFs, shading and tone map. GLSL twin of
 // sdk/src/brdf/{models,shading}.rs: keep the two in step (tests compare them).
 #include "tensor.glsl"
+#include "ids.glsl"
 
-const uint BRDF_GGX = 0u;
-const uint BRDF_BECKMANN = 1u;
-const uint BRDF_ASHIKHMIN_SHIRLEY = 2u;
 const float PI = 3.14159265358979;
 
 vec3 schlick(vec3 f0, float c) {

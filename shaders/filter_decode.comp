@@ -10,11 +10,11 @@ vec3 toksvig_widen(vec3 s, float r) {
     }
     r = max(r, 1e-4);
     float kappa = (3.0 * r - r * r * r) / (1.0 - r * r);
-    if (pc.variant == 1u) {
+    if (pc.variant == TOKSVIG_GODOT) {
         float add = min(0.75 / kappa, 0.16);
         return vec3(s.x + add, s.y + add, s.z);
     }
-    float add = pc.variant == 0u ? 2.0 / kappa : 1.0 / kappa;
+    float add = pc.variant == TOKSVIG_FILAMENT ? 2.0 / kappa : 1.0 / kappa;
     vec3 sig = sigma_parts(s);
     return sqrt_sigma(sig.x + add, sig.y + add, sig.z);
 }

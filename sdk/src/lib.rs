@@ -22,6 +22,10 @@ pub mod material;
 pub mod mip;
 pub mod mipnet;
 pub mod morph;
+/// The numbers the GLSL kernels and Rust agree on (filter, Toksvig variant
+/// and BRDF ids), written once: the crate uses these constants, and
+/// `build.rs` writes every one into the `ids.glsl` the kernels include.
+pub(crate) mod shader_ids;
 
 pub use error::{Error, ErrorKind, Result};
 

@@ -42,10 +42,11 @@ impl BrdfModel {
 
     /// Index used by the shaders' `brdf_model` switch.
     pub fn index(self) -> u32 {
+        use crate::shader_ids::*;
         match self {
-            BrdfModel::Ggx => 0,
-            BrdfModel::Beckmann => 1,
-            BrdfModel::AshikhminShirley => 2,
+            BrdfModel::Ggx => BRDF_GGX,
+            BrdfModel::Beckmann => BRDF_BECKMANN,
+            BrdfModel::AshikhminShirley => BRDF_ASHIKHMIN_SHIRLEY,
         }
     }
 }

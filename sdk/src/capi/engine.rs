@@ -8,13 +8,14 @@ use std::sync::Arc;
 use ash::vk;
 use ash::vk::Handle;
 
+use super::MatmipMap;
 use super::{
     guard, handle_of, id, insert, write_out, Failure, MatmipContext, MatmipPyramid, MatmipStatus,
     Object,
 };
 use crate::gpu::{ExternalDevice, ImageUpload};
 use crate::material::ktx2::{level_bytes, Ktx2Format};
-use crate::material::{NormalConvention, LEVEL_MAP_NAMES};
+use crate::material::NormalConvention;
 use crate::{Backend, Context, ContextOptions};
 
 /// Levels staged for an engine's image. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
@@ -97,13 +98,6 @@ pub unsafe extern "C" fn matmip_context_create_from_vulkan(
     })
 }
 
-fn map_name(map: u32) -> Result<&'static str, Failure> {
-    LEVEL_MAP_NAMES
-        .get(map as usize)
-        .copied()
-        .ok_or_else(|| Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}")))
-}
-
 /// The VkFormat matmip records map `map` (a `MatmipMap`) in:
 /// VK_FORMAT_R8G8B8A8_SRGB (43) for base colour, R16G16B16A16_SFLOAT (97) for
 /// normal (unit vector, GL convention) and tensor (a, b, c), R8G8B8A8_UNORM
@@ -117,7 +111,7 @@ pub unsafe extern "C" fn matmip_map_vk_format(map: u32, vk_format: *mut u32) -> 
     guard("matmip_map_vk_format", || {
         write_out(
             vk_format,
-            Ktx2Format::of_map(map_name(map)?).vk_format(),
+            Ktx2Format::of_map(MatmipMap::from_u32(map)?.name()).vk_format(),
             "vk_format",
         )
     })
@@ -161,7 +155,7 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
             return Err(Failure::new(MatmipStatus::InvalidArgument, "the context was made by matmip_context_create; recording into an engine's image needs one from matmip_context_create_from_vulkan"));
         };
         let levels = super::pyramid(id(pyramid))?;
-        let name = map_name(map)?;
+        let name = MatmipMap::from_u32(map)?.name();
         let format = Ktx2Format::of_map(name);
         if vk_format != format.vk_format() {
             return Err(Failure::new(

@@ -30,30 +30,23 @@ pub enum MatmipPixelFormat {
     Rgba32Float = 8,
 }
 
-impl MatmipPixelFormat {
-    pub(crate) fn from_raw(v: u32) -> Result<MatmipPixelFormat, Failure> {
-        use MatmipPixelFormat::*;
-        [
-            R8Unorm,
-            R16Unorm,
-            R32Float,
-            Rgb8Unorm,
-            Rgba8Unorm,
-            Rgb16Unorm,
-            Rgba16Unorm,
-            Rgb32Float,
-            Rgba32Float,
-        ]
-        .into_iter()
-        .find(|f| *f as u32 == v)
-        .ok_or_else(|| {
-            Failure::new(
-                MatmipStatus::InvalidArgument,
-                format!("unknown pixel format {v}"),
-            )
-        })
-    }
+c_enum_from_u32!(
+    MatmipPixelFormat,
+    "pixel format",
+    [
+        R8Unorm,
+        R16Unorm,
+        R32Float,
+        Rgb8Unorm,
+        Rgba8Unorm,
+        Rgb16Unorm,
+        Rgba16Unorm,
+        Rgb32Float,
+        Rgba32Float
+    ]
+);
 
+impl MatmipPixelFormat {
     pub(crate) fn channels(self) -> usize {
         use MatmipPixelFormat::*;
         match self {
@@ -117,7 +110,7 @@ fn read_pixels(
     if image.data.is_null() {
         return Ok(None);
     }
-    let format = MatmipPixelFormat::from_raw(image.format)
+    let format = MatmipPixelFormat::from_u32(image.format)
         .map_err(|f| Failure::new(f.0, format!("{what}: {}", f.1)))?;
     let (nc, cb) = (format.channels(), format.channel_bytes());
     let row = width as usize * nc * cb;
@@ -171,7 +164,7 @@ fn material_from(desc: &MatmipMaterialDesc) -> Result<Material, Failure> {
         defaults::HEIGHT,
     );
     if let Some(v) = read_pixels(&desc.base_color, w, h, "base_color")? {
-        let encoded = MatmipPixelFormat::from_raw(desc.base_color.format)?.encoded();
+        let encoded = MatmipPixelFormat::from_u32(desc.base_color.format)?.encoded();
         m.base_color = (0..n)
             .map(|i| {
                 std::array::from_fn(|c| {
@@ -191,7 +184,7 @@ fn material_from(desc: &MatmipMaterialDesc) -> Result<Material, Failure> {
                 "normal: needs an RGB or RGBA format",
             ));
         }
-        let encoded = MatmipPixelFormat::from_raw(desc.normal.format)?.encoded();
+        let encoded = MatmipPixelFormat::from_u32(desc.normal.format)?.encoded();
         let flip = if desc.normal_convention == 1 {
             -1.0
         } else {

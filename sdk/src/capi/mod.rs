@@ -13,6 +13,27 @@
 //! working on one context wait for each other, and separate contexts run in
 //! parallel.
 
+/// `from_u32` for a C enum from the list of its values: an unknown value is
+/// `MATMIP_STATUS_INVALID_ARGUMENT` naming `what` and the value.
+macro_rules! c_enum_from_u32 {
+    ($ty:ident, $what:literal, [$($value:ident),* $(,)?]) => {
+        impl $ty {
+            /// The value the caller passed as a number.
+            pub(crate) fn from_u32(v: u32) -> Result<$ty, $crate::capi::Failure> {
+                [$($ty::$value),*]
+                    .into_iter()
+                    .find(|x| *x as u32 == v)
+                    .ok_or_else(|| {
+                        $crate::capi::Failure::new(
+                            $crate::capi::MatmipStatus::InvalidArgument,
+                            format!(concat!("unknown ", $what, " {}"), v),
+                        )
+                    })
+            }
+        }
+    };
+}
+
 mod engine;
 mod material;
 mod morph;

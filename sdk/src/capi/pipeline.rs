@@ -76,6 +76,68 @@ pub enum MatmipMap {
     AnisotropyRoughness = 7,
 }
 
+c_enum_from_u32!(
+    MatmipFilter,
+    "filter",
+    [
+        Mipnet,
+        Box,
+        Toksvig,
+        ToksvigGodot,
+        ToksvigEa,
+        Lean,
+        SggxLinear
+    ]
+);
+c_enum_from_u32!(MatmipBrdf, "BRDF", [Ggx, Beckmann, AshikhminShirley]);
+c_enum_from_u32!(
+    MatmipMap,
+    "map",
+    [
+        BaseColor,
+        Normal,
+        Roughness,
+        Metallic,
+        Height,
+        Tensor,
+        Anisotropy,
+        AnisotropyRoughness
+    ]
+);
+
+impl MatmipFilter {
+    /// The analytic filter; `None` for MIPNet.
+    fn analytic(self) -> Option<Filter> {
+        use crate::mip::ToksvigVariant;
+        match self {
+            MatmipFilter::Mipnet => None,
+            MatmipFilter::Box => Some(Filter::Box),
+            MatmipFilter::Toksvig => Some(Filter::Toksvig(ToksvigVariant::Filament)),
+            MatmipFilter::ToksvigGodot => Some(Filter::Toksvig(ToksvigVariant::Godot)),
+            MatmipFilter::ToksvigEa => Some(Filter::Toksvig(ToksvigVariant::Ea)),
+            MatmipFilter::Lean => Some(Filter::Lean),
+            MatmipFilter::SggxLinear => Some(Filter::SggxLinear),
+        }
+    }
+}
+
+impl From<MatmipBrdf> for BrdfModel {
+    fn from(b: MatmipBrdf) -> BrdfModel {
+        match b {
+            MatmipBrdf::Ggx => BrdfModel::Ggx,
+            MatmipBrdf::Beckmann => BrdfModel::Beckmann,
+            MatmipBrdf::AshikhminShirley => BrdfModel::AshikhminShirley,
+        }
+    }
+}
+
+impl MatmipMap {
+    /// The map's name among the level maps `matmip mips` writes.
+    pub(crate) fn name(self) -> &'static str {
+        LEVEL_MAP_NAMES[self as usize]
+    }
+}
+
 /// Progress of a long call: `done` of `total` steps, with the caller's `user` pointer.
 pub type MatmipProgress = Option<extern "C" fn(done: u32, total: u32, user: *mut c_void)>;
 
@@ -204,24 +266,18 @@ pub extern "C" fn matmip_model_destroy(model: *mut MatmipModel) -> MatmipStatus 
     super::destroy(id(model), "model")
 }
 
-/// The method of `filter` (0 MIPNet, then [`Filter::ALL`] in order, as
-/// `MatmipFilter` numbers them).
+/// The method of `filter` (a `MatmipFilter`) for `brdf`; `model` (0: the
+/// built-in one) is MIPNet's.
 fn method(filter: u32, brdf: BrdfModel, model: u64) -> Result<Method, Failure> {
-    if filter == 0 {
-        let model = if model == 0 {
-            Arc::new(Model::builtin(brdf)?)
-        } else {
-            super::model(model)?
-        };
-        return Ok(Method::mipnet(model, brdf)?);
+    if let Some(f) = MatmipFilter::from_u32(filter)?.analytic() {
+        return Ok(Method::Filter(f));
     }
-    let f = Filter::ALL.get(filter as usize - 1).ok_or_else(|| {
-        Failure::new(
-            MatmipStatus::InvalidArgument,
-            format!("unknown filter {filter}"),
-        )
-    })?;
-    Ok(Method::Filter(*f))
+    let model = if model == 0 {
+        Arc::new(Model::builtin(brdf)?)
+    } else {
+        super::model(model)?
+    };
+    Ok(Method::mipnet(model, brdf)?)
 }
 
 /// Builds the mip chain of `material` on `context` (its Vulkan device or the
@@ -246,17 +302,7 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
     guard("matmip_pyramid_generate", || {
         let backend = super::context(id(context))?;
         let m = super::material(id(material))?;
-        let brdf = match brdf {
-            0 => BrdfModel::Ggx,
-            1 => BrdfModel::Beckmann,
-            2 => BrdfModel::AshikhminShirley,
-            v => {
-                return Err(Failure::new(
-                    MatmipStatus::InvalidArgument,
-                    format!("unknown BRDF {v}"),
-                ))
-            }
-        };
+        let brdf = BrdfModel::from(MatmipBrdf::from_u32(brdf)?);
         let method = method(filter, brdf, id(model))?;
         let pyramid = backend.pyramid(&method, &m, &mut |done, total| {
             if let Some(cb) = progress {
@@ -356,10 +402,8 @@ pub(crate) unsafe fn read_map(
     dst_size: usize,
 ) -> Result<(), Failure> {
     {
-        let name = LEVEL_MAP_NAMES.get(map as usize).ok_or_else(|| {
-            Failure::new(MatmipStatus::InvalidArgument, format!("unknown map {map}"))
-        })?;
-        let format = MatmipPixelFormat::from_raw(format)?;
+        let name = MatmipMap::from_u32(map)?.name();
+        let format = MatmipPixelFormat::from_u32(format)?;
         let (nc, cb) = (format.channels(), format.channel_bytes());
         let (values_nc, values) = map_values(l, name, format.encoded(), NormalConvention::Gl);
         if values_nc > nc {
@@ -414,4 +458,39 @@ pub(crate) unsafe fn read_map(
 #[no_mangle]
 pub extern "C" fn matmip_pyramid_destroy(pyramid: *mut MatmipPyramid) -> MatmipStatus {
     super::destroy(id(pyramid), "pyramid")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn c_numbers_name_the_same_things_as_the_library() {
+        let names = [
+            "mipnet",
+            "box",
+            "toksvig",
+            "toksvig-godot",
+            "toksvig-ea",
+            "lean",
+            "sggx-linear",
+        ];
+        for (v, name) in names.iter().enumerate() {
+            let f = MatmipFilter::from_u32(v as u32).ok().unwrap();
+            assert_eq!(f.analytic().map_or("mipnet", |f| f.name()), *name);
+        }
+        assert!(MatmipFilter::from_u32(7).is_err());
+        for (v, b) in BrdfModel::ALL.iter().enumerate() {
+            assert_eq!(
+                BrdfModel::from(MatmipBrdf::from_u32(v as u32).ok().unwrap()),
+                *b
+            );
+        }
+        assert_eq!(MatmipMap::BaseColor.name(), "basecolor");
+        assert_eq!(
+            MatmipMap::AnisotropyRoughness.name(),
+            "anisotropy-roughness"
+        );
+        assert!(MatmipMap::from_u32(8).is_err());
+    }
 }

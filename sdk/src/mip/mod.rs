@@ -81,11 +81,19 @@ impl Filter {
 
     /// (filter id, variant) as the shaders number them.
     pub(crate) fn shader_ids(self) -> (u32, u32) {
+        use crate::shader_ids::*;
         match self {
-            Filter::Box => (0, 0),
-            Filter::Toksvig(v) => (1, v as u32),
-            Filter::Lean => (2, 0),
-            Filter::SggxLinear => (3, 0),
+            Filter::Box => (FILTER_BOX, 0),
+            Filter::Toksvig(v) => (
+                FILTER_TOKSVIG,
+                match v {
+                    ToksvigVariant::Filament => TOKSVIG_FILAMENT,
+                    ToksvigVariant::Godot => TOKSVIG_GODOT,
+                    ToksvigVariant::Ea => TOKSVIG_EA,
+                },
+            ),
+            Filter::Lean => (FILTER_LEAN, 0),
+            Filter::SggxLinear => (FILTER_SGGX, 0),
         }
     }
 }

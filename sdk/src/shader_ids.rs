@@ -1,0 +1,33 @@
+// The numbers the GLSL kernels and Rust agree on, written once (see the
+// module's doc in lib.rs). build.rs `include!`s this file, so it holds plain
+// Rust without inner attributes or dependencies.
+
+macro_rules! shader_ids {
+    ($($(#[doc = $doc:literal])* $name:ident = $value:literal;)*) => {
+        $($(#[doc = $doc])* pub const $name: u32 = $value;)*
+        /// Every id with its name, in order.
+        #[allow(dead_code)]
+        pub const ALL_SHADER_IDS: &[(&str, u32)] = &[$((stringify!($name), $value)),*];
+    };
+}
+
+shader_ids! {
+    /// `filter_encode` / `filter_decode`: the box filter.
+    FILTER_BOX = 0;
+    /// Toksvig (variant below).
+    FILTER_TOKSVIG = 1;
+    /// LEAN mapping.
+    FILTER_LEAN = 2;
+    /// SGGX, linear averaging.
+    FILTER_SGGX = 3;
+    /// Toksvig variants: Filament's roughness prefilter.
+    TOKSVIG_FILAMENT = 0;
+    /// Godot's.
+    TOKSVIG_GODOT = 1;
+    /// EA's texturesets.
+    TOKSVIG_EA = 2;
+    /// The BRDF models of `brdf.glsl`.
+    BRDF_GGX = 0;
+    BRDF_BECKMANN = 1;
+    BRDF_ASHIKHMIN_SHIRLEY = 2;
+}
