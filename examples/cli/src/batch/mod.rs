@@ -201,6 +201,92 @@ fn progress(visible: bool, len: usize) -> ProgressBar {
     bar
 }
 
+/// Builds `mine` with `args.jobs` workers; returns each material's outcome,
+/// in order.
+fn run_workers(run: &Run, mine: &[Entry], bar: &ProgressBar) -> Vec<Outcome> {
+    let next = AtomicUsize::new(0);
+    let outcomes: Mutex<Vec<(usize, Outcome)>> = Mutex::new(vec![]);
+    std::thread::scope(|scope| {
+        for _ in 0..(run.args.jobs as usize).min(mine.len().max(1)) {
+            scope.spawn(|| {
+                while !run.stop.load(Ordering::SeqCst) {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(entry) = mine.get(i) else { break };
+                    bar.set_message(entry.name.clone());
+                    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run.material(entry)
+                    }))
+                    .unwrap_or_else(|_| {
+                        Outcome::Failed(Error::Internal(format!(
+                            "a panic while building {}",
+                            entry.dir.display()
+                        )))
+                    });
+                    bar.inc(1);
+                    outcomes
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push((i, outcome));
+                }
+            });
+        }
+    });
+    let mut outcomes = outcomes.into_inner().unwrap_or_else(|e| e.into_inner());
+    outcomes.sort_by_key(|(i, _)| *i);
+    outcomes.into_iter().map(|(_, o)| o).collect()
+}
+
+/// What a run did, for the summary.
+struct Summary<'a> {
+    found: usize,
+    shard: Shard,
+    materials: usize,
+    built: usize,
+    skipped: usize,
+    failures: Vec<(&'a Entry, &'a Error)>,
+    seconds: f64,
+    device: Option<String>,
+}
+
+impl Summary<'_> {
+    fn built_per_minute(&self) -> f64 {
+        self.built as f64 / self.seconds.max(1e-9) * 60.0
+    }
+
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "found": self.found,
+            "shard": self.shard.to_string(),
+            "materials": self.materials,
+            "built": self.built,
+            "skipped": self.skipped,
+            "failed": self.failures.len(),
+            "seconds": self.seconds,
+            "built_per_minute": self.built_per_minute(),
+            "device": self.device,
+            "failures": self.failures.iter().map(|(entry, e)| serde_json::json!({"material": entry.name, "source": entry.dir.to_string_lossy(), "kind": format!("{:?}", e.kind()), "message": e.to_string()})).collect::<Vec<_>>(),
+        })
+    }
+
+    fn print(&self) {
+        for (entry, e) in &self.failures {
+            eprintln!("failed: {}: {e}", entry.name);
+        }
+        println!(
+            "{} of {} materials in shard {}: {} built, {} skipped, {} failed in {:.1} s ({:.1} built per minute{})",
+            self.materials,
+            self.found,
+            self.shard,
+            self.built,
+            self.skipped,
+            self.failures.len(),
+            self.seconds,
+            self.built_per_minute(),
+            self.device.as_ref().map(|b| format!(" on {b}")).unwrap_or_default()
+        );
+    }
+}
+
 /// Runs the batch; returns the exit code (0, or
 /// [`crate::exit::BATCH_FAILURES`] when some materials failed).
 pub fn run(args: &BatchArgs) -> Result<u8> {
@@ -230,86 +316,42 @@ pub fn run(args: &BatchArgs) -> Result<u8> {
         stop: AtomicBool::new(false),
     };
     let bar = progress(!args.quiet && !args.json, mine.len());
-    let next = AtomicUsize::new(0);
-    let outcomes: Mutex<Vec<(usize, Outcome)>> = Mutex::new(vec![]);
-    std::thread::scope(|scope| {
-        for _ in 0..(args.jobs as usize).min(mine.len().max(1)) {
-            scope.spawn(|| {
-                while !run.stop.load(Ordering::SeqCst) {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(entry) = mine.get(i) else { break };
-                    bar.set_message(entry.name.clone());
-                    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        run.material(entry)
-                    }))
-                    .unwrap_or_else(|_| {
-                        Outcome::Failed(Error::Internal(format!(
-                            "a panic while building {}",
-                            entry.dir.display()
-                        )))
-                    });
-                    bar.inc(1);
-                    outcomes
-                        .lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .push((i, outcome));
-                }
-            });
-        }
-    });
+    let outcomes = run_workers(&run, &mine, &bar);
     bar.finish_and_clear();
     if let Some(e) = run.fatal.into_inner().unwrap_or_else(|e| e.into_inner()) {
         return Err(e);
     }
-    let mut outcomes = outcomes.into_inner().unwrap_or_else(|e| e.into_inner());
-    outcomes.sort_by_key(|(i, _)| *i);
-    let count = |f: fn(&Outcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();
-    let built = count(|o| matches!(o, Outcome::Built));
-    let skipped = count(|o| matches!(o, Outcome::Skipped));
-    let failures: Vec<(&Entry, &Error)> = outcomes
-        .iter()
-        .filter_map(|(i, o)| match o {
-            Outcome::Failed(e) => Some((&mine[*i], e)),
-            _ => None,
-        })
-        .collect();
-    let seconds = started.elapsed().as_secs_f64();
-    let per_minute = built as f64 / seconds.max(1e-9) * 60.0;
-    let backend = run
-        .backend
-        .into_inner()
-        .unwrap_or_else(|e| e.into_inner())
-        .map(|b| b.description());
+    let count = |f: fn(&Outcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    let summary = Summary {
+        found: total,
+        shard,
+        materials: mine.len(),
+        built: count(|o| matches!(o, Outcome::Built)),
+        skipped: count(|o| matches!(o, Outcome::Skipped)),
+        failures: mine
+            .iter()
+            .zip(&outcomes)
+            .filter_map(|(entry, o)| match o {
+                Outcome::Failed(e) => Some((entry, e)),
+                _ => None,
+            })
+            .collect(),
+        seconds: started.elapsed().as_secs_f64(),
+        device: run
+            .backend
+            .into_inner()
+            .unwrap_or_else(|e| e.into_inner())
+            .map(|b| b.description()),
+    };
     if args.json {
-        let summary = serde_json::json!({
-            "found": total,
-            "shard": shard.to_string(),
-            "materials": mine.len(),
-            "built": built,
-            "skipped": skipped,
-            "failed": failures.len(),
-            "seconds": seconds,
-            "built_per_minute": per_minute,
-            "device": backend,
-            "failures": failures.iter().map(|(entry, e)| serde_json::json!({"material": entry.name, "source": entry.dir.to_string_lossy(), "kind": format!("{:?}", e.kind()), "message": e.to_string()})).collect::<Vec<_>>(),
-        });
         println!(
             "{}",
-            serde_json::to_string_pretty(&summary).unwrap_or_default()
+            serde_json::to_string_pretty(&summary.json()).unwrap_or_default()
         );
     } else if !args.quiet {
-        for (entry, e) in &failures {
-            eprintln!("failed: {}: {e}", entry.name);
-        }
-        println!(
-            "{} of {} materials in shard {shard}: {built} built, {skipped} skipped, {} failed in {seconds:.1} s ({per_minute:.1} built per minute{})",
-            mine.len(),
-            total,
-            failures.len(),
-            backend.map(|b| format!(" on {b}")).unwrap_or_default()
-        );
+        summary.print();
     }
-    Ok(if failures.is_empty() {
+    Ok(if summary.failures.is_empty() {
         0
     } else {
         crate::exit::BATCH_FAILURES

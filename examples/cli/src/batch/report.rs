@@ -43,11 +43,17 @@ struct Problem {
     message: String,
 }
 
-pub fn run(args: &BatchReportArgs) -> Result<()> {
-    // The last event of each material, across every log, by time.
+/// Each material's latest event across the logs `paths`, and per shard the
+/// span of its events' times.
+fn read_events(
+    paths: &[PathBuf],
+) -> Result<(
+    BTreeMap<String, serde_json::Value>,
+    BTreeMap<String, ShardCounts>,
+)> {
     let mut last: BTreeMap<String, serde_json::Value> = BTreeMap::new();
     let mut shards: BTreeMap<String, ShardCounts> = BTreeMap::new();
-    for path in &args.events {
+    for path in paths {
         let text = std::fs::read_to_string(path).map_err(|e| match e.kind() {
             std::io::ErrorKind::NotFound => Error::NotFound { path: path.clone() },
             _ => Error::decode(path, e),
@@ -81,10 +87,26 @@ pub fn run(args: &BatchReportArgs) -> Result<()> {
             }
         }
     }
+    Ok((last, shards))
+}
+
+/// Counts each material's latest event into its shard; returns the
+/// materials that failed or never finished.
+fn tally(
+    last: &BTreeMap<String, serde_json::Value>,
+    shards: &mut BTreeMap<String, ShardCounts>,
+) -> Vec<Problem> {
     let mut problems = vec![];
-    for (material, event) in &last {
+    for (material, event) in last {
         let shard = event["shard"].as_str().unwrap_or("?").to_owned();
         let counts = shards.entry(shard.clone()).or_default();
+        let problem = |status, kind: &str, message: &str| Problem {
+            material: material.clone(),
+            shard: shard.clone(),
+            status,
+            kind: kind.to_owned(),
+            message: message.to_owned(),
+        };
         match event["event"].as_str() {
             Some("done") => {
                 counts.built += 1;
@@ -93,39 +115,29 @@ pub fn run(args: &BatchReportArgs) -> Result<()> {
             Some("skipped") => counts.skipped += 1,
             Some("failed") => {
                 counts.failed += 1;
-                problems.push(Problem {
-                    material: material.clone(),
-                    shard,
-                    status: "failed",
-                    kind: event["error"]["kind"].as_str().unwrap_or("?").to_owned(),
-                    message: event["error"]["message"].as_str().unwrap_or("").to_owned(),
-                });
+                problems.push(problem(
+                    "failed",
+                    event["error"]["kind"].as_str().unwrap_or("?"),
+                    event["error"]["message"].as_str().unwrap_or(""),
+                ));
             }
             _ => {
                 counts.unfinished += 1;
-                problems.push(Problem {
-                    material: material.clone(),
-                    shard,
-                    status: "unfinished",
-                    kind: String::new(),
-                    message: "started, never finished (the task was killed or is still running)"
-                        .into(),
-                });
+                problems.push(problem(
+                    "unfinished",
+                    "",
+                    "started, never finished (the task was killed or is still running)",
+                ));
             }
         }
     }
-    if args.json {
-        let report =
-            serde_json::json!({"materials": last.len(), "shards": shards, "problems": problems});
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).unwrap_or_default()
-        );
-        return Ok(());
-    }
+    problems
+}
+
+fn print_tables(shards: &BTreeMap<String, ShardCounts>, problems: &[Problem]) {
     println!("| shard | built | skipped | failed | unfinished | build s | built per minute |");
     println!("|---|---|---|---|---|---|---|");
-    for (name, c) in &shards {
+    for (name, c) in shards {
         let span = (c.last - c.first).max(1e-9);
         println!(
             "| {name} | {} | {} | {} | {} | {:.1} | {:.1} |",
@@ -148,7 +160,7 @@ pub fn run(args: &BatchReportArgs) -> Result<()> {
     );
     if !problems.is_empty() {
         println!("\n| material | shard | status | kind | message |\n|---|---|---|---|---|");
-        for p in &problems {
+        for p in problems {
             println!(
                 "| {} | {} | {} | {} | {} |",
                 p.material,
@@ -158,6 +170,21 @@ pub fn run(args: &BatchReportArgs) -> Result<()> {
                 p.message.replace('|', "\\|")
             );
         }
+    }
+}
+
+pub fn run(args: &BatchReportArgs) -> Result<()> {
+    let (last, mut shards) = read_events(&args.events)?;
+    let problems = tally(&last, &mut shards);
+    if args.json {
+        let report =
+            serde_json::json!({"materials": last.len(), "shards": shards, "problems": problems});
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).unwrap_or_default()
+        );
+    } else {
+        print_tables(&shards, &problems);
     }
     Ok(())
 }
