@@ -12,7 +12,7 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
-use matmip_trainer::model::{FAST, PAPER, WIDE};
+use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
 use matmip_trainer::tiles::crop;
 use matmip_trainer::train::{train, ProtocolValidation, TrainOptions};
 
@@ -204,49 +204,57 @@ fn load_dataset(
     Ok(out)
 }
 
-fn main() -> std::process::ExitCode {
-    let args = Args::parse();
+/// A reason to stop, with the process's exit code.
+type Stop = (u8, String);
+
+/// The preset, BRDF and base filters the arguments name.
+fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
     let preset = match args.preset.as_str() {
         "fast" => FAST,
         "wide" => WIDE,
         "paper" => PAPER,
-        other => {
-            eprintln!("matmip-train: unknown preset {other:?} (fast, wide, paper)");
-            return std::process::ExitCode::from(2);
-        }
+        other => return Err((2, format!("unknown preset {other:?} (fast, wide, paper)"))),
     };
-    let Some(model) = BrdfModel::from_name(&args.brdf) else {
-        eprintln!(
-            "matmip-train: unknown BRDF {:?} (ggx, beckmann, as)",
-            args.brdf
-        );
-        return std::process::ExitCode::from(2);
-    };
-    let mut train_tiles = pool(&materials(args.size, 1..=args.per_pattern));
-    for dir in &args.data {
-        match load_folder(dir, &LoadOptions::default()) {
-            Ok((m, _)) => train_tiles.extend(material_tiles(&m)),
-            Err(e) => {
-                eprintln!("matmip-train: {e}");
-                return std::process::ExitCode::FAILURE;
-            }
-        }
-    }
-    let Some(bases) = args
+    let model = BrdfModel::from_name(&args.brdf).ok_or_else(|| {
+        (
+            2,
+            format!("unknown BRDF {:?} (ggx, beckmann, as)", args.brdf),
+        )
+    })?;
+    let bases = args
         .base
         .iter()
         .map(|name| Filter::from_name(name))
         .collect::<Option<Vec<_>>>()
         .filter(|b| (1..=matmip::mipnet::MAX_BASES).contains(&b.len()))
-    else {
-        eprintln!(
-            "matmip-train: --base {:?} is not 1 to {} of {}",
-            args.base.join(","),
-            matmip::mipnet::MAX_BASES,
-            Filter::ALL.map(|f| f.name()).join(", ")
-        );
-        return std::process::ExitCode::from(2);
-    };
+        .ok_or_else(|| {
+            (
+                2,
+                format!(
+                    "--base {:?} is not 1 to {} of {}",
+                    args.base.join(","),
+                    matmip::mipnet::MAX_BASES,
+                    Filter::ALL.map(|f| f.name()).join(", ")
+                ),
+            )
+        })?;
+    Ok((preset, model, bases))
+}
+
+/// Training tiles, validation tiles and the protocol's validation groups.
+struct Data {
+    train: Vec<Tile>,
+    validation: Vec<Tile>,
+    groups: Vec<(String, Vec<matmip::Material>)>,
+}
+
+/// The procedural materials, the `--data` folders and the `--dataset` sets.
+fn gather(args: &Args) -> Result<Data, Stop> {
+    let mut train = pool(&materials(args.size, 1..=args.per_pattern));
+    for dir in &args.data {
+        let (m, _) = load_folder(dir, &LoadOptions::default()).map_err(|e| (1, e.to_string()))?;
+        train.extend(material_tiles(&m));
+    }
     let (scan_like, classic): (Vec<Pattern>, Vec<Pattern>) = Pattern::ALL
         .into_iter()
         .partition(|p| Pattern::SCAN_LIKE.contains(p));
@@ -260,7 +268,7 @@ fn main() -> std::process::ExitCode {
             })
             .collect::<Vec<_>>()
     };
-    let mut val_groups = vec![
+    let mut groups = vec![
         (
             "procedural".to_string(),
             validation_of(&classic, 1001..=1001),
@@ -270,47 +278,66 @@ fn main() -> std::process::ExitCode {
             validation_of(&scan_like, SCAN_LIKE_VALIDATION_SEEDS),
         ),
     ];
-    let mut val_tiles: Vec<Tile> = val_groups.iter().flat_map(|(_, ms)| pool(ms)).collect();
+    let mut validation: Vec<Tile> = groups.iter().flat_map(|(_, ms)| pool(ms)).collect();
     for spec in &args.dataset {
-        let (dir, per_material, protocol) = match dataset_spec(
+        let (dir, per_material, protocol) = dataset_spec(
             spec,
             args.tiles_per_material,
             args.protocol_materials,
-        ) {
-            Some(parsed) => parsed,
-            None => {
-                eprintln!("matmip-train: --dataset {spec:?}: expected DIR, DIR:TILES or DIR:TILES:PROTOCOL");
-                return std::process::ExitCode::from(2);
-            }
-        };
-        let dir = &dir;
-        match load_dataset(dir, per_material, protocol, args.protocol_size) {
-            Ok(set) => {
-                eprintln!(
-                    "{}: {} materials loaded ({} skipped), {} training and {} validation tiles",
-                    dir.display(),
-                    set.loaded,
-                    set.skipped.len(),
-                    set.train.len(),
-                    set.validation.len()
-                );
-                for (folder, why) in set.skipped.iter().take(5) {
-                    eprintln!("  skipped {}: {why}", folder.display());
-                }
-                train_tiles.extend(set.train);
-                val_tiles.extend(set.validation);
-                val_groups.push((dir.display().to_string(), set.protocol));
-            }
-            Err(e) => {
-                eprintln!("matmip-train: {}: {e}", dir.display());
-                return std::process::ExitCode::from(3);
-            }
+        )
+        .ok_or_else(|| {
+            (
+                2,
+                format!("--dataset {spec:?}: expected DIR, DIR:TILES or DIR:TILES:PROTOCOL"),
+            )
+        })?;
+        let set = load_dataset(&dir, per_material, protocol, args.protocol_size)
+            .map_err(|e| (3, format!("{}: {e}", dir.display())))?;
+        eprintln!(
+            "{}: {} materials loaded ({} skipped), {} training and {} validation tiles",
+            dir.display(),
+            set.loaded,
+            set.skipped.len(),
+            set.train.len(),
+            set.validation.len()
+        );
+        for (folder, why) in set.skipped.iter().take(5) {
+            eprintln!("  skipped {}: {why}", folder.display());
         }
+        train.extend(set.train);
+        validation.extend(set.validation);
+        groups.push((dir.display().to_string(), set.protocol));
     }
+    Ok(Data {
+        train,
+        validation,
+        groups,
+    })
+}
+
+/// What the exported metadata records of the data.
+fn data_json(args: &Args, data: &Data) -> serde_json::Value {
+    serde_json::json!({
+        "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001 (scan-like: 1001..=1004)"},
+        "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "datasets": &args.dataset,
+        "sources": "cube2-data 1.3, redeclipse-data 1.6.0 (Debian; roughness derived from specular; split by pack); threejs-materials 1.2.5 (PyPI; measured roughness; split by set)",
+        "tiles_per_material": args.tiles_per_material,
+        "protocol_materials": args.protocol_materials,
+        "protocol_size": args.protocol_size,
+        "train_tiles": data.train.len(),
+        "validation_tiles": data.validation.len(),
+        "augmentation": "the 8 symmetries of the square",
+    })
+}
+
+fn run(args: &Args) -> Result<(), Stop> {
+    let (preset, model, bases) = choices(args)?;
+    let data = gather(args)?;
     eprintln!(
         "{} training tiles, {} validation tiles, preset {} ({}/{}), {} BRDF",
-        train_tiles.len(),
-        val_tiles.len(),
+        data.train.len(),
+        data.validation.len(),
         preset.name,
         preset.width_a,
         preset.width_b,
@@ -344,24 +371,12 @@ fn main() -> std::process::ExitCode {
         ProgressStyle::with_template("[{bar:30}] {pos}/{len} {msg} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let data = serde_json::json!({
-        "procedural": {"patterns": Pattern::ALL.map(|p| p.name()), "size": args.size, "train_seeds": format!("1..={}", args.per_pattern), "validation_seeds": "1001 (scan-like: 1001..=1004)"},
-        "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
-        "datasets": &args.dataset,
-        "sources": "cube2-data 1.3, redeclipse-data 1.6.0 (Debian; roughness derived from specular; split by pack); threejs-materials 1.2.5 (PyPI; measured roughness; split by set)",
-        "tiles_per_material": args.tiles_per_material,
-        "protocol_materials": args.protocol_materials,
-        "protocol_size": args.protocol_size,
-        "train_tiles": train_tiles.len(),
-        "validation_tiles": val_tiles.len(),
-        "augmentation": "the 8 symmetries of the square",
-    });
-    let result = train(
+    let validations = train(
         &options,
-        &train_tiles,
-        &val_tiles,
-        &val_groups,
-        data,
+        &data.train,
+        &data.validation,
+        &data.groups,
+        data_json(args, &data),
         &mut |step, loss, rate| {
             bar.set_position(step as u64);
             bar.set_message(format!("loss {loss:.5} {rate:.2} steps/s"));
@@ -375,27 +390,30 @@ fn main() -> std::process::ExitCode {
                 );
             }
         },
-    );
+    )
+    .map_err(|e| (1, e))?;
     bar.finish();
-    match result {
-        Ok(validations) => {
-            for v in validations {
-                println!(
-                    "step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)",
-                    v.step,
-                    v.mipnet,
-                    v.box_filter,
-                    100.0 * (v.mipnet / v.box_filter - 1.0)
-                );
-                for (group, p) in &v.protocol {
-                    print_protocol(group, p);
-                }
-            }
-            std::process::ExitCode::SUCCESS
+    for v in validations {
+        println!(
+            "step {}: validation loss MIPNet {:.5} vs box {:.5} ({:+.1} %)",
+            v.step,
+            v.mipnet,
+            v.box_filter,
+            100.0 * (v.mipnet / v.box_filter - 1.0)
+        );
+        for (group, p) in &v.protocol {
+            print_protocol(group, p);
         }
-        Err(e) => {
-            eprintln!("matmip-train: {e}");
-            std::process::ExitCode::from(1)
+    }
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err((code, message)) => {
+            eprintln!("matmip-train: {message}");
+            std::process::ExitCode::from(code)
         }
     }
 }
