@@ -102,6 +102,33 @@ pub struct MipNet {
 }
 
 impl MipNet {
+    /// The network with both gates' first logit starting at `logit` instead
+    /// of 0, so that an untrained network leans to its first base filter
+    /// (weight e^logit / (e^logit + K - 1)). No change with one base.
+    pub fn leaning_to_first_base(mut self, logit: f32, device: &Device) -> MipNet {
+        for mlp in [&mut self.a, &mut self.b] {
+            let Some(last) = mlp.layers.last_mut() else {
+                continue;
+            };
+            let outputs = last.weight.dims()[1];
+            if outputs <= OUTPUTS || logit == 0.0 {
+                continue;
+            }
+            let mut values = last
+                .bias
+                .as_ref()
+                .map(|b| b.val().into_data().try_to_vec::<f32>().unwrap_or_default())
+                .unwrap_or_else(|| vec![0.0; outputs]);
+            values.resize(outputs, 0.0);
+            values[OUTPUTS] = logit;
+            last.bias = Some(Param::from_tensor(Tensor::<1>::from_floats(
+                values.as_slice(),
+                device,
+            )));
+        }
+        self
+    }
+
     /// A freshly initialised network of `preset`'s widths over `bases` base
     /// filters, the same for the same `seed`.
     pub fn new(preset: Preset, bases: usize, seed: u64, device: &Device) -> MipNet {

@@ -35,6 +35,9 @@ pub struct TrainOptions {
     /// Light-view pairs per tile and step (of the 32 x 32 training pairs).
     pub pairs: usize,
     pub learning_rate: f64,
+    /// The gates' initial logit for the first base (0: an untrained
+    /// network is the mean of its bases).
+    pub gate_bias: f32,
     pub seed: u64,
     /// Folder of checkpoints, the loss curve and the exported model.
     pub out: PathBuf,
@@ -288,7 +291,8 @@ pub fn train(
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let device = crate::cpu_device().autodiff();
     // The weights draw from their own stream of the run's seed, the data from another.
-    let mut net = MipNet::new(options.preset, options.bases.len(), !options.seed, &device);
+    let mut net = MipNet::new(options.preset, options.bases.len(), !options.seed, &device)
+        .leaning_to_first_base(options.gate_bias, &device);
     let mut start = 0;
     if let Some(step) = checkpoint_step(&options.out) {
         let mut store = SafetensorsStore::from_file(checkpoint_path(&options.out));

@@ -130,6 +130,7 @@ fn training_checkpoints_resumes_and_exports() {
         batch: 2,
         pairs: 2,
         learning_rate: 1e-3,
+        gate_bias: 0.0,
         seed: 1,
         out: out.clone(),
         checkpoint_every: 2,

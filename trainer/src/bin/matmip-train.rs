@@ -61,6 +61,10 @@ struct Args {
     pairs: usize,
     #[arg(long, default_value_t = 1e-4)]
     lr: f64,
+    /// Initial gate logit of the first --base (0: an untrained network is
+    /// the mean of its bases; 2 with two bases: 88 % the first).
+    #[arg(long, default_value_t = 0.0)]
+    gate_bias: f32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Side of each procedural training material (a multiple of 32).
@@ -354,6 +358,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         batch: args.batch,
         pairs: args.pairs,
         learning_rate: args.lr,
+        gate_bias: args.gate_bias,
         seed: args.seed,
         out: args.out.clone(),
         checkpoint_every: args.checkpoint_every,
