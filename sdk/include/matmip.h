@@ -106,22 +106,30 @@ typedef enum MatmipMap {
   MATMIP_MAP_ANISOTROPY_ROUGHNESS = 7,
 } MatmipMap;
 
-// Where matmip builds chains: a Vulkan device or the CPU backend. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// Where matmip builds chains: a Vulkan device or the CPU backend. Made by
+// matmip_context_create or matmip_context_create_from_vulkan, destroyed by
+// matmip_context_destroy; pyramids and materials made on it outlive it.
 typedef struct MatmipContext MatmipContext;
 
-// Levels staged for an engine's image. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// Levels staged for an engine's image: made by matmip_pyramid_record_image, destroyed by
+// matmip_image_upload_destroy after the command buffer has executed.
 typedef struct MatmipImageUpload MatmipImageUpload;
 
-// A material (level 0): base colour, normal, roughness, metallic and height. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// A material (level 0): base colour, normal, roughness, metallic and height. Made by
+// matmip_material_create, matmip_material_load_folder or matmip_morph, destroyed by
+// matmip_material_destroy.
 typedef struct MatmipMaterial MatmipMaterial;
 
-// A trained MIPNet model. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// A trained MIPNet model: made by matmip_model_load_file or matmip_model_from_memory,
+// destroyed by matmip_model_destroy.
 typedef struct MatmipModel MatmipModel;
 
-// A mip chain: level 0 (the input) to 1x1. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// A mip chain, level 0 (the input) to 1x1: made by matmip_pyramid_generate, destroyed by
+// matmip_pyramid_destroy.
 typedef struct MatmipPyramid MatmipPyramid;
 
-// A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+// A transport grid from one material to another (MatMorpher): made by
+// matmip_warp_grid_compute or matmip_warp_grid_load, destroyed by matmip_warp_grid_destroy.
 typedef struct MatmipWarpGrid MatmipWarpGrid;
 
 // The engine's Vulkan objects for `matmip_context_create_from_vulkan`.
@@ -186,9 +194,13 @@ extern "C" {
 
 // The message of the last failed call on this thread ("" after a success).
 // Valid until the next matmip call on this thread; never null.
+//
+// @return The message; never NULL.
 const char *matmip_last_error_message(void);
 
 // The library version, e.g. "0.1.0" (static storage).
+//
+// @return The version string; never NULL.
 const char *matmip_version(void);
 
 // Creates a context on the engine's Vulkan device. The engine keeps
@@ -198,6 +210,12 @@ const char *matmip_version(void);
 // and waits for its own work; the engine must not submit to the same
 // queue from another thread during a matmip call (Vulkan's external
 // synchronisation rule for vkQueueSubmit).
+//
+// @param device The engine's objects (not NULL); matmip keeps the handles, not the struct.
+// @param out Receives the new context (not NULL); destroy it with matmip_context_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER if a pointer is NULL;
+//   MATMIP_STATUS_NO_DEVICE if the device lacks Vulkan 1.2 or the queue lacks compute;
+//   MATMIP_STATUS_VULKAN if a Vulkan call fails.
 //
 // # Safety
 // `device` points to live handles of one instance, `get_instance_proc_addr`
@@ -211,9 +229,14 @@ enum MatmipStatus matmip_context_create_from_vulkan(const struct MatmipVulkanDev
 // (37) for anisotropy, R16_UNORM (70) for roughness, height and anisotropy
 // roughness, R8_UNORM (9) for metallic (the KTX2 formats of `matmip mips`).
 //
+// @param map A MatmipMap value.
+// @param vk_format Receives the VkFormat (not NULL).
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT for an unknown map.
+//
 // # Safety
 // `vk_format` is writable.
-enum MatmipStatus matmip_map_vk_format(uint32_t map, uint32_t *vk_format);
+enum MatmipStatus matmip_map_vk_format(uint32_t map,
+                                       uint32_t *vk_format);
 
 // Records copies of levels `first_level .. first_level + level_count` of
 // map `map` of `pyramid` into mip levels `first_level ..` of the engine's
@@ -232,6 +255,18 @@ enum MatmipStatus matmip_map_vk_format(uint32_t map, uint32_t *vk_format);
 // TRANSFER_DST_OPTIMAL before, and put a barrier from
 // VK_PIPELINE_STAGE_TRANSFER / VK_ACCESS_TRANSFER_WRITE to its readers after.
 //
+// @param context A context from matmip_context_create_from_vulkan.
+// @param pyramid The chain whose levels are copied.
+// @param map A MatmipMap value.
+// @param first_level, level_count The levels copied (level_count >= 1, within the chain).
+// @param vk_format The image's VkFormat; must equal matmip_map_vk_format(map).
+// @param command_buffer A VkCommandBuffer of the context's device in the recording state (not NULL).
+// @param image The VkImage, as a 64-bit handle.
+// @param out Receives the staging upload (not NULL); destroy it with matmip_image_upload_destroy once the command buffer has executed.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (a context of matmip_context_create, an unknown map, a
+//   level range outside the chain, a format that is not the map's); MATMIP_STATUS_VULKAN.
+//
 // # Safety
 // `command_buffer` and `image` are live objects of the context's device as
 // stated; `out` is writable.
@@ -246,9 +281,19 @@ enum MatmipStatus matmip_pyramid_record_image(const struct MatmipContext *contex
                                               struct MatmipImageUpload **out);
 
 // Destroys an image upload (null is ignored), after its command buffer finished.
+//
+// @param upload An upload, or NULL.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not an upload.
 enum MatmipStatus matmip_image_upload_destroy(struct MatmipImageUpload *upload);
 
 // A material from caller memory (copied; the caller keeps its buffers).
+//
+// @param desc The material's images (not NULL); base colour and normal may be NULL images (defaults are used).
+// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+//   (a size outside 1..=16384, an unknown pixel format, a row stride too small or whose
+//   rows overflow the address space, an unknown normal convention);
+//   MATMIP_STATUS_INVALID_DATA (NaN or Inf, a normal map that is not one).
 //
 // # Safety
 // `desc` points to a valid descriptor whose non-null images hold `height`
@@ -258,11 +303,22 @@ enum MatmipStatus matmip_material_create(const struct MatmipMaterialDesc *desc,
 
 // A material from a folder of maps (the names `matmip mips` reads).
 //
+// @param path The folder (not NULL, UTF-8).
+// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+//   (path not UTF-8, a map size outside 1..=16384); MATMIP_STATUS_NOT_FOUND (no folder,
+//   or no map in it); MATMIP_STATUS_DECODE; MATMIP_STATUS_INVALID_DATA (NaN or Inf,
+//   maps of different sizes).
+//
 // # Safety
 // `path` is a NUL-terminated UTF-8 string; `out` points to writable storage.
 enum MatmipStatus matmip_material_load_folder(const char *path, struct MatmipMaterial **out);
 
 // The size of a material.
+//
+// @param material The material.
+// @param width, height Receive its size (not NULL).
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE.
 //
 // # Safety
 // `width` and `height` point to writable storage.
@@ -271,6 +327,9 @@ enum MatmipStatus matmip_material_size(const struct MatmipMaterial *material,
                                        uint32_t *height);
 
 // Destroys a material (null is ignored).
+//
+// @param material A material, or NULL.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a material.
 enum MatmipStatus matmip_material_destroy(struct MatmipMaterial *material);
 
 // Computes the transport grid between materials `a` and `b` from the
@@ -278,6 +337,13 @@ enum MatmipStatus matmip_material_destroy(struct MatmipMaterial *material);
 // grid (0: 128), both directions solved and the less distorted kept. A
 // material without contours in those channels is
 // MATMIP_STATUS_INVALID_ARGUMENT, with a message that suggests others.
+//
+// @param a, b The two materials.
+// @param channel_mask MatmipChannel bits (0: height).
+// @param n Grid nodes per side (0: 128).
+// @param out Receives the new grid (not NULL); destroy it with matmip_warp_grid_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (no contours in those channels, an unusable n).
 //
 // # Safety
 // `out` is writable.
@@ -289,22 +355,43 @@ enum MatmipStatus matmip_warp_grid_compute(const struct MatmipMaterial *a,
 
 // Loads a grid file (matmip's, or the reference viewer's text format).
 //
+// @param path The grid file (not NULL, UTF-8).
+// @param out Receives the new grid (not NULL); destroy it with matmip_warp_grid_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_NOT_FOUND;
+//   MATMIP_STATUS_DECODE; MATMIP_STATUS_INVALID_DATA (a malformed grid).
+//
 // # Safety
 // `path` is NUL-terminated; `out` is writable.
 enum MatmipStatus matmip_warp_grid_load(const char *path, struct MatmipWarpGrid **out);
 
 // Saves a grid in matmip's format.
 //
+// @param grid The grid.
+// @param path Where to write (not NULL, UTF-8); written through a temporary file.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_OUTPUT.
+//
 // # Safety
 // `path` is NUL-terminated.
 enum MatmipStatus matmip_warp_grid_save(const struct MatmipWarpGrid *grid, const char *path);
 
 // Destroys a grid (null is ignored).
+//
+// @param grid A grid, or NULL.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a grid.
 enum MatmipStatus matmip_warp_grid_destroy(struct MatmipWarpGrid *grid);
 
 // Morphs `a` into `b` at ratio `alpha` in [0, 1] (0: a, 1: b) with `grid`
 // on `context`'s GPU, making a new material (all maps, RGB histogram
 // blending) on the texel grid of the material the grid starts from.
+//
+// @param context Where the morph runs (Vulkan or the CPU backend).
+// @param a, b The materials the grid was computed for.
+// @param grid Their transport grid.
+// @param alpha The ratio, in [0, 1].
+// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (alpha outside [0, 1] or NaN); MATMIP_STATUS_VULKAN.
 //
 // # Safety
 // `out` is writable.
@@ -316,6 +403,10 @@ enum MatmipStatus matmip_morph(const struct MatmipContext *context,
                                struct MatmipMaterial **out);
 
 // Copies map `map` of `material` into `dst`, as `matmip_pyramid_read` does for a level.
+//
+// @param material The material.
+// @param map, format, dst, row_stride, dst_size As for matmip_pyramid_read.
+// @return As matmip_pyramid_read.
 //
 // # Safety
 // `dst` holds `dst_size` writable bytes.
@@ -329,21 +420,43 @@ enum MatmipStatus matmip_material_read(const struct MatmipMaterial *material,
 // Creates a context: matmip's own Vulkan instance and device, or the CPU
 // backend (`options.backend`; null options: auto).
 //
+// @param options NULL for the defaults, or the options.
+// @param out Receives the new context (not NULL); destroy it with matmip_context_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+//   (an unknown validation or backend value, a device name that is not UTF-8);
+//   MATMIP_STATUS_NO_DEVICE (no Vulkan device, or none matching `device`, or the
+//   validation layer required and missing); MATMIP_STATUS_VULKAN.
+//
 // # Safety
 // `options` is null or valid (its `device` null or NUL-terminated); `out` is writable.
 enum MatmipStatus matmip_context_create(const struct MatmipContextOptions *options,
                                         struct MatmipContext **out);
 
 // Destroys a context (null is ignored). Pyramids made on it stay valid.
+//
+// @param context A context, or NULL.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a context.
 enum MatmipStatus matmip_context_destroy(struct MatmipContext *context);
 
 // Loads a model: `weights_path` (.safetensors) and the .json beside it.
+//
+// @param weights_path The .safetensors file (not NULL, UTF-8); its .json must lie beside it.
+// @param out Receives the new model (not NULL); destroy it with matmip_model_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+//   (path not UTF-8); MATMIP_STATUS_NOT_FOUND; MATMIP_STATUS_DECODE;
+//   MATMIP_STATUS_MODEL (the message names the file and the field).
 //
 // # Safety
 // `weights_path` is NUL-terminated; `out` is writable.
 enum MatmipStatus matmip_model_load_file(const char *weights_path, struct MatmipModel **out);
 
 // A model from memory: the safetensors bytes and the metadata JSON text.
+//
+// @param weights, weights_len The safetensors bytes (not NULL).
+// @param metadata_json The metadata (not NULL, UTF-8).
+// @param out Receives the new model (not NULL); destroy it with matmip_model_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+//   (metadata not UTF-8); MATMIP_STATUS_MODEL.
 //
 // # Safety
 // `weights` holds `weights_len` bytes; `metadata_json` is NUL-terminated; `out` is writable.
@@ -353,6 +466,9 @@ enum MatmipStatus matmip_model_from_memory(const uint8_t *weights,
                                            struct MatmipModel **out);
 
 // Destroys a model (null is ignored).
+//
+// @param model A model, or NULL.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a model.
 enum MatmipStatus matmip_model_destroy(struct MatmipModel *model);
 
 // Builds the mip chain of `material` on `context` (its Vulkan device or the
@@ -360,6 +476,18 @@ enum MatmipStatus matmip_model_destroy(struct MatmipModel *model);
 // `filter` and `brdf` are `MatmipFilter` and `MatmipBrdf` values; `model`
 // (null: the built-in model for `brdf`) is used by MATMIP_FILTER_MIPNET;
 // `progress` (may be null) is called on this thread.
+//
+// @param context Where the chain is built.
+// @param material Level 0.
+// @param filter A MatmipFilter value.
+// @param brdf A MatmipBrdf value.
+// @param model NULL for the built-in model of `brdf`, or a model (MATMIP_FILTER_MIPNET only).
+// @param progress NULL, or called with the tiles or levels done.
+// @param user Passed to `progress` untouched.
+// @param out Receives the new pyramid (not NULL); destroy it with matmip_pyramid_destroy.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (an unknown filter or BRDF); MATMIP_STATUS_MODEL (a
+//   model for another BRDF); MATMIP_STATUS_VULKAN.
 //
 // # Safety
 // `out` is writable; `user` is passed through untouched.
@@ -374,11 +502,21 @@ enum MatmipStatus matmip_pyramid_generate(const struct MatmipContext *context,
 
 // The number of levels (level 0 included).
 //
+// @param pyramid The pyramid.
+// @param count Receives the number of levels (not NULL).
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE.
+//
 // # Safety
 // `count` is writable.
 enum MatmipStatus matmip_pyramid_level_count(const struct MatmipPyramid *pyramid, uint32_t *count);
 
 // The size of level `level`.
+//
+// @param pyramid The pyramid.
+// @param level A level below matmip_pyramid_level_count.
+// @param width, height Receive its size (not NULL).
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (no such level).
 //
 // # Safety
 // `width` and `height` are writable.
@@ -392,6 +530,17 @@ enum MatmipStatus matmip_pyramid_level_size(const struct MatmipPyramid *pyramid,
 // `row_stride` bytes, `dst_size` bytes available. Grey maps fill every
 // colour channel; a 4th channel is 1.
 //
+// @param pyramid The pyramid.
+// @param level A level below matmip_pyramid_level_count.
+// @param map A MatmipMap value.
+// @param format A MatmipPixelFormat with at least the map's channels.
+// @param dst The caller's buffer (not NULL).
+// @param row_stride Bytes from one row to the next, at least width x pixel size.
+// @param dst_size Bytes available at `dst`: at least row_stride x (height - 1) + width x pixel size.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (no such level, an unknown map or format, too few
+//   channels, a row stride too small); MATMIP_STATUS_BUFFER_TOO_SMALL.
+//
 // # Safety
 // `dst` holds `dst_size` writable bytes.
 enum MatmipStatus matmip_pyramid_read(const struct MatmipPyramid *pyramid,
@@ -403,6 +552,9 @@ enum MatmipStatus matmip_pyramid_read(const struct MatmipPyramid *pyramid,
                                       uintptr_t dst_size);
 
 // Destroys a pyramid (null is ignored).
+//
+// @param pyramid A pyramid, or NULL.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a pyramid.
 enum MatmipStatus matmip_pyramid_destroy(struct MatmipPyramid *pyramid);
 
 #ifdef __cplusplus

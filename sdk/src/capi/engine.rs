@@ -18,7 +18,8 @@ use crate::material::ktx2::{level_bytes, Ktx2Format};
 use crate::material::NormalConvention;
 use crate::{Backend, Context, ContextOptions};
 
-/// Levels staged for an engine's image. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// Levels staged for an engine's image: made by matmip_pyramid_record_image, destroyed by
+/// matmip_image_upload_destroy after the command buffer has executed.
 pub struct MatmipImageUpload {
     _private: [u8; 0],
 }
@@ -50,6 +51,12 @@ pub struct MatmipVulkanDevice {
 /// and waits for its own work; the engine must not submit to the same
 /// queue from another thread during a matmip call (Vulkan's external
 /// synchronisation rule for vkQueueSubmit).
+///
+/// @param device The engine's objects (not NULL); matmip keeps the handles, not the struct.
+/// @param out Receives the new context (not NULL); destroy it with matmip_context_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER if a pointer is NULL;
+///   MATMIP_STATUS_NO_DEVICE if the device lacks Vulkan 1.2 or the queue lacks compute;
+///   MATMIP_STATUS_VULKAN if a Vulkan call fails.
 ///
 /// # Safety
 /// `device` points to live handles of one instance, `get_instance_proc_addr`
@@ -104,6 +111,10 @@ pub unsafe extern "C" fn matmip_context_create_from_vulkan(
 /// (37) for anisotropy, R16_UNORM (70) for roughness, height and anisotropy
 /// roughness, R8_UNORM (9) for metallic (the KTX2 formats of `matmip mips`).
 ///
+/// @param map A MatmipMap value.
+/// @param vk_format Receives the VkFormat (not NULL).
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT for an unknown map.
+///
 /// # Safety
 /// `vk_format` is writable.
 #[no_mangle]
@@ -133,6 +144,18 @@ pub unsafe extern "C" fn matmip_map_vk_format(map: u32, vk_format: *mut u32) -> 
 /// copies execute. Synchronisation is the engine's: transition the image to
 /// TRANSFER_DST_OPTIMAL before, and put a barrier from
 /// VK_PIPELINE_STAGE_TRANSFER / VK_ACCESS_TRANSFER_WRITE to its readers after.
+///
+/// @param context A context from matmip_context_create_from_vulkan.
+/// @param pyramid The chain whose levels are copied.
+/// @param map A MatmipMap value.
+/// @param first_level, level_count The levels copied (level_count >= 1, within the chain).
+/// @param vk_format The image's VkFormat; must equal matmip_map_vk_format(map).
+/// @param command_buffer A VkCommandBuffer of the context's device in the recording state (not NULL).
+/// @param image The VkImage, as a 64-bit handle.
+/// @param out Receives the staging upload (not NULL); destroy it with matmip_image_upload_destroy once the command buffer has executed.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (a context of matmip_context_create, an unknown map, a
+///   level range outside the chain, a format that is not the map's); MATMIP_STATUS_VULKAN.
 ///
 /// # Safety
 /// `command_buffer` and `image` are live objects of the context's device as
@@ -213,6 +236,9 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
 }
 
 /// Destroys an image upload (null is ignored), after its command buffer finished.
+///
+/// @param upload An upload, or NULL.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not an upload.
 #[no_mangle]
 pub extern "C" fn matmip_image_upload_destroy(upload: *mut MatmipImageUpload) -> MatmipStatus {
     super::destroy(id(upload), "image_upload")

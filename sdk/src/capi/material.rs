@@ -8,7 +8,9 @@ use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Obje
 use crate::material::{defaults, load_folder, srgb_to_linear, unit, LoadOptions, MAX_SIZE};
 use crate::{Material, RoughnessTensor};
 
-/// A material (level 0): base colour, normal, roughness, metallic and height. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// A material (level 0): base colour, normal, roughness, metallic and height. Made by
+/// matmip_material_create, matmip_material_load_folder or matmip_morph, destroyed by
+/// matmip_material_destroy.
 pub struct MatmipMaterial {
     _private: [u8; 0],
 }
@@ -219,6 +221,13 @@ fn material_from(desc: &MatmipMaterialDesc) -> Result<Material, Failure> {
 
 /// A material from caller memory (copied; the caller keeps its buffers).
 ///
+/// @param desc The material's images (not NULL); base colour and normal may be NULL images (defaults are used).
+/// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+///   (a size outside 1..=16384, an unknown pixel format, a row stride too small or whose
+///   rows overflow the address space, an unknown normal convention);
+///   MATMIP_STATUS_INVALID_DATA (NaN or Inf, a normal map that is not one).
+///
 /// # Safety
 /// `desc` points to a valid descriptor whose non-null images hold `height`
 /// rows of `row_stride` bytes; `out` points to writable storage.
@@ -242,6 +251,13 @@ pub unsafe extern "C" fn matmip_material_create(
 }
 
 /// A material from a folder of maps (the names `matmip mips` reads).
+///
+/// @param path The folder (not NULL, UTF-8).
+/// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+///   (path not UTF-8, a map size outside 1..=16384); MATMIP_STATUS_NOT_FOUND (no folder,
+///   or no map in it); MATMIP_STATUS_DECODE; MATMIP_STATUS_INVALID_DATA (NaN or Inf,
+///   maps of different sizes).
 ///
 /// # Safety
 /// `path` is a NUL-terminated UTF-8 string; `out` points to writable storage.
@@ -269,6 +285,10 @@ pub unsafe extern "C" fn matmip_material_load_folder(
 
 /// The size of a material.
 ///
+/// @param material The material.
+/// @param width, height Receive its size (not NULL).
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE.
+///
 /// # Safety
 /// `width` and `height` point to writable storage.
 #[no_mangle]
@@ -285,6 +305,9 @@ pub unsafe extern "C" fn matmip_material_size(
 }
 
 /// Destroys a material (null is ignored).
+///
+/// @param material A material, or NULL.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a material.
 #[no_mangle]
 pub extern "C" fn matmip_material_destroy(material: *mut MatmipMaterial) -> MatmipStatus {
     super::destroy(id(material), "material")

@@ -178,12 +178,16 @@ pub(crate) fn guard(name: &str, f: impl FnOnce() -> Result<(), Failure>) -> Matm
 
 /// The message of the last failed call on this thread ("" after a success).
 /// Valid until the next matmip call on this thread; never null.
+///
+/// @return The message; never NULL.
 #[no_mangle]
 pub extern "C" fn matmip_last_error_message() -> *const c_char {
     LAST_ERROR.with(|e| e.borrow().as_ptr())
 }
 
 /// The library version, e.g. "0.1.0" (static storage).
+///
+/// @return The version string; never NULL.
 #[no_mangle]
 pub extern "C" fn matmip_version() -> *const c_char {
     static VERSION: &std::ffi::CStr = match std::ffi::CStr::from_bytes_with_nul(

@@ -14,7 +14,8 @@ use crate::morph::{
     warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair, TransportOptions,
 };
 
-/// A transport grid from one material to another (MatMorpher). Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// A transport grid from one material to another (MatMorpher): made by
+/// matmip_warp_grid_compute or matmip_warp_grid_load, destroyed by matmip_warp_grid_destroy.
 pub struct MatmipWarpGrid {
     _private: [u8; 0],
 }
@@ -54,6 +55,13 @@ fn channels(mask: u32) -> Result<Vec<Channel>, Failure> {
 /// material without contours in those channels is
 /// MATMIP_STATUS_INVALID_ARGUMENT, with a message that suggests others.
 ///
+/// @param a, b The two materials.
+/// @param channel_mask MatmipChannel bits (0: height).
+/// @param n Grid nodes per side (0: 128).
+/// @param out Receives the new grid (not NULL); destroy it with matmip_warp_grid_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (no contours in those channels, an unusable n).
+///
 /// # Safety
 /// `out` is writable.
 #[no_mangle]
@@ -85,6 +93,11 @@ pub unsafe extern "C" fn matmip_warp_grid_compute(
 
 /// Loads a grid file (matmip's, or the reference viewer's text format).
 ///
+/// @param path The grid file (not NULL, UTF-8).
+/// @param out Receives the new grid (not NULL); destroy it with matmip_warp_grid_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_NOT_FOUND;
+///   MATMIP_STATUS_DECODE; MATMIP_STATUS_INVALID_DATA (a malformed grid).
+///
 /// # Safety
 /// `path` is NUL-terminated; `out` is writable.
 #[no_mangle]
@@ -100,6 +113,11 @@ pub unsafe extern "C" fn matmip_warp_grid_load(
 
 /// Saves a grid in matmip's format.
 ///
+/// @param grid The grid.
+/// @param path Where to write (not NULL, UTF-8); written through a temporary file.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_OUTPUT.
+///
 /// # Safety
 /// `path` is NUL-terminated.
 #[no_mangle]
@@ -113,6 +131,9 @@ pub unsafe extern "C" fn matmip_warp_grid_save(
 }
 
 /// Destroys a grid (null is ignored).
+///
+/// @param grid A grid, or NULL.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a grid.
 #[no_mangle]
 pub extern "C" fn matmip_warp_grid_destroy(grid: *mut MatmipWarpGrid) -> MatmipStatus {
     super::destroy(id(grid), "warp_grid")
@@ -121,6 +142,14 @@ pub extern "C" fn matmip_warp_grid_destroy(grid: *mut MatmipWarpGrid) -> MatmipS
 /// Morphs `a` into `b` at ratio `alpha` in [0, 1] (0: a, 1: b) with `grid`
 /// on `context`'s GPU, making a new material (all maps, RGB histogram
 /// blending) on the texel grid of the material the grid starts from.
+///
+/// @param context Where the morph runs (Vulkan or the CPU backend).
+/// @param a, b The materials the grid was computed for.
+/// @param grid Their transport grid.
+/// @param alpha The ratio, in [0, 1].
+/// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (alpha outside [0, 1] or NaN); MATMIP_STATUS_VULKAN.
 ///
 /// # Safety
 /// `out` is writable.
@@ -151,6 +180,10 @@ pub unsafe extern "C" fn matmip_morph(
 }
 
 /// Copies map `map` of `material` into `dst`, as `matmip_pyramid_read` does for a level.
+///
+/// @param material The material.
+/// @param map, format, dst, row_stride, dst_size As for matmip_pyramid_read.
+/// @return As matmip_pyramid_read.
 ///
 /// # Safety
 /// `dst` holds `dst_size` writable bytes.

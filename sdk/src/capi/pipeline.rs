@@ -12,17 +12,21 @@ use crate::mip::{Filter, Method};
 use crate::mipnet::Model;
 use crate::{Backend, BackendKind, ContextOptions, Material, Validation};
 
-/// Where matmip builds chains: a Vulkan device or the CPU backend. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// Where matmip builds chains: a Vulkan device or the CPU backend. Made by
+/// matmip_context_create or matmip_context_create_from_vulkan, destroyed by
+/// matmip_context_destroy; pyramids and materials made on it outlive it.
 pub struct MatmipContext {
     _private: [u8; 0],
 }
 
-/// A trained MIPNet model. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// A trained MIPNet model: made by matmip_model_load_file or matmip_model_from_memory,
+/// destroyed by matmip_model_destroy.
 pub struct MatmipModel {
     _private: [u8; 0],
 }
 
-/// A mip chain: level 0 (the input) to 1x1. Opaque; not repr(C), so cbindgen declares it as an incomplete struct.
+/// A mip chain, level 0 (the input) to 1x1: made by matmip_pyramid_generate, destroyed by
+/// matmip_pyramid_destroy.
 pub struct MatmipPyramid {
     _private: [u8; 0],
 }
@@ -160,6 +164,13 @@ pub(crate) fn text_arg<'a>(p: *const c_char, what: &str) -> Result<&'a str, Fail
 /// Creates a context: matmip's own Vulkan instance and device, or the CPU
 /// backend (`options.backend`; null options: auto).
 ///
+/// @param options NULL for the defaults, or the options.
+/// @param out Receives the new context (not NULL); destroy it with matmip_context_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+///   (an unknown validation or backend value, a device name that is not UTF-8);
+///   MATMIP_STATUS_NO_DEVICE (no Vulkan device, or none matching `device`, or the
+///   validation layer required and missing); MATMIP_STATUS_VULKAN.
+///
 /// # Safety
 /// `options` is null or valid (its `device` null or NUL-terminated); `out` is writable.
 #[no_mangle]
@@ -206,12 +217,21 @@ pub unsafe extern "C" fn matmip_context_create(
 }
 
 /// Destroys a context (null is ignored). Pyramids made on it stay valid.
+///
+/// @param context A context, or NULL.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a context.
 #[no_mangle]
 pub extern "C" fn matmip_context_destroy(context: *mut MatmipContext) -> MatmipStatus {
     super::destroy(id(context), "context")
 }
 
 /// Loads a model: `weights_path` (.safetensors) and the .json beside it.
+///
+/// @param weights_path The .safetensors file (not NULL, UTF-8); its .json must lie beside it.
+/// @param out Receives the new model (not NULL); destroy it with matmip_model_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+///   (path not UTF-8); MATMIP_STATUS_NOT_FOUND; MATMIP_STATUS_DECODE;
+///   MATMIP_STATUS_MODEL (the message names the file and the field).
 ///
 /// # Safety
 /// `weights_path` is NUL-terminated; `out` is writable.
@@ -231,6 +251,12 @@ pub unsafe extern "C" fn matmip_model_load_file(
 }
 
 /// A model from memory: the safetensors bytes and the metadata JSON text.
+///
+/// @param weights, weights_len The safetensors bytes (not NULL).
+/// @param metadata_json The metadata (not NULL, UTF-8).
+/// @param out Receives the new model (not NULL); destroy it with matmip_model_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
+///   (metadata not UTF-8); MATMIP_STATUS_MODEL.
 ///
 /// # Safety
 /// `weights` holds `weights_len` bytes; `metadata_json` is NUL-terminated; `out` is writable.
@@ -261,6 +287,9 @@ pub unsafe extern "C" fn matmip_model_from_memory(
 }
 
 /// Destroys a model (null is ignored).
+///
+/// @param model A model, or NULL.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a model.
 #[no_mangle]
 pub extern "C" fn matmip_model_destroy(model: *mut MatmipModel) -> MatmipStatus {
     super::destroy(id(model), "model")
@@ -285,6 +314,18 @@ fn method(filter: u32, brdf: BrdfModel, model: u64) -> Result<Method, Failure> {
 /// `filter` and `brdf` are `MatmipFilter` and `MatmipBrdf` values; `model`
 /// (null: the built-in model for `brdf`) is used by MATMIP_FILTER_MIPNET;
 /// `progress` (may be null) is called on this thread.
+///
+/// @param context Where the chain is built.
+/// @param material Level 0.
+/// @param filter A MatmipFilter value.
+/// @param brdf A MatmipBrdf value.
+/// @param model NULL for the built-in model of `brdf`, or a model (MATMIP_FILTER_MIPNET only).
+/// @param progress NULL, or called with the tiles or levels done.
+/// @param user Passed to `progress` untouched.
+/// @param out Receives the new pyramid (not NULL); destroy it with matmip_pyramid_destroy.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (an unknown filter or BRDF); MATMIP_STATUS_MODEL (a
+///   model for another BRDF); MATMIP_STATUS_VULKAN.
 ///
 /// # Safety
 /// `out` is writable; `user` is passed through untouched.
@@ -323,6 +364,10 @@ fn levels(pyramid: *const MatmipPyramid) -> Result<Arc<Vec<Material>>, Failure> 
 
 /// The number of levels (level 0 included).
 ///
+/// @param pyramid The pyramid.
+/// @param count Receives the number of levels (not NULL).
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE.
+///
 /// # Safety
 /// `count` is writable.
 #[no_mangle]
@@ -336,6 +381,12 @@ pub unsafe extern "C" fn matmip_pyramid_level_count(
 }
 
 /// The size of level `level`.
+///
+/// @param pyramid The pyramid.
+/// @param level A level below matmip_pyramid_level_count.
+/// @param width, height Receive its size (not NULL).
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (no such level).
 ///
 /// # Safety
 /// `width` and `height` are writable.
@@ -363,6 +414,17 @@ pub unsafe extern "C" fn matmip_pyramid_level_size(
 /// (a `MatmipPixelFormat`; normals in the GL convention): `height` rows of
 /// `row_stride` bytes, `dst_size` bytes available. Grey maps fill every
 /// colour channel; a 4th channel is 1.
+///
+/// @param pyramid The pyramid.
+/// @param level A level below matmip_pyramid_level_count.
+/// @param map A MatmipMap value.
+/// @param format A MatmipPixelFormat with at least the map's channels.
+/// @param dst The caller's buffer (not NULL).
+/// @param row_stride Bytes from one row to the next, at least width x pixel size.
+/// @param dst_size Bytes available at `dst`: at least row_stride x (height - 1) + width x pixel size.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (no such level, an unknown map or format, too few
+///   channels, a row stride too small); MATMIP_STATUS_BUFFER_TOO_SMALL.
 ///
 /// # Safety
 /// `dst` holds `dst_size` writable bytes.
@@ -455,6 +517,9 @@ pub(crate) unsafe fn read_map(
 }
 
 /// Destroys a pyramid (null is ignored).
+///
+/// @param pyramid A pyramid, or NULL.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_INVALID_HANDLE if it is not a pyramid.
 #[no_mangle]
 pub extern "C" fn matmip_pyramid_destroy(pyramid: *mut MatmipPyramid) -> MatmipStatus {
     super::destroy(id(pyramid), "pyramid")
