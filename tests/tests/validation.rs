@@ -1,5 +1,6 @@
-//! The validation layer is live in tests: a deliberate misuse is reported,
-//! and a clean run reports nothing (no leaks at teardown).
+//! The validation layer is live in tests: a deliberate misuse is reported
+//! with the name of the buffer involved, and a clean run reports nothing (no
+//! leaks at teardown).
 
 use matmip::gpu::{push_words, Batch, Buffer, BufferRange};
 use matmip::mip::DOWNSAMPLE;
@@ -10,7 +11,7 @@ use matmip_tests::test_options;
 fn a_deliberate_misuse_is_reported() {
     let ctx = Context::new(&test_options()).expect("context");
     let log = ctx.validation_log();
-    let buffer = Buffer::upload(&ctx, "small", &[[0.0f32; 4]; 4]).expect("upload");
+    let buffer = Buffer::upload(&ctx, "small probe", &[[0.0f32; 4]; 4]).expect("upload");
     let kernel = ctx.kernel(&DOWNSAMPLE).expect("kernel");
     // A descriptor range past the end of the buffer: invalid usage the layer must catch.
     let bad = BufferRange {
@@ -33,6 +34,10 @@ fn a_deliberate_misuse_is_reported() {
             .iter()
             .any(|m| m.contains("VUID-VkDescriptorBufferInfo-range")),
         "expected a range VUID, got {messages:?}"
+    );
+    assert!(
+        messages.iter().any(|m| m.contains("small probe")),
+        "the message names the buffer: {messages:?}"
     );
 }
 

@@ -46,6 +46,7 @@ impl Buffer {
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid device and create info.
         let raw = unsafe { device.raw.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
+        device.name_object(raw, name);
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
         let allocation = device
             .allocator

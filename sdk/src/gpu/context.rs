@@ -64,6 +64,8 @@ pub(crate) struct Device {
     messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// Keeps the messenger's user data alive until the messenger is destroyed.
     _log: ValidationLog,
+    /// Names objects for validation messages; only with matmip's own messenger.
+    object_names: Option<ash::ext::debug_utils::Device>,
     pub(crate) raw: ash::Device,
     pub(crate) queue: Mutex<vk::Queue>,
     pub(crate) allocator: ManuallyDrop<Mutex<Allocator>>,
@@ -74,6 +76,21 @@ pub(crate) struct Device {
     pub(crate) force_staging: bool,
     /// matmip created the VkDevice and VkInstance (else an engine owns them).
     owned: bool,
+}
+
+impl Device {
+    /// Gives `handle` the name `name` in validation messages (when the
+    /// validation layer is on).
+    pub(crate) fn name_object<H: vk::Handle>(&self, handle: H, name: &str) {
+        let (Some(names), Ok(name)) = (&self.object_names, std::ffi::CString::new(name)) else {
+            return;
+        };
+        let info = vk::DebugUtilsObjectNameInfoEXT::default()
+            .object_handle(handle)
+            .object_name(&name);
+        // SAFETY: a live handle of this device; a failure only loses the name.
+        let _ = unsafe { names.set_debug_utils_object_name(&info) };
+    }
 }
 
 impl Drop for Device {
@@ -345,11 +362,15 @@ impl Context {
             .map_or(info.max_storage_buffer_range, |cap| {
                 cap.min(info.max_storage_buffer_range)
             });
+        let object_names = messenger
+            .as_ref()
+            .map(|_| ash::ext::debug_utils::Device::new(&instance, &raw));
         let mut device = Device {
             _entry: entry,
             instance,
             messenger,
             _log: log.clone(),
+            object_names,
             raw,
             queue: Mutex::new(queue),
             allocator: ManuallyDrop::new(Mutex::new(allocator)),

@@ -136,6 +136,7 @@ impl Kernel {
                 call: "vkCreateComputePipelines",
                 result,
             })?[0];
+            device.name_object(kernel.pipeline, spec.name);
         }
         Ok(kernel)
     }
