@@ -214,30 +214,23 @@ impl BuildArgs {
     /// Every option that changes the files written, by name (the backend
     /// is not one: both give the same levels to 1e-4).
     pub fn output_options(&self) -> serde_json::Value {
-        let name = |v: &dyn ValueEnumName| v.value_name();
         serde_json::json!({
             "filter": self.filter,
             "brdf": self.brdf.model().name(),
             "format": self.format_name(),
             "zstd": self.zstd,
-            "normal_convention": name(&self.normal_convention),
-            "out_normal_convention": name(&self.out_normal_convention),
-            "png_depth": name(&self.png_depth),
-            "edge": name(&self.edge),
+            "normal_convention": value_name(&self.normal_convention),
+            "out_normal_convention": value_name(&self.out_normal_convention),
+            "png_depth": value_name(&self.png_depth),
+            "edge": value_name(&self.edge),
         })
     }
 }
 
 /// The clap name of an argument's value.
-trait ValueEnumName {
-    fn value_name(&self) -> String;
-}
-
-impl<T: ValueEnum> ValueEnumName for T {
-    fn value_name(&self) -> String {
-        self.to_possible_value()
-            .map_or_else(String::new, |v| v.get_name().to_owned())
-    }
+fn value_name<T: ValueEnum>(v: &T) -> String {
+    v.to_possible_value()
+        .map_or_else(String::new, |v| v.get_name().to_owned())
 }
 
 /// Seconds spent in each stage of one material.

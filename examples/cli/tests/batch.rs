@@ -315,3 +315,21 @@ fn the_schedulers_environment_picks_the_shard() {
         stderr(&o)
     );
 }
+
+#[test]
+fn no_device_stops_the_whole_run_with_its_own_code() {
+    let tmp = tempfile::tempdir().unwrap();
+    let lib = library(tmp.path(), 3, 16);
+    let missing = tmp.path().join("no-such-icd.json");
+    let missing = missing.to_str().unwrap();
+    let (out, log) = (tmp.path().join("out"), tmp.path().join("events.jsonl"));
+    let mut args = batch_args(&lib, &out, &log, &["--filter", "box"]);
+    let at = args.iter().position(|a| a == "cpu").unwrap();
+    args[at] = "vulkan".into();
+    let o = matmip(
+        &args,
+        &[("VK_ICD_FILENAMES", missing), ("VK_DRIVER_FILES", missing)],
+    );
+    assert_eq!(o.status.code(), Some(10), "{}", stderr(&o));
+    assert!(events(&log).is_empty(), "{:?}", events(&log));
+}

@@ -69,6 +69,8 @@ enum Outcome {
     Built,
     Skipped,
     Failed(Error),
+    /// Not attempted: the run stopped (the backend could not be opened).
+    Stopped,
 }
 
 /// What the workers share.
@@ -87,14 +89,17 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
-    fn backend(&self) -> Result<Arc<Backend>> {
+    /// The shared backend, opened on first use. A failure to open it is the
+    /// whole run's (it stops with that error), not a material's.
+    fn backend(&self) -> Option<Arc<Backend>> {
         let mut slot = self.backend.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(b) = slot.as_ref() {
-            return Ok(b.clone());
+        if slot.is_none() && !self.stop.load(Ordering::SeqCst) {
+            match self.args.build.open_backend(false) {
+                Ok(b) => *slot = Some(Arc::new(b)),
+                Err(e) => self.fail_all(e),
+            }
         }
-        let backend = Arc::new(self.args.build.open_backend(false)?);
-        *slot = Some(backend.clone());
-        Ok(backend)
+        slot.clone()
     }
 
     fn event(&self, kind: &str, entry: &Entry, mut fields: serde_json::Value) {
@@ -118,15 +123,18 @@ impl Run<'_> {
         let started = Instant::now();
         let out = self.args.out.join(&entry.name);
         let previous = Previous::read(&out);
-        let result = (|| -> Result<bool> {
+        let result = (|| -> Result<Outcome> {
             let inputs = input_files(&entry.maps, &previous.inputs)?;
             let key = build_key(&inputs, &self.options, &self.model);
             if !self.args.force
                 && previous.batch_key.as_deref() == Some(key.as_str())
                 && previous.files_present(&out)
             {
-                return Ok(false);
+                return Ok(Outcome::Skipped);
             }
+            let Some(backend) = self.backend() else {
+                return Ok(Outcome::Stopped);
+            };
             self.event("start", entry, serde_json::json!({}));
             // The parents are shared with other materials: made here, never
             // removed by a failed material's cleanup.
@@ -134,9 +142,6 @@ impl Run<'_> {
                 std::fs::create_dir_all(parent).map_err(|e| Error::output(parent, e))?;
             }
             let set = OutputSet::begin(&out)?;
-            let backend = self.backend().inspect_err(|_| {
-                self.stop.store(true, Ordering::SeqCst);
-            })?;
             let mut extra = serde_json::Map::new();
             extra.insert("batch_key".into(), key.into());
             extra.insert("batch_name".into(), entry.name.clone().into());
@@ -159,11 +164,10 @@ impl Run<'_> {
                 entry,
                 serde_json::json!({"seconds": built.seconds, "files": built.files.len()}),
             );
-            Ok(true)
+            Ok(Outcome::Built)
         })();
         match result {
-            Ok(true) => Outcome::Built,
-            Ok(false) => {
+            Ok(Outcome::Skipped) => {
                 self.event(
                     "skipped",
                     entry,
@@ -171,6 +175,7 @@ impl Run<'_> {
                 );
                 Outcome::Skipped
             }
+            Ok(outcome) => outcome,
             Err(e) => {
                 self.event(
                     "failed",
