@@ -2,11 +2,11 @@
 
 usage: threejs-index.py PACKAGE_DIR OUT_DIR
 
-Each folder of pbr_properties/_assets is one texture set (colour, OpenGL
+Each folder of pbr_properties/_assets is one texture set (color, OpenGL
 normal, true roughness); the factories in pbr_properties/*.py name the
 materials that use it, their source and licence, and whether they are metal.
-A metal finish gets a constant metallic map (and no colour map: the default
-base colour). Sets are split whole into train and validation (VALIDATION).
+A metal finish gets a constant metallic map (and no color map: the default
+base color). Sets are split whole into train and validation (VALIDATION).
 The index has the schema of matmip-dataset's (trainer/src/dataset.rs).
 """
 import json

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Decodes averaged filter planes into (colour, normal, height, tensor)
+// Decodes averaged filter planes into (color, normal, height, tensor)
 // (CPU reference: sdk/src/mip/encoding.rs, `decode`).
 #include "filter_planes.glsl"
 

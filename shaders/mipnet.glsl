@@ -5,6 +5,7 @@
 // touch neighbouring words.
 #include "texel.glsl"
 #include "tensor.glsl"
+#include "ids.glsl"
 
 const float DISK = 0.999;
 const uint CHANNELS = 6u;

@@ -47,7 +47,7 @@ void put_texel(uint at, uint t, vec4 normal, vec4 tensor) {
     x[(at + 2u) * pc.stride + t] = ACT(tensor.x);
     x[(at + 3u) * pc.stride + t] = ACT(tensor.y);
     x[(at + 4u) * pc.stride + t] = ACT(tensor.z);
-    x[(at + 5u) * pc.stride + t] = ACT(0.01 * (normal.w - 0.5));
+    x[(at + 5u) * pc.stride + t] = ACT(HEIGHT_SCALE * (normal.w - 0.5));
 }
 
 void put_block2(uint at, uint t, uvec2 p) {

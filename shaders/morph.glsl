@@ -1,7 +1,7 @@
 // Shared maths of the morph pass (sdk/src/morph/pass_cpu.rs is the CPU
 // reference of every function here).
 
-// Samples per colour LUT (sdk/src/morph/colour.rs LUT_SIZE).
+// Samples per color LUT (sdk/src/morph/color.rs LUT_SIZE).
 const uint LUT_SIZE = 16385u;
 
 // The four texels and weights of a bilinear sample at p in [0, 1]^2 of a

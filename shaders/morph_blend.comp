@@ -1,8 +1,8 @@
 #version 450
 // Morph pass 1 (sdk/src/morph/pass_cpu.rs morph_cpu): per output texel q,
-// invert f_S by fixed-point iterations, fetch both materials, blend colour
+// invert f_S by fixed-point iterations, fetch both materials, blend color
 // (histogram-aware), metallic, height, roughness tensor and details.
-// Writes colour + metallic, detail + height, tensor + the texel's ratio.
+// Writes color + metallic, detail + height, tensor + the texel's ratio.
 // Runs in bands of output rows: each input plane is bound as a window of
 // the rows the band can reach (the planes carry wrapped copies of their rows
 // above and below), the outputs as the band's rows; the detail output has
@@ -111,7 +111,7 @@ float soft_clip(float g, float w) {
 
 // Histogram blend of channel c (LUTs of A first, then of B).
 float blend_channel(uint c, uint channels, float x1, float x2, float t) {
-    // The ends are the inputs themselves (see colour.rs blend).
+    // The ends are the inputs themselves (see color.rs blend).
     if (t <= 0.0) {
         return x1;
     }
@@ -175,16 +175,16 @@ void main() {
     vec4 sa = SAMPLE(a_surface, ka), sb = SAMPLE(b_surface, kb);
     vec4 da = SAMPLE(a_detail, ka), db = SAMPLE(b_detail, kb);
     vec4 ta = SAMPLE(a_tensor, ka), tb = SAMPLE(b_tensor, kb);
-    vec3 colour;
+    vec3 color;
     if (pc.ycbcr == 0u) {
-        colour = vec3(blend_channel(0u, 3u, sa.r, sb.r, t), blend_channel(1u, 3u, sa.g, sb.g, t), blend_channel(2u, 3u, sa.b, sb.b, t));
+        color = vec3(blend_channel(0u, 3u, sa.r, sb.r, t), blend_channel(1u, 3u, sa.g, sb.g, t), blend_channel(2u, 3u, sa.b, sb.b, t));
     } else {
         vec3 y1 = to_ycbcr(sa.rgb), y2 = to_ycbcr(sb.rgb);
-        colour = from_ycbcr(vec3(blend_channel(0u, 1u, y1.x, y2.x, t), y1.yz + t * (y2.yz - y1.yz)));
+        color = from_ycbcr(vec3(blend_channel(0u, 1u, y1.x, y2.x, t), y1.yz + t * (y2.yz - y1.yz)));
     }
     vec3 detail = slerp(normalize_or_z(da.xyz), normalize_or_z(db.xyz), t);
     uint o = pc.out_base + (i - pc.out_first);
-    out_surface[o] = vec4(max(colour, vec3(0.0)), sa.a + t * (sb.a - sa.a));
+    out_surface[o] = vec4(max(color, vec3(0.0)), sa.a + t * (sb.a - sa.a));
     out_detail[o + pc.out_w] = vec4(detail, da.w + t * (db.w - da.w));
     out_tensor[o] = vec4(ta.xyz + t * (tb.xyz - ta.xyz), t);
 }

@@ -39,7 +39,7 @@ void main() {
     uint i = pc.in_base + r * pc.width + x;
     vec4 s = surface[i];
     vec4 nh = normal[i];
-    vec3 position = vec3(coords[x], coords[pc.width + y], 0.01 * (nh.w - 0.5));
+    vec3 position = vec3(coords[x], coords[pc.width + y], HEIGHT_SCALE * (nh.w - 0.5));
     vec4 light = vec4(pc.light_x, pc.light_y, pc.light_z, pc.intensity);
     vec3 view = vec3(pc.view_x, pc.view_y, pc.view_z);
     vec3 l = shade(pc.model, s.rgb, s.a, tensor[i].xyz, nh.xyz, position, light, view);

@@ -1,5 +1,5 @@
 // The texel layout shared by every mip kernel: three vec4 planes per level.
-//   surface: (base colour r, g, b in linear space, metallic)
+//   surface: (base color r, g, b in linear space, metallic)
 //   normal:  (n.x, n.y, n.z unit, GL convention; height)
 //   tensor:  (a, b, c, unused): roughness tensor S = [[a, c], [c, b]], alpha units
 // Buffers are bound per band of rows; *_base is the element offset of the

@@ -61,7 +61,7 @@ typedef enum MatmipStatus {
   MATMIP_STATUS_PANIC = 12,
 } MatmipStatus;
 
-// Pixel formats of caller images. 8- and 16-bit formats hold colour as
+// Pixel formats of caller images. 8- and 16-bit formats hold color as
 // sRGB and vectors as 0.5 v + 0.5; float formats hold linear values and
 // vectors as they are. Grey maps read (and are written to) the first channel.
 typedef enum MatmipPixelFormat {
@@ -115,7 +115,7 @@ typedef struct MatmipContext MatmipContext;
 // matmip_image_upload_destroy after the command buffer has executed.
 typedef struct MatmipImageUpload MatmipImageUpload;
 
-// A material (level 0): base colour, normal, roughness, metallic and height. Made by
+// A material (level 0): base color, normal, roughness, metallic and height. Made by
 // matmip_material_create, matmip_material_load_folder or matmip_morph, destroyed by
 // matmip_material_destroy.
 typedef struct MatmipMaterial MatmipMaterial;
@@ -224,7 +224,7 @@ enum MatmipStatus matmip_context_create_from_vulkan(const struct MatmipVulkanDev
                                                     struct MatmipContext **out);
 
 // The VkFormat matmip records map `map` (a `MatmipMap`) in:
-// VK_FORMAT_R8G8B8A8_SRGB (43) for base colour, R16G16B16A16_SFLOAT (97) for
+// VK_FORMAT_R8G8B8A8_SRGB (43) for base color, R16G16B16A16_SFLOAT (97) for
 // normal (unit vector, GL convention) and tensor (a, b, c), R8G8B8A8_UNORM
 // (37) for anisotropy, R16_UNORM (70) for roughness, height and anisotropy
 // roughness, R8_UNORM (9) for metallic (the KTX2 formats of `matmip mips`).
@@ -288,7 +288,7 @@ enum MatmipStatus matmip_image_upload_destroy(struct MatmipImageUpload *upload);
 
 // A material from caller memory (copied; the caller keeps its buffers).
 //
-// @param desc The material's images (not NULL); base colour and normal may be NULL images (defaults are used).
+// @param desc The material's images (not NULL); base color and normal may be NULL images (defaults are used).
 // @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
 // @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
 //   (a size outside 1..=16384, an unknown pixel format, a row stride too small or whose
@@ -528,7 +528,7 @@ enum MatmipStatus matmip_pyramid_level_size(const struct MatmipPyramid *pyramid,
 // Copies map `map` (a `MatmipMap`) of level `level` into `dst` as `format`
 // (a `MatmipPixelFormat`; normals in the GL convention): `height` rows of
 // `row_stride` bytes, `dst_size` bytes available. Grey maps fill every
-// colour channel; a 4th channel is 1.
+// color channel; a 4th channel is 1.
 //
 // @param pyramid The pyramid.
 // @param level A level below matmip_pyramid_level_count.

@@ -8,14 +8,17 @@
 //! - [`brdf`]: the tensor-form BRDFs and roughness-tensor maths;
 //! - [`mip`]: mip filters, each a GPU kernel with a CPU reference beside it;
 //! - [`mipnet`]: MIPNet inference, the default filter (GPU + CPU reference);
-//! - [`eval`]: the appearance reference: renderers, ground truth, metrics;
+//! - [`eval`]: the appearance reference: renderers, ground truth, metrics
+//!   (cargo feature `eval`, on by default);
 //! - [`morph`]: MatMorpher, morphing one material into another (GPU + CPU reference);
-//! - [`capi`]: the C ABI (`include/matmip.h`).
+//! - [`capi`]: the C ABI (`include/matmip.h`; cargo feature `capi`, on by default).
 
 pub mod backend;
 pub mod brdf;
+#[cfg(feature = "capi")]
 pub mod capi;
 pub mod error;
+#[cfg(feature = "eval")]
 pub mod eval;
 pub mod gpu;
 pub mod material;
@@ -29,10 +32,11 @@ pub(crate) mod shader_ids;
 
 pub use error::{Error, ErrorKind, Result};
 
-/// Every kernel in `shaders/`: the mip filters and the renderers of the
-/// appearance reference (for reflection checks and `matmip info`).
+/// Every kernel in `shaders/`: the FMA peak, the mip filters, MIPNet, the
+/// morph passes and (with the `eval` feature) the renderers of the
+/// appearance reference, for reflection checks and `matmip info`.
 pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
-    static KERNELS: [&gpu::KernelSpec; 16] = [
+    static KERNELS: &[&gpu::KernelSpec] = &[
         &gpu::FMA_PEAK,
         &mip::DOWNSAMPLE,
         &mipnet::MIPNET_INPUTS,
@@ -43,14 +47,17 @@ pub fn kernels() -> &'static [&'static gpu::KernelSpec] {
         &mipnet::MIPNET_FINISH_F16,
         &mip::FILTER_ENCODE,
         &mip::FILTER_DECODE,
+        #[cfg(feature = "eval")]
         &eval::RENDER_PLANE,
+        #[cfg(feature = "eval")]
         &eval::GROUND_TRUTH,
+        #[cfg(feature = "eval")]
         &eval::RENDER_PERSPECTIVE,
         &morph::MORPH_BLEND,
         &morph::MORPH_NORMAL,
         &morph::MORPH_LINEAR,
     ];
-    &KERNELS
+    KERNELS
 }
 pub use backend::{Backend, BackendKind};
 pub use gpu::{Context, ContextOptions, Validation};

@@ -31,3 +31,18 @@ shader_ids! {
     BRDF_BECKMANN = 1;
     BRDF_ASHIKHMIN_SHIRLEY = 2;
 }
+
+macro_rules! shader_floats {
+    ($($(#[doc = $doc:literal])* $name:ident = $value:literal;)*) => {
+        $($(#[doc = $doc])* pub const $name: f32 = $value;)*
+        /// Every float constant with its name, in order.
+        #[allow(dead_code)]
+        pub const ALL_SHADER_FLOATS: &[(&str, f32)] = &[$((stringify!($name), $value)),*];
+    };
+}
+
+shader_floats! {
+    /// Height of the material plane per unit of height-map value around 0.5
+    /// (`material::displacement`): the renderers' geometry and MIPNet's h' input.
+    HEIGHT_SCALE = 0.01;
+}

@@ -476,7 +476,7 @@ fn morphing_through_the_c_abi() {
         ok(matmip_warp_grid_compute(
             a,
             a,
-            MatmipChannel::Height as u32 | MatmipChannel::Colour as u32,
+            MatmipChannel::Height as u32 | MatmipChannel::Color as u32,
             33,
             &mut grid,
         ));

@@ -1,5 +1,5 @@
 //! Loading folders of maps: naming conventions, packed maps, bit depths,
-//! colour decoding, normal conventions, defaults; and writing levels back.
+//! color decoding, normal conventions, defaults; and writing levels back.
 
 use std::path::Path;
 
@@ -42,7 +42,7 @@ fn poly_haven_folder_with_packed_arm_and_dx_normals() {
         m.roughness[0]
     );
     assert!((m.metallic[0] - 1.0).abs() < 1e-6);
-    // sRGB decode of the base colour, exact curve.
+    // sRGB decode of the base color, exact curve.
     assert!((m.base_color[0][0] - srgb_to_linear(128.0 / 255.0)).abs() < 1e-6);
     assert!(report.notices.iter().any(|n| n.contains("G channel")));
     assert!(report.notices.iter().any(|n| n.contains("no height map")));
@@ -82,7 +82,7 @@ fn ambientcg_folder_prefers_gl_normals_and_reads_16_bit() {
 }
 
 #[test]
-fn gloss_and_exr_base_colour() {
+fn gloss_and_exr_base_color() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
     exr::prelude::write_rgb_file(p.join("m_albedo.exr"), 4, 2, |_, _| {
@@ -94,7 +94,7 @@ fn gloss_and_exr_base_colour() {
     assert_eq!(
         m.base_color[0],
         [0.25, 0.5, 0.75],
-        "EXR colour is linear: no sRGB decode"
+        "EXR color is linear: no sRGB decode"
     );
     let r = 1.0 - (65535 / 4) as f32 / 65535.0;
     assert!((m.roughness[0].a - r * r).abs() < 1e-6);
@@ -170,7 +170,7 @@ fn levels_round_trip_through_exr() {
     out.commit().unwrap();
     assert_eq!(
         files.len(),
-        levels.len() * matmip::material::LEVEL_MAP_NAMES.len()
+        levels.len() * matmip::material::LevelMap::ALL.len()
     );
     let back =
         exr::prelude::read_first_flat_layer_from_file(dir.path().join("height_mip1.exr")).unwrap();
@@ -201,7 +201,7 @@ fn levels_round_trip_through_exr() {
 }
 
 #[test]
-fn jpeg_colour_and_half_float_exr_height() {
+fn jpeg_color_and_half_float_exr_height() {
     use exr::prelude::f16;
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
@@ -223,7 +223,7 @@ fn jpeg_colour_and_half_float_exr_height() {
         5.0 / 16.0,
         "half floats are exact for these values"
     );
-    // JPEG is lossy: within a few code values of the sRGB-decoded colour.
+    // JPEG is lossy: within a few code values of the sRGB-decoded color.
     assert!(
         (m.base_color[20][0] - srgb_to_linear(180.0 / 255.0)).abs() < 0.02,
         "{:?}",
@@ -340,7 +340,7 @@ mod normal_rules {
     }
 
     #[test]
-    fn layer_prefixed_exr_channels_keep_their_colours() {
+    fn layer_prefixed_exr_channels_keep_their_colors() {
         use exr::prelude::*;
         let dir = tempfile::tempdir().unwrap();
         let (w, h) = (4usize, 2usize);
@@ -359,7 +359,7 @@ mod normal_rules {
     }
 
     #[test]
-    fn out_of_range_exr_colour_is_clamped_with_a_notice() {
+    fn out_of_range_exr_color_is_clamped_with_a_notice() {
         let dir = tempfile::tempdir().unwrap();
         exr::prelude::write_rgb_file(dir.path().join("m_basecolor.exr"), 8, 8, |x, _| {
             (1e38f32 * (x % 2) as f32, 0.5f32, 0.25f32)
@@ -420,7 +420,7 @@ fn sizes_are_checked_from_the_headers_before_decoding() {
         [128, 128, 255]
     });
     grey16(&dir.path().join("m_roughness.png"), 8, 8, |_, _| 30000);
-    // A large colour map whose pixel data is missing: only its header is valid.
+    // A large color map whose pixel data is missing: only its header is valid.
     use image::ImageEncoder;
     let mut bytes = Vec::new();
     image::codecs::png::PngEncoder::new(&mut bytes)

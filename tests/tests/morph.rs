@@ -1,9 +1,9 @@
 //! The morph passes on the GPU vs their CPU references, at real sizes, with
-//! a solved transport grid, a per-texel ratio map and both colour spaces.
+//! a solved transport grid, a per-texel ratio map and both color spaces.
 
 use matmip::material::procedural::{generate, Pattern};
 use matmip::morph::{
-    linear_blend_cpu, linear_blend_gpu, morph_cpu, morph_gpu, warp_grid, Alpha, ColourSpace,
+    linear_blend_cpu, linear_blend_gpu, morph_cpu, morph_gpu, warp_grid, Alpha, ColorSpace,
     ContourOptions, Grey, Pair, TransportOptions,
 };
 use matmip_tests::{max_difference, test_options, with_context};
@@ -34,7 +34,7 @@ fn the_morph_pass_matches_its_cpu_reference() {
         height: 32,
         values: (0..64 * 32).map(|i| (i % 64) as f32 / 63.0).collect(),
     });
-    for space in [ColourSpace::Rgb, ColourSpace::YCbCr] {
+    for space in [ColorSpace::Rgb, ColorSpace::YCbCr] {
         let pair = Pair::with_grid(a.clone(), b.clone(), warp.grid.clone(), space);
         for (name, alpha) in [
             ("0", Alpha::Uniform(0.0)),
@@ -82,7 +82,7 @@ fn bands_under_a_small_binding_limit_give_the_whole_map_result() {
         },
     )
     .expect("warp grid");
-    let pair = Pair::with_grid(a, b, warp.grid, ColourSpace::Rgb);
+    let pair = Pair::with_grid(a, b, warp.grid, ColorSpace::Rgb);
     let alpha = Alpha::Uniform(0.6);
     let whole = with_context(test_options(), |ctx| {
         morph_gpu(ctx, &pair, &alpha).expect("GPU morph").0

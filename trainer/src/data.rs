@@ -12,11 +12,12 @@
 use burn::prelude::*;
 use glam::Vec3;
 use matmip::brdf::{BrdfModel, PointLight};
-use matmip::eval::plane::{composed_footprints, displacement};
+use matmip::eval::plane::composed_footprints;
 use matmip::eval::protocol::{
     cosine_hemisphere, radical_inverse, uniform_hemisphere, Config, LIGHT_RADIUS,
 };
 use matmip::eval::{ground_truth_cpu, render_level_cpu};
+use matmip::material::displacement;
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
 use rayon::prelude::*;
@@ -103,7 +104,7 @@ pub fn level_tensor(levels: &[&Material], device: &Device) -> Level {
 }
 
 /// One batch: the input level 0, the base filter's levels 1..=5, and per
-/// level k = 1..=5 the texels' colour,
+/// level k = 1..=5 the texels' color,
 /// metallic and positions, the lights, views and intensities, and the
 /// ground truth radiance, all as [tiles, pairs, rows, columns].
 pub struct Batch {

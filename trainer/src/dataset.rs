@@ -1,9 +1,9 @@
 //! A training set from the texture packs of Cube 2 and Red Eclipse (the
 //! Debian packages cube2-data and redeclipse-data, docs/training.md),
 //! built on the user's machine: the packs' `*.cfg` files list texture sets
-//! (`texture 0|c` colour, `n` normal, `s` specular, `z` height); each set
+//! (`texture 0|c` color, `n` normal, `s` specular, `z` height); each set
 //! with a normal map becomes a material folder of renamed links that
-//! `matmip::material::load_folder` reads: colour, DirectX-convention
+//! `matmip::material::load_folder` reads: color, DirectX-convention
 //! normals, height, and the specular map as gloss, so roughness is derived
 //! as r = 1 - specular (labelled "derived" in the index). Sets are split
 //! into training and validation by pack (author), so variants that share a
@@ -230,7 +230,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn cfg_sets_split_at_colour_slots_and_shaders() {
+    fn cfg_sets_split_at_color_slots_and_shaders() {
         let text = "setshader bumpspecmapparallaxworld\n\ntexture 0 \"wicked/a.jpg\" 0 0 0 0.5\ntexture n \"wicked/an.jpg\"\ntexture s \"wicked/as.jpg\"\ntexture z \"wicked/az.jpg\"\ntexture 0 \"wicked/b.jpg\" // same normal\ntexture n \"wicked/an.jpg\"\nsetshader stdworld\ntexture 0 \"wicked/plain.jpg\"\n\ttexture 0 <dds>gk/p/x_cc.png 0 0 0 .5\n\ttexture n <dds>gk/p/x_nm.png\n";
         let sets = parse_cfg(text, Path::new("/d"));
         assert_eq!(sets.len(), 3, "{sets:?}");

@@ -6,11 +6,11 @@
 //!   contrast sensitivity functions at the evaluation's pixels per degree
 //!   (a Gaussian for Y and Cx, a sum of two for Cz, all separable);
 //! - back to linear RGB (clamped), to Hunt-adjusted CIELAB, HyAB^0.7,
-//!   re-mapped to [0, 1] with FLIP's two slopes: the colour error;
+//!   re-mapped to [0, 1] with FLIP's two slopes: the color error;
 //! - edges and points of the unfiltered luminance (first and second
 //!   Gaussian derivatives) are compared: the feature error f;
-//! - the error per pixel is colour^(1 - f): where the features differ, a
-//!   small colour error counts almost fully. This is how FLIP punishes a
+//! - the error per pixel is color^(1 - f): where the features differ, a
+//!   small color error counts almost fully. This is how FLIP punishes a
 //!   texel-to-texel shimmer that L1 barely sees.
 //!
 //! Filters run as matrix products along rows and columns, with the edge
@@ -236,7 +236,7 @@ pub(crate) fn hunt_lab(c: &V3<4>) -> V3<4> {
     }
 }
 
-/// HyAB^qc of two Hunt-adjusted CIELAB colours (a small floor keeps it differentiable).
+/// HyAB^qc of two Hunt-adjusted CIELAB colors (a small floor keeps it differentiable).
 pub(crate) fn compressed_hyab(p: &V3<4>, g: &V3<4>) -> Tensor<4> {
     let chroma = ((p.y.clone() - g.y.clone()).powi_scalar(2)
         + (p.z.clone() - g.z.clone()).powi_scalar(2)
@@ -245,7 +245,7 @@ pub(crate) fn compressed_hyab(p: &V3<4>, g: &V3<4>) -> Tensor<4> {
     ((p.x.clone() - g.x.clone()).abs() + chroma).powf_scalar(QC)
 }
 
-/// FLIP's largest colour difference, green against blue.
+/// FLIP's largest color difference, green against blue.
 pub(crate) fn largest_difference() -> f32 {
     let lab = |rgb: [f32; 3]| {
         let f = |t: f32| {
@@ -269,8 +269,8 @@ pub(crate) fn largest_difference() -> f32 {
     ((g[0] - b[0]).abs() + ((g[1] - b[1]).powi(2) + (g[2] - b[2]).powi(2)).sqrt()).powf(QC)
 }
 
-/// FLIP's colour error per pixel, in [0, 1].
-fn colour_error(f: &Filters, p: &V3<4>, g: &V3<4>) -> Tensor<4> {
+/// FLIP's color error per pixel, in [0, 1].
+fn color_error(f: &Filters, p: &V3<4>, g: &V3<4>) -> Tensor<4> {
     let filtered = |c: &V3<4>| {
         let o = ycxcz(c);
         let cz = separable(o.z.clone(), &f.cz[0], &f.cz[0]) + separable(o.z, &f.cz[1], &f.cz[1]);
@@ -303,12 +303,12 @@ fn features(f: &Filters, c: &V3<4>) -> (Tensor<4>, Tensor<4>) {
 /// RGB in [0, 1], [tiles, pairs, rows, columns], at `ppd` pixels per degree.
 pub fn flip(p: &V3<4>, g: &V3<4>, ppd: f32) -> Tensor<1> {
     let f = Filters::new(ppd);
-    let colour = colour_error(&f, p, g);
+    let color = color_error(&f, p, g);
     let ((edge_p, point_p), (edge_g, point_g)) = (features(&f, p), features(&f, g));
     let feature = ((edge_p - edge_g).abs().max_pair((point_p - point_g).abs())
         * std::f32::consts::FRAC_1_SQRT_2
         + FLOOR)
         .powf_scalar(QF);
-    let error = ((feature.neg() + 1.0) * colour.clamp_min(FLOOR).log()).exp();
+    let error = ((feature.neg() + 1.0) * color.clamp_min(FLOOR).log()).exp();
     error.mean()
 }

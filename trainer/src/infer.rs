@@ -14,7 +14,7 @@ use crate::model::MipNet;
 use crate::tiles::{tiles, TILE};
 
 /// Levels 0..=5 of `m` (sides multiples of 32): level 0 as given, levels 1..5
-/// with MIPNet's (on top of `bases`) normals and tensors and the box filter's colour, metallic
+/// with MIPNet's (on top of `bases`) normals and tensors and the box filter's color, metallic
 /// and height.
 pub fn mipnet_levels(
     net: &MipNet,

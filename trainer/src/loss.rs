@@ -1,7 +1,7 @@
 //! The training loss: L1 between tone-mapped renderings of the predicted
 //! levels and of the ground truth, averaged over levels 1..=5, and two
 //! optional perceptual terms on the tone-mapped images: FLIP itself
-//! ([`crate::flip`]) and an earlier stand-in for its colour pipeline
+//! ([`crate::flip`]) and an earlier stand-in for its color pipeline
 //! ([`crate::perceptual`]).
 
 use burn::prelude::*;
@@ -11,7 +11,7 @@ use crate::cascade::{cascade, Level};
 use crate::data::{level_tensor, texels, Batch, Tile, LEVELS};
 use crate::flip::flip;
 use crate::model::MipNet;
-use crate::perceptual::colour_error;
+use crate::perceptual::color_error;
 use crate::render::{radiance, reinhard, tone_map, V3};
 
 /// What the loss compares.
@@ -20,7 +20,7 @@ pub struct Objective {
     pub brdf: BrdfModel,
     /// Weight of the L1 term.
     pub l1: f32,
-    /// Weight of the FLIP-like colour term (0: none).
+    /// Weight of the FLIP-like color term (0: none).
     pub perceptual: f32,
     /// Weight of the FLIP term (0: none).
     pub flip: f32,
@@ -34,7 +34,7 @@ impl Objective {
         Objective {
             brdf,
             l1: weight("l1", 1.0),
-            perceptual: weight("flip_colour", 0.0),
+            perceptual: weight("flip_color", 0.0),
             flip: weight("flip", 0.0),
         }
     }
@@ -68,7 +68,7 @@ pub fn levels_loss(
             z: reinhard(c.z.clone()),
         };
         if objective.perceptual > 0.0 {
-            loss = loss + colour_error(&linear(&r), &linear(&targets.truth)) * objective.perceptual;
+            loss = loss + color_error(&linear(&r), &linear(&targets.truth)) * objective.perceptual;
         }
         if objective.flip > 0.0 {
             let ppd = matmip::eval::metrics::FLIP_PIXELS_PER_DEGREE;

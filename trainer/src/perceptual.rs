@@ -1,10 +1,10 @@
-//! A differentiable stand-in for FLIP's colour pipeline (Andersson et al.
+//! A differentiable stand-in for FLIP's color pipeline (Andersson et al.
 //! 2020), the loss term that judges what the evaluation judges: both images
 //! (linear, after the tone map) are low-passed by a 3x3 binomial filter (the
 //! contrast-sensitivity filter at 67 pixels per degree is a Gaussian of
 //! about one pixel), taken to Hunt-adjusted CIELAB, compared with the HyAB
 //! distance and compressed by FLIP's power 0.7, normalised by FLIP's
-//! largest difference (green against blue), with [`crate::flip`]'s colour
+//! largest difference (green against blue), with [`crate::flip`]'s color
 //! conversions. The power makes many small
 //! errors cost more than L1 says, which is how FLIP ranks a texel-to-texel
 //! shimmer against one large error.
@@ -32,8 +32,8 @@ pub fn blur(t: Tensor<4>) -> Tensor<4> {
     binomial(binomial(t, 2), 3)
 }
 
-/// The mean colour error of two linear [0, 1] images, in [0, 1].
-pub fn colour_error(p: &V3<4>, g: &V3<4>) -> Tensor<1> {
+/// The mean color error of two linear [0, 1] images, in [0, 1].
+pub fn color_error(p: &V3<4>, g: &V3<4>) -> Tensor<1> {
     let low = |c: &V3<4>| V3 {
         x: blur(c.x.clone()),
         y: blur(c.y.clone()),

@@ -61,7 +61,7 @@ impl<const D: usize> V3<D> {
 }
 
 /// The texels to shade: unit normal, roughness tensor (a, b, c), linear
-/// base colour, metallic and position on the plane.
+/// base color, metallic and position on the plane.
 #[derive(Clone, Debug)]
 pub struct Texels<const D: usize> {
     pub normal: V3<D>,

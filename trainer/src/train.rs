@@ -25,7 +25,7 @@ pub struct TrainOptions {
     pub bases: Vec<Filter>,
     /// Weight of the loss's L1 term.
     pub l1: f32,
-    /// Weight of the loss's FLIP-like colour term.
+    /// Weight of the loss's FLIP-like color term.
     pub perceptual: f32,
     /// Weight of the loss's FLIP term.
     pub flip: f32,

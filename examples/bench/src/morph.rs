@@ -7,7 +7,7 @@ use std::time::Instant;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::morph::{
     contours_of, linear_blend_cpu, linear_blend_gpu, morph_cpu, morph_gpu, warp_grid, Alpha,
-    ColourSpace, ContourOptions, Pair, TransportOptions,
+    ColorSpace, ContourOptions, Pair, TransportOptions,
 };
 use matmip::Context;
 
@@ -57,7 +57,7 @@ pub fn run(
             generate(Pattern::Tiles, size, size, 1),
             generate(Pattern::Bricks, size, size, 2),
         );
-        let pair = Pair::with_grid(a.clone(), b.clone(), w.grid.clone(), ColourSpace::Rgb);
+        let pair = Pair::with_grid(a.clone(), b.clone(), w.grid.clone(), ColorSpace::Rgb);
         let linear = best_ms(runs, || {
             linear_blend_gpu(ctx, &a, &b, 0.5)
                 .map(|r| r.1)

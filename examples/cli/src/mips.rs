@@ -7,8 +7,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::material::{
-    load_folder, write_levels, EdgeMode, LoadOptions, LoadReport, NormalConvention, OutputFormat,
-    OutputSet, PngDepth, WriteOptions, WrittenFile, MAP_ENCODINGS,
+    load_folder, write_levels, EdgeMode, LevelMap, LoadOptions, LoadReport, NormalConvention,
+    OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
 };
 use matmip::mip::Method;
 use matmip::{Backend, ContextOptions, Material, Result};
@@ -48,7 +48,7 @@ enum EdgeArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum DepthArg {
-    /// 8-bit colour and metallic, 16-bit normal, roughness and height.
+    /// 8-bit color and metallic, 16-bit normal, roughness and height.
     Auto,
     #[value(name = "8")]
     Eight,
@@ -293,7 +293,7 @@ pub fn build_material(
     let file_count = match args.format {
         FormatArg::Ktx2 => 1,
         _ => pyramid.levels.len(),
-    } * matmip::material::LEVEL_MAP_NAMES.len();
+    } * LevelMap::ALL.len();
     let writing = bar(visible, file_count as u64, "writing");
     let files = write_levels(&pyramid.levels, &mut out, &write, &mut |done, _| {
         writing.set_position(done as u64)
@@ -310,8 +310,8 @@ pub fn build_material(
         "normal_convention": write.normal_convention.name(),
         "format": args.format_name(),
         "supercompression": if args.zstd { "zstd" } else { "none" },
-        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| matmip::material::LEVEL_MAP_NAMES.iter().map(|m| serde_json::json!({"map": m, "vk_format": matmip::material::ktx2::Ktx2Format::of_map(m).name()})).collect::<Vec<_>>()),
-        "maps": MAP_ENCODINGS.iter().map(|(map, encoding)| serde_json::json!({"map": map, "encoding": encoding})).collect::<Vec<_>>(),
+        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| LevelMap::ALL.iter().map(|m| serde_json::json!({"map": m, "vk_format": matmip::material::ktx2::Ktx2Format::of_map(*m).name()})).collect::<Vec<_>>()),
+        "maps": LevelMap::ALL.iter().map(|map| serde_json::json!({"map": map, "encoding": map.encoding()})).collect::<Vec<_>>(),
         "levels": levels_json(&levels),
         "files": files,
     });

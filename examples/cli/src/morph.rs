@@ -20,7 +20,7 @@ use matmip::material::{
 };
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::morph::{
-    self, Alpha, Channel, ColourSpace, ContourOptions, Grey, Grid, Pair, TransportOptions,
+    self, Alpha, Channel, ColorSpace, ContourOptions, Grey, Grid, Pair, TransportOptions,
 };
 use matmip::{Backend, ContextOptions, Error, Material, Result};
 
@@ -54,7 +54,7 @@ enum SpaceArg {
 /// Contour and transport options shared by the three commands.
 #[derive(Args, Clone)]
 pub struct GridArgs {
-    /// Channels the contours come from: colour, height, metallic, normal, roughness (comma-separated).
+    /// Channels the contours come from: color, height, metallic, normal, roughness (comma-separated).
     #[arg(long, default_value = "height", value_delimiter = ',', value_parser = parse_channel)]
     channels: Vec<Channel>,
     /// Grid side N.
@@ -129,9 +129,9 @@ pub struct MorphArgs {
     grid: Option<PathBuf>,
     #[command(flatten)]
     grid_options: GridArgs,
-    /// Colour space of the histogram blend.
-    #[arg(long, value_enum, default_value = "rgb")]
-    colour_space: SpaceArg,
+    /// Color space of the histogram blend.
+    #[arg(long, value_enum, default_value = "rgb", alias = "colour-space")]
+    color_space: SpaceArg,
     /// Where the pass runs.
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
@@ -347,9 +347,9 @@ pub fn run_morph(args: &MorphArgs) -> Result<()> {
         Some(path) => Grid::load(path)?,
         None => warp(&a, &b, (&name(&args.a), &name(&args.b)), &args.grid_options)?.grid,
     };
-    let space = match args.colour_space {
-        SpaceArg::Rgb => ColourSpace::Rgb,
-        SpaceArg::Ycbcr => ColourSpace::YCbCr,
+    let space = match args.color_space {
+        SpaceArg::Rgb => ColorSpace::Rgb,
+        SpaceArg::Ycbcr => ColorSpace::YCbCr,
     };
     let pair = Pair::with_grid(a.clone(), b.clone(), grid, space);
     eprintln!(
@@ -442,7 +442,7 @@ pub fn run_amplify(args: &AmplifyArgs) -> Result<()> {
         for j in i + 1..materials.len() {
             let ((na, a), (nb, b)) = (&materials[i], &materials[j]);
             let w = warp(a, b, (na, nb), &args.grid)?;
-            let pair = Pair::with_grid(a.clone(), b.clone(), w.grid, ColourSpace::Rgb);
+            let pair = Pair::with_grid(a.clone(), b.clone(), w.grid, ColorSpace::Rgb);
             let m = runner.morph(&pair, &Alpha::Uniform(0.5))?;
             let dir = args.out.join(format!("{na}+{nb}"));
             let mut out = OutputSet::begin(&dir)?;

@@ -63,7 +63,7 @@ fn mips_of_the_bundled_sample() {
     assert_eq!(summary["filter"], "mipnet", "MIPNet is the default");
     assert_eq!(summary["model"]["width_b"], 128);
     for k in 0..9 {
-        for map in matmip::material::LEVEL_MAP_NAMES {
+        for map in matmip::material::LevelMap::ALL {
             let f = out.join(format!("{map}_mip{k}.png"));
             assert!(f.exists(), "{} missing", f.display());
         }
@@ -82,11 +82,11 @@ fn mips_of_the_bundled_sample() {
             .expect("JSON");
     assert_eq!(
         manifest["files"].as_array().map(|f| f.len()),
-        Some(9 * matmip::material::LEVEL_MAP_NAMES.len())
+        Some(9 * matmip::material::LevelMap::ALL.len())
     );
     assert_eq!(
         manifest["maps"].as_array().map(|m| m.len()),
-        Some(matmip::material::LEVEL_MAP_NAMES.len())
+        Some(matmip::material::LevelMap::ALL.len())
     );
     // No temporary files remain.
     assert!(std::fs::read_dir(&out).unwrap().all(|e| !e

@@ -54,7 +54,7 @@ impl BrdfModel {
 /// What the BRDF needs of a texel (metallic workflow).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Surface {
-    /// Linear base colour.
+    /// Linear base color.
     pub base_color: [f32; 3],
     pub metallic: f32,
     pub roughness: RoughnessTensor,

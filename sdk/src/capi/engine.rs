@@ -15,7 +15,7 @@ use super::{
 };
 use crate::gpu::{ExternalDevice, ImageUpload};
 use crate::material::ktx2::{level_bytes, Ktx2Format};
-use crate::material::NormalConvention;
+use crate::material::{LevelMap, NormalConvention};
 use crate::{Backend, Context, ContextOptions};
 
 /// Levels staged for an engine's image: made by matmip_pyramid_record_image, destroyed by
@@ -106,7 +106,7 @@ pub unsafe extern "C" fn matmip_context_create_from_vulkan(
 }
 
 /// The VkFormat matmip records map `map` (a `MatmipMap`) in:
-/// VK_FORMAT_R8G8B8A8_SRGB (43) for base colour, R16G16B16A16_SFLOAT (97) for
+/// VK_FORMAT_R8G8B8A8_SRGB (43) for base color, R16G16B16A16_SFLOAT (97) for
 /// normal (unit vector, GL convention) and tensor (a, b, c), R8G8B8A8_UNORM
 /// (37) for anisotropy, R16_UNORM (70) for roughness, height and anisotropy
 /// roughness, R8_UNORM (9) for metallic (the KTX2 formats of `matmip mips`).
@@ -122,7 +122,7 @@ pub unsafe extern "C" fn matmip_map_vk_format(map: u32, vk_format: *mut u32) -> 
     guard("matmip_map_vk_format", || {
         write_out(
             vk_format,
-            Ktx2Format::of_map(MatmipMap::from_u32(map)?.name()).vk_format(),
+            Ktx2Format::of_map(MatmipMap::from_u32(map)?.into()).vk_format(),
             "vk_format",
         )
     })
@@ -178,7 +178,7 @@ pub unsafe extern "C" fn matmip_pyramid_record_image(
             return Err(Failure::new(MatmipStatus::InvalidArgument, "the context was made by matmip_context_create; recording into an engine's image needs one from matmip_context_create_from_vulkan"));
         };
         let levels = super::pyramid(id(pyramid))?;
-        let name = MatmipMap::from_u32(map)?.name();
+        let name = LevelMap::from(MatmipMap::from_u32(map)?);
         let format = Ktx2Format::of_map(name);
         if vk_format != format.vk_format() {
             return Err(Failure::new(

@@ -8,14 +8,14 @@ use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Obje
 use crate::material::{defaults, load_folder, srgb_to_linear, unit, LoadOptions, MAX_SIZE};
 use crate::{Material, RoughnessTensor};
 
-/// A material (level 0): base colour, normal, roughness, metallic and height. Made by
+/// A material (level 0): base color, normal, roughness, metallic and height. Made by
 /// matmip_material_create, matmip_material_load_folder or matmip_morph, destroyed by
 /// matmip_material_destroy.
 pub struct MatmipMaterial {
     _private: [u8; 0],
 }
 
-/// Pixel formats of caller images. 8- and 16-bit formats hold colour as
+/// Pixel formats of caller images. 8- and 16-bit formats hold color as
 /// sRGB and vectors as 0.5 v + 0.5; float formats hold linear values and
 /// vectors as they are. Grey maps read (and are written to) the first channel.
 #[repr(C)]
@@ -221,7 +221,7 @@ fn material_from(desc: &MatmipMaterialDesc) -> Result<Material, Failure> {
 
 /// A material from caller memory (copied; the caller keeps its buffers).
 ///
-/// @param desc The material's images (not NULL); base colour and normal may be NULL images (defaults are used).
+/// @param desc The material's images (not NULL); base color and normal may be NULL images (defaults are used).
 /// @param out Receives the new material (not NULL); destroy it with matmip_material_destroy.
 /// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_ARGUMENT
 ///   (a size outside 1..=16384, an unknown pixel format, a row stride too small or whose

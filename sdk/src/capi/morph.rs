@@ -11,7 +11,7 @@ use super::{
     Object,
 };
 use crate::morph::{
-    warp_grid, Alpha, Channel, ColourSpace, ContourOptions, Grid, Pair, TransportOptions,
+    warp_grid, Alpha, Channel, ColorSpace, ContourOptions, Grid, Pair, TransportOptions,
 };
 
 /// A transport grid from one material to another (MatMorpher): made by
@@ -24,7 +24,7 @@ pub struct MatmipWarpGrid {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MatmipChannel {
-    Colour = 1,
+    Color = 1,
     Height = 2,
     Metallic = 4,
     Normal = 8,
@@ -169,7 +169,7 @@ pub unsafe extern "C" fn matmip_morph(
             super::material(id(b))?,
             super::grid(id(grid))?,
         );
-        let pair = Pair::with_grid((*ma).clone(), (*mb).clone(), (*g).clone(), ColourSpace::Rgb);
+        let pair = Pair::with_grid((*ma).clone(), (*mb).clone(), (*g).clone(), ColorSpace::Rgb);
         let m = backend.morph(&pair, &Alpha::Uniform(alpha))?;
         write_out(
             out,

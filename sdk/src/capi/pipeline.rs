@@ -7,7 +7,7 @@ use std::sync::Arc;
 use super::material::{MatmipMaterial, MatmipPixelFormat};
 use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Object};
 use crate::brdf::BrdfModel;
-use crate::material::{map_values, NormalConvention, LEVEL_MAP_NAMES};
+use crate::material::{map_values, LevelMap, NormalConvention};
 use crate::mip::{Filter, Method};
 use crate::mipnet::Model;
 use crate::{Backend, BackendKind, ContextOptions, Material, Validation};
@@ -135,10 +135,18 @@ impl From<MatmipBrdf> for BrdfModel {
     }
 }
 
-impl MatmipMap {
-    /// The map's name among the level maps `matmip mips` writes.
-    pub(crate) fn name(self) -> &'static str {
-        LEVEL_MAP_NAMES[self as usize]
+impl From<MatmipMap> for LevelMap {
+    fn from(m: MatmipMap) -> LevelMap {
+        match m {
+            MatmipMap::BaseColor => LevelMap::BaseColor,
+            MatmipMap::Normal => LevelMap::Normal,
+            MatmipMap::Roughness => LevelMap::Roughness,
+            MatmipMap::Metallic => LevelMap::Metallic,
+            MatmipMap::Height => LevelMap::Height,
+            MatmipMap::Tensor => LevelMap::Tensor,
+            MatmipMap::Anisotropy => LevelMap::Anisotropy,
+            MatmipMap::AnisotropyRoughness => LevelMap::AnisotropyRoughness,
+        }
     }
 }
 
@@ -413,7 +421,7 @@ pub unsafe extern "C" fn matmip_pyramid_level_size(
 /// Copies map `map` (a `MatmipMap`) of level `level` into `dst` as `format`
 /// (a `MatmipPixelFormat`; normals in the GL convention): `height` rows of
 /// `row_stride` bytes, `dst_size` bytes available. Grey maps fill every
-/// colour channel; a 4th channel is 1.
+/// color channel; a 4th channel is 1.
 ///
 /// @param pyramid The pyramid.
 /// @param level A level below matmip_pyramid_level_count.
@@ -464,7 +472,7 @@ pub(crate) unsafe fn read_map(
     dst_size: usize,
 ) -> Result<(), Failure> {
     {
-        let name = MatmipMap::from_u32(map)?.name();
+        let name = LevelMap::from(MatmipMap::from_u32(map)?);
         let format = MatmipPixelFormat::from_u32(format)?;
         let (nc, cb) = (format.channels(), format.channel_bytes());
         let (values_nc, values) = map_values(l, name, format.encoded(), NormalConvention::Gl);
@@ -551,11 +559,11 @@ mod tests {
                 *b
             );
         }
-        assert_eq!(MatmipMap::BaseColor.name(), "basecolor");
-        assert_eq!(
-            MatmipMap::AnisotropyRoughness.name(),
-            "anisotropy-roughness"
-        );
+        // The C numbering is the order in which levels list their maps.
+        for (v, map) in LevelMap::ALL.iter().enumerate() {
+            let m = MatmipMap::from_u32(v as u32).ok().unwrap();
+            assert_eq!(LevelMap::from(m), *map);
+        }
         assert!(MatmipMap::from_u32(8).is_err());
     }
 }

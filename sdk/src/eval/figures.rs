@@ -9,7 +9,7 @@ use super::FilterReport;
 
 const BACKGROUND: Rgb<u8> = Rgb([255, 255, 255]);
 const INK: Rgb<u8> = Rgb([20, 20, 20]);
-/// Line colours of the plot, one per filter (cycled).
+/// Line colors of the plot, one per filter (cycled).
 const PALETTE: [[u8; 3]; 8] = [
     [31, 119, 180],
     [255, 127, 14],
@@ -22,7 +22,7 @@ const PALETTE: [[u8; 3]; 8] = [
 ];
 
 /// Writes `text` with its top-left corner at (x, y), each font pixel `scale` pixels.
-pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, scale: i64, colour: Rgb<u8>, text: &str) {
+pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, scale: i64, color: Rgb<u8>, text: &str) {
     for (i, ch) in text.chars().enumerate() {
         let Some(glyph) = BASIC_FONTS.get(ch) else {
             continue;
@@ -31,17 +31,17 @@ pub fn draw_text(img: &mut RgbImage, x: i64, y: i64, scale: i64, colour: Rgb<u8>
             for col in 0..8 {
                 if bits >> col & 1 == 1 {
                     let (px, py) = (x + (i as i64 * 8 + col) * scale, y + row as i64 * scale);
-                    fill_rect(img, px, py, scale, scale, colour);
+                    fill_rect(img, px, py, scale, scale, color);
                 }
             }
         }
     }
 }
 
-fn fill_rect(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, colour: Rgb<u8>) {
+fn fill_rect(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, color: Rgb<u8>) {
     for py in y.max(0)..(y + h).min(img.height() as i64) {
         for px in x.max(0)..(x + w).min(img.width() as i64) {
-            img.put_pixel(px as u32, py as u32, colour);
+            img.put_pixel(px as u32, py as u32, color);
         }
     }
 }
@@ -51,7 +51,7 @@ fn draw_line(
     (x0, y0): (f64, f64),
     (x1, y1): (f64, f64),
     width: i64,
-    colour: Rgb<u8>,
+    color: Rgb<u8>,
 ) {
     let steps = ((x1 - x0).abs().max((y1 - y0).abs()) as usize).max(1);
     for s in 0..=steps {
@@ -63,7 +63,7 @@ fn draw_line(
             y as i64 - width / 2,
             width,
             width,
-            colour,
+            color,
         );
     }
 }

@@ -55,7 +55,7 @@ pub fn flip_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<f
 }
 
 /// FLIP error of `test` against `reference` (8-bit sRGB) as an RGB8 heat map
-/// (magma colour map).
+/// (magma color map).
 pub fn flip_heat_map(reference: &[u8], test: &[u8], width: u32, height: u32) -> Vec<u8> {
     let map = flip_map(reference, test, width, height);
     nv_flip::FlipImageFloat::with_data(width, height, &map)

@@ -30,11 +30,6 @@ pub struct Plane {
     pub height0: u32,
 }
 
-/// Height displacement of the plane for a height-map value.
-pub fn displacement(h: f32) -> f32 {
-    0.01 * (h - 0.5)
-}
-
 impl Plane {
     /// The plane of a material's level 0.
     pub fn of(level0: &Material) -> Plane {
@@ -71,7 +66,7 @@ impl Plane {
         Vec3::new(
             xs[x],
             ys[y],
-            displacement(level.height_map[y * level.width as usize + x]),
+            crate::material::displacement(level.height_map[y * level.width as usize + x]),
         )
     }
 }

@@ -64,7 +64,7 @@ impl ImageUpload {
     ///
     /// # Safety
     /// `command_buffer` is recording and belongs to `ctx`'s device, as does
-    /// `image`; the image has TRANSFER_DST usage, a colour aspect, the
+    /// `image`; the image has TRANSFER_DST usage, a color aspect, the
     /// staged format, at least the staged mip levels at the staged sizes, and
     /// is in TRANSFER_DST_OPTIMAL layout when the copy executes. This upload
     /// must live until the command buffer has finished executing.

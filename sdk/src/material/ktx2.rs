@@ -2,7 +2,7 @@
 //! basic data format descriptor (Khronos Data Format 1.3) and optional Zstandard
 //! supercompression (KTX2 scheme 2) per level.
 //!
-//! Formats: base colour R8G8B8A8_SRGB (alpha 255); normal and tensor
+//! Formats: base color R8G8B8A8_SRGB (alpha 255); normal and tensor
 //! R16G16B16A16_SFLOAT (the unit normal n, and a, b, c of the roughness
 //! tensor, alpha 1 and 0); anisotropy R8G8B8A8_UNORM (KHR_materials_anisotropy
 //! direction 0.5 d + 0.5 and strength); roughness, anisotropy roughness and
@@ -11,7 +11,7 @@
 
 use half::f16;
 
-use super::{map_values, Material, NormalConvention};
+use super::{map_values, LevelMap, Material, NormalConvention};
 
 const IDENTIFIER: [u8; 12] = [
     0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
@@ -31,14 +31,16 @@ pub enum Ktx2Format {
 }
 
 impl Ktx2Format {
-    /// The format of a map of [`super::LEVEL_MAP_NAMES`].
-    pub fn of_map(map: &str) -> Ktx2Format {
+    /// The format `map` is stored in.
+    pub fn of_map(map: LevelMap) -> Ktx2Format {
         match map {
-            "basecolor" => Ktx2Format::R8G8B8A8Srgb,
-            "anisotropy" => Ktx2Format::R8G8B8A8Unorm,
-            "normal" | "tensor" => Ktx2Format::R16G16B16A16Sfloat,
-            "metallic" => Ktx2Format::R8Unorm,
-            _ => Ktx2Format::R16Unorm,
+            LevelMap::BaseColor => Ktx2Format::R8G8B8A8Srgb,
+            LevelMap::Anisotropy => Ktx2Format::R8G8B8A8Unorm,
+            LevelMap::Normal | LevelMap::Tensor => Ktx2Format::R16G16B16A16Sfloat,
+            LevelMap::Metallic => Ktx2Format::R8Unorm,
+            LevelMap::Roughness | LevelMap::Height | LevelMap::AnisotropyRoughness => {
+                Ktx2Format::R16Unorm
+            }
         }
     }
 
@@ -84,7 +86,7 @@ impl Ktx2Format {
         self.channels() * self.channel_bytes()
     }
 
-    /// The maps' values are written encoded (sRGB colour, 0.5 v + 0.5) in the UNORM formats.
+    /// The maps' values are written encoded (sRGB color, 0.5 v + 0.5) in the UNORM formats.
     fn encoded(self) -> bool {
         self != Ktx2Format::R16G16B16A16Sfloat
     }
@@ -95,7 +97,7 @@ impl Ktx2Format {
         let mut out = Vec::with_capacity(texels * self.texel_bytes());
         for t in 0..texels {
             let v = &values[t * nc..(t + 1) * nc];
-            // RGB maps get alpha 1 (colour, direction) or 1 / 0 (normal / tensor).
+            // RGB maps get alpha 1 (color, direction) or 1 / 0 (normal / tensor).
             let alpha = if nc == 3 { [1.0] } else { [0.0] };
             let rgba: Vec<f32> = if self.channels() == 4 {
                 v.iter().copied().chain(alpha).collect()
@@ -116,7 +118,7 @@ impl Ktx2Format {
     }
 
     /// The basic data format descriptor block (KDF 1.3 section 5): RGBSDA
-    /// colour model, BT.709 primaries, sRGB or linear transfer, one sample
+    /// color model, BT.709 primaries, sRGB or linear transfer, one sample
     /// per channel.
     fn descriptor(self) -> Vec<u8> {
         let samples = self.channels();
@@ -167,7 +169,7 @@ fn pad_to(out: &mut Vec<u8>, align: usize) {
 }
 
 /// The texels of `map` of `level` in its format (normals in `convention`).
-pub fn level_bytes(level: &Material, map: &str, convention: NormalConvention) -> Vec<u8> {
+pub fn level_bytes(level: &Material, map: LevelMap, convention: NormalConvention) -> Vec<u8> {
     let format = Ktx2Format::of_map(map);
     let (nc, values) = map_values(level, map, format.encoded(), convention);
     format.pack(nc, &values)
@@ -177,7 +179,7 @@ pub fn level_bytes(level: &Material, map: &str, convention: NormalConvention) ->
 /// `convention`, each level Zstandard-compressed when `zstd`.
 pub fn encode_ktx2(
     levels: &[Material],
-    map: &str,
+    map: LevelMap,
     convention: NormalConvention,
     zstd: bool,
 ) -> Vec<u8> {
@@ -291,7 +293,7 @@ mod tests {
     fn files_read_back_with_their_formats_descriptors_and_levels() {
         let levels = levels();
         for zstd in [false, true] {
-            for map in crate::material::LEVEL_MAP_NAMES {
+            for map in LevelMap::ALL {
                 let bytes = encode_ktx2(&levels, map, NormalConvention::Gl, zstd);
                 let reader =
                     ktx2::Reader::new(&bytes[..]).unwrap_or_else(|e| panic!("{map}: {e:?}"));
@@ -354,7 +356,7 @@ mod tests {
     #[test]
     fn texels_hold_the_maps_values() {
         let levels = levels();
-        let bytes = encode_ktx2(&levels, "normal", NormalConvention::Gl, true);
+        let bytes = encode_ktx2(&levels, LevelMap::Normal, NormalConvention::Gl, true);
         let reader = ktx2::Reader::new(&bytes[..]).expect("parse");
         let level2 = &decoded(&reader, true)[2];
         let n = levels[2].normal[5];
@@ -367,7 +369,7 @@ mod tests {
             (0..3).all(|c| (texel[c] - n[c]).abs() < 1e-3),
             "{texel:?} vs {n:?}"
         );
-        let bytes = encode_ktx2(&levels, "basecolor", NormalConvention::Gl, false);
+        let bytes = encode_ktx2(&levels, LevelMap::BaseColor, NormalConvention::Gl, false);
         let reader = ktx2::Reader::new(&bytes[..]).expect("parse");
         let level0 = &decoded(&reader, false)[0];
         let srgb = crate::material::linear_to_srgb(levels[0].base_color[7][1]);

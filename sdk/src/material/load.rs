@@ -209,15 +209,56 @@ fn assemble(
         .ok_or_else(|| Error::InvalidArgument("no maps".into()))?;
     let (width, height) = (first.width, first.height);
     let n = width as usize * height as usize;
-    let notices = &mut report.notices;
+    let base_color = base_color(rasters.get(&MapKind::BaseColor), n, &mut report.notices);
+    let height_map = match rasters.get(&MapKind::Height) {
+        Some(r) => normalised_height(r, &mut report.notices),
+        None => {
+            report
+                .notices
+                .push(format!("no height map: using a flat {}", defaults::HEIGHT));
+            vec![defaults::HEIGHT; n]
+        }
+    };
+    let normal = match rasters.get(&MapKind::Normal) {
+        Some(r) => {
+            let found = NormalSources {
+                name_convention,
+                has_height: rasters.contains_key(&MapKind::Height),
+                height_map: &height_map,
+            };
+            normals(r, options, found, report)?
+        }
+        None => {
+            report
+                .notices
+                .push("no normal map: using flat normals (0, 0, 1)".into());
+            vec![defaults::NORMAL; n]
+        }
+    };
+    let orm = rasters
+        .get(&MapKind::OcclusionRoughnessMetallic)
+        .filter(|p| p.channels >= 3);
+    Ok(Material {
+        width,
+        height,
+        base_color,
+        normal,
+        roughness: roughness(rasters, orm, n, &mut report.notices),
+        metallic: metallic(rasters.get(&MapKind::Metallic), orm, n, &mut report.notices),
+        height_map,
+    })
+}
 
+/// Linear base color: sRGB-decoded from 8/16-bit maps, clamped to [0, 1]
+/// from float ones, sRGB grey without a map.
+fn base_color(map: Option<&Raster>, n: usize, notices: &mut Vec<String>) -> Vec<[f32; 3]> {
     let grey = defaults::BASE_COLOR_SRGB;
-    let base_color = match rasters.get(&MapKind::BaseColor) {
+    match map {
         Some(r) if r.float => {
             let outside = r.data.iter().filter(|v| !(0.0..=1.0).contains(*v)).count();
             if outside > 0 {
                 notices.push(format!(
-                    "{}: {outside} colour value(s) outside [0, 1] (an albedo is a reflectance) clamped",
+                    "{}: {outside} color value(s) outside [0, 1] (an albedo is a reflectance) clamped",
                     r.path.display()
                 ));
             }
@@ -229,87 +270,93 @@ fn assemble(
             .map(|i| [0, 1, 2].map(|c| srgb_to_linear(r.sample(i, c))))
             .collect(),
         None => {
-            notices.push(format!("no base colour map: using sRGB {grey} grey"));
+            notices.push(format!("no base color map: using sRGB {grey} grey"));
             vec![[srgb_to_linear(grey); 3]; n]
         }
-    };
+    }
+}
 
-    let height_map = match rasters.get(&MapKind::Height) {
-        Some(r) => normalised_height(r, notices),
-        None => {
-            notices.push(format!("no height map: using a flat {}", defaults::HEIGHT));
-            vec![defaults::HEIGHT; n]
-        }
-    };
+/// What the rest of the folder says about a normal map's convention.
+struct NormalSources<'a> {
+    /// The convention the file name states, if any.
+    name_convention: Option<NormalConvention>,
+    /// Whether the folder has a height map (`height_map` is then real).
+    has_height: bool,
+    height_map: &'a [f32],
+}
 
-    let normal = match rasters.get(&MapKind::Normal) {
-        Some(r) => {
-            if r.channels < 3 {
-                return Err(Error::InvalidData {
-                    path: r.path.clone(),
-                    reason: format!(
-                        "a normal map needs RGB, this file has {} channel(s)",
-                        r.channels
-                    ),
-                });
-            }
-            let stored = stored_normals(r, &mut report.notices)?;
-            let convention = resolve_convention(
-                options,
-                name_convention,
-                rasters.contains_key(&MapKind::Height),
-                &stored,
-                &height_map,
-                width,
-                height,
-                report,
-            );
-            let flip = convention == NormalConvention::Dx;
-            stored
-                .into_iter()
-                .map(|v| unit([v[0], if flip { -v[1] } else { v[1] }, v[2]]))
-                .collect()
-        }
-        None => {
-            report
-                .notices
-                .push("no normal map: using flat normals (0, 0, 1)".into());
-            vec![defaults::NORMAL; n]
-        }
-    };
-    let notices = &mut report.notices;
+/// Unit GL-convention normals of a normal map, its convention resolved
+/// from the options, the file name and the height map.
+fn normals(
+    r: &Raster,
+    options: &LoadOptions,
+    found: NormalSources,
+    report: &mut LoadReport,
+) -> Result<Vec<[f32; 3]>> {
+    if r.channels < 3 {
+        return Err(Error::InvalidData {
+            path: r.path.clone(),
+            reason: format!(
+                "a normal map needs RGB, this file has {} channel(s)",
+                r.channels
+            ),
+        });
+    }
+    let stored = stored_normals(r, &mut report.notices)?;
+    let convention = resolve_convention(options, &found, &stored, (r.width, r.height), report);
+    let flip = convention == NormalConvention::Dx;
+    Ok(stored
+        .into_iter()
+        .map(|v| unit([v[0], if flip { -v[1] } else { v[1] }, v[2]]))
+        .collect())
+}
 
-    let orm = rasters.get(&MapKind::OcclusionRoughnessMetallic);
-    let roughness: Vec<RoughnessTensor> = if let Some(r) = rasters.get(&MapKind::Roughness) {
+/// Isotropic roughness tensors from, in order of preference, a roughness
+/// map, a gloss map (1 - gloss), a packed map's G channel or the default.
+fn roughness(
+    rasters: &BTreeMap<MapKind, Raster>,
+    orm: Option<&Raster>,
+    n: usize,
+    notices: &mut Vec<String>,
+) -> Vec<RoughnessTensor> {
+    let from = |r: &Raster, channel: usize, to_roughness: fn(f32) -> f32| {
         (0..n)
-            .map(|i| RoughnessTensor::from_perceptual(r.sample(i, 0)))
+            .map(|i| RoughnessTensor::from_perceptual(to_roughness(r.sample(i, channel))))
             .collect()
+    };
+    if let Some(r) = rasters.get(&MapKind::Roughness) {
+        from(r, 0, |v| v)
     } else if let Some(g) = rasters.get(&MapKind::Gloss) {
         notices.push(format!(
             "roughness derived from gloss as 1 - gloss ({})",
             g.path.display()
         ));
-        (0..n)
-            .map(|i| RoughnessTensor::from_perceptual(1.0 - g.sample(i, 0)))
-            .collect()
-    } else if let Some(p) = orm.filter(|p| p.channels >= 3) {
+        from(g, 0, |v| 1.0 - v)
+    } else if let Some(p) = orm {
         notices.push(format!(
             "roughness read from the G channel of {}",
             p.path.display()
         ));
-        (0..n)
-            .map(|i| RoughnessTensor::from_perceptual(p.sample(i, 1)))
-            .collect()
+        from(p, 1, |v| v)
     } else {
         notices.push(format!(
             "no roughness map: using a constant {}",
             defaults::ROUGHNESS
         ));
         vec![RoughnessTensor::from_perceptual(defaults::ROUGHNESS); n]
-    };
-    let metallic = if let Some(r) = rasters.get(&MapKind::Metallic) {
+    }
+}
+
+/// Metallic in [0, 1] from a metallic map, a packed map's B channel or the default.
+fn metallic(
+    map: Option<&Raster>,
+    orm: Option<&Raster>,
+    n: usize,
+    notices: &mut Vec<String>,
+) -> Vec<f32> {
+    if let Some(r) = map {
         (0..n).map(|i| r.sample(i, 0).clamp(0.0, 1.0)).collect()
-    } else if let Some(p) = orm.filter(|p| p.channels >= 3) {
+    } else if let Some(p) = orm {
         notices.push(format!(
             "metallic read from the B channel of {}",
             p.path.display()
@@ -321,16 +368,7 @@ fn assemble(
             defaults::METALLIC
         ));
         vec![defaults::METALLIC; n]
-    };
-    Ok(Material {
-        width,
-        height,
-        base_color,
-        normal,
-        roughness,
-        metallic,
-        height_map,
-    })
+    }
 }
 
 /// Height in [0, 1]; float maps outside that range are rescaled by their range.
@@ -351,24 +389,22 @@ fn normalised_height(r: &Raster, notices: &mut Vec<String>) -> Vec<f32> {
     values.into_iter().map(|v| (v - lo) / span).collect()
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The convention of `stored` normals (a `width` x `height` map): the
+/// flag's, the file name's, else the one the height map shows.
 fn resolve_convention(
     options: &LoadOptions,
-    from_name: Option<NormalConvention>,
-    have_height: bool,
+    found: &NormalSources,
     stored: &[[f32; 3]],
-    height_map: &[f32],
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
     report: &mut LoadReport,
 ) -> NormalConvention {
     let (convention, source) = if let Some(c) = options.normal_convention {
         (c, "flag")
-    } else if let Some(c) = from_name {
+    } else if let Some(c) = found.name_convention {
         (c, "file name")
-    } else if have_height {
+    } else if found.has_height {
         let xy: Vec<[f32; 2]> = stored.iter().map(|v| [v[0], v[1]]).collect();
-        let evidence = detect_convention(width, height, &xy, height_map, options.edge);
+        let evidence = detect_convention(width, height, &xy, found.height_map, options.edge);
         report.convention_evidence = Some(evidence);
         if evidence.height_inverted {
             report

@@ -4,6 +4,7 @@
 mod color;
 mod convention;
 pub mod ktx2;
+mod level_map;
 mod load;
 mod naming;
 pub mod procedural;
@@ -12,6 +13,7 @@ mod write;
 
 pub use color::{linear_to_srgb, srgb_to_linear};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
+pub use level_map::LevelMap;
 pub(crate) use load::unit;
 pub use load::{find_maps, load_folder, FolderMaps, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
@@ -19,8 +21,14 @@ pub use raster::{read as read_map, Raster};
 pub(crate) use write::map_values;
 pub use write::{
     check_output_dir, write_atomically, write_levels, write_material, OutputFormat, OutputSet,
-    PngDepth, WriteOptions, WrittenFile, LEVEL_MAP_NAMES, MAP_ENCODINGS, MAP_NAMES,
+    PngDepth, WriteOptions, WrittenFile,
 };
+
+/// Height of the material plane above its mean at height-map value `h`,
+/// in level-0 plane units (the renderers' geometry and MIPNet's h' input).
+pub fn displacement(h: f32) -> f32 {
+    crate::shader_ids::HEIGHT_SCALE * (h - 0.5)
+}
 
 /// Serialises a path as text, with U+FFFD for bytes that are not UTF-8
 /// (serde refuses such paths, and a report must never fail on a file name).
@@ -48,7 +56,7 @@ pub const MAX_SIZE: u32 = 16384;
 
 /// Defaults for maps a folder lacks (each reported as a notice when used).
 pub mod defaults {
-    /// Base colour: sRGB 0.5 grey, stored linear.
+    /// Base color: sRGB 0.5 grey, stored linear.
     pub const BASE_COLOR_SRGB: f32 = 0.5;
     /// Perceptual roughness.
     pub const ROUGHNESS: f32 = 0.5;
@@ -96,13 +104,13 @@ impl RoughnessTensor {
 }
 
 /// One PBR material (or one mip level of it). Planes are row-major, `width *
-/// height` texels; colour is linear; normals are unit vectors in tangent
+/// height` texels; color is linear; normals are unit vectors in tangent
 /// space in the GL convention (+Y towards the top of the image).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     pub width: u32,
     pub height: u32,
-    /// Linear RGB base colour.
+    /// Linear RGB base color.
     pub base_color: Vec<[f32; 3]>,
     /// Unit tangent-space normals (GL convention).
     pub normal: Vec<[f32; 3]>,

@@ -23,7 +23,7 @@ impl MapKind {
     /// Short name used in reports.
     pub fn name(self) -> &'static str {
         match self {
-            MapKind::BaseColor => "base colour",
+            MapKind::BaseColor => "base color",
             MapKind::Normal => "normal",
             MapKind::Roughness => "roughness",
             MapKind::Gloss => "gloss",
@@ -75,7 +75,7 @@ fn is_noise(token: &str) -> bool {
 
 /// Classifies a file name: the map it holds and, for normals, the convention
 /// its name declares. The last meaningful token decides, so material names
-/// such as `Metal032_1K_Color` are read as base colour.
+/// such as `Metal032_1K_Color` are read as base color.
 pub fn classify(file_name: &str) -> Option<(MapKind, Option<NormalConvention>)> {
     let (stem, ext) = file_name.rsplit_once('.')?;
     if !EXTENSIONS.contains(&ext.to_ascii_lowercase().as_str()) {

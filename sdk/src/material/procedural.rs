@@ -93,7 +93,7 @@ pub fn normals_from_height(
 }
 
 /// Bricks in running bond with bevelled edges, mortar grooves, per-brick
-/// colour and roughness, and brushed-metal plates in some bricks. Tileable.
+/// color and roughness, and brushed-metal plates in some bricks. Tileable.
 pub fn bricks(width: u32, height: u32, seed: u32) -> Material {
     generate(Pattern::Bricks, width, height, seed)
 }
@@ -117,7 +117,7 @@ fn brick_texel(u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel
     let brushed = stretched_noise(u, v, 8, 512, seed ^ 0x77);
     let brick_h = 0.75 + 0.08 * (grain - 0.5) + 0.04 * hash3(col, row, seed ^ 3);
     let mortar_h = 0.2 + 0.1 * grain;
-    let (colour, roughness, metallic) = if metal {
+    let (color, roughness, metallic) = if metal {
         let shade = 0.8 + 0.2 * brushed;
         (
             [0.95 * shade, 0.78 * shade, 0.45 * shade],
@@ -132,12 +132,12 @@ fn brick_texel(u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel
             0.0,
         )
     };
-    let mortar_colour = [0.55 + 0.1 * grain; 3];
+    let mortar_color = [0.55 + 0.1 * grain; 3];
     let mix = |a: f32, b: f32| b + (a - b) * inside;
     let srgb = [
-        mix(colour[0], mortar_colour[0]),
-        mix(colour[1], mortar_colour[1]),
-        mix(colour[2], mortar_colour[2]),
+        mix(color[0], mortar_color[0]),
+        mix(color[1], mortar_color[1]),
+        mix(color[2], mortar_color[2]),
     ];
     (
         mortar_h + (brick_h - mortar_h) * inside,
@@ -230,7 +230,7 @@ fn relief(pattern: Pattern) -> f32 {
     }
 }
 
-/// One texel of a pattern: (height, sRGB colour, roughness tensor, metallic).
+/// One texel of a pattern: (height, sRGB color, roughness tensor, metallic).
 type FieldTexel = (f32, [f32; 3], RoughnessTensor, f32);
 
 fn from_field(
@@ -250,12 +250,12 @@ fn from_field(
     );
     for i in 0..m.texels() {
         let (x, y) = (i % width as usize, i / width as usize);
-        let (h, colour, roughness, metallic) = f(
+        let (h, color, roughness, metallic) = f(
             (x as f32 + 0.5) / width as f32,
             (y as f32 + 0.5) / height as f32,
         );
         m.height_map[i] = h.clamp(0.0, 1.0);
-        m.base_color[i] = colour.map(srgb_to_linear);
+        m.base_color[i] = color.map(srgb_to_linear);
         m.roughness[i] = roughness;
         m.metallic[i] = metallic;
     }
@@ -291,147 +291,166 @@ fn iso(r: f32) -> RoughnessTensor {
 }
 
 fn texel(pattern: Pattern, u: f32, v: f32, width: u32, height: u32, seed: u32) -> FieldTexel {
-    use std::f32::consts::TAU;
     let grain = fbm(u, v, 8, seed);
     match pattern {
         Pattern::Bricks => brick_texel(u, v, width, height, seed),
-        Pattern::Tiles => {
-            // 6 x 6 glazed tiles, each a slightly tilted plane, in grout.
-            let n = 6.0;
-            let (tx, ty) = ((u * n).floor() as i64, (v * n).floor() as i64);
-            let (fu, fv) = ((u * n).fract(), (v * n).fract());
-            let edge = fu.min(1.0 - fu).min(fv.min(1.0 - fv));
-            let inside = smoothstep(0.03, 0.06, edge);
-            let tilt = (hash3(tx, ty, seed) - 0.5) * (fu - 0.5)
-                + (hash3(tx, ty, seed ^ 9) - 0.5) * (fv - 0.5);
-            let h = 0.3 + inside * (0.4 + 0.15 * tilt + 0.01 * grain);
-            let hue = hash3(tx, ty, seed ^ 77);
-            let glaze = [0.2 + 0.5 * hue, 0.45, 0.7 - 0.4 * hue];
-            let colour = glaze.map(|c| 0.75 * (1.0 - inside) + c * inside);
-            (h, colour, iso(0.8 - 0.62 * inside), 0.0)
-        }
-        Pattern::Grooves => {
-            // Machined V-grooves along x, a metal surface.
-            let period = 32.0;
-            let t = (v * period).fract();
-            let h = 0.5 + 0.4 * (2.0 * (t - 0.5).abs() - 0.5) + 0.02 * grain;
-            (h, [0.9, 0.9, 0.92], iso(0.25 + 0.1 * grain), 1.0)
-        }
-        Pattern::BrushedMetal => {
-            // Fine streaks along x, anisotropic roughness along the brushing.
-            let streak = stretched_noise(u, v, 8, 512, seed) * 0.6
-                + stretched_noise(u, v, 32, 1024, seed ^ 1) * 0.4;
-            let roughness = crate::brdf::tensor::from_directional(0.45 + 0.1 * streak, 0.18, 0.0);
-            (
-                0.5 + 0.3 * (streak - 0.5),
-                [0.91, 0.92, 0.92],
-                roughness,
-                1.0,
-            )
-        }
-        Pattern::ScratchedMetal => {
-            // Polished metal with random straight scratches (tileable: slopes of integer periods).
-            let mut h: f32 = 0.8;
-            for k in 0..40i64 {
-                let (a, b) = (
-                    (hash3(k, 1, seed) * 5.0).floor() - 2.0,
-                    (hash3(k, 2, seed) * 5.0).floor() - 2.0,
-                );
-                let (a, b) = if a == 0.0 && b == 0.0 {
-                    (1.0, 0.0)
-                } else {
-                    (a, b)
-                };
-                let phase = (a * u + b * v + hash3(k, 3, seed)).rem_euclid(1.0);
-                let width = 0.004 + 0.01 * hash3(k, 4, seed);
-                let d = phase.min(1.0 - phase) / (a.abs() + b.abs());
-                h -= 0.25 * (1.0 - smoothstep(0.0, width, d));
-            }
-            let rough = 0.15 + 0.5 * (0.8 - h).max(0.0);
-            (h, [0.95, 0.64, 0.54], iso(rough), 1.0)
-        }
-        Pattern::Weave => {
-            // Plain weave: warp and weft threads passing over and under.
-            let n = 16.0;
-            let (x, y) = (u * n, v * n);
-            let (cx, cy) = (x.floor() as i64, y.floor() as i64);
-            let warp_on_top = (cx + cy) % 2 == 0;
-            let warp = 0.5 + 0.5 * (TAU * (x - 0.25)).cos().max(0.0);
-            let weft = 0.5 + 0.5 * (TAU * (y - 0.25)).cos().max(0.0);
-            let (top, bottom) = if warp_on_top {
-                (warp, weft)
-            } else {
-                (weft, warp)
-            };
-            let h = 0.25 + 0.5 * top.max(0.6 * bottom) + 0.03 * grain;
-            let colour = if warp_on_top {
-                [0.55, 0.12, 0.1]
-            } else {
-                [0.85, 0.8, 0.65]
-            };
-            (h, colour, iso(0.7 + 0.15 * grain), 0.0)
-        }
-        Pattern::Cellular => {
-            // Stone cells with cracks between them.
-            let (f1, f2) = worley(u, v, 10, seed);
-            let crack = smoothstep(0.0, 0.08, f2 - f1);
-            let h = 0.2 + 0.6 * crack * (1.0 - 0.4 * f1) + 0.05 * grain;
-            let tone = 0.45 + 0.2 * grain;
-            (
-                h,
-                [tone, tone * 0.95, tone * 0.85],
-                iso(0.55 + 0.3 * (1.0 - crack)),
-                0.0,
-            )
-        }
-        Pattern::Noise => {
-            let h = fbm(u, v, 6, seed ^ 21);
-            let r = 0.2 + 0.7 * fbm(u, v, 4, seed ^ 5);
-            (
-                h,
-                [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain],
-                iso(r),
-                (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32,
-            )
-        }
-        Pattern::Rock => {
-            // Ridged relief from 4 cells down to the texel, cut by cracks;
-            // crests are worn smoother, hollows and cracks dusty and rough.
-            let relief =
-                0.65 * ridged(u, v, 4, 7, seed ^ 31) + 0.35 * octaves(u, v, 16, 5, seed ^ 32);
-            let (f1, f2) = worley(u, v, 6, seed ^ 33);
-            let crack = 1.0 - smoothstep(0.0, 0.04, f2 - f1);
-            let h = (0.15 + 0.8 * relief - 0.45 * crack).clamp(0.0, 1.0);
-            let tone = 0.3 + 0.35 * h + 0.1 * grain;
-            let r = (0.9 - 0.55 * h + 0.1 * grain).clamp(0.2, 1.0);
-            (h, [tone * 1.05, tone, tone * 0.9], iso(r), 0.0)
-        }
-        Pattern::Gravel => {
-            // Stones a few texels wide (48 cells at 256^2) over finer grit.
-            let (f1, f2) = worley(u, v, 48, seed ^ 41);
-            let stone = smoothstep(0.0, 0.25, f2 - f1) * (1.0 - f1 * f1).max(0.0).sqrt();
-            let grit = octaves(u, v, 64, 3, seed ^ 42);
-            let h = 0.2 + 0.6 * stone + 0.2 * grit;
-            let (cx, cy) = ((u * 48.0).floor() as i64, (v * 48.0).floor() as i64);
-            let tint = hash3(cx, cy, seed ^ 43);
-            let tone = 0.35 + 0.3 * tint * stone + 0.1 * grit;
-            let r = 0.85 - 0.4 * stone * tint;
-            (h, [tone, tone * 0.92, tone * 0.82], iso(r), 0.0)
-        }
-        Pattern::Pebbles => {
-            // Rounded pebbles (7 cells) with ridged wear, half sunk in gravel.
-            let (f1, f2) = worley(u, v, 7, seed ^ 51);
-            let dome = smoothstep(0.0, 0.2, f2 - f1) * (1.0 - (1.6 * f1).powi(2)).max(0.0).sqrt();
-            let wear = ridged(u, v, 32, 4, seed ^ 52);
-            let (g1, g2) = worley(u, v, 64, seed ^ 53);
-            let gravel = smoothstep(0.0, 0.3, g2 - g1) * (1.0 - g1);
-            let h = (0.15 + 0.7 * dome + 0.05 * wear * dome + 0.15 * gravel * (1.0 - dome))
-                .clamp(0.0, 1.0);
-            let tone = 0.3 + 0.4 * dome + 0.05 * wear;
-            let r = (0.8 - 0.5 * dome + 0.1 * wear).clamp(0.15, 1.0);
-            (h, [tone * 0.95, tone * 0.93, tone], iso(r), 0.0)
-        }
+        Pattern::Tiles => tiles_texel(u, v, seed, grain),
+        Pattern::Grooves => grooves_texel(v, grain),
+        Pattern::BrushedMetal => brushed_metal_texel(u, v, seed),
+        Pattern::ScratchedMetal => scratched_metal_texel(u, v, seed),
+        Pattern::Weave => weave_texel(u, v, grain),
+        Pattern::Cellular => cellular_texel(u, v, seed, grain),
+        Pattern::Noise => noise_texel(u, v, seed, grain),
+        Pattern::Rock => rock_texel(u, v, seed, grain),
+        Pattern::Gravel => gravel_texel(u, v, seed),
+        Pattern::Pebbles => pebbles_texel(u, v, seed),
     }
+}
+
+/// 6 x 6 glazed tiles, each a slightly tilted plane, in grout.
+fn tiles_texel(u: f32, v: f32, seed: u32, grain: f32) -> FieldTexel {
+    let n = 6.0;
+    let (tx, ty) = ((u * n).floor() as i64, (v * n).floor() as i64);
+    let (fu, fv) = ((u * n).fract(), (v * n).fract());
+    let edge = fu.min(1.0 - fu).min(fv.min(1.0 - fv));
+    let inside = smoothstep(0.03, 0.06, edge);
+    let tilt =
+        (hash3(tx, ty, seed) - 0.5) * (fu - 0.5) + (hash3(tx, ty, seed ^ 9) - 0.5) * (fv - 0.5);
+    let h = 0.3 + inside * (0.4 + 0.15 * tilt + 0.01 * grain);
+    let hue = hash3(tx, ty, seed ^ 77);
+    let glaze = [0.2 + 0.5 * hue, 0.45, 0.7 - 0.4 * hue];
+    let color = glaze.map(|c| 0.75 * (1.0 - inside) + c * inside);
+    (h, color, iso(0.8 - 0.62 * inside), 0.0)
+}
+
+/// Machined V-grooves along x, a metal surface.
+fn grooves_texel(v: f32, grain: f32) -> FieldTexel {
+    let period = 32.0;
+    let t = (v * period).fract();
+    let h = 0.5 + 0.4 * (2.0 * (t - 0.5).abs() - 0.5) + 0.02 * grain;
+    (h, [0.9, 0.9, 0.92], iso(0.25 + 0.1 * grain), 1.0)
+}
+
+/// Fine streaks along x, anisotropic roughness along the brushing.
+fn brushed_metal_texel(u: f32, v: f32, seed: u32) -> FieldTexel {
+    let streak =
+        stretched_noise(u, v, 8, 512, seed) * 0.6 + stretched_noise(u, v, 32, 1024, seed ^ 1) * 0.4;
+    let roughness = crate::brdf::tensor::from_directional(0.45 + 0.1 * streak, 0.18, 0.0);
+    (
+        0.5 + 0.3 * (streak - 0.5),
+        [0.91, 0.92, 0.92],
+        roughness,
+        1.0,
+    )
+}
+
+/// Polished metal with random straight scratches (tileable: slopes of integer periods).
+fn scratched_metal_texel(u: f32, v: f32, seed: u32) -> FieldTexel {
+    let mut h: f32 = 0.8;
+    for k in 0..40i64 {
+        let (a, b) = (
+            (hash3(k, 1, seed) * 5.0).floor() - 2.0,
+            (hash3(k, 2, seed) * 5.0).floor() - 2.0,
+        );
+        let (a, b) = if a == 0.0 && b == 0.0 {
+            (1.0, 0.0)
+        } else {
+            (a, b)
+        };
+        let phase = (a * u + b * v + hash3(k, 3, seed)).rem_euclid(1.0);
+        let width = 0.004 + 0.01 * hash3(k, 4, seed);
+        let d = phase.min(1.0 - phase) / (a.abs() + b.abs());
+        h -= 0.25 * (1.0 - smoothstep(0.0, width, d));
+    }
+    let rough = 0.15 + 0.5 * (0.8 - h).max(0.0);
+    (h, [0.95, 0.64, 0.54], iso(rough), 1.0)
+}
+
+/// Plain weave: warp and weft threads passing over and under.
+fn weave_texel(u: f32, v: f32, grain: f32) -> FieldTexel {
+    use std::f32::consts::TAU;
+    let n = 16.0;
+    let (x, y) = (u * n, v * n);
+    let (cx, cy) = (x.floor() as i64, y.floor() as i64);
+    let warp_on_top = (cx + cy) % 2 == 0;
+    let warp = 0.5 + 0.5 * (TAU * (x - 0.25)).cos().max(0.0);
+    let weft = 0.5 + 0.5 * (TAU * (y - 0.25)).cos().max(0.0);
+    let (top, bottom) = if warp_on_top {
+        (warp, weft)
+    } else {
+        (weft, warp)
+    };
+    let h = 0.25 + 0.5 * top.max(0.6 * bottom) + 0.03 * grain;
+    let color = if warp_on_top {
+        [0.55, 0.12, 0.1]
+    } else {
+        [0.85, 0.8, 0.65]
+    };
+    (h, color, iso(0.7 + 0.15 * grain), 0.0)
+}
+
+/// Stone cells with cracks between them.
+fn cellular_texel(u: f32, v: f32, seed: u32, grain: f32) -> FieldTexel {
+    let (f1, f2) = worley(u, v, 10, seed);
+    let crack = smoothstep(0.0, 0.08, f2 - f1);
+    let h = 0.2 + 0.6 * crack * (1.0 - 0.4 * f1) + 0.05 * grain;
+    let tone = 0.45 + 0.2 * grain;
+    (
+        h,
+        [tone, tone * 0.95, tone * 0.85],
+        iso(0.55 + 0.3 * (1.0 - crack)),
+        0.0,
+    )
+}
+
+/// fBm relief and roughness, with patches of metal.
+fn noise_texel(u: f32, v: f32, seed: u32, grain: f32) -> FieldTexel {
+    let h = fbm(u, v, 6, seed ^ 21);
+    let r = 0.2 + 0.7 * fbm(u, v, 4, seed ^ 5);
+    (
+        h,
+        [0.3 + 0.4 * grain, 0.35, 0.4 - 0.2 * grain],
+        iso(r),
+        (fbm(u, v, 3, seed ^ 8) > 0.6) as u32 as f32,
+    )
+}
+
+/// Ridged relief from 4 cells down to the texel, cut by cracks;
+/// crests are worn smoother, hollows and cracks dusty and rough.
+fn rock_texel(u: f32, v: f32, seed: u32, grain: f32) -> FieldTexel {
+    let relief = 0.65 * ridged(u, v, 4, 7, seed ^ 31) + 0.35 * octaves(u, v, 16, 5, seed ^ 32);
+    let (f1, f2) = worley(u, v, 6, seed ^ 33);
+    let crack = 1.0 - smoothstep(0.0, 0.04, f2 - f1);
+    let h = (0.15 + 0.8 * relief - 0.45 * crack).clamp(0.0, 1.0);
+    let tone = 0.3 + 0.35 * h + 0.1 * grain;
+    let r = (0.9 - 0.55 * h + 0.1 * grain).clamp(0.2, 1.0);
+    (h, [tone * 1.05, tone, tone * 0.9], iso(r), 0.0)
+}
+
+/// Stones a few texels wide (48 cells at 256^2) over finer grit.
+fn gravel_texel(u: f32, v: f32, seed: u32) -> FieldTexel {
+    let (f1, f2) = worley(u, v, 48, seed ^ 41);
+    let stone = smoothstep(0.0, 0.25, f2 - f1) * (1.0 - f1 * f1).max(0.0).sqrt();
+    let grit = octaves(u, v, 64, 3, seed ^ 42);
+    let h = 0.2 + 0.6 * stone + 0.2 * grit;
+    let (cx, cy) = ((u * 48.0).floor() as i64, (v * 48.0).floor() as i64);
+    let tint = hash3(cx, cy, seed ^ 43);
+    let tone = 0.35 + 0.3 * tint * stone + 0.1 * grit;
+    let r = 0.85 - 0.4 * stone * tint;
+    (h, [tone, tone * 0.92, tone * 0.82], iso(r), 0.0)
+}
+
+/// Rounded pebbles (7 cells) with ridged wear, half sunk in gravel.
+fn pebbles_texel(u: f32, v: f32, seed: u32) -> FieldTexel {
+    let (f1, f2) = worley(u, v, 7, seed ^ 51);
+    let dome = smoothstep(0.0, 0.2, f2 - f1) * (1.0 - (1.6 * f1).powi(2)).max(0.0).sqrt();
+    let wear = ridged(u, v, 32, 4, seed ^ 52);
+    let (g1, g2) = worley(u, v, 64, seed ^ 53);
+    let gravel = smoothstep(0.0, 0.3, g2 - g1) * (1.0 - g1);
+    let h = (0.15 + 0.7 * dome + 0.05 * wear * dome + 0.15 * gravel * (1.0 - dome)).clamp(0.0, 1.0);
+    let tone = 0.3 + 0.4 * dome + 0.05 * wear;
+    let r = (0.8 - 0.5 * dome + 0.1 * wear).clamp(0.15, 1.0);
+    (h, [tone * 0.95, tone * 0.93, tone], iso(r), 0.0)
 }
 
 #[cfg(test)]

@@ -25,13 +25,13 @@ pub struct Raster {
 
 impl Raster {
     /// Sample `channel` of texel `i`; channels past the last repeat the last
-    /// colour channel (grey maps read the same in R, G and B).
+    /// color channel (grey maps read the same in R, G and B).
     pub fn sample(&self, i: usize, channel: usize) -> f32 {
-        let c = channel.min(self.colour_channels() - 1);
+        let c = channel.min(self.color_channels() - 1);
         self.data[i * self.channels + c]
     }
 
-    fn colour_channels(&self) -> usize {
+    fn color_channels(&self) -> usize {
         if self.channels == 2 || self.channels == 4 {
             self.channels - 1
         } else {

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use super::color::linear_to_srgb;
 use super::convention::NormalConvention;
+use super::level_map::LevelMap;
 use super::Material;
 use crate::brdf::tensor::to_khr_anisotropy;
 use crate::error::{Error, Result};
@@ -21,7 +22,7 @@ use crate::error::{Error, Result};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum OutputFormat {
     Png,
-    /// 32-bit float, linear colour, normals as vectors in [-1, 1].
+    /// 32-bit float, linear color, normals as vectors in [-1, 1].
     Exr,
     /// KTX 2.0, one file per map with every level ([`super::ktx2`]);
     /// `zstd`: Zstandard supercompression.
@@ -33,7 +34,7 @@ pub enum OutputFormat {
 /// Bit depth of PNG output.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum PngDepth {
-    /// 8-bit base colour and metallic, 16-bit normal, roughness and height.
+    /// 8-bit base color and metallic, 16-bit normal, roughness and height.
     Auto,
     Eight,
     Sixteen,
@@ -51,41 +52,13 @@ pub struct WriteOptions {
 /// One written file.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct WrittenFile {
-    pub map: &'static str,
+    pub map: LevelMap,
     pub level: usize,
     pub width: u32,
     pub height: u32,
     #[serde(serialize_with = "super::serialize_path")]
     pub path: PathBuf,
 }
-
-/// The maps of a material, in order.
-pub const MAP_NAMES: [&str; 5] = ["basecolor", "normal", "roughness", "metallic", "height"];
-
-/// The maps written per mip level: the material's, then the roughness tensor
-/// and its KHR_materials_anisotropy form (see [`MAP_ENCODINGS`]).
-pub const LEVEL_MAP_NAMES: [&str; 8] = [
-    "basecolor",
-    "normal",
-    "roughness",
-    "metallic",
-    "height",
-    "tensor",
-    "anisotropy",
-    "anisotropy-roughness",
-];
-
-/// How each written map stores its values, as the manifest states it.
-pub const MAP_ENCODINGS: [(&str, &str); 8] = [
-    ("basecolor", "RGB base colour: sRGB in PNG, linear in EXR"),
-    ("normal", "RGB tangent-space unit normal: 0.5 n + 0.5 in PNG, n in EXR; the chosen convention (GL: +Y green up)"),
-    ("roughness", "isotropic perceptual roughness r = det(S)^(1/4) of the roughness tensor S, for engines without anisotropy"),
-    ("metallic", "metallic in [0, 1]"),
-    ("height", "height in [0, 1]"),
-    ("tensor", "roughness tensor S = [[a, c], [c, b]] in alpha units in the tangent frame: R = a, G = b, B = c + 0.5 in PNG (c in EXR)"),
-    ("anisotropy", "KHR_materials_anisotropy anisotropyTexture: RG = direction (cos, sin) of the rough axis from the tangent, 0.5 d + 0.5 in PNG (d in EXR); B = strength"),
-    ("anisotropy-roughness", "the base perceptual roughness KHR_materials_anisotropy pairs with the anisotropy map (the smoother axis): put it in the metallicRoughness texture's G"),
-];
 
 /// The temporary name a file `name` is staged under by this process.
 fn temp_name(name: &str) -> String {
@@ -314,14 +287,14 @@ pub fn write_levels(
 ) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
     let files = if matches!(options.format, OutputFormat::Ktx2 { .. }) {
-        LEVEL_MAP_NAMES
+        LevelMap::ALL
             .iter()
             .map(|&map| (levels, map, 0, format!("{map}.{ext}")))
             .collect()
     } else {
         (0..levels.len())
             .flat_map(|k| {
-                LEVEL_MAP_NAMES.map(|map| (&levels[k..=k], map, k, format!("{map}_mip{k}.{ext}")))
+                LevelMap::ALL.map(|map| (&levels[k..=k], map, k, format!("{map}_mip{k}.{ext}")))
             })
             .collect()
     };
@@ -339,7 +312,7 @@ pub fn write_material(
 ) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
     let levels = std::slice::from_ref(material);
-    let files = MAP_NAMES
+    let files = LevelMap::MATERIAL
         .map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}")))
         .into_iter()
         .collect();
@@ -365,7 +338,7 @@ impl Staged {
 
 /// Files to write: the levels each holds (one, or the chain for KTX2), the
 /// map, the first level's index and the file name.
-type FileSet<'a> = Vec<(&'a [Material], &'static str, usize, String)>;
+type FileSet<'a> = Vec<(&'a [Material], LevelMap, usize, String)>;
 
 fn write_set(
     out: &mut OutputSet,
@@ -386,7 +359,7 @@ fn write_set(
         batch
             .par_iter()
             .map(|((levels, map, ..), target)| {
-                target.write(|tmp| write_one(levels, map, tmp, options))
+                target.write(|tmp| write_one(levels, *map, tmp, options))
             })
             .collect::<Result<Vec<()>>>()?;
         done += batch.len();
@@ -396,7 +369,7 @@ fn write_set(
         .iter()
         .zip(targets)
         .map(|((levels, map, k, _), target)| WrittenFile {
-            map,
+            map: *map,
             level: *k,
             width: levels[0].width,
             height: levels[0].height,
@@ -405,8 +378,8 @@ fn write_set(
         .collect())
 }
 
-/// Per-texel values of `map`: 3 channels (colour, normal) or 1 (grey), as written.
-fn channels(level: &Material, map: &str, options: &WriteOptions) -> (usize, Vec<f32>) {
+/// Per-texel values of `map`: 3 channels (color, normal) or 1 (grey), as written.
+fn channels(level: &Material, map: LevelMap, options: &WriteOptions) -> (usize, Vec<f32>) {
     map_values(
         level,
         map,
@@ -415,19 +388,19 @@ fn channels(level: &Material, map: &str, options: &WriteOptions) -> (usize, Vec<
     )
 }
 
-/// Per-texel values of `map` (one of [`LEVEL_MAP_NAMES`]): 3 channels or 1.
-/// `encoded`: as 8/16-bit images store them (sRGB colour, 0.5 v + 0.5
+/// Per-texel values of `map`: 3 channels or 1.
+/// `encoded`: as 8/16-bit images store them (sRGB color, 0.5 v + 0.5
 /// vectors, c + 0.5), else linear values as EXR stores them.
 pub(crate) fn map_values(
     level: &Material,
-    map: &str,
+    map: LevelMap,
     encoded: bool,
     convention: NormalConvention,
 ) -> (usize, Vec<f32>) {
     let srgb = encoded;
     let flip = convention == NormalConvention::Dx;
     match map {
-        "basecolor" => (
+        LevelMap::BaseColor => (
             3,
             level
                 .base_color
@@ -435,7 +408,7 @@ pub(crate) fn map_values(
                 .flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v }))
                 .collect(),
         ),
-        "normal" => (
+        LevelMap::Normal => (
             3,
             level
                 .normal
@@ -446,7 +419,7 @@ pub(crate) fn map_values(
                 })
                 .collect(),
         ),
-        "roughness" => (
+        LevelMap::Roughness => (
             1,
             level
                 .roughness
@@ -454,7 +427,7 @@ pub(crate) fn map_values(
                 .map(|t| t.perceptual_isotropic())
                 .collect(),
         ),
-        "tensor" => (
+        LevelMap::Tensor => (
             3,
             level
                 .roughness
@@ -462,7 +435,7 @@ pub(crate) fn map_values(
                 .flat_map(|t| [t.a, t.b, if srgb { t.c + 0.5 } else { t.c }])
                 .collect(),
         ),
-        "anisotropy" => (
+        LevelMap::Anisotropy => (
             3,
             level
                 .roughness
@@ -479,7 +452,7 @@ pub(crate) fn map_values(
                 })
                 .collect(),
         ),
-        "anisotropy-roughness" => (
+        LevelMap::AnisotropyRoughness => (
             1,
             level
                 .roughness
@@ -487,12 +460,12 @@ pub(crate) fn map_values(
                 .map(|t| to_khr_anisotropy(*t).roughness)
                 .collect(),
         ),
-        "metallic" => (1, level.metallic.clone()),
-        _ => (1, level.height_map.clone()),
+        LevelMap::Metallic => (1, level.metallic.clone()),
+        LevelMap::Height => (1, level.height_map.clone()),
     }
 }
 
-fn write_one(levels: &[Material], map: &str, tmp: &Path, options: &WriteOptions) -> Result<()> {
+fn write_one(levels: &[Material], map: LevelMap, tmp: &Path, options: &WriteOptions) -> Result<()> {
     let file = File::create(tmp).map_err(|e| Error::output(tmp, e))?;
     let mut out = BufWriter::new(file);
     let level = &levels[0];
@@ -528,13 +501,13 @@ fn write_png(
     h: u32,
     nc: usize,
     values: &[f32],
-    map: &str,
+    map: LevelMap,
     depth: PngDepth,
 ) -> Option<image::ImageResult<()>> {
     let sixteen = match depth {
         PngDepth::Sixteen => true,
         PngDepth::Eight => false,
-        PngDepth::Auto => !matches!(map, "basecolor" | "metallic"),
+        PngDepth::Auto => !map.eight_bits_suffice(),
     };
     if sixteen {
         let data: Vec<u16> = values

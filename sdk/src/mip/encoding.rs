@@ -1,6 +1,6 @@
 //! The linear encodings behind the baseline filters. Each filter maps a
 //! texel to three vec4 planes that mips average linearly, and decodes an
-//! averaged texel back to (colour, normal, height, tensor). CPU reference of
+//! averaged texel back to (color, normal, height, tensor). CPU reference of
 //! shaders/filter_encode.comp and shaders/filter_decode.comp.
 //!
 //! | filter | plane 1 | plane 2 | decode |
@@ -10,7 +10,7 @@
 //! | lean | E1 = x, E2 = y, E3 = x^2 + Sxx/2, E4 = y^2 + Syy/2 | E5 = x y + Sxy/2, height | mean slope, covariance |
 //! | sggx-linear | Sxx, Syy, Szz, height | Sxy, Sxz, Syz | top eigenvector, tangential part |
 //!
-//! Plane 0 is always (linear colour, metallic). Slopes are x = -nx/nz,
+//! Plane 0 is always (linear color, metallic). Slopes are x = -nx/nz,
 //! y = -ny/nz; a slope covariance C is the Beckmann/GGX Sigma / 2.
 
 use crate::brdf::tensor::{project, sigma_parts, sqrt_sigma};

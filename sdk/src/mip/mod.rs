@@ -26,7 +26,7 @@ use crate::material::Material;
 /// box average a linear encoding of each texel (see [`encoding`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Filter {
-    /// The baseline: colour averaged in linear space, normals averaged then
+    /// The baseline: color averaged in linear space, normals averaged then
     /// renormalised, roughness averaged as alpha = r^2 (the tensor S
     /// averaged linearly), metallic and height averaged.
     Box,

@@ -1,6 +1,6 @@
 //! MIPNet on the GPU (CPU twin: [`super::pyramid_cpu`]): the base filter's
 //! pyramid first (its own kernels), then per level `downsample` writes the
-//! box level (colour, metallic, height) and the `mipnet_*` kernels rewrite
+//! box level (color, metallic, height) and the `mipnet_*` kernels rewrite
 //! its normal and tensor on top of the base level. Maps larger than a tile run tile
 //! by tile (aligned power-of-two tiles, the last one in a row or column
 //! taking the remainder) down to each tile's 1x1, then the stitched coarse

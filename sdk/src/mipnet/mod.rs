@@ -8,7 +8,7 @@
 //! level k = project(gate(base_k) + H_B(level k-2, level k-1, H_A's
 //! estimate, base_k)) on the normal and the tensor, where `gate` blends the
 //! bases' texels by the softmax of the network's last outputs ([`blend`]);
-//! base colour, metallic and height are box filtered. A network whose
+//! base color, metallic and height are box filtered. A network whose
 //! output layer is zero is therefore exactly its base filter (or the mean
 //! of its bases).
 //! The cascade runs to 1x1 on the GPU ([`pyramid_gpu`]) with a CPU twin beside
@@ -113,7 +113,7 @@ pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNEL
         tensor[0],
         tensor[1],
         tensor[2],
-        crate::eval::plane::displacement(normal[3]),
+        crate::material::displacement(normal[3]),
     ]
 }
 

@@ -167,119 +167,38 @@ impl Model {
 
     /// [`Model::from_bytes`], each error naming the file it is about.
     fn from_parts(weights: &[u8], metadata: &str, at: &Path, meta_at: &Path) -> Result<Model> {
-        let meta: serde_json::Value = serde_json::from_str(metadata)
+        let value: serde_json::Value = serde_json::from_str(metadata)
             .map_err(|e| model_error(meta_at, format!("metadata is not JSON: {e}")))?;
-        let field = |name: &str| {
-            meta.get(name)
-                .ok_or_else(|| model_error(meta_at, format!("metadata lacks \"{name}\"")))
+        let meta = Metadata {
+            value: &value,
+            at: meta_at,
         };
-        let text = |name: &str| {
-            field(name).and_then(|v| {
-                v.as_str().map(str::to_owned).ok_or_else(|| {
-                    model_error(meta_at, format!("metadata \"{name}\" is not a string"))
-                })
-            })
-        };
-        let number = |name: &str| {
-            field(name).and_then(|v| {
-                v.as_f64().ok_or_else(|| {
-                    model_error(meta_at, format!("metadata \"{name}\" is not a number"))
-                })
-            })
-        };
-        let version = number("format_version")?;
+        let version = meta.number("format_version")?;
         if version != 2.0 && version != FORMAT_VERSION as f64 {
-            return Err(model_error(
-                meta_at,
-                format!(
-                    "format version {version}, this library reads versions 2 and {FORMAT_VERSION}"
-                ),
-            ));
+            return Err(meta.error(format!(
+                "format version {version}, this library reads versions 2 and {FORMAT_VERSION}"
+            )));
         }
         let v2 = version == 2.0;
-        let require = |name: &str, want: &str| -> Result<()> {
-            let got = text(name)?;
-            if got == want {
-                Ok(())
-            } else {
-                Err(model_error(
-                    meta_at,
-                    format!("metadata \"{name}\" is {got:?}, expected {want:?}"),
-                ))
-            }
-        };
-        require("model", "mipnet")?;
-        require("input_order", if v2 { INPUT_ORDER_V2 } else { INPUT_ORDER })?;
-        require("activation", &format!("leaky_relu {LEAKY_SLOPE}"))?;
-        require("normal_convention", "gl")?;
-        for (name, want) in [("eps", ALPHA_EPS), ("disk_radius", DISK)] {
-            let got = number(name)?;
-            if (got - want as f64).abs() > 1e-6 {
-                return Err(model_error(
-                    meta_at,
-                    format!("metadata \"{name}\" is {got}, this library uses {want}"),
-                ));
-            }
-        }
-        let brdf_name = text("brdf")?;
+        meta.require("model", "mipnet")?;
+        meta.require("input_order", if v2 { INPUT_ORDER_V2 } else { INPUT_ORDER })?;
+        meta.require("activation", &format!("leaky_relu {LEAKY_SLOPE}"))?;
+        meta.require("normal_convention", "gl")?;
+        meta.require_number("eps", ALPHA_EPS)?;
+        meta.require_number("disk_radius", DISK)?;
+        let brdf_name = meta.text("brdf")?;
         let brdf = BrdfModel::from_name(&brdf_name)
-            .ok_or_else(|| model_error(meta_at, format!("unknown BRDF {brdf_name:?}")))?;
-        let width = |name: &str| -> Result<usize> {
-            let w = number(name)?;
-            if (1.0..=4096.0).contains(&w) && w.fract() == 0.0 {
-                Ok(w as usize)
-            } else {
-                Err(model_error(
-                    meta_at,
-                    format!("metadata \"{name}\" = {w} is not a width in 1..=4096"),
-                ))
-            }
-        };
-        let (width_a, width_b) = (width("width_a")?, width("width_b")?);
-        let base_names = if v2 {
-            vec![text("base_filter")?]
-        } else {
-            field("base_filters")?
-                .as_array()
-                .and_then(|names| {
-                    names
-                        .iter()
-                        .map(|n| n.as_str().map(str::to_owned))
-                        .collect()
-                })
-                .ok_or_else(|| {
-                    model_error(meta_at, "metadata \"base_filters\" is not a list of names")
-                })?
-        };
-        let bases = base_names
-            .iter()
-            .map(|name| {
-                Filter::from_name(name)
-                    .ok_or_else(|| model_error(meta_at, format!("unknown base filter {name:?}")))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        if bases.is_empty() || bases.len() > MAX_BASES {
-            return Err(model_error(
-                meta_at,
-                format!("{} base filters, expected 1 to {MAX_BASES}", bases.len()),
-            ));
-        }
+            .ok_or_else(|| meta.error(format!("unknown BRDF {brdf_name:?}")))?;
+        let (width_a, width_b) = (meta.width("width_a")?, meta.width("width_b")?);
+        let bases = meta.bases(v2)?;
         let outputs = net_outputs(bases.len());
 
         let tensors = SafeTensors::deserialize(weights)
             .map_err(|e| model_error(at, format!("not a safetensors file: {e}")))?;
-        let a = read_mlp(
-            &tensors,
-            at,
-            "a",
-            &[a_inputs(bases.len()), width_a, width_a, outputs],
-        )?;
-        let b = read_mlp(
-            &tensors,
-            at,
-            "b",
-            &[b_inputs(bases.len()), width_b, width_b, width_b, outputs],
-        )?;
+        let a_shape = [a_inputs(bases.len()), width_a, width_a, outputs];
+        let a = read_mlp(&tensors, at, "a", &a_shape)?;
+        let b_shape = [b_inputs(bases.len()), width_b, width_b, width_b, outputs];
+        let b = read_mlp(&tensors, at, "b", &b_shape)?;
         let expected = a.layers.len() * 2 + b.layers.len() * 2;
         if tensors.len() != expected {
             let mut names = tensors.names();
@@ -295,13 +214,13 @@ impl Model {
         Ok(Model {
             source: at.display().to_string(),
             brdf,
-            preset: text("preset")?,
+            preset: meta.text("preset")?,
             width_a,
             width_b,
             bases,
             a,
             b,
-            metadata: meta,
+            metadata: value,
         })
     }
 
@@ -377,6 +296,101 @@ fn model_error(at: &Path, reason: impl Into<String>) -> Error {
     Error::Model {
         path: at.to_path_buf(),
         reason: reason.into(),
+    }
+}
+
+/// Typed reads of a model's JSON metadata, each error naming the file.
+struct Metadata<'a> {
+    value: &'a serde_json::Value,
+    at: &'a Path,
+}
+
+impl Metadata<'_> {
+    fn error(&self, reason: impl Into<String>) -> Error {
+        model_error(self.at, reason)
+    }
+
+    fn field(&self, name: &str) -> Result<&serde_json::Value> {
+        self.value
+            .get(name)
+            .ok_or_else(|| self.error(format!("metadata lacks \"{name}\"")))
+    }
+
+    fn text(&self, name: &str) -> Result<String> {
+        let v = self.field(name)?;
+        v.as_str()
+            .map(str::to_owned)
+            .ok_or_else(|| self.error(format!("metadata \"{name}\" is not a string")))
+    }
+
+    fn number(&self, name: &str) -> Result<f64> {
+        let v = self.field(name)?;
+        v.as_f64()
+            .ok_or_else(|| self.error(format!("metadata \"{name}\" is not a number")))
+    }
+
+    /// Text field `name` must be `want`.
+    fn require(&self, name: &str, want: &str) -> Result<()> {
+        let got = self.text(name)?;
+        if got == want {
+            Ok(())
+        } else {
+            Err(self.error(format!("metadata \"{name}\" is {got:?}, expected {want:?}")))
+        }
+    }
+
+    /// Number field `name` must be this library's constant `want`.
+    fn require_number(&self, name: &str, want: f32) -> Result<()> {
+        let got = self.number(name)?;
+        if (got - want as f64).abs() > 1e-6 {
+            return Err(self.error(format!(
+                "metadata \"{name}\" is {got}, this library uses {want}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// A hidden width in 1..=4096.
+    fn width(&self, name: &str) -> Result<usize> {
+        let w = self.number(name)?;
+        if (1.0..=4096.0).contains(&w) && w.fract() == 0.0 {
+            Ok(w as usize)
+        } else {
+            Err(self.error(format!(
+                "metadata \"{name}\" = {w} is not a width in 1..=4096"
+            )))
+        }
+    }
+
+    /// The base filters: format 2's one `base_filter`, format 3's list.
+    fn bases(&self, v2: bool) -> Result<Vec<Filter>> {
+        let names = if v2 {
+            vec![self.text("base_filter")?]
+        } else {
+            self.field("base_filters")?
+                .as_array()
+                .and_then(|names| {
+                    names
+                        .iter()
+                        .map(|n| n.as_str().map(str::to_owned))
+                        .collect()
+                })
+                .ok_or_else(|| self.error("metadata \"base_filters\" is not a list of names"))?
+        };
+        let bases = names
+            .iter()
+            .map(|name| {
+                Filter::from_name(name)
+                    .ok_or_else(|| self.error(format!("unknown base filter {name:?}")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        if bases.is_empty() || bases.len() > MAX_BASES {
+            return Err(self.error(format!(
+                "{} base filters, expected 1 to {MAX_BASES}",
+                bases.len()
+            )));
+        }
+        Ok(bases)
     }
 }
 

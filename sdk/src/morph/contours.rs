@@ -18,8 +18,8 @@ use crate::material::Material;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Channel {
-    /// Luminance of the linear base colour.
-    Colour,
+    /// Luminance of the linear base color.
+    Color,
     Height,
     Metallic,
     /// The normal's z component.
@@ -30,7 +30,7 @@ pub enum Channel {
 
 impl Channel {
     pub const ALL: [Channel; 5] = [
-        Channel::Colour,
+        Channel::Color,
         Channel::Height,
         Channel::Metallic,
         Channel::Normal,
@@ -39,7 +39,7 @@ impl Channel {
 
     pub fn name(self) -> &'static str {
         match self {
-            Channel::Colour => "colour",
+            Channel::Color => "color",
             Channel::Height => "height",
             Channel::Metallic => "metallic",
             Channel::Normal => "normal",
@@ -47,10 +47,10 @@ impl Channel {
         }
     }
 
-    /// The channel called `name` ("color" is accepted for colour).
+    /// The channel called `name` ("colour" is accepted for color).
     pub fn from_name(name: &str) -> Option<Channel> {
         match name {
-            "color" => Some(Channel::Colour),
+            "colour" => Some(Channel::Color),
             _ => Channel::ALL.into_iter().find(|c| c.name() == name),
         }
     }
@@ -58,10 +58,10 @@ impl Channel {
     /// The greyscale source of this channel, one value per texel.
     pub fn greyscale(self, m: &Material) -> Vec<f32> {
         match self {
-            Channel::Colour => m
+            Channel::Color => m
                 .base_color
                 .iter()
-                .map(|c| super::colour::luminance(*c))
+                .map(|c| super::color::luminance(*c))
                 .collect(),
             Channel::Height => m.height_map.clone(),
             Channel::Metallic => m.metallic.clone(),

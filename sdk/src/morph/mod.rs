@@ -4,13 +4,13 @@
 //!
 //! Precompute, once per pair: [`contours`] of both materials, the
 //! [`transport`] grid f: A -> B (both directions solved, the less distorted
-//! kept), the [`colour`] LUTs and the height factor and [`detail`] maps of
+//! kept), the [`color`] LUTs and the height factor and [`detail`] maps of
 //! each. The pass, per ratio: invert f_S at every output texel, fetch both
 //! materials, blend each channel with its operator, rebuild the normal from
 //! the blended height and put the blended details back. It runs as Vulkan
 //! compute ([`morph_gpu`]) with a CPU reference ([`morph_cpu`]).
 
-pub mod colour;
+pub mod color;
 pub mod contours;
 pub mod detail;
 pub mod grid;
@@ -20,7 +20,7 @@ pub mod transport;
 
 use glam::{Vec2, Vec3};
 
-pub use colour::{ChannelLuts, ColourSpace};
+pub use color::{ChannelLuts, ColorSpace};
 pub use contours::{Channel, ContourOptions, Grey};
 pub use grid::Grid;
 pub use pass_cpu::{linear_blend_cpu, morph_cpu};
@@ -56,24 +56,24 @@ impl Alpha {
     }
 }
 
-/// A material ready to be morphed: its maps, its colour LUTs, its height
+/// A material ready to be morphed: its maps, its color LUTs, its height
 /// factor and its detail map.
 #[derive(Clone, Debug)]
 pub struct Prepared {
     pub material: Material,
-    /// One per histogram channel of the colour space (R, G, B or Y).
+    /// One per histogram channel of the color space (R, G, B or Y).
     pub luts: Vec<ChannelLuts>,
     pub height_factor: f32,
     pub detail: Vec<Vec3>,
 }
 
 impl Prepared {
-    pub fn new(material: Material, space: ColourSpace) -> Prepared {
+    pub fn new(material: Material, space: ColorSpace) -> Prepared {
         let luts = (0..space.histogram_channels())
             .map(|c| match space {
-                ColourSpace::Rgb => ChannelLuts::of(material.base_color.iter().map(|v| v[c])),
-                ColourSpace::YCbCr => {
-                    ChannelLuts::of(material.base_color.iter().map(|v| colour::luminance(*v)))
+                ColorSpace::Rgb => ChannelLuts::of(material.base_color.iter().map(|v| v[c])),
+                ColorSpace::YCbCr => {
+                    ChannelLuts::of(material.base_color.iter().map(|v| color::luminance(*v)))
                 }
             })
             .collect();
@@ -95,7 +95,7 @@ pub struct Pair {
     pub a: Prepared,
     pub b: Prepared,
     pub grid: Grid,
-    pub space: ColourSpace,
+    pub space: ColorSpace,
     /// `a` and `b` are the user's B and A (the grid went B -> A): ratios
     /// are complemented and the output lies on B's texel grid.
     pub reversed: bool,
@@ -103,7 +103,7 @@ pub struct Pair {
 
 impl Pair {
     /// Prepares `a` and `b` with the grid `grid`: a -> b.
-    pub fn new(a: Material, b: Material, grid: Grid, space: ColourSpace) -> Pair {
+    pub fn new(a: Material, b: Material, grid: Grid, space: ColorSpace) -> Pair {
         let (a, b) = rayon::join(|| Prepared::new(a, space), || Prepared::new(b, space));
         Pair {
             a,
@@ -115,7 +115,7 @@ impl Pair {
     }
 
     /// The pair that morphs `a` into `b` with `grid`, whichever way it goes.
-    pub fn with_grid(a: Material, b: Material, grid: Grid, space: ColourSpace) -> Pair {
+    pub fn with_grid(a: Material, b: Material, grid: Grid, space: ColorSpace) -> Pair {
         if grid.reversed {
             Pair {
                 reversed: true,

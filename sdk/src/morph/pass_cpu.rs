@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use super::colour::{self, ColourSpace};
+use super::color::{self, ColorSpace};
 use super::detail::{height_gradient, height_normal, rotate_from_z, slerp};
 use super::{Alpha, Pair, Prepared, INVERSE_ITERATIONS, INVERSE_STEP};
 use crate::material::{Material, RoughnessTensor};
@@ -79,7 +79,7 @@ pub(crate) fn inverse_warp(pair: &Pair, alpha: &Alpha, q: Vec2, reach: f32) -> V
 
 /// Everything one material gives a texel at `p`.
 struct Fetched {
-    colour: [f32; 3],
+    color: [f32; 3],
     metallic: f32,
     height: f32,
     tensor: [f32; 3],
@@ -101,7 +101,7 @@ fn fetch(m: &Prepared, p: Vec2) -> Fetched {
         [t.a, t.b, t.c]
     });
     Fetched {
-        colour: [r, g, b],
+        color: [r, g, b],
         metallic,
         height,
         tensor,
@@ -113,17 +113,17 @@ fn mix(a: f32, b: f32, t: f32) -> f32 {
     a + t * (b - a)
 }
 
-/// Histogram-aware colour of the pair at ratio `t`.
-fn blend_colour(pair: &Pair, c1: [f32; 3], c2: [f32; 3], t: f32) -> [f32; 3] {
+/// Histogram-aware color of the pair at ratio `t`.
+fn blend_color(pair: &Pair, c1: [f32; 3], c2: [f32; 3], t: f32) -> [f32; 3] {
     let (la, lb) = (&pair.a.luts, &pair.b.luts);
     match pair.space {
-        ColourSpace::Rgb => {
-            std::array::from_fn(|i| colour::blend(&la[i], &lb[i], c1[i], c2[i], t).max(0.0))
+        ColorSpace::Rgb => {
+            std::array::from_fn(|i| color::blend(&la[i], &lb[i], c1[i], c2[i], t).max(0.0))
         }
-        ColourSpace::YCbCr => {
-            let (y1, y2) = (colour::to_ycbcr(c1), colour::to_ycbcr(c2));
-            let y = colour::blend(&la[0], &lb[0], y1[0], y2[0], t);
-            colour::from_ycbcr([y, mix(y1[1], y2[1], t), mix(y1[2], y2[2], t)]).map(|v| v.max(0.0))
+        ColorSpace::YCbCr => {
+            let (y1, y2) = (color::to_ycbcr(c1), color::to_ycbcr(c2));
+            let y = color::blend(&la[0], &lb[0], y1[0], y2[0], t);
+            color::from_ycbcr([y, mix(y1[1], y2[1], t), mix(y1[2], y2[2], t)]).map(|v| v.max(0.0))
         }
     }
 }
@@ -148,7 +148,7 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
             let t = alpha_at(alpha, p1);
             let (a, b) = (fetch(&pair.a, p1), fetch(&pair.b, pair.grid.eval(p1)));
             let out = Fetched {
-                colour: blend_colour(pair, a.colour, b.colour, t),
+                color: blend_color(pair, a.color, b.color, t),
                 metallic: mix(a.metallic, b.metallic, t),
                 height: mix(a.height, b.height, t),
                 tensor: std::array::from_fn(|j| mix(a.tensor[j], b.tensor[j], t)),
@@ -182,7 +182,7 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
     Ok(Material {
         width: w,
         height: h,
-        base_color: texels.iter().map(|(f, _)| f.colour).collect(),
+        base_color: texels.iter().map(|(f, _)| f.color).collect(),
         normal,
         roughness: texels
             .iter()

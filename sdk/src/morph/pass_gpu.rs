@@ -3,7 +3,7 @@
 //! passes run in bands of output rows, each binding the input rows it can
 //! reach (the morph: within the warp's largest displacement).
 
-use super::colour::ColourSpace;
+use super::color::ColorSpace;
 use super::{Alpha, Pair, Prepared};
 use crate::error::{Error, Result};
 use crate::gpu::{push_words, spirv, Batch, Buffer, BufferRange, Context, KernelSpec};
@@ -40,7 +40,7 @@ fn upload_planes(
     ])
 }
 
-/// A prepared material's planes (colour + metallic, detail + height,
+/// A prepared material's planes (color + metallic, detail + height,
 /// tensor) stored with `pad` wrapped copies of its rows above and below,
 /// so that any window of rows is contiguous.
 struct Padded {
@@ -72,7 +72,7 @@ impl Padded {
         })
     }
 
-    /// Colour + metallic, detail + height, tensor of a prepared material.
+    /// Color + metallic, detail + height, tensor of a prepared material.
     fn prepared(ctx: &Context, p: &Prepared, pad: u32) -> Result<Padded> {
         let m = &p.material;
         Padded::of(ctx, m, pad, |j| {
@@ -85,7 +85,7 @@ impl Padded {
         })
     }
 
-    /// Colour + metallic, normal + height, tensor of a material.
+    /// Color + metallic, normal + height, tensor of a material.
     fn material(ctx: &Context, m: &Material, pad: u32) -> Result<Padded> {
         Padded::of(ctx, m, pad, |j| {
             let (c, n, t) = (m.base_color[j], m.normal[j], m.roughness[j]);
@@ -232,41 +232,59 @@ fn assemble(
     }
 }
 
+/// What the blend pass reads besides the output: both padded materials,
+/// their LUTs, the grid and the ratio.
+struct BlendInputs {
+    a: Padded,
+    b: Padded,
+    luts: Buffer,
+    nodes: Buffer,
+    alpha_map: Buffer,
+    /// The uniform ratio (0 with a map).
+    alpha_value: f32,
+    /// The ratio map's size ((0, 0) for a uniform ratio).
+    alpha_size: (u32, u32),
+    /// The grid's largest node displacement.
+    reach: f32,
+}
+
+impl BlendInputs {
+    fn upload(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<BlendInputs> {
+        let reach = pair.grid.max_displacement();
+        let (am, bm) = (&pair.a.material, &pair.b.material);
+        let luts: Vec<f32> = pair
+            .a
+            .luts
+            .iter()
+            .chain(&pair.b.luts)
+            .flat_map(|l| l.gaussianise.iter().chain(&l.inverse).copied())
+            .collect();
+        let nodes: Vec<f32> = pair.grid.nodes.iter().flat_map(|p| [p.x, p.y]).collect();
+        let (alpha_value, alpha_size, alpha_values) = match alpha {
+            Alpha::Uniform(v) => (*v, (0, 0), vec![0.0]),
+            Alpha::Map(g) => (0.0, (g.width as u32, g.height as u32), g.values.clone()),
+        };
+        Ok(BlendInputs {
+            a: Padded::prepared(ctx, &pair.a, pad_rows(reach, am.height))?,
+            b: Padded::prepared(ctx, &pair.b, pad_rows(2.0 * reach, bm.height))?,
+            luts: Buffer::upload(ctx, "morph luts", &luts)?,
+            nodes: Buffer::upload(ctx, "morph grid", &nodes)?,
+            alpha_map: Buffer::upload(ctx, "morph alpha map", &alpha_values)?,
+            alpha_value,
+            alpha_size,
+            reach,
+        })
+    }
+}
+
 /// The morph of `pair` at the user's ratio `alpha` on the GPU, and the GPU
 /// milliseconds of its two passes. Maps larger than a binding run in bands
 /// of output rows.
 pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material, f64)> {
     super::check_alpha(alpha)?;
-    let alpha = pair.ratio(alpha);
-    let reach = pair.grid.max_displacement();
-    let (am, bm) = (&pair.a.material, &pair.b.material);
-    let a = Padded::prepared(ctx, &pair.a, pad_rows(reach, am.height))?;
-    let b = Padded::prepared(ctx, &pair.b, pad_rows(2.0 * reach, bm.height))?;
-    let luts: Vec<f32> = pair
-        .a
-        .luts
-        .iter()
-        .chain(&pair.b.luts)
-        .flat_map(|l| l.gaussianise.iter().chain(&l.inverse).copied())
-        .collect();
-    let luts = Buffer::upload(ctx, "morph luts", &luts)?;
-    let nodes = Buffer::upload(
-        ctx,
-        "morph grid",
-        &pair
-            .grid
-            .nodes
-            .iter()
-            .flat_map(|p| [p.x, p.y])
-            .collect::<Vec<f32>>(),
-    )?;
-    let (alpha_value, alpha_size, alpha_values) = match &alpha {
-        Alpha::Uniform(v) => (*v, (0, 0), vec![0.0]),
-        Alpha::Map(g) => (0.0, (g.width as u32, g.height as u32), g.values.clone()),
-    };
-    let alpha_map = Buffer::upload(ctx, "morph alpha map", &alpha_values)?;
-    let (w, h) = (am.width, am.height);
-    let (n, row) = ((w * h) as usize, w as u64);
+    let inputs = BlendInputs::upload(ctx, pair, &pair.ratio(alpha))?;
+    let (w, h) = (pair.a.material.width, pair.a.material.height);
+    let n = (w * h) as usize;
     // Surface, detail + height (one padding row above and below), tensor + ratio, normal.
     let mut out = output_planes(ctx, n, 4)?;
     out[1] = Buffer::upload(
@@ -274,12 +292,46 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
         "morph detail out",
         &vec![[0.0f32; 4]; n + 2 * w as usize],
     )?;
-    let bands = morph_bands(ctx, &a, &b, (w, h), reach)?;
-    let (blend, normal) = (ctx.kernel(&MORPH_BLEND)?, ctx.kernel(&MORPH_NORMAL)?);
-    let ycbcr = (pair.space == ColourSpace::YCbCr) as u32;
+    let bands = morph_bands(ctx, &inputs.a, &inputs.b, (w, h), inputs.reach)?;
     let mut batch = Batch::new(ctx, 3)?;
     batch.mark("start");
-    for &(r0, r1) in &bands {
+    record_blend(ctx, &mut batch, pair, &inputs, &out, &bands)?;
+    batch.mark("blend");
+    batch.barrier();
+    // The wrapped padding rows of the detail plane: row h - 1 above row 0, row 0 below row h - 1.
+    let bytes = w as u64 * TEXEL_BYTES;
+    batch.copy_region(&out[1], h as u64 * bytes, &out[1], 0, bytes);
+    batch.copy_region(&out[1], bytes, &out[1], (h as u64 + 1) * bytes, bytes);
+    batch.barrier();
+    record_normals(ctx, &mut batch, pair, &out, &bands)?;
+    batch.mark("normal");
+    let ms = submit(batch)?;
+    let normals = out[3].download::<[f32; 4]>(ctx, n)?;
+    let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
+    let detail = out[1].download::<[f32; 4]>(ctx, n + w as usize)?;
+    let surface = out[0].download::<[f32; 4]>(ctx, n)?;
+    Ok((
+        assemble(w, h, surface, normals, &detail[w as usize..], tensor),
+        ms,
+    ))
+}
+
+/// Records the blend pass over `bands` of output rows: surface, detail
+/// (+ height) and tensor (+ ratio) into `out[0..3]`.
+fn record_blend<'a>(
+    ctx: &'a Context,
+    batch: &mut Batch<'a>,
+    pair: &Pair,
+    inputs: &'a BlendInputs,
+    out: &'a [Buffer],
+    bands: &[(u32, u32)],
+) -> Result<()> {
+    let blend = ctx.kernel(&MORPH_BLEND)?;
+    let (am, bm) = (&pair.a.material, &pair.b.material);
+    let (w, h, row) = (am.width, am.height, am.width as u64);
+    let (a, b, reach) = (&inputs.a, &inputs.b, inputs.reach);
+    let ycbcr = (pair.space == ColorSpace::YCbCr) as u32;
+    for &(r0, r1) in bands {
         let (ra, rb) = (
             a.rows_for((r0, r1), h, reach),
             b.rows_for((r0, r1), h, 2.0 * reach),
@@ -290,16 +342,16 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
         let (detail, _) = planes::window(ctx, &out[1], r0 as u64 * row, band + row);
         let (tensor, _) = planes::window(ctx, &out[2], r0 as u64 * row, band);
         let fixed = [
-            BufferRange::whole(&luts),
-            BufferRange::whole(&nodes),
-            BufferRange::whole(&alpha_map),
+            BufferRange::whole(&inputs.luts),
+            BufferRange::whole(&inputs.nodes),
+            BufferRange::whole(&inputs.alpha_map),
             surface,
             detail,
             tensor,
         ];
         let bindings: Vec<BufferRange> = wa.into_iter().chain(wb).chain(fixed).collect();
         let out_first = r0 * w;
-        dispatch_texels(&mut batch, &blend, &bindings, out_first, r1 * w, |first| {
+        dispatch_texels(batch, &blend, &bindings, out_first, r1 * w, |first| {
             push_words(&[
                 w,
                 h,
@@ -308,11 +360,11 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
                 bm.width,
                 bm.height,
                 pair.grid.n as u32,
-                alpha_size.0,
-                alpha_size.1,
+                inputs.alpha_size.0,
+                inputs.alpha_size.1,
                 ycbcr,
                 first,
-                alpha_value.to_bits(),
+                inputs.alpha_value.to_bits(),
                 reach.to_bits(),
                 ra.0 as i32 as u32,
                 a_base,
@@ -325,22 +377,30 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
             ])
         })?;
     }
-    batch.mark("blend");
-    batch.barrier();
-    // The wrapped padding rows of the detail plane: row h - 1 above row 0, row 0 below row h - 1.
-    let bytes = row * TEXEL_BYTES;
-    batch.copy_region(&out[1], h as u64 * bytes, &out[1], 0, bytes);
-    batch.copy_region(&out[1], bytes, &out[1], (h as u64 + 1) * bytes, bytes);
-    batch.barrier();
+    Ok(())
+}
+
+/// Records the normal pass over `bands`: normals from the blended detail
+/// and height (`out[1]`, padded) into `out[3]`.
+fn record_normals<'a>(
+    ctx: &'a Context,
+    batch: &mut Batch<'a>,
+    pair: &Pair,
+    out: &'a [Buffer],
+    bands: &[(u32, u32)],
+) -> Result<()> {
+    let normal = ctx.kernel(&MORPH_NORMAL)?;
+    let (w, h) = (pair.a.material.width, pair.a.material.height);
+    let row = w as u64;
     let (ka, kb) = (pair.a.height_factor, pair.b.height_factor);
-    for &(r0, r1) in &bands {
+    for &(r0, r1) in bands {
         let band = (r1 - r0) as u64 * row;
         let (detail, detail_base) = planes::window(ctx, &out[1], r0 as u64 * row, band + 2 * row);
         let (tensor, out_base) = planes::window(ctx, &out[2], r0 as u64 * row, band);
         let (normals, _) = planes::window(ctx, &out[3], r0 as u64 * row, band);
         let band_first = r0 * w;
         dispatch_texels(
-            &mut batch,
+            batch,
             &normal,
             &[detail, tensor, normals],
             band_first,
@@ -359,16 +419,7 @@ pub fn morph_gpu(ctx: &Context, pair: &Pair, alpha: &Alpha) -> Result<(Material,
             },
         )?;
     }
-    batch.mark("normal");
-    let ms = submit(batch)?;
-    let normals = out[3].download::<[f32; 4]>(ctx, n)?;
-    let tensor = out[2].download::<[f32; 4]>(ctx, n)?;
-    let detail = out[1].download::<[f32; 4]>(ctx, n + w as usize)?;
-    let surface = out[0].download::<[f32; 4]>(ctx, n)?;
-    Ok((
-        assemble(w, h, surface, normals, &detail[w as usize..], tensor),
-        ms,
-    ))
+    Ok(())
 }
 
 /// The linear blend of `a` and `b` at `t` on the GPU (on `a`'s texel grid),

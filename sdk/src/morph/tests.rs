@@ -21,7 +21,7 @@ fn pair(grid: Grid) -> Pair {
         generate(Pattern::Bricks, 64, 64, 1),
         generate(Pattern::Cellular, 64, 64, 2),
         grid,
-        ColourSpace::Rgb,
+        ColorSpace::Rgb,
     )
 }
 
@@ -54,7 +54,7 @@ fn alpha_zero_returns_a_within_one_code_value() {
     let a = &p.a.material;
     assert!(
         srgb_error(&out, a) <= 1.0 / 255.0,
-        "colour {}",
+        "color {}",
         srgb_error(&out, a) * 255.0
     );
     assert!(
@@ -81,7 +81,7 @@ fn alpha_one_returns_b_within_resampling_error() {
     let b = &p.b.material;
     assert!(
         srgb_error(&out, b) <= 1.0 / 255.0,
-        "colour {}",
+        "color {}",
         srgb_error(&out, b) * 255.0
     );
     assert!(
@@ -113,7 +113,7 @@ fn identity_grid_and_uniform_alpha_apply_the_per_texel_operators() {
         let ra = a.roughness[i].a + t * (b.roughness[i].a - a.roughness[i].a);
         assert!((out.roughness[i].a - ra).abs() < 1e-5);
         for c in 0..3 {
-            let want = colour::blend(
+            let want = color::blend(
                 &p.a.luts[c],
                 &p.b.luts[c],
                 a.base_color[i][c],
@@ -203,7 +203,7 @@ fn a_flat_height_map_is_reported_not_warped_as_identity() {
     .unwrap_err();
     let text = err.to_string();
     assert!(
-        text.contains("marble") && text.contains("height") && text.contains("colour"),
+        text.contains("marble") && text.contains("height") && text.contains("color"),
         "{text}"
     );
     assert_eq!(err.kind(), crate::ErrorKind::NoContours);

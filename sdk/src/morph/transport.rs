@@ -222,7 +222,7 @@ impl System {
     }
 
     /// Solves (regulariser + `data`) d = `rhs`, `data` as (node, node, value).
-    fn solve(&self, data: &[(usize, usize, f64)], rhs: &[f64]) -> Result<Vec<f64>> {
+    fn solve(&self, data: &[Entry], rhs: &[f64]) -> Result<Vec<f64>> {
         let mut values = self.matrix.val().to_vec();
         for &(i, j, v) in data {
             if let (Some(a), Some(b)) = (self.unknown[i], self.unknown[j]) {
@@ -281,6 +281,100 @@ fn mean_nearest(tree: &ImmutableKdTree<f64, 2>, points: impl Iterator<Item = Vec
     (sum / n.max(1) as f64) as f32
 }
 
+/// A sparse matrix entry (row, column, value); repeated entries add up.
+type Entry = (usize, usize, f64);
+
+/// The matching step's search: the points of B near a moved point of A.
+struct Matcher<'a> {
+    tree: ImmutableKdTree<f64, 2>,
+    to: &'a [Vec2],
+    /// Neighbours weighed per point.
+    k: NonZero<usize>,
+    /// Squared search radius (5 sigma).
+    reach: f64,
+    sigma: f64,
+    sparsity: f64,
+}
+
+impl<'a> Matcher<'a> {
+    fn new(to: &'a [Vec2], options: &TransportOptions) -> Result<Matcher<'a>> {
+        let entries: Vec<[f64; 2]> = to.iter().map(|q| [q.x as f64, q.y as f64]).collect();
+        let tree = ImmutableKdTree::new_from_slice(&entries).map_err(|e| {
+            Error::InvalidArgument(format!("kd-tree of the target contours: {e:?}"))
+        })?;
+        Ok(Matcher {
+            tree,
+            to,
+            k: NonZero::new(options.neighbours.min(to.len())).unwrap_or(NonZero::<usize>::MIN),
+            reach: (5.0 * options.sigma).powi(2),
+            sigma: options.sigma,
+            sparsity: options.sparsity,
+        })
+    }
+
+    /// The total weight of B's points near `c` and their weighted mean
+    /// (periodic), or None when none is within reach.
+    fn target(&self, c: Vec2) -> Option<(f64, glam::DVec2)> {
+        let found = self
+            .tree
+            .query(&[c.x as f64, c.y as f64])
+            .periodic_boundary_condition(&[1.0, 1.0])
+            .nearest_n::<SquaredEuclidean<f64>>(self.k)
+            .within(self.reach)
+            .execute();
+        let (mut weight, mut target) = (0.0f64, glam::DVec2::ZERO);
+        for q in found {
+            let r = wrapped(c, self.to[q.item as usize]).as_dvec2();
+            let dist = r.length();
+            let w = (-dist * dist / (2.0 * self.sigma * self.sigma)).exp()
+                * dist.max(1e-3).powf(self.sparsity - 2.0);
+            weight += w;
+            target += w * (c.as_dvec2() + r);
+        }
+        (weight > 0.0).then(|| (weight, target / weight))
+    }
+}
+
+/// One point's term of the data energy: its stencil, weight and the
+/// displacement it should reach.
+struct Goal<'a> {
+    stencil: &'a Stencil,
+    weight: f64,
+    displacement: Vec2,
+}
+
+/// The normal equations of the data term, sum of w (stencil . d - goal)^2
+/// over `goals` with weights normalised to 1: matrix triplets (shared by
+/// both axes) and the right-hand side of each axis, over `unknowns` nodes.
+fn data_term(goals: &[Goal], unknowns: usize) -> (Vec<Entry>, [Vec<f64>; 2]) {
+    let total: f64 = goals.iter().map(|g| g.weight).sum();
+    let mut data = Vec::with_capacity(16 * goals.len());
+    let mut rhs = [vec![0.0f64; unknowns], vec![0.0f64; unknowns]];
+    for g in goals {
+        let (s, w) = (g.stencil, g.weight / total);
+        for a in 0..4 {
+            for b in 0..4 {
+                data.push((s.nodes[a], s.nodes[b], w * s.weights[a] * s.weights[b]));
+            }
+            rhs[0][s.nodes[a]] += w * s.weights[a] * g.displacement.x as f64;
+            rhs[1][s.nodes[a]] += w * s.weights[a] * g.displacement.y as f64;
+        }
+    }
+    (data, rhs)
+}
+
+/// The n x n grid of the periodic (n - 1)^2 node displacements `current`.
+fn grid_of(current: &[[f64; 2]], n: usize) -> Grid {
+    let m = n - 1;
+    let mut grid = Grid::identity(n);
+    for (i, node) in grid.nodes.iter_mut().enumerate() {
+        let (k, l) = (i % n, i / n);
+        let d = current[(k % m) + (l % m) * m];
+        *node += Vec2::new(d[0] as f32, d[1] as f32);
+    }
+    grid
+}
+
 /// The grid f: A -> B that transports `from` (contour points of A) onto `to`
 /// (those of B), both in [0, 1]^2.
 pub fn solve(
@@ -295,56 +389,30 @@ pub fn solve(
         ));
     }
     let (n, m) = (options.n, options.n - 1);
-    let entries: Vec<[f64; 2]> = to.iter().map(|q| [q.x as f64, q.y as f64]).collect();
-    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&entries)
-        .map_err(|e| Error::InvalidArgument(format!("kd-tree of the target contours: {e:?}")))?;
+    let matcher = Matcher::new(to, options)?;
     let stencils: Vec<Stencil> = from.iter().map(|&p| Stencil::of(p, n)).collect();
     let regular = laplacian_squared(m, options.lambda);
     let systems = [System::new(m, 0, &regular)?, System::new(m, 1, &regular)?];
-    let k = NonZero::new(options.neighbours.min(to.len())).unwrap_or(NonZero::<usize>::MIN);
-    let reach = (5.0 * options.sigma).powi(2);
     let mut current = vec![[0.0f64; 2]; m * m];
     for t in 1..=options.iterations {
         // Matching: per point, the weighted mean target of its neighbours.
-        let mut data: Vec<(usize, usize, f64)> = Vec::with_capacity(16 * from.len());
-        let mut rhs = [vec![0.0f64; m * m], vec![0.0f64; m * m]];
-        let mut total = 0.0;
-        let mut terms: Vec<(usize, f64, Vec2)> = Vec::with_capacity(from.len());
-        for (i, (p, s)) in from.iter().zip(&stencils).enumerate() {
-            let c = *p + s.apply(&current);
-            let found = tree
-                .query(&[c.x as f64, c.y as f64])
-                .periodic_boundary_condition(&[1.0, 1.0])
-                .nearest_n::<SquaredEuclidean<f64>>(k)
-                .within(reach)
-                .execute();
-            let (mut weight, mut target) = (0.0f64, glam::DVec2::ZERO);
-            for q in found {
-                let r = wrapped(c, to[q.item as usize]).as_dvec2();
-                let dist = r.length();
-                let w = (-dist * dist / (2.0 * options.sigma * options.sigma)).exp()
-                    * dist.max(1e-3).powf(options.sparsity - 2.0);
-                weight += w;
-                target += w * (c.as_dvec2() + r);
-            }
-            if weight > 0.0 {
-                total += weight;
-                terms.push((i, weight, (target / weight - p.as_dvec2()).as_vec2()));
-            }
-        }
-        if total <= 0.0 {
+        let goals: Vec<Goal> = from
+            .iter()
+            .zip(&stencils)
+            .filter_map(|(p, stencil)| {
+                let (weight, target) = matcher.target(*p + stencil.apply(&current))?;
+                let displacement = (target - p.as_dvec2()).as_vec2();
+                Some(Goal {
+                    stencil,
+                    weight,
+                    displacement,
+                })
+            })
+            .collect();
+        if goals.is_empty() {
             break;
         }
-        for (i, weight, goal) in terms {
-            let (s, w) = (&stencils[i], weight / total);
-            for a in 0..4 {
-                for b in 0..4 {
-                    data.push((s.nodes[a], s.nodes[b], w * s.weights[a] * s.weights[b]));
-                }
-                rhs[0][s.nodes[a]] += w * s.weights[a] * goal.x as f64;
-                rhs[1][s.nodes[a]] += w * s.weights[a] * goal.y as f64;
-            }
-        }
+        let (data, rhs) = data_term(&goals, m * m);
         let solved = [
             systems[0].solve(&data, &rhs[0])?,
             systems[1].solve(&data, &rhs[1])?,
@@ -356,16 +424,11 @@ pub fn solve(
             }
         }
     }
-    let mut grid = Grid::identity(n);
-    for (i, node) in grid.nodes.iter_mut().enumerate() {
-        let (k, l) = (i % n, i / n);
-        let d = current[(k % m) + (l % m) * m];
-        *node += Vec2::new(d[0] as f32, d[1] as f32);
-    }
+    let grid = grid_of(&current, n);
     let report = TransportReport {
-        matching_before: mean_nearest(&tree, from.iter().copied()),
+        matching_before: mean_nearest(&matcher.tree, from.iter().copied()),
         matching_after: mean_nearest(
-            &tree,
+            &matcher.tree,
             from.iter().map(|&p| grid.eval(p).rem_euclid(Vec2::ONE)),
         ),
         distortion: grid.distortion(),

@@ -1,4 +1,4 @@
-//! `matmip-objective`: each term of the training objective (L1, the colour
+//! `matmip-objective`: each term of the training objective (L1, the color
 //! stand-in, FLIP) for each analytic filter, on the 32x32 tiles of the
 //! scan-like validation materials and of any material folders given: how
 //! the loss would rank the filters, to set beside the evaluation's FLIP.
@@ -57,7 +57,7 @@ fn main() -> ExitCode {
         perceptual,
         flip,
     };
-    println!("| group | filter | L1 | colour | FLIP |\n|---|---|---|---|---|");
+    println!("| group | filter | L1 | color | FLIP |\n|---|---|---|---|---|");
     for (name, materials) in &groups {
         let tiles: Vec<_> = materials.iter().flat_map(material_tiles).collect();
         for f in FILTERS {
@@ -77,8 +77,8 @@ fn main() -> ExitCode {
                     *s += scalar(base_loss(o, &b, PAIRS));
                 }
             }
-            let [l1, colour, flip] = sums.map(|s| s / chunks as f32);
-            println!("| {name} | {f} | {l1:.5} | {colour:.5} | {flip:.5} |");
+            let [l1, color, flip] = sums.map(|s| s / chunks as f32);
+            println!("| {name} | {f} | {l1:.5} | {color:.5} | {flip:.5} |");
         }
     }
     ExitCode::SUCCESS

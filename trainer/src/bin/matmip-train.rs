@@ -92,7 +92,7 @@ struct Args {
     /// Weight of the loss's L1 term (tone-mapped radiance).
     #[arg(long, default_value_t = 1.0)]
     l1: f32,
-    /// Weight of the loss's FLIP-like colour term (HyAB^0.7 of low-passed Hunt-adjusted CIELAB).
+    /// Weight of the loss's FLIP-like color term (HyAB^0.7 of low-passed Hunt-adjusted CIELAB).
     #[arg(long, default_value_t = 0.0)]
     perceptual: f32,
     /// Weight of the loss's FLIP term (the evaluation's metric, differentiable).

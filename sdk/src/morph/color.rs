@@ -1,5 +1,5 @@
-//! Histogram-aware colour blending (MatMorpher Algorithm 1, after Burley's
-//! histogram-preserving blending, JCGT 2019): each colour channel goes
+//! Histogram-aware color blending (MatMorpher Algorithm 1, after Burley's
+//! histogram-preserving blending, JCGT 2019): each color channel goes
 //! through its material's gaussianisation G = T^-1 o CDF, the gaussians are
 //! blended with variance-preserving weights and soft-clipped, and the result
 //! comes back through each material's inverse CDF.
@@ -18,10 +18,10 @@ pub const LUT_SIZE: usize = 16385;
 const MEAN: f64 = 0.5;
 const SIGMA: f64 = 1.0 / 6.0;
 
-/// Which colour space the histogram path works in.
+/// Which color space the histogram path works in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
-pub enum ColourSpace {
+pub enum ColorSpace {
     /// R, G and B each through the histogram path.
     #[default]
     Rgb,
@@ -29,12 +29,12 @@ pub enum ColourSpace {
     YCbCr,
 }
 
-impl ColourSpace {
+impl ColorSpace {
     /// Channels that go through the histogram path.
     pub fn histogram_channels(self) -> usize {
         match self {
-            ColourSpace::Rgb => 3,
-            ColourSpace::YCbCr => 1,
+            ColorSpace::Rgb => 3,
+            ColorSpace::YCbCr => 1,
         }
     }
 }
@@ -188,7 +188,7 @@ pub fn blend(a: &ChannelLuts, b: &ChannelLuts, x1: f32, x2: f32, alpha: f32) -> 
     // The ends are the inputs themselves. The LUT round trip is only close to
     // the identity: across a gap in a histogram the inverse is steep between
     // two LUT samples, and interpolating it there gives values the material
-    // never had (65 codes off on a photographed colour map).
+    // never had (65 codes off on a photographed color map).
     if alpha <= 0.0 {
         return x1;
     }

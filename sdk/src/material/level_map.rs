@@ -1,0 +1,105 @@
+//! The maps written per mip level: their names in file names and manifests,
+//! and how each one stores its values.
+
+/// One map of a written level: the material's five, then the roughness
+/// tensor and its KHR_materials_anisotropy form.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum LevelMap {
+    BaseColor,
+    Normal,
+    Roughness,
+    Metallic,
+    Height,
+    Tensor,
+    Anisotropy,
+    AnisotropyRoughness,
+}
+
+impl LevelMap {
+    /// Every level map, in the order they are written and listed.
+    pub const ALL: [LevelMap; 8] = [
+        LevelMap::BaseColor,
+        LevelMap::Normal,
+        LevelMap::Roughness,
+        LevelMap::Metallic,
+        LevelMap::Height,
+        LevelMap::Tensor,
+        LevelMap::Anisotropy,
+        LevelMap::AnisotropyRoughness,
+    ];
+
+    /// The material's own maps: what a material folder holds and
+    /// [`super::write_material`] writes.
+    pub const MATERIAL: [LevelMap; 5] = [
+        LevelMap::BaseColor,
+        LevelMap::Normal,
+        LevelMap::Roughness,
+        LevelMap::Metallic,
+        LevelMap::Height,
+    ];
+
+    /// The name in file names (`<name>_mip<k>.png`) and manifests.
+    pub fn name(self) -> &'static str {
+        match self {
+            LevelMap::BaseColor => "basecolor",
+            LevelMap::Normal => "normal",
+            LevelMap::Roughness => "roughness",
+            LevelMap::Metallic => "metallic",
+            LevelMap::Height => "height",
+            LevelMap::Tensor => "tensor",
+            LevelMap::Anisotropy => "anisotropy",
+            LevelMap::AnisotropyRoughness => "anisotropy-roughness",
+        }
+    }
+
+    /// The map of a [`LevelMap::name`].
+    pub fn from_name(name: &str) -> Option<LevelMap> {
+        LevelMap::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// How the map stores its values, as the manifest states it.
+    pub fn encoding(self) -> &'static str {
+        match self {
+            LevelMap::BaseColor => "RGB base color: sRGB in PNG, linear in EXR",
+            LevelMap::Normal => "RGB tangent-space unit normal: 0.5 n + 0.5 in PNG, n in EXR; the chosen convention (GL: +Y green up)",
+            LevelMap::Roughness => "isotropic perceptual roughness r = det(S)^(1/4) of the roughness tensor S, for engines without anisotropy",
+            LevelMap::Metallic => "metallic in [0, 1]",
+            LevelMap::Height => "height in [0, 1]",
+            LevelMap::Tensor => "roughness tensor S = [[a, c], [c, b]] in alpha units in the tangent frame: R = a, G = b, B = c + 0.5 in PNG (c in EXR)",
+            LevelMap::Anisotropy => "KHR_materials_anisotropy anisotropyTexture: RG = direction (cos, sin) of the rough axis from the tangent, 0.5 d + 0.5 in PNG (d in EXR); B = strength",
+            LevelMap::AnisotropyRoughness => "the base perceptual roughness KHR_materials_anisotropy pairs with the anisotropy map (the smoother axis): put it in the metallicRoughness texture's G",
+        }
+    }
+
+    /// Whether 8 bits keep the map's precision (`--png-depth auto` writes
+    /// the others with 16).
+    pub fn eight_bits_suffice(self) -> bool {
+        matches!(self, LevelMap::BaseColor | LevelMap::Metallic)
+    }
+}
+
+impl std::fmt::Display for LevelMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl serde::Serialize for LevelMap {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LevelMap;
+
+    #[test]
+    fn names_are_distinct_and_read_back() {
+        for map in LevelMap::ALL {
+            assert_eq!(LevelMap::from_name(map.name()), Some(map));
+        }
+        assert_eq!(LevelMap::from_name("colour"), None);
+        assert_eq!(LevelMap::MATERIAL[..], LevelMap::ALL[..5]);
+    }
+}
