@@ -223,24 +223,38 @@ mod tests {
     use super::*;
     use crate::brdf::BrdfModel;
     use crate::material::procedural::{generate, Pattern};
-    use crate::mip::pyramid_cpu as filter_pyramid;
+    use crate::mip::Filter;
+    use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp};
 
-    /// The built-in model with its output layers zeroed: deltas of 0.
-    fn untrained() -> Model {
-        let mut m = Model::builtin(BrdfModel::Ggx).unwrap();
-        for net in [&mut m.a, &mut m.b] {
-            let last = net.layers.last_mut().unwrap();
-            last.weight.fill(0.0);
-            last.bias.fill(0.0);
-        }
-        m
+    /// A model over `bases` whose every weight is 0: deltas and gate logits of 0.
+    fn untrained(bases: &[Filter]) -> Model {
+        let zeros = |dims: &[usize]| Mlp {
+            layers: dims
+                .windows(2)
+                .map(|d| Layer {
+                    inputs: d[0],
+                    outputs: d[1],
+                    weight: vec![0.0; d[0] * d[1]],
+                    bias: vec![0.0; d[1]],
+                })
+                .collect(),
+        };
+        let k = bases.len();
+        Model::from_networks(
+            BrdfModel::Ggx,
+            bases.to_vec(),
+            zeros(&[a_inputs(k), 8, 8, net_outputs(k)]),
+            zeros(&[b_inputs(k), 8, 8, 8, net_outputs(k)]),
+            "zeros",
+        )
+        .unwrap()
     }
 
     #[test]
     fn zero_deltas_give_the_base_filter_at_any_size() {
         for (w, h) in [(64, 64), (37, 21), (9, 1)] {
             let m = generate(Pattern::Bricks, w, h, 3);
-            let model = untrained();
+            let model = untrained(&[Filter::from_name("toksvig").unwrap()]);
             let mipnet = pyramid_cpu(&model, &m);
             let base = filter_pyramid(model.bases[0], &m);
             assert_eq!(mipnet.len(), base.len());
@@ -267,28 +281,8 @@ mod tests {
 
     #[test]
     fn an_untrained_gate_over_two_bases_is_their_mean() {
-        use crate::mip::Filter;
-        use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp};
-        let zeros = |dims: &[usize]| Mlp {
-            layers: dims
-                .windows(2)
-                .map(|d| Layer {
-                    inputs: d[0],
-                    outputs: d[1],
-                    weight: vec![0.0; d[0] * d[1]],
-                    bias: vec![0.0; d[1]],
-                })
-                .collect(),
-        };
-        let bases = vec![Filter::from_name("toksvig").unwrap(), Filter::SggxLinear];
-        let model = Model::from_networks(
-            BrdfModel::Ggx,
-            bases.clone(),
-            zeros(&[a_inputs(2), 8, 8, net_outputs(2)]),
-            zeros(&[b_inputs(2), 8, 8, 8, net_outputs(2)]),
-            "zeros",
-        )
-        .unwrap();
+        let bases = [Filter::from_name("toksvig").unwrap(), Filter::SggxLinear];
+        let model = untrained(&bases);
         let m = generate(Pattern::Cellular, 48, 40, 2);
         let mipnet = pyramid_cpu(&model, &m);
         let [p, q] = [0, 1].map(|j| filter_pyramid(bases[j], &m));

@@ -443,6 +443,7 @@ fn read_mlp(tensors: &SafeTensors, at: &Path, net: &str, dims: &[usize]) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mip::ToksvigVariant;
 
     fn builtin_parts() -> (serde_json::Value, &'static [u8]) {
         (
@@ -462,11 +463,19 @@ mod tests {
     fn builtin_ggx_loads_with_its_widths() {
         let m = Model::builtin(BrdfModel::Ggx).unwrap();
         assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, BrdfModel::Ggx));
+        assert_eq!(
+            m.bases,
+            [
+                Filter::Toksvig(ToksvigVariant::Filament),
+                Filter::SggxLinear
+            ]
+        );
         assert_eq!(m.a.layers.len(), 3);
         assert_eq!(m.b.layers.len(), 4);
+        // Two bases: 12 more inputs per network and two gate logits.
         assert_eq!(
             m.macs_per_texel(),
-            (30 * 64 + 64 * 64 + 64 * 5) + (132 * 128 + 2 * 128 * 128 + 128 * 5)
+            (36 * 64 + 64 * 64 + 64 * 7) + (138 * 128 + 2 * 128 * 128 + 128 * 7)
         );
         for brdf in [BrdfModel::Beckmann, BrdfModel::AshikhminShirley] {
             assert_eq!(Model::builtin(brdf).unwrap().brdf, brdf);
@@ -482,10 +491,14 @@ mod tests {
             Model::from_bytes(weights, &m.to_string(), "test.safetensors")
         };
         assert!(reason(with("format_version", 1.into())).contains("format version 1"));
-        assert!(reason(with("base_filter", "median".into())).contains("unknown base filter"));
+        assert!(reason(with(
+            "base_filters",
+            serde_json::json!(["toksvig", "median"])
+        ))
+        .contains("unknown base filter"));
         assert!(reason(with("input_order", "columns first".into())).contains("input_order"));
         assert!(reason(with("width_b", 64.into()))
-            .contains("b.layers.0.weight has shape [132, 128], expected [132, 64]"));
+            .contains("b.layers.0.weight has shape [138, 128], expected [138, 64]"));
         assert!(reason(with("brdf", "phong".into())).contains("unknown BRDF"));
         assert!(reason(Model::from_bytes(weights, "{", "x")).contains("not JSON"));
         assert!(reason(Model::from_bytes(
