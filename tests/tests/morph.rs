@@ -110,3 +110,112 @@ fn bands_under_a_small_binding_limit_give_the_whole_map_result() {
     let d = max_difference(&banded, &linear_blend_cpu(a, b, 0.3));
     assert!(d <= 1e-5, "banded linear blend vs CPU: max difference {d}");
 }
+
+/// The materials of the endpoint test: every loadable material of the data
+/// sets in `MATMIP_MORPH_DATA` (folders holding the `index.json` of
+/// `scripts/fetch-training-data`, separated by `:`), else the bundled
+/// sample and every procedural pattern; each cut to its top-left `side^2`.
+fn endpoint_materials(side: u32) -> Vec<(String, matmip::Material)> {
+    use matmip::material::{load_folder, LoadOptions};
+    let cut = |m: matmip::Material| m.crop(0, 0, side.min(m.width), side.min(m.height));
+    let Ok(sets) = std::env::var("MATMIP_MORPH_DATA") else {
+        let sample =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/data/bricks");
+        let (bricks, _) = load_folder(&sample, &LoadOptions::default()).expect("bundled sample");
+        let mut all = vec![("bricks".to_string(), cut(bricks))];
+        for (i, p) in Pattern::ALL.iter().enumerate() {
+            all.push((p.name().to_string(), generate(*p, side, side, 7 + i as u32)));
+        }
+        return all;
+    };
+    let mut all = vec![];
+    for set in sets.split(':') {
+        let index: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(std::path::Path::new(set).join("index.json"))
+                .expect("the data set's index.json"),
+        )
+        .expect("index.json is JSON");
+        for m in index["materials"].as_array().expect("a materials list") {
+            let folder = m["folder"].as_str().expect("a folder");
+            if let Ok((material, _)) = load_folder(folder.as_ref(), &LoadOptions::default()) {
+                all.push((folder.to_string(), cut(material)));
+            }
+        }
+    }
+    all
+}
+
+/// The largest difference between the 8-bit sRGB codes of two materials'
+/// colors, and between their heights and metallic values.
+fn endpoint_errors(out: &matmip::Material, want: &matmip::Material) -> (f32, f32) {
+    use matmip::material::linear_to_srgb;
+    let codes = out
+        .base_color
+        .iter()
+        .zip(&want.base_color)
+        .flat_map(|(x, y)| {
+            (0..3).map(move |c| 255.0 * (linear_to_srgb(x[c]) - linear_to_srgb(y[c])).abs())
+        })
+        .fold(0.0, f32::max);
+    let scalars = out
+        .height_map
+        .iter()
+        .zip(&want.height_map)
+        .chain(out.metallic.iter().zip(&want.metallic))
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max);
+    (codes, scalars)
+}
+
+/// Alpha 0 gives A and alpha 1 gives B, on the CPU and the GPU, in both
+/// directions of a pair, over real materials (see [`endpoint_materials`]);
+/// each material is paired with the next under a smooth non-trivial grid.
+/// Colors stay within one 8-bit code, heights and metallic within 1e-3.
+#[test]
+fn alpha_zero_and_one_give_the_inputs_on_every_material() {
+    use matmip::morph::Grid;
+    let materials = endpoint_materials(128);
+    assert!(materials.len() >= 2, "{} materials", materials.len());
+    let mut grid = Grid::identity(9);
+    let tau = std::f32::consts::TAU;
+    grid.nodes.iter_mut().for_each(|p| {
+        let s = (tau * p.x * 0.5).sin() * (tau * p.y * 0.5).sin();
+        *p += 0.03 * s * glam::Vec2::new((tau * p.y).cos(), (tau * p.x).sin());
+    });
+    let mut failures = vec![];
+    with_context(test_options(), |ctx| {
+        for (i, (name_a, a)) in materials.iter().enumerate() {
+            let (name_b, b) = &materials[(i + 1) % materials.len()];
+            let b = b.crop(0, 0, b.width.min(a.width), b.height.min(a.height));
+            let a = a.crop(0, 0, b.width, b.height);
+            for (x, y, names) in [(&a, &b, (name_a, name_b)), (&b, &a, (name_b, name_a))] {
+                let pair = Pair::with_grid(x.clone(), y.clone(), grid.clone(), ColorSpace::Rgb);
+                for (alpha, want) in [(0.0, x), (1.0, y)] {
+                    let alpha = Alpha::Uniform(alpha);
+                    let cpu = morph_cpu(&pair, &alpha).expect("CPU morph");
+                    let gpu = morph_gpu(ctx, &pair, &alpha).expect("GPU morph").0;
+                    for (backend, out) in [("CPU", cpu), ("GPU", gpu)] {
+                        let (codes, scalars) = endpoint_errors(&out, want);
+                        if codes > 1.0 || scalars > 1e-3 {
+                            failures.push(format!(
+                                "{} -> {} at {alpha:?} on the {backend}: {codes} codes, {scalars} height/metallic",
+                                names.0, names.1
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    });
+    assert!(
+        failures.is_empty(),
+        "{} of {} materials:\n{}",
+        failures.len(),
+        materials.len(),
+        failures.join("\n")
+    );
+    println!(
+        "{} materials, both directions, alpha 0 and 1, CPU and GPU",
+        materials.len()
+    );
+}

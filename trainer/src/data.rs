@@ -158,9 +158,22 @@ pub fn batch(
     rng: &mut Rng,
     device: &Device,
 ) -> Batch {
+    let configs = draw_configs(tiles.len(), pairs, rng);
+    let truths = ground_truths(model, tiles, &configs);
+    let inputs: Vec<&Material> = tiles.iter().map(|t| &t.levels[0]).collect();
+    Batch {
+        level0: level_tensor(&inputs, device),
+        bases: base_levels(bases, &inputs, device),
+        levels: (1..=LEVELS)
+            .map(|k| level_targets(k, tiles, &configs, &truths, device))
+            .collect(),
+    }
+}
+
+/// `pairs` light-view pairs for each of `n` tiles, one light intensity per tile.
+fn draw_configs(n: usize, pairs: usize, rng: &mut Rng) -> Vec<Vec<Config>> {
     let (lights, views) = training_directions();
-    let n = tiles.len();
-    let configs: Vec<Vec<Config>> = (0..n)
+    (0..n)
         .map(|_| {
             let intensity = 1.0 + 9.0 * rng.uniform();
             (0..pairs)
@@ -173,11 +186,16 @@ pub fn batch(
                 })
                 .collect()
         })
-        .collect();
-    // Ground truth at intensity 1, per tile, pair and level.
-    let truths: Vec<Vec<Vec<Vec<Vec3>>>> = tiles
+        .collect()
+}
+
+/// Ground truth radiance at intensity 1: per tile, pair, level 1..=5 and texel.
+type Truths = Vec<Vec<Vec<Vec<Vec3>>>>;
+
+fn ground_truths(model: BrdfModel, tiles: &[Tile], configs: &[Vec<Config>]) -> Truths {
+    tiles
         .par_iter()
-        .zip(&configs)
+        .zip(configs)
         .map(|(tile, cs)| {
             let l0 = &tile.levels[0];
             let (xs, ys) = (
@@ -207,80 +225,80 @@ pub fn batch(
                 })
                 .collect()
         })
-        .collect();
-    let inputs: Vec<&Material> = tiles.iter().map(|t| &t.levels[0]).collect();
-    let level0 = level_tensor(&inputs, device);
-    let bases = base_levels(bases, &inputs, device);
-    let levels = (1..=LEVELS)
-        .map(|k| {
-            let s = tiles[0].levels[k].width as usize;
-            let shape = [n, pairs, s, s];
-            let xs: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.xs(k, s)).collect();
-            let ys: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.ys(k, s)).collect();
-            let per_texel = |f: &dyn Fn(usize, &Material, usize) -> f32| -> Tensor<4> {
-                let data = tiles
-                    .iter()
-                    .enumerate()
-                    .flat_map(|(j, t)| {
-                        (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(j, &t.levels[k], i)))
-                    })
-                    .collect();
-                t4(data, shape, device)
-            };
-            let per_pair = |f: &dyn Fn(&Config) -> f32| -> Tensor<4> {
-                let data = configs
-                    .iter()
-                    .flat_map(|cs| {
-                        cs.iter()
-                            .flat_map(move |c| std::iter::repeat_n(f(c), s * s))
-                    })
-                    .collect();
-                t4(data, shape, device)
-            };
-            let truth = |ch: usize| -> Tensor<4> {
-                let data = truths
-                    .iter()
-                    .zip(&configs)
-                    .flat_map(|(tp, cs)| {
-                        tp.iter().zip(cs).flat_map(move |(levels, c)| {
-                            levels[k - 1].iter().map(move |v| v[ch] * c.light.intensity)
-                        })
-                    })
-                    .collect();
-                t4(data, shape, device)
-            };
-            LevelTargets {
-                base: V3 {
-                    x: per_texel(&|_, m, i| m.base_color[i][0]),
-                    y: per_texel(&|_, m, i| m.base_color[i][1]),
-                    z: per_texel(&|_, m, i| m.base_color[i][2]),
-                },
-                metallic: per_texel(&|_, m, i| m.metallic[i]),
-                x: per_texel(&|j, _, i| xs[j][i % s]),
-                y: per_texel(&|j, _, i| ys[j][i / s]),
-                light: V3 {
-                    x: per_pair(&|c| c.light.position.x),
-                    y: per_pair(&|c| c.light.position.y),
-                    z: per_pair(&|c| c.light.position.z),
-                },
-                intensity: per_pair(&|c| c.light.intensity),
-                view: V3 {
-                    x: per_pair(&|c| c.view.x),
-                    y: per_pair(&|c| c.view.y),
-                    z: per_pair(&|c| c.view.z),
-                },
-                truth: V3 {
-                    x: truth(0),
-                    y: truth(1),
-                    z: truth(2),
-                },
-            }
-        })
-        .collect();
-    Batch {
-        level0,
-        bases,
-        levels,
+        .collect()
+}
+
+/// Level `k`'s tensors: the box-filtered surface, plane positions, the
+/// pairs' lights and views, and the ground truth scaled by each intensity.
+fn level_targets(
+    k: usize,
+    tiles: &[Tile],
+    configs: &[Vec<Config>],
+    truths: &Truths,
+    device: &Device,
+) -> LevelTargets {
+    let (n, pairs) = (tiles.len(), configs[0].len());
+    let s = tiles[0].levels[k].width as usize;
+    let shape = [n, pairs, s, s];
+    let xs: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.xs(k, s)).collect();
+    let ys: Vec<Vec<f32>> = tiles.iter().map(|t| t.placement.ys(k, s)).collect();
+    let per_texel = |f: &dyn Fn(usize, &Material, usize) -> f32| -> Tensor<4> {
+        let data = tiles
+            .iter()
+            .enumerate()
+            .flat_map(|(j, t)| {
+                (0..pairs).flat_map(move |_| (0..s * s).map(move |i| f(j, &t.levels[k], i)))
+            })
+            .collect();
+        t4(data, shape, device)
+    };
+    let per_pair = |f: &dyn Fn(&Config) -> f32| -> Tensor<4> {
+        let data = configs
+            .iter()
+            .flat_map(|cs| {
+                cs.iter()
+                    .flat_map(move |c| std::iter::repeat_n(f(c), s * s))
+            })
+            .collect();
+        t4(data, shape, device)
+    };
+    let truth = |ch: usize| -> Tensor<4> {
+        let data = truths
+            .iter()
+            .zip(configs)
+            .flat_map(|(tp, cs)| {
+                tp.iter().zip(cs).flat_map(move |(levels, c)| {
+                    levels[k - 1].iter().map(move |v| v[ch] * c.light.intensity)
+                })
+            })
+            .collect();
+        t4(data, shape, device)
+    };
+    LevelTargets {
+        base: V3 {
+            x: per_texel(&|_, m, i| m.base_color[i][0]),
+            y: per_texel(&|_, m, i| m.base_color[i][1]),
+            z: per_texel(&|_, m, i| m.base_color[i][2]),
+        },
+        metallic: per_texel(&|_, m, i| m.metallic[i]),
+        x: per_texel(&|j, _, i| xs[j][i % s]),
+        y: per_texel(&|j, _, i| ys[j][i / s]),
+        light: V3 {
+            x: per_pair(&|c| c.light.position.x),
+            y: per_pair(&|c| c.light.position.y),
+            z: per_pair(&|c| c.light.position.z),
+        },
+        intensity: per_pair(&|c| c.light.intensity),
+        view: V3 {
+            x: per_pair(&|c| c.view.x),
+            y: per_pair(&|c| c.view.y),
+            z: per_pair(&|c| c.view.z),
+        },
+        truth: V3 {
+            x: truth(0),
+            y: truth(1),
+            z: truth(2),
+        },
     }
 }
 

@@ -8,23 +8,7 @@ pub const TILE: u32 = 32;
 
 /// The tile whose top-left texel is `(tx * TILE, ty * TILE)`.
 pub fn tile(m: &Material, tx: u32, ty: u32) -> Material {
-    crop(m, tx * TILE, ty * TILE, TILE, TILE)
-}
-
-/// The `w x h` texels of `m` from `(x0, y0)` (inside the map).
-pub fn crop(m: &Material, x0: u32, y0: u32, w: u32, h: u32) -> Material {
-    let index =
-        |i: usize| (y0 as usize + i / w as usize) * m.width as usize + x0 as usize + i % w as usize;
-    let n = w as usize * h as usize;
-    Material {
-        width: w,
-        height: h,
-        base_color: (0..n).map(|i| m.base_color[index(i)]).collect(),
-        normal: (0..n).map(|i| m.normal[index(i)]).collect(),
-        roughness: (0..n).map(|i| m.roughness[index(i)]).collect(),
-        metallic: (0..n).map(|i| m.metallic[index(i)]).collect(),
-        height_map: (0..n).map(|i| m.height_map[index(i)]).collect(),
-    }
+    m.crop(tx * TILE, ty * TILE, TILE, TILE)
 }
 
 /// Where a tile's level-0 texels sit on the plane of the material it was

@@ -163,10 +163,8 @@ fn vulkan_times(
 pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::Error>> {
     let MipnetArgs {
         ref sizes,
-        cpu_max,
         runs,
         ref model,
-        f16,
         json,
         ..
     } = *args;
@@ -190,67 +188,88 @@ pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::E
     let first_call_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut rows = vec![];
     for &size in sizes {
-        let material = procedural::bricks(size, size, 1);
-        let vulkan = if size <= args.vulkan_max {
-            Some(vulkan_times(ctx, &model, &material, runs, f16)?)
-        } else {
-            None
-        };
-        let cpu_box_ms = best_ms(runs, || {
-            let t = Instant::now();
-            black_box(matmip::mip::pyramid_cpu(Filter::Box, &material));
-            t.elapsed().as_secs_f64() * 1e3
-        });
-        let backend_ms = best_ms(runs, || {
-            let t = Instant::now();
-            black_box(pyramid_batched(&model, &material, &mut |_, _| {}));
-            t.elapsed().as_secs_f64() * 1e3
-        });
-        let onnx_s = args.onnx_python.as_ref().and_then(|python| {
-            onnx_seconds(python, size, args.onnx_threads, runs)
-                .map_err(|e| eprintln!("ONNX Runtime anchor at {size}: {e}"))
-                .ok()
-        });
-        let cpu_ms = (size <= cpu_max).then(|| {
-            let t = Instant::now();
-            black_box(pyramid_cpu(&model, &material));
-            t.elapsed().as_secs_f64() * 1e3
-        });
-        let flops = pyramid_flops(&model, size);
-        let v = |f: fn(&VulkanTimes) -> f64| vulkan.as_ref().map(f);
-        let gflops = v(|t| t.mipnet_kernels).map(|ms| flops / (ms * 1e-3) / 1e9);
-        rows.push(serde_json::json!({
-            "size": size,
-            "box_kernels_ms": v(|t| t.box_kernels),
-            "box_wall_ms": v(|t| t.box_wall),
-            "mipnet_kernels_ms": v(|t| t.mipnet_kernels),
-            "mipnet_wall_ms": v(|t| t.mipnet_wall),
-            "kernel_ratio": v(|t| t.mipnet_kernels / t.box_kernels),
-            "wall_ratio": v(|t| t.mipnet_wall / t.box_wall),
-            "network_gflop": flops / 1e9,
-            "mipnet_gflops": gflops,
-            "fraction_of_peak": gflops.map(|g| g / peak),
-            "cpu_box_ms": cpu_box_ms,
-            "cpu_backend_ms": backend_ms,
-            "cpu_backend_over_box": backend_ms / cpu_box_ms,
-            "cpu_backend_gflops": flops / (backend_ms * 1e-3) / 1e9,
-            "cpu_backend_fraction_of_peak": flops / (backend_ms * 1e-3) / 1e9 / cpu_peak,
-            "onnx_runtime_ms": onnx_s.map(|s| s * 1e3),
-            "onnx_over_cpu_backend": onnx_s.map(|s| s * 1e3 / backend_ms),
-            "cpu_reference_ms": cpu_ms,
-            "mipnet_f16_kernels_ms": vulkan.as_ref().and_then(|t| t.f16_kernels),
-        }));
+        rows.push(size_row(ctx, args, &model, size, peak, cpu_peak)?);
     }
     let report = serde_json::json!({"device": device, "model": model.source, "widths": [model.width_a, model.width_b], "fma_peak_gflops": peak, "cpu_peak_gflops": cpu_peak, "first_call_ms": first_call_ms, "rows": rows});
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
+    } else {
+        println!(
+            "MIPNet ({}, W_A {} / W_B {}) vs box, bricks materials, best of {runs}, on {device}",
+            model.source, model.width_a, model.width_b
+        );
+        println!("measured FMA peak: {peak:.1} GFLOP/s; CPU SGEMM ceiling: {cpu_peak:.1} GFLOP/s; first MIPNet call (pipelines built, empty cache): {first_call_ms:.0} ms");
+        print_table(&rows);
     }
-    println!(
-        "MIPNet ({}, W_A {} / W_B {}) vs box, bricks materials, best of {runs}, on {device}",
-        model.source, model.width_a, model.width_b
-    );
-    println!("measured FMA peak: {peak:.1} GFLOP/s; CPU SGEMM ceiling: {cpu_peak:.1} GFLOP/s; first MIPNet call (pipelines built, empty cache): {first_call_ms:.0} ms");
+    Ok(())
+}
+
+/// One size's measurements: Vulkan (up to `--vulkan-max`), the CPU box
+/// filter and backend, ONNX Runtime (with `--onnx-python`) and the CPU
+/// reference (up to `--cpu-max`).
+fn size_row(
+    ctx: &Context,
+    args: &MipnetArgs,
+    model: &Model,
+    size: u32,
+    peak: f64,
+    cpu_peak: f64,
+) -> Result<serde_json::Value, Box<dyn std::error::Error>> {
+    let (runs, cpu_max, f16) = (args.runs, args.cpu_max, args.f16);
+    let material = procedural::bricks(size, size, 1);
+    let vulkan = if size <= args.vulkan_max {
+        Some(vulkan_times(ctx, model, &material, runs, f16)?)
+    } else {
+        None
+    };
+    let cpu_box_ms = best_ms(runs, || {
+        let t = Instant::now();
+        black_box(matmip::mip::pyramid_cpu(Filter::Box, &material));
+        t.elapsed().as_secs_f64() * 1e3
+    });
+    let backend_ms = best_ms(runs, || {
+        let t = Instant::now();
+        black_box(pyramid_batched(model, &material, &mut |_, _| {}));
+        t.elapsed().as_secs_f64() * 1e3
+    });
+    let onnx_s = args.onnx_python.as_ref().and_then(|python| {
+        onnx_seconds(python, size, args.onnx_threads, runs)
+            .map_err(|e| eprintln!("ONNX Runtime anchor at {size}: {e}"))
+            .ok()
+    });
+    let cpu_ms = (size <= cpu_max).then(|| {
+        let t = Instant::now();
+        black_box(pyramid_cpu(model, &material));
+        t.elapsed().as_secs_f64() * 1e3
+    });
+    let flops = pyramid_flops(model, size);
+    let v = |f: fn(&VulkanTimes) -> f64| vulkan.as_ref().map(f);
+    let gflops = v(|t| t.mipnet_kernels).map(|ms| flops / (ms * 1e-3) / 1e9);
+    Ok(serde_json::json!({
+        "size": size,
+        "box_kernels_ms": v(|t| t.box_kernels),
+        "box_wall_ms": v(|t| t.box_wall),
+        "mipnet_kernels_ms": v(|t| t.mipnet_kernels),
+        "mipnet_wall_ms": v(|t| t.mipnet_wall),
+        "kernel_ratio": v(|t| t.mipnet_kernels / t.box_kernels),
+        "wall_ratio": v(|t| t.mipnet_wall / t.box_wall),
+        "network_gflop": flops / 1e9,
+        "mipnet_gflops": gflops,
+        "fraction_of_peak": gflops.map(|g| g / peak),
+        "cpu_box_ms": cpu_box_ms,
+        "cpu_backend_ms": backend_ms,
+        "cpu_backend_over_box": backend_ms / cpu_box_ms,
+        "cpu_backend_gflops": flops / (backend_ms * 1e-3) / 1e9,
+        "cpu_backend_fraction_of_peak": flops / (backend_ms * 1e-3) / 1e9 / cpu_peak,
+        "onnx_runtime_ms": onnx_s.map(|s| s * 1e3),
+        "onnx_over_cpu_backend": onnx_s.map(|s| s * 1e3 / backend_ms),
+        "cpu_reference_ms": cpu_ms,
+        "mipnet_f16_kernels_ms": vulkan.as_ref().and_then(|t| t.f16_kernels),
+    }))
+}
+
+/// The rows as the table `matmip-bench mipnet` prints, with its legend.
+fn print_table(rows: &[serde_json::Value]) {
     println!(
         "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10} {:>9} {:>7} {:>10} {:>8} {:>10} {:>10}",
         "size",
@@ -272,7 +291,7 @@ pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::E
         "CPU ref ms",
         "f16 ms"
     );
-    for r in &rows {
+    for r in rows {
         let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
         let opt = |k: &str| {
             r[k].as_f64()
@@ -295,5 +314,4 @@ pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::E
     println!(
         "GFLOP counts the networks' multiply-adds x 2; f16 ms: the 16-bit storage path's kernels."
     );
-    Ok(())
 }

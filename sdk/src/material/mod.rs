@@ -149,6 +149,29 @@ impl Material {
     pub fn texels(&self) -> usize {
         self.width as usize * self.height as usize
     }
+
+    /// The `w x h` texels from `(x0, y0)`; the rectangle must lie inside the map.
+    pub fn crop(&self, x0: u32, y0: u32, w: u32, h: u32) -> Material {
+        assert!(
+            x0 + w <= self.width && y0 + h <= self.height,
+            "crop {w}x{h} at ({x0}, {y0}) outside a {}x{} map",
+            self.width,
+            self.height
+        );
+        let index = |i: usize| {
+            (y0 as usize + i / w as usize) * self.width as usize + x0 as usize + i % w as usize
+        };
+        let n = w as usize * h as usize;
+        Material {
+            width: w,
+            height: h,
+            base_color: (0..n).map(|i| self.base_color[index(i)]).collect(),
+            normal: (0..n).map(|i| self.normal[index(i)]).collect(),
+            roughness: (0..n).map(|i| self.roughness[index(i)]).collect(),
+            metallic: (0..n).map(|i| self.metallic[index(i)]).collect(),
+            height_map: (0..n).map(|i| self.height_map[index(i)]).collect(),
+        }
+    }
 }
 
 /// How operators that read neighbouring texels treat the border.

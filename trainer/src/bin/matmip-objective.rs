@@ -13,7 +13,6 @@ use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{batch, material_tiles, Rng};
 use matmip_trainer::loss::{base_loss, Objective};
-use matmip_trainer::tiles::crop;
 use matmip_trainer::train::scalar;
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
@@ -42,7 +41,7 @@ fn main() -> ExitCode {
         match load_folder(std::path::Path::new(dir), &LoadOptions::default()) {
             Ok((m, _)) => {
                 let (w, h) = (m.width.min(SIDE) & !31, m.height.min(SIDE) & !31);
-                groups.push((dir.clone(), vec![crop(&m, 0, 0, w, h)]));
+                groups.push((dir.clone(), vec![m.crop(0, 0, w, h)]));
             }
             Err(e) => {
                 eprintln!("matmip-objective: {e}");

@@ -13,7 +13,6 @@ use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
-use matmip_trainer::tiles::crop;
 use matmip_trainer::train::{train, ProtocolValidation, TrainOptions};
 
 /// One validation group's table: every method's mean of levels 1-5, its
@@ -198,7 +197,7 @@ fn load_dataset(
             if validation_seen % protocol_every == 0 && out.protocol.len() < protocol {
                 let side = |s: u32| s.min(protocol_size) / 32 * 32;
                 out.protocol
-                    .push(crop(&m, 0, 0, side(m.width), side(m.height)));
+                    .push(m.crop(0, 0, side(m.width), side(m.height)));
             }
             validation_seen += 1;
         } else {
