@@ -2,16 +2,16 @@
 // module's doc in lib.rs). build.rs `include!`s this file, so it holds plain
 // Rust without inner attributes or dependencies.
 
-macro_rules! shader_ids {
-    ($($(#[doc = $doc:literal])* $name:ident = $value:literal;)*) => {
-        $($(#[doc = $doc])* pub const $name: u32 = $value;)*
-        /// Every id with its name, in order.
+/// Constants of type `$ty`, and `$all` listing each with its name, in order.
+macro_rules! shader_constants {
+    ($ty:ty, $all:ident { $($(#[doc = $doc:literal])* $name:ident = $value:literal;)* }) => {
+        $($(#[doc = $doc])* pub const $name: $ty = $value;)*
         #[allow(dead_code)]
-        pub const ALL_SHADER_IDS: &[(&str, u32)] = &[$((stringify!($name), $value)),*];
+        pub const $all: &[(&str, $ty)] = &[$((stringify!($name), $value)),*];
     };
 }
 
-shader_ids! {
+shader_constants! { u32, ALL_SHADER_IDS {
     /// `filter_encode` / `filter_decode`: the box filter.
     FILTER_BOX = 0;
     /// Toksvig (variant below).
@@ -30,19 +30,10 @@ shader_ids! {
     BRDF_GGX = 0;
     BRDF_BECKMANN = 1;
     BRDF_ASHIKHMIN_SHIRLEY = 2;
-}
+}}
 
-macro_rules! shader_floats {
-    ($($(#[doc = $doc:literal])* $name:ident = $value:literal;)*) => {
-        $($(#[doc = $doc])* pub const $name: f32 = $value;)*
-        /// Every float constant with its name, in order.
-        #[allow(dead_code)]
-        pub const ALL_SHADER_FLOATS: &[(&str, f32)] = &[$((stringify!($name), $value)),*];
-    };
-}
-
-shader_floats! {
+shader_constants! { f32, ALL_SHADER_FLOATS {
     /// Height of the material plane per unit of height-map value around 0.5
     /// (`material::displacement`): the renderers' geometry and MIPNet's h' input.
     HEIGHT_SCALE = 0.01;
-}
+}}

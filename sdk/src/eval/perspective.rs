@@ -302,15 +302,7 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32
         };
         let mut level = |w: u32, h: u32| {
-            let mut m = Material::constant(
-                w,
-                h,
-                [0.5; 3],
-                [0.0, 0.0, 1.0],
-                RoughnessTensor::default(),
-                0.0,
-                0.5,
-            );
+            let mut m = Material::flat(w, h);
             for i in 0..m.texels() {
                 m.roughness[i] =
                     from_directional(0.045 + 0.955 * next(), 0.045 + 0.955 * next(), 6.3 * next());

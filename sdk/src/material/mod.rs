@@ -145,6 +145,20 @@ impl Material {
         }
     }
 
+    /// A flat mid-grey dielectric: linear 0.5 grey, normal (0, 0, 1), the
+    /// default roughness, metallic 0, height 0.5; a start to paint texels on.
+    pub fn flat(width: u32, height: u32) -> Self {
+        Material::constant(
+            width,
+            height,
+            [0.5; 3],
+            [0.0, 0.0, 1.0],
+            RoughnessTensor::default(),
+            0.0,
+            0.5,
+        )
+    }
+
     /// Number of texels.
     pub fn texels(&self) -> usize {
         self.width as usize * self.height as usize

@@ -105,15 +105,7 @@ pub fn model(data: &[u8]) {
     if let Ok(m) = Model::from_bytes(weights, &metadata, "fuzz.safetensors") {
         assert!(!m.bases.is_empty());
         // A model that loads must run: one 4x4 material through its chain.
-        let level0 = Material::constant(
-            4,
-            4,
-            [0.5; 3],
-            [0.0, 0.0, 1.0],
-            RoughnessTensor::default(),
-            0.0,
-            0.5,
-        );
+        let level0 = Material::flat(4, 4);
         let levels = matmip::mipnet::pyramid_cpu(&m, &level0);
         assert_eq!(levels.len(), 3);
     }
@@ -144,15 +136,7 @@ pub fn ktx2_round_trip(data: &[u8]) {
         data.get(3 + i % data.len().max(1))
             .map_or(0.5, |&b| b as f32 / 255.0)
     };
-    let mut m = Material::constant(
-        w,
-        h,
-        [0.5; 3],
-        [0.0, 0.0, 1.0],
-        RoughnessTensor::default(),
-        0.0,
-        0.5,
-    );
+    let mut m = Material::flat(w, h);
     for i in 0..m.texels() {
         m.base_color[i] = [value(7 * i), value(7 * i + 1), value(7 * i + 2)];
         let (x, y) = (2.0 * value(7 * i + 3) - 1.0, 2.0 * value(7 * i + 4) - 1.0);
