@@ -46,6 +46,14 @@ pub enum Error {
         height: u32,
         max: u32,
     },
+    /// A map has more texels than the caller's budget (`LoadOptions::max_texels`).
+    #[error("{path}: {width}x{height} is {} texels, more than the {max_texels} allowed (raise or drop the texel limit)", *width as u64 * *height as u64)]
+    TooManyTexels {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+        max_texels: u64,
+    },
     /// An output file or folder cannot be created or written.
     #[error("{path}: cannot write: {reason}")]
     Output { path: PathBuf, reason: String },
@@ -150,7 +158,7 @@ impl Error {
             Error::Decode { .. } => ErrorKind::Decode,
             Error::InvalidData { .. } => ErrorKind::InvalidData,
             Error::SizeMismatch { .. } => ErrorKind::SizeMismatch,
-            Error::BadSize { .. } => ErrorKind::BadSize,
+            Error::BadSize { .. } | Error::TooManyTexels { .. } => ErrorKind::BadSize,
             Error::Output { .. } => ErrorKind::Output,
             Error::NoDevice(_) => ErrorKind::NoDevice,
             Error::Vulkan { .. } => ErrorKind::Vulkan,

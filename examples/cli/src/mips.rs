@@ -89,6 +89,11 @@ pub struct BuildArgs {
     /// Border handling where neighbours are read: repeat (tileable maps) or clamp.
     #[arg(long, value_enum, default_value = "repeat")]
     edge: EdgeArg,
+    /// Refuse maps of more texels than this (checked from the headers before
+    /// decoding; exit 8), to bound memory on a farm: a material takes about
+    /// 44 bytes per texel while it is built.
+    #[arg(long, value_name = "N")]
+    max_texels: Option<u64>,
 }
 
 #[derive(Args)]
@@ -180,6 +185,7 @@ impl BuildArgs {
                 EdgeArg::Repeat => EdgeMode::Repeat,
                 EdgeArg::Clamp => EdgeMode::Clamp,
             },
+            max_texels: self.max_texels,
         }
     }
 

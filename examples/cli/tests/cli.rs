@@ -668,3 +668,20 @@ fn ktx2_output_holds_each_map_s_chain_with_its_vulkan_format() {
         stderr(&o)
     );
 }
+
+#[test]
+fn a_texel_budget_refuses_larger_maps_before_decoding() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("out");
+    // The sample is 384x256 = 98 304 texels.
+    let o = sample_mips(&out, &["--max-texels", "98303"], &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(8), "{err}");
+    assert!(
+        err.contains("98304 texels, more than the 98303 allowed"),
+        "{err}"
+    );
+    assert!(!out.exists(), "an output folder was left behind");
+    let o = sample_mips(&out, &["--max-texels", "98304", "--filter", "box"], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

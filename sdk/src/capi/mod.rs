@@ -93,9 +93,10 @@ impl From<&Error> for MatmipStatus {
             | Error::NoMaps { .. } => MatmipStatus::NotFound,
             Error::Decode { .. } => MatmipStatus::Decode,
             Error::InvalidData { .. } | Error::SizeMismatch { .. } => MatmipStatus::InvalidData,
-            Error::BadSize { .. } | Error::InvalidArgument(_) | Error::NoContours { .. } => {
-                MatmipStatus::InvalidArgument
-            }
+            Error::BadSize { .. }
+            | Error::TooManyTexels { .. }
+            | Error::InvalidArgument(_)
+            | Error::NoContours { .. } => MatmipStatus::InvalidArgument,
             Error::Output { .. } => MatmipStatus::Output,
             Error::NoDevice(_) => MatmipStatus::NoDevice,
             Error::Vulkan { .. } | Error::OutOfMemory { .. } | Error::DeviceLimit(_) => {

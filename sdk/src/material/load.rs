@@ -19,6 +19,10 @@ pub struct LoadOptions {
     pub normal_convention: Option<NormalConvention>,
     /// Border handling where loading reads neighbours (convention detection).
     pub edge: EdgeMode,
+    /// Refuses maps of more texels than this, from their headers, before
+    /// anything is decoded; bounds memory on untrusted or unknown inputs (a
+    /// loaded material takes 44 bytes per texel, plus its decoded files).
+    pub max_texels: Option<u64>,
 }
 
 /// One map file that was used.
@@ -134,6 +138,19 @@ pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadR
         .map(|(_, path, _)| Ok((path.clone(), raster::dimensions(path)?)))
         .collect::<Result<_>>()?;
     check_sizes(&sizes)?;
+    if let Some(max_texels) = options.max_texels {
+        let too_large = sizes
+            .iter()
+            .find(|(_, (w, h))| *w as u64 * *h as u64 > max_texels);
+        if let Some((path, (width, height))) = too_large {
+            return Err(Error::TooManyTexels {
+                path: path.clone(),
+                width: *width,
+                height: *height,
+                max_texels,
+            });
+        }
+    }
     let decoded: Vec<Result<Raster>> = chosen
         .par_iter()
         .map(|(_, path, _)| raster::decode(path))

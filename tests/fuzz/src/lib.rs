@@ -76,13 +76,22 @@ pub fn folder_bytes(files: &[(u8, u8, &[u8])]) -> Vec<u8> {
     out
 }
 
-/// A folder of fuzzed map files, loaded as `matmip mips` loads one.
+/// The texel budget of fuzzed folders: a few bytes of header can declare a
+/// 16384^2 map, which a loader rightly decodes in gigabytes; the fuzzer
+/// looks for defects, not for that.
+const FUZZ_MAX_TEXELS: u64 = 1 << 22;
+
+/// A folder of fuzzed map files, loaded as `matmip mips --max-texels` loads one.
 pub fn material_folder(data: &[u8]) {
     let dir = tempfile::tempdir().expect("a temporary folder");
     for (name, bytes) in folder_files(data) {
         std::fs::write(dir.path().join(name), bytes).expect("a temporary file");
     }
-    if let Ok((m, _)) = load_folder(dir.path(), &LoadOptions::default()) {
+    let options = LoadOptions {
+        max_texels: Some(FUZZ_MAX_TEXELS),
+        ..LoadOptions::default()
+    };
+    if let Ok((m, _)) = load_folder(dir.path(), &options) {
         let n = m.texels();
         assert!(m.base_color.len() == n && m.normal.len() == n && m.roughness.len() == n);
         assert!(m.normal.iter().all(|v| {
