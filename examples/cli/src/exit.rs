@@ -1,6 +1,7 @@
 //! The CLI's exit codes: one table, the only place they are defined. The
 //! README's table is checked against it by a test; the CLI tests exercise
-//! every row but 1 (a bug) and 11 (a failing GPU or an exhausted device).
+//! every row but 1 (a bug, which no input should reach), 11 through a
+//! device limit.
 
 use matmip::ErrorKind;
 

@@ -685,3 +685,50 @@ fn a_texel_budget_refuses_larger_maps_before_decoding() {
     let o = sample_mips(&out, &["--max-texels", "98304", "--filter", "box"], &[]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+/// Exit 11, "the input exceeds a device limit": the perspective renderer
+/// binds a whole pyramid, so a material whose pyramid needs more than the
+/// device's maxStorageBufferRange is refused with the limit named (on
+/// lavapipe's 128 MiB: a 2 600^2 material). Skipped where that side would
+/// exceed 4 096.
+#[test]
+fn a_material_beyond_a_device_limit_gives_11() {
+    let info = matmip(&["info", "--json"], &[]);
+    assert!(info.status.success(), "{}", stderr(&info));
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).expect("JSON");
+    let range = info["device"]["max_storage_buffer_range"]
+        .as_f64()
+        .expect("the limit");
+    // 16 bytes per texel of every plane; a pyramid holds 4/3 of level 0.
+    let side = ((range / 16.0 * 0.75).sqrt() as u32 + 40).next_multiple_of(8);
+    if side > 4096 {
+        eprintln!("skipped: maxStorageBufferRange {range} needs a {side}^2 material");
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let material = tmp.path().join("large");
+    std::fs::create_dir(&material).expect("folder");
+    image::GrayImage::from_pixel(side, side, image::Luma([128]))
+        .save(material.join("large_basecolor.png"))
+        .expect("a PNG");
+    let out = tmp.path().join("render");
+    let o = matmip(
+        &[
+            "render",
+            material.to_str().unwrap(),
+            "--filters",
+            "box",
+            "--out",
+            out.to_str().unwrap(),
+            "--size",
+            "32x18",
+            "--spp-side",
+            "2",
+        ],
+        &[],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(11), "{err}");
+    assert!(err.contains("maxStorageBufferRange"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
