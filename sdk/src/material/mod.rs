@@ -17,6 +17,7 @@ pub use level_map::LevelMap;
 pub(crate) use load::unit;
 pub use load::{find_maps, load_folder, FolderMaps, FoundMap, LoadOptions, LoadReport};
 pub use naming::{classify, MapKind};
+pub(crate) use raster::read_input;
 pub use raster::{read as read_map, Raster};
 pub(crate) use write::map_values;
 pub use write::{

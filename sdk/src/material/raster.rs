@@ -75,6 +75,13 @@ fn check_file(path: &Path) -> Result<()> {
     })
 }
 
+/// The bytes of the input file `path`, with the errors of [`check_file`]
+/// (missing, a folder, a FIFO, a dangling link) or a decode error.
+pub(crate) fn read_input(path: &Path) -> Result<Vec<u8>> {
+    check_file(path)?;
+    std::fs::read(path).map_err(|e| Error::decode(path, e))
+}
+
 /// The width and height in `path`'s header, without decoding the pixels.
 pub fn dimensions(path: &Path) -> Result<(u32, u32)> {
     check_file(path)?;

@@ -134,25 +134,8 @@ impl Model {
     /// (the same stem with `.json`).
     pub fn load(weights: &Path) -> Result<Model> {
         let metadata_path = weights.with_extension("json");
-        let read = |p: &Path| {
-            if p.is_dir() {
-                return Err(Error::NotAFile {
-                    path: p.to_path_buf(),
-                    what: "a folder",
-                });
-            }
-            std::fs::read(p).map_err(|e| {
-                if e.kind() == std::io::ErrorKind::NotFound {
-                    Error::NotFound {
-                        path: p.to_path_buf(),
-                    }
-                } else {
-                    Error::decode(p, e)
-                }
-            })
-        };
-        let bytes = read(weights)?;
-        let meta = read(&metadata_path)?;
+        let bytes = crate::material::read_input(weights)?;
+        let meta = crate::material::read_input(&metadata_path)?;
         let meta = String::from_utf8(meta)
             .map_err(|_| model_error(&metadata_path, "metadata is not UTF-8"))?;
         Model::from_parts(&bytes, &meta, weights, &metadata_path)

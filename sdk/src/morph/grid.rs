@@ -199,9 +199,7 @@ impl Grid {
 
     /// Reads a grid file (either format).
     pub fn load(path: &Path) -> Result<Grid> {
-        let bytes = std::fs::read(path).map_err(|_| Error::NotFound {
-            path: path.to_path_buf(),
-        })?;
+        let bytes = crate::material::read_input(path)?;
         Self::from_bytes(&bytes).map_err(|reason| Error::Grid {
             path: path.to_path_buf(),
             reason,
