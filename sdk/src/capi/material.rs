@@ -49,6 +49,11 @@ c_enum_from_u32!(
 );
 
 impl MatmipPixelFormat {
+    /// Bytes per pixel: the least row stride per texel of width.
+    pub fn pixel_bytes(self) -> usize {
+        self.channels() * self.channel_bytes()
+    }
+
     pub(crate) fn channels(self) -> usize {
         use MatmipPixelFormat::*;
         match self {

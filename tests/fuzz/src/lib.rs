@@ -9,7 +9,7 @@ use std::os::raw::c_void;
 
 use matmip::capi::{
     matmip_material_create, matmip_material_destroy, MatmipImage, MatmipMaterial,
-    MatmipMaterialDesc, MatmipStatus,
+    MatmipMaterialDesc, MatmipPixelFormat, MatmipStatus,
 };
 use matmip::material::ktx2::{encode_ktx2, Ktx2Format};
 use matmip::material::{load_folder, LevelMap, LoadOptions, NormalConvention};
@@ -32,7 +32,7 @@ pub const TARGETS: [Target; 5] = [
 
 /// File names a fuzzed material folder may use (one per map kind and
 /// naming scheme, and one that is no map).
-const FILE_STEMS: [&str; 12] = [
+pub const FILE_STEMS: [&str; 12] = [
     "rock_basecolor",
     "Rock_1K_Color",
     "rock_normal",
@@ -181,6 +181,19 @@ pub fn ktx2_round_trip(data: &[u8]) {
     }
 }
 
+/// The pixel formats of the C ABI, in their numbering.
+const PIXEL_FORMATS: [MatmipPixelFormat; 9] = [
+    MatmipPixelFormat::R8Unorm,
+    MatmipPixelFormat::R16Unorm,
+    MatmipPixelFormat::R32Float,
+    MatmipPixelFormat::Rgb8Unorm,
+    MatmipPixelFormat::Rgba8Unorm,
+    MatmipPixelFormat::Rgb16Unorm,
+    MatmipPixelFormat::Rgba16Unorm,
+    MatmipPixelFormat::Rgb32Float,
+    MatmipPixelFormat::Rgba32Float,
+];
+
 /// `matmip_material_create` on fuzzed sizes, formats and strides: the
 /// caller's buffers hold exactly what the header says they must, so any
 /// read outside them is matmip's. Strides whose span overflows get a small
@@ -204,8 +217,11 @@ pub fn capi_material(data: &[u8]) {
         if control & 1 == 0 {
             continue; // a NULL image: the default map
         }
+        // Index 9 is no format at all (one byte per pixel for the buffer).
         let format = ((control >> 1) % 10) as u32;
-        let pixel = [1, 2, 4, 3, 4, 6, 8, 12, 16, 1][format as usize];
+        let pixel = PIXEL_FORMATS
+            .get(format as usize)
+            .map_or(1, |f| f.pixel_bytes());
         let stride = match (control >> 8) % 4 {
             0 => width as usize * pixel,
             1 => word(3 + 2 * k) as usize,

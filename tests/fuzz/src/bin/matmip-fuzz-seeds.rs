@@ -73,16 +73,13 @@ fn material_files(format: OutputFormat) -> Vec<(String, Vec<u8>)> {
         .collect()
 }
 
-/// The fuzz-folder encoding of written files: each name's stem index is
-/// found among the target's stems by its map name.
+/// The fuzz-folder encoding of written files: each file's stem is found
+/// among the target's stems (the last one, no map, if absent).
 fn folder_seed(files: &[(String, Vec<u8>)], ext: u8) -> Vec<u8> {
     let stem = |name: &str| -> u8 {
-        let kinds = ["basecolor", "normal", "roughness", "metallic", "height"];
-        let at = [0, 2, 5, 7, 8];
-        kinds
-            .iter()
-            .position(|k| name.contains(k))
-            .map_or(11, |i| at[i])
+        let file_stem = name.split('.').next().unwrap_or(name);
+        let at = matmip_fuzz::FILE_STEMS.iter().position(|s| *s == file_stem);
+        at.unwrap_or(matmip_fuzz::FILE_STEMS.len() - 1) as u8
     };
     let parts: Vec<(u8, u8, &[u8])> = files
         .iter()
