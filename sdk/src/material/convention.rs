@@ -1,5 +1,7 @@
 //! Normal-map conventions and their detection from a height map.
 
+use std::collections::BTreeMap;
+
 use super::EdgeMode;
 
 /// Which way the green channel of a normal map points.
@@ -79,34 +81,131 @@ pub fn detect_convention(
     height_map: &[f32],
     edge: EdgeMode,
 ) -> ConventionEvidence {
-    let (w, h) = (width as usize, height as usize);
-    let n = w * h;
-    let stride = n.div_ceil(MAX_SAMPLES).max(1);
-    let mut xs = Vec::with_capacity(n / stride + 1);
-    let mut ys = Vec::with_capacity(n / stride + 1);
-    if w >= 3 && h >= 3 {
-        for i in (0..n).step_by(stride) {
-            let (x, y) = (i % w, i / w);
-            let hx = height_map[y * w + edge.neighbour(x, 1, w)]
-                - height_map[y * w + edge.neighbour(x, -1, w)];
-            let hy = height_map[edge.neighbour(y, 1, h) * w + x]
-                - height_map[edge.neighbour(y, -1, h) * w + x];
-            xs.push((normal_xy[i][0], hx));
-            ys.push((normal_xy[i][1], hy));
+    let mut sampler = SlopeSampler::new(width, height, edge);
+    let w = width as usize;
+    for (normals, heights) in normal_xy.chunks(w).zip(height_map.chunks(w)) {
+        let xy: Vec<f32> = normals.iter().flatten().copied().collect();
+        sampler.push_row(&xy, 2, heights);
+    }
+    sampler.evidence(|v| v)
+}
+
+/// [`detect_convention`] fed one row at a time, so that a map need not be
+/// held whole: it keeps the few rows the central differences read and the
+/// samples (at most [`MAX_SAMPLES`], the same texels whatever the band size).
+pub(crate) struct SlopeSampler {
+    width: usize,
+    height: usize,
+    stride: usize,
+    edge: EdgeMode,
+    /// Per sample: the stored (x, y) as given, and the x and row slopes.
+    samples: Vec<Option<[f32; 4]>>,
+    /// Rows received so far, and the height and (x, y) rows still needed.
+    rows: usize,
+    heights: BTreeMap<usize, Vec<f32>>,
+    normals: BTreeMap<usize, Vec<[f32; 2]>>,
+}
+
+impl SlopeSampler {
+    pub fn new(width: u32, height: u32, edge: EdgeMode) -> Self {
+        let (width, height) = (width as usize, height as usize);
+        let n = width * height;
+        let stride = n.div_ceil(MAX_SAMPLES).max(1);
+        let count = if width >= 3 && height >= 3 {
+            n.div_ceil(stride)
+        } else {
+            0
+        };
+        SlopeSampler {
+            width,
+            height,
+            stride,
+            edge,
+            samples: vec![None; count],
+            rows: 0,
+            heights: BTreeMap::new(),
+            normals: BTreeMap::new(),
         }
     }
-    let (corr_x, corr_y) = (correlation(&xs), correlation(&ys));
-    let decided = corr_x.abs() >= MIN_CORRELATION && corr_y.abs() >= MIN_CORRELATION;
-    let convention = decided.then_some(if (corr_x < 0.0) != (corr_y < 0.0) {
-        NormalConvention::Gl
-    } else {
-        NormalConvention::Dx
-    });
-    ConventionEvidence {
-        corr_x,
-        corr_y,
-        convention,
-        height_inverted: decided && corr_x > 0.0,
+
+    /// The next row: its normal map samples (`channels` per texel, x and y
+    /// first, as stored) and its heights.
+    pub fn push_row(&mut self, normal: &[f32], channels: usize, heights: &[f32]) {
+        if self.samples.is_empty() {
+            return;
+        }
+        let y = self.rows;
+        self.rows += 1;
+        self.heights.insert(y, heights.to_vec());
+        let xy = normal
+            .chunks_exact(channels)
+            .map(|v| [v[0], v[1]])
+            .collect();
+        self.normals.insert(y, xy);
+        if y >= 1 {
+            self.sample_row(y - 1);
+        }
+        if self.rows == self.height {
+            self.sample_row(y);
+            // Rows whose neighbours wrapped round to rows not yet read.
+            for r in self.normals.keys().copied().collect::<Vec<_>>() {
+                self.sample_row(r);
+            }
+        }
+        // Keep row 0 (the last row's neighbour under Repeat), the last two
+        // rows, and the rows that rows not yet sampled read.
+        let (h, edge) = (self.height, self.edge);
+        let pending: Vec<usize> = self
+            .normals
+            .keys()
+            .flat_map(|&r| [edge.neighbour(r, -1, h), r, edge.neighbour(r, 1, h)])
+            .collect();
+        self.heights
+            .retain(|&r, _| r == 0 || r + 2 >= y || pending.contains(&r));
+    }
+
+    /// Takes the samples of row `y` if the rows above and below it are in.
+    fn sample_row(&mut self, y: usize) {
+        let (w, h, edge) = (self.width, self.height, self.edge);
+        let (up, down) = (edge.neighbour(y, -1, h), edge.neighbour(y, 1, h));
+        let (Some(above), Some(below), Some(row)) = (
+            self.heights.get(&up),
+            self.heights.get(&down),
+            self.heights.get(&y),
+        ) else {
+            return;
+        };
+        let Some(xy) = self.normals.remove(&y) else {
+            return;
+        };
+        let first = (y * w).div_ceil(self.stride) * self.stride;
+        for i in (first..(y + 1) * w).step_by(self.stride) {
+            let x = i - y * w;
+            let hx = row[edge.neighbour(x, 1, w)] - row[edge.neighbour(x, -1, w)];
+            let hy = below[x] - above[x];
+            self.samples[i / self.stride] = Some([xy[x][0], xy[x][1], hx, hy]);
+        }
+    }
+
+    /// The evidence, once every row is in; `stored` maps the (x, y) samples
+    /// as given to the stored normal's (x, y).
+    pub fn evidence(&self, stored: impl Fn(f32) -> f32) -> ConventionEvidence {
+        let taken = || self.samples.iter().flatten();
+        let xs: Vec<(f32, f32)> = taken().map(|s| (stored(s[0]), s[2])).collect();
+        let ys: Vec<(f32, f32)> = taken().map(|s| (stored(s[1]), s[3])).collect();
+        let (corr_x, corr_y) = (correlation(&xs), correlation(&ys));
+        let decided = corr_x.abs() >= MIN_CORRELATION && corr_y.abs() >= MIN_CORRELATION;
+        let convention = decided.then_some(if (corr_x < 0.0) != (corr_y < 0.0) {
+            NormalConvention::Gl
+        } else {
+            NormalConvention::Dx
+        });
+        ConventionEvidence {
+            corr_x,
+            corr_y,
+            convention,
+            height_inverted: decided && corr_x > 0.0,
+        }
     }
 }
 

@@ -9,13 +9,16 @@ mod load;
 mod naming;
 pub mod procedural;
 mod raster;
+mod rows;
 mod write;
 
 pub use color::{linear_to_srgb, srgb_to_linear};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub use level_map::LevelMap;
 pub(crate) use load::unit;
-pub use load::{find_maps, load_folder, FolderMaps, FoundMap, LoadOptions, LoadReport};
+pub use load::{
+    find_maps, load_folder, FolderMaps, FolderReader, FoundMap, LoadOptions, LoadReport,
+};
 pub use naming::{classify, MapKind};
 pub(crate) use raster::read_input;
 pub use raster::{read as read_map, Raster};

@@ -27,16 +27,11 @@ impl Raster {
     /// Sample `channel` of texel `i`; channels past the last repeat the last
     /// color channel (grey maps read the same in R, G and B).
     pub fn sample(&self, i: usize, channel: usize) -> f32 {
-        let c = channel.min(self.color_channels() - 1);
-        self.data[i * self.channels + c]
-    }
-
-    fn color_channels(&self) -> usize {
-        if self.channels == 2 || self.channels == 4 {
-            self.channels - 1
-        } else {
-            self.channels
-        }
+        let samples = super::rows::Samples {
+            data: &self.data,
+            channels: self.channels,
+        };
+        samples.sample(i, channel)
     }
 }
 
@@ -174,11 +169,16 @@ fn read_image(path: &Path) -> Result<Raster> {
 }
 
 fn unorm8(v: &[u8]) -> Vec<f32> {
-    v.iter().map(|&x| x as f32 / 255.0).collect()
+    v.iter().map(|&x| unorm(x as f32, 8)).collect()
 }
 
 fn unorm16(v: &[u16]) -> Vec<f32> {
-    v.iter().map(|&x| x as f32 / 65535.0).collect()
+    v.iter().map(|&x| unorm(x as f32, 16)).collect()
+}
+
+/// An integer sample of `bits` bits as a value in [0, 1].
+pub(crate) fn unorm(v: f32, bits: u8) -> f32 {
+    v / ((1u32 << bits) - 1) as f32
 }
 
 /// Which EXR channels to read, in order: R, G, B (and A), X, Y, Z (a
