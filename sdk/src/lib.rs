@@ -14,6 +14,7 @@
 //! - [`capi`]: the C ABI (`include/matmip.h`; cargo feature `capi`, on by default).
 
 pub mod backend;
+pub mod banded;
 pub mod brdf;
 #[cfg(feature = "capi")]
 pub mod capi;

@@ -6,12 +6,13 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use matmip::banded::{build_banded, BandPlan};
 use matmip::material::{
-    load_folder, write_levels, EdgeMode, LevelMap, LoadOptions, LoadReport, NormalConvention,
+    write_levels, EdgeMode, FolderReader, LevelMap, LoadOptions, LoadReport, NormalConvention,
     OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
 };
-use matmip::mip::Method;
-use matmip::{Backend, ContextOptions, Material, Result};
+use matmip::mip::{Method, WallTimes};
+use matmip::{Backend, ContextOptions, Result};
 
 use crate::backend::BackendArg;
 use crate::eval::BrdfArg;
@@ -94,6 +95,31 @@ pub struct BuildArgs {
     /// 44 bytes per texel while it is built.
     #[arg(long, value_name = "N")]
     max_texels: Option<u64>,
+    /// Memory to stay within (bytes; K, M, G suffixes). A material whose
+    /// whole build would take more is built in bands of rows, read and
+    /// written as it goes (PNG output), with the same levels.
+    #[arg(long, value_name = "BYTES", default_value = "4G", value_parser = parse_bytes)]
+    memory_budget: u64,
+}
+
+/// A byte count such as 512M or 4G (binary multiples).
+fn parse_bytes(text: &str) -> std::result::Result<u64, String> {
+    let upper = text.trim().to_ascii_uppercase();
+    let digits = upper.trim_end_matches(['B', 'I']);
+    let (number, shift) = match digits.chars().last() {
+        Some('K') => (&digits[..digits.len() - 1], 10),
+        Some('M') => (&digits[..digits.len() - 1], 20),
+        Some('G') => (&digits[..digits.len() - 1], 30),
+        Some('T') => (&digits[..digits.len() - 1], 40),
+        _ => (digits, 0),
+    };
+    number
+        .trim()
+        .parse::<u64>()
+        .ok()
+        .and_then(|n| n.checked_mul(1u64 << shift))
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("{text:?} is not a byte count such as 512M or 4G"))
 }
 
 #[derive(Args)]
@@ -261,12 +287,14 @@ pub struct Built {
     pub files: Vec<WrittenFile>,
     pub manifest: PathBuf,
     pub seconds: Seconds,
+    /// The bands of rows it was built in, if the whole build was over the memory budget.
+    pub bands: Option<BandPlan>,
 }
 
 /// Loads the material in `dir`, builds its chain by `method` on `backend`
 /// and writes every level and `manifest.json` (with `extra`'s fields added)
 /// into `out`, all or nothing. `visible` shows the progress bars;
-/// `on_loaded` sees the material before it is filtered.
+/// `on_loaded` sees what loading found and the size before the build.
 #[allow(clippy::too_many_arguments)]
 pub fn build_material(
     dir: &Path,
@@ -274,38 +302,80 @@ pub fn build_material(
     args: &BuildArgs,
     method: &Method,
     backend: &Backend,
-    extra: serde_json::Map<String, serde_json::Value>,
+    mut extra: serde_json::Map<String, serde_json::Value>,
     visible: bool,
-    on_loaded: &mut dyn FnMut(&Material, &LoadReport),
+    on_loaded: &mut dyn FnMut(&LoadReport, (u32, u32)),
 ) -> Result<Built> {
     let started = Instant::now();
     let loading = bar(visible, 1, "loading");
-    let (material, report) = load_folder(dir, &args.load_options())?;
+    let png = matches!(args.format, FormatArg::Png);
+    let mut plan = None;
+    let mut reader = FolderReader::open(dir, &args.load_options(), &mut |w, h| {
+        plan = BandPlan::for_budget(w, h, method, args.memory_budget);
+        plan.is_some() && png
+    })?;
     loading.finish_and_clear();
     let load = started.elapsed().as_secs_f64();
-    on_loaded(&material, &report);
+    on_loaded(reader.report(), reader.size());
+    let write = args.write_options(reader.report().normal_convention);
 
     let t = Instant::now();
-    let filtering = bar(visible, 1, "filtering");
-    let pyramid = backend.pyramid(method, &material, &mut |done, total| {
-        filtering.set_length(total as u64);
-        filtering.set_position(done as u64);
-    })?;
-    filtering.finish_and_clear();
-    let filter = t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let write = args.write_options(report.normal_convention);
-    let file_count = match args.format {
-        FormatArg::Ktx2 => 1,
-        _ => pyramid.levels.len(),
-    } * LevelMap::ALL.len();
-    let writing = bar(visible, file_count as u64, "writing");
-    let files = write_levels(&pyramid.levels, &mut out, &write, &mut |done, _| {
-        writing.set_position(done as u64)
-    })?;
-    writing.finish_and_clear();
-    let levels: Vec<(u32, u32)> = pyramid.levels.iter().map(|l| (l.width, l.height)).collect();
+    let mut banded = None;
+    let (levels, files, wall, kernels, write_seconds) = match plan.filter(|_| png) {
+        Some(plan) => {
+            let banding = bar(visible, plan.bands as u64, "bands");
+            let (sizes, files) = build_banded(
+                &mut reader,
+                backend,
+                method,
+                &plan,
+                &mut out,
+                &write,
+                &mut |done, _| banding.set_position(done as u64),
+            )?;
+            banding.finish_and_clear();
+            extra.insert("bands".into(), serde_json::json!(plan));
+            banded = Some(plan);
+            (sizes, files, WallTimes::default(), 0.0, 0.0)
+        }
+        None => {
+            if plan.is_some() && visible {
+                eprintln!(
+                    "  notice: {} writes whole levels: the build takes more than --memory-budget",
+                    args.format_name()
+                );
+            }
+            let material = reader.read_rows(reader.size().1)?;
+            let filtering = bar(visible, 1, "filtering");
+            let pyramid = backend.pyramid(method, &material, &mut |done, total| {
+                filtering.set_length(total as u64);
+                filtering.set_position(done as u64);
+            })?;
+            drop(material);
+            filtering.finish_and_clear();
+            let t = Instant::now();
+            let file_count = match args.format {
+                FormatArg::Ktx2 => 1,
+                _ => pyramid.levels.len(),
+            } * LevelMap::ALL.len();
+            let writing = bar(visible, file_count as u64, "writing");
+            let files = write_levels(&pyramid.levels, &mut out, &write, &mut |done, _| {
+                writing.set_position(done as u64)
+            })?;
+            writing.finish_and_clear();
+            let sizes = pyramid.levels.iter().map(|l| (l.width, l.height)).collect();
+            let write_seconds = t.elapsed().as_secs_f64();
+            (
+                sizes,
+                files,
+                pyramid.wall,
+                pyramid.gpu_milliseconds(),
+                write_seconds,
+            )
+        }
+    };
+    let filter = t.elapsed().as_secs_f64() - write_seconds;
+    let report = reader.report().clone();
     let mut manifest = serde_json::json!({
         "material": report.name,
         "source": dir.to_string_lossy(),
@@ -334,11 +404,11 @@ pub fn build_material(
     let seconds = Seconds {
         load,
         filter,
-        upload: pyramid.wall.upload_ms / 1e3,
-        execute: pyramid.wall.execute_ms / 1e3,
-        kernels: pyramid.gpu_milliseconds() / 1e3,
-        download: pyramid.wall.download_ms / 1e3,
-        write: t.elapsed().as_secs_f64(),
+        upload: wall.upload_ms / 1e3,
+        execute: wall.execute_ms / 1e3,
+        kernels: kernels / 1e3,
+        download: wall.download_ms / 1e3,
+        write: write_seconds,
         total: started.elapsed().as_secs_f64(),
     };
     Ok(Built {
@@ -348,6 +418,7 @@ pub fn build_material(
         files,
         manifest: manifest_path,
         seconds,
+        bands: banded,
     })
 }
 
@@ -360,11 +431,8 @@ fn levels_json(levels: &[(u32, u32)]) -> serde_json::Value {
 }
 
 /// Prints what loading found (the material, its maps, notices).
-fn print_report(material: &Material, report: &LoadReport) {
-    eprintln!(
-        "material {} ({}x{})",
-        report.name, material.width, material.height
-    );
+fn print_report(report: &LoadReport, (width, height): (u32, u32)) {
+    eprintln!("material {} ({width}x{height})", report.name);
     for m in &report.maps {
         eprintln!(
             "  {:<16} {} ({} ch, {}-bit)",
@@ -402,9 +470,9 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         &backend,
         serde_json::Map::new(),
         visible,
-        &mut |material, report| {
+        &mut |report, size| {
             if visible {
-                print_report(material, report);
+                print_report(report, size);
             }
         },
     )?;
@@ -418,6 +486,7 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             "device": backend.description(),
             "levels": levels_json(&built.levels),
             "files": built.files,
+            "bands": built.bands,
             "seconds": s,
         });
         println!(
@@ -446,6 +515,12 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         built.files.len(),
         args.out.display()
     );
+    if let Some(plan) = built.bands {
+        println!(
+            "built in {} bands of {} rows (levels 0-{} band by band) to stay within --memory-budget",
+            plan.bands, plan.band_rows, plan.band_levels
+        );
+    }
     let kernels = match backend {
         Backend::Vulkan(_) => format!(" ({:.1} ms in kernels)", s.kernels * 1e3),
         Backend::Cpu => String::new(),

@@ -71,6 +71,17 @@ impl LevelMap {
         }
     }
 
+    /// Values a texel of this map holds in its files: 3 (RGB) or 1 (grey).
+    pub fn channels(self) -> usize {
+        match self {
+            LevelMap::BaseColor | LevelMap::Normal | LevelMap::Tensor | LevelMap::Anisotropy => 3,
+            LevelMap::Roughness
+            | LevelMap::Metallic
+            | LevelMap::Height
+            | LevelMap::AnisotropyRoughness => 1,
+        }
+    }
+
     /// Whether 8 bits keep the map's precision (`--png-depth auto` writes
     /// the others with 16).
     pub fn eight_bits_suffice(self) -> bool {

@@ -132,7 +132,7 @@ pub fn find_maps(dir: &Path) -> Result<FolderMaps> {
 
 /// Loads the material in `dir`, every map decoded whole.
 pub fn load_folder(dir: &Path, options: &LoadOptions) -> Result<(Material, LoadReport)> {
-    let mut reader = FolderReader::open(dir, options, false)?;
+    let mut reader = FolderReader::open(dir, options, &mut |_, _| false)?;
     let material = reader.read_rows(reader.height)?;
     Ok((material, reader.report))
 }
@@ -151,11 +151,16 @@ pub struct FolderReader {
 }
 
 impl FolderReader {
-    /// Opens the material in `dir`. `streamed`: PNG maps are decoded as
-    /// their rows are read (twice: once for the rules, once for the
-    /// texels) instead of whole, so memory follows the band size; other
-    /// formats are decoded whole either way.
-    pub fn open(dir: &Path, options: &LoadOptions, streamed: bool) -> Result<FolderReader> {
+    /// Opens the material in `dir`. Once the headers are read,
+    /// `stream(width, height)` says whether PNG maps are decoded as their
+    /// rows are read (twice: once for the rules, once for the texels), so
+    /// that memory follows the band size, instead of whole; other formats
+    /// are decoded whole either way.
+    pub fn open(
+        dir: &Path,
+        options: &LoadOptions,
+        stream: &mut dyn FnMut(u32, u32) -> bool,
+    ) -> Result<FolderReader> {
         let FolderMaps { chosen, ignored } = find_maps(dir)?;
         // Headers first: a size mismatch or a bad size is found before any decoding.
         let sizes: Vec<(PathBuf, (u32, u32))> = chosen
@@ -176,6 +181,7 @@ impl FolderReader {
                 });
             }
         }
+        let streamed = sizes.first().is_some_and(|(_, (w, h))| stream(*w, *h));
         let opened: Vec<Result<MapRows>> = chosen
             .par_iter()
             .map(|(_, path, _)| MapRows::open(path, streamed))

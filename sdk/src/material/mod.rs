@@ -7,6 +7,7 @@ pub mod ktx2;
 mod level_map;
 mod load;
 mod naming;
+mod png_out;
 pub mod procedural;
 mod raster;
 mod rows;
@@ -25,7 +26,7 @@ pub use raster::{read as read_map, Raster};
 pub(crate) use write::map_values;
 pub use write::{
     check_output_dir, write_atomically, write_levels, write_material, OutputFormat, OutputSet,
-    PngDepth, WriteOptions, WrittenFile,
+    PngDepth, StreamedLevels, WriteOptions, WrittenFile,
 };
 
 /// Height of the material plane above its mean at height-map value `h`,
@@ -166,6 +167,17 @@ impl Material {
     /// Number of texels.
     pub fn texels(&self) -> usize {
         self.width as usize * self.height as usize
+    }
+
+    /// Puts the rows of `below` (of the same width) under this material's.
+    pub fn append_rows(&mut self, below: Material) {
+        debug_assert_eq!(self.width, below.width);
+        self.height += below.height;
+        self.base_color.extend(below.base_color);
+        self.normal.extend(below.normal);
+        self.roughness.extend(below.roughness);
+        self.metallic.extend(below.metallic);
+        self.height_map.extend(below.height_map);
     }
 
     /// The `w x h` texels from `(x0, y0)`; the rectangle must lie inside the map.

@@ -195,3 +195,92 @@ fn unorm(row: &[u8], depth: png::BitDepth, out: &mut Vec<f32>) {
         out.extend(row.iter().map(|&v| raster::unorm(v as f32, 8)));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Writes a `w x h` PNG of `color`/`depth` whose bytes are `data`.
+    fn png_file(
+        path: &Path,
+        (w, h): (u32, u32),
+        color: png::ColorType,
+        depth: png::BitDepth,
+        palette: bool,
+        data: &[u8],
+    ) {
+        let mut encoder = png::Encoder::new(File::create(path).unwrap(), w, h);
+        encoder.set_color(color);
+        encoder.set_depth(depth);
+        if palette {
+            encoder.set_palette(
+                (0..16u8)
+                    .flat_map(|i| [i * 16, 255 - i * 16, i])
+                    .collect::<Vec<_>>(),
+            );
+            encoder.set_trns(vec![255u8, 128, 0]);
+        }
+        encoder
+            .write_header()
+            .unwrap()
+            .write_image_data(data)
+            .unwrap();
+    }
+
+    #[test]
+    fn streamed_png_rows_are_the_whole_decode() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (13u32, 7u32);
+        let bytes = |per_row: usize| -> Vec<u8> {
+            (0..per_row * h as usize)
+                .map(|i| (i * 37 % 251) as u8)
+                .collect()
+        };
+        let cases = [
+            (
+                png::ColorType::Rgb,
+                png::BitDepth::Eight,
+                false,
+                3 * w as usize,
+            ),
+            (
+                png::ColorType::GrayscaleAlpha,
+                png::BitDepth::Sixteen,
+                false,
+                4 * w as usize,
+            ),
+            (
+                png::ColorType::Indexed,
+                png::BitDepth::Four,
+                true,
+                (w as usize).div_ceil(2),
+            ),
+            (
+                png::ColorType::Grayscale,
+                png::BitDepth::Two,
+                false,
+                (w as usize).div_ceil(4),
+            ),
+        ];
+        for (i, (color, depth, palette, per_row)) in cases.into_iter().enumerate() {
+            let path = dir.path().join(format!("case{i}.png"));
+            png_file(&path, (w, h), color, depth, palette, &bytes(per_row));
+            let whole = raster::decode(&path).unwrap();
+            let mut rows = MapRows::open(&path, true).unwrap();
+            assert!(matches!(rows.source, Source::Png { .. }), "case {i}");
+            assert_eq!(
+                (rows.header.channels, rows.header.bits),
+                (whole.channels, whole.bits),
+                "case {i}"
+            );
+            for pass in 0..2 {
+                let mut streamed = vec![];
+                for _ in 0..h.div_ceil(3) {
+                    streamed.extend_from_slice(rows.next(3).unwrap().data);
+                }
+                assert_eq!(streamed, whole.data, "case {i}, pass {pass}");
+                rows.rewind().unwrap();
+            }
+        }
+    }
+}

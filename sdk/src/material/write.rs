@@ -8,12 +8,12 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use image::{ImageBuffer, ImageFormat, Luma, Rgb};
 use rayon::prelude::*;
 
 use super::color::linear_to_srgb;
 use super::convention::NormalConvention;
 use super::level_map::LevelMap;
+use super::png_out::PngStream;
 use super::Material;
 use crate::brdf::tensor::to_khr_anisotropy;
 use crate::error::{Error, Result};
@@ -292,13 +292,116 @@ pub fn write_levels(
             .map(|&map| (levels, map, 0, format!("{map}.{ext}")))
             .collect()
     } else {
-        (0..levels.len())
-            .flat_map(|k| {
-                LevelMap::ALL.map(|map| (&levels[k..=k], map, k, format!("{map}_mip{k}.{ext}")))
-            })
-            .collect()
+        level_files(0, levels, ext)
     };
     write_set(out, files, options, on_file)
+}
+
+/// One file per map of each of `levels`, the first being level `first`.
+fn level_files<'a>(first: usize, levels: &'a [Material], ext: &str) -> FileSet<'a> {
+    (0..levels.len())
+        .flat_map(|i| {
+            let k = first + i;
+            LevelMap::ALL.map(|map| (&levels[i..=i], map, k, level_file_name(map, k, ext)))
+        })
+        .collect()
+}
+
+fn level_file_name(map: LevelMap, level: usize, ext: &str) -> String {
+    format!("{map}_mip{level}.{ext}")
+}
+
+/// PNG levels written as a banded build makes them
+/// ([`crate::banded`]): the finest levels band by band of rows, as open
+/// streams, the coarse ones whole; all staged in one [`OutputSet`], so the
+/// set appears whole or not at all as [`write_levels`]'s does.
+pub struct StreamedLevels<'a> {
+    out: &'a mut OutputSet,
+    options: WriteOptions,
+    /// Per streamed level, one stream per map in [`LevelMap::ALL`] order, and the files.
+    streams: Vec<Vec<(PngStream, Staged)>>,
+    files: Vec<WrittenFile>,
+}
+
+impl<'a> StreamedLevels<'a> {
+    /// Stages levels `0..sizes.len()` (of those sizes) in `out`, to be
+    /// written band by band. PNG only: the other formats need whole levels.
+    pub fn begin(
+        out: &'a mut OutputSet,
+        options: &WriteOptions,
+        sizes: &[(u32, u32)],
+    ) -> Result<Self> {
+        if options.format != OutputFormat::Png {
+            return Err(Error::InvalidArgument(
+                "a banded build (a memory budget smaller than the whole material) writes PNG only"
+                    .into(),
+            ));
+        }
+        let mut streams = vec![];
+        let mut files = vec![];
+        for (k, &size) in sizes.iter().enumerate() {
+            let mut level = vec![];
+            for map in LevelMap::ALL {
+                let target = out.reserve(&level_file_name(map, k, extension(options.format)))?;
+                let png =
+                    PngStream::create(&target.tmp, size, map.channels(), map, options.png_depth)
+                        .map_err(|e| target.name_errors(e))?;
+                files.push(WrittenFile {
+                    map,
+                    level: k,
+                    width: size.0,
+                    height: size.1,
+                    path: target.path.clone(),
+                });
+                level.push((png, target));
+            }
+            streams.push(level);
+        }
+        Ok(StreamedLevels {
+            out,
+            options: options.clone(),
+            streams,
+            files,
+        })
+    }
+
+    /// Appends `rows` (full-width rows of level `level`, in order) to that level's files.
+    pub fn write_rows(&mut self, level: usize, rows: &Material) -> Result<()> {
+        let Some(streams) = self.streams.get_mut(level) else {
+            return Err(Error::Internal(format!("level {level} is not streamed")));
+        };
+        let options = &self.options;
+        streams
+            .par_iter_mut()
+            .zip(LevelMap::ALL.par_iter())
+            .map(|((png, target), &map)| {
+                let (_, values) = channels(rows, map, options);
+                png.write_rows(&values).map_err(|e| target.name_errors(e))
+            })
+            .collect::<Result<Vec<()>>>()?;
+        Ok(())
+    }
+
+    /// Ends the streamed levels and writes `coarse`, whole, as the levels after them.
+    pub fn finish(self, coarse: &[Material]) -> Result<Vec<WrittenFile>> {
+        let first = self.streams.len();
+        let mut files = self.files;
+        self.streams
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|(png, target)| png.finish().map_err(|e| target.name_errors(e)))
+            .collect::<Result<Vec<()>>>()?;
+        let ext = extension(self.options.format);
+        files.extend(write_set(
+            self.out,
+            level_files(first, coarse, ext),
+            &self.options,
+            &mut |_, _| {},
+        )?);
+        Ok(files)
+    }
 }
 
 /// Stages one material's maps in `out` as `<prefix>_<map>.<ext>` (the
@@ -329,10 +432,15 @@ impl Staged {
     /// Runs `write` on the temporary; errors name the file the user asked
     /// for, not its temporary.
     fn write(&self, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-        write(&self.tmp).map_err(|e| match e {
+        write(&self.tmp).map_err(|e| self.name_errors(e))
+    }
+
+    /// `e`, naming the file the user asked for where it names the temporary.
+    fn name_errors(&self, e: Error) -> Error {
+        match e {
             Error::Output { path: p, reason } if p == self.tmp => Error::output(&self.path, reason),
             e => e,
-        })
+        }
     }
 }
 
@@ -399,139 +507,79 @@ pub(crate) fn map_values(
 ) -> (usize, Vec<f32>) {
     let srgb = encoded;
     let flip = convention == NormalConvention::Dx;
-    match map {
-        LevelMap::BaseColor => (
-            3,
-            level
-                .base_color
-                .iter()
-                .flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v }))
-                .collect(),
-        ),
-        LevelMap::Normal => (
-            3,
-            level
-                .normal
-                .iter()
-                .flat_map(|n| {
-                    let n = [n[0], if flip { -n[1] } else { n[1] }, n[2]];
-                    n.map(|v| if srgb { 0.5 * v + 0.5 } else { v })
-                })
-                .collect(),
-        ),
-        LevelMap::Roughness => (
-            1,
-            level
-                .roughness
-                .iter()
-                .map(|t| t.perceptual_isotropic())
-                .collect(),
-        ),
-        LevelMap::Tensor => (
-            3,
-            level
-                .roughness
-                .iter()
-                .flat_map(|t| [t.a, t.b, if srgb { t.c + 0.5 } else { t.c }])
-                .collect(),
-        ),
-        LevelMap::Anisotropy => (
-            3,
-            level
-                .roughness
-                .iter()
-                .flat_map(|t| {
-                    let k = to_khr_anisotropy(*t);
-                    let (x, y) = (k.rotation.cos(), k.rotation.sin());
-                    let d = if srgb {
-                        [0.5 * x + 0.5, 0.5 * y + 0.5]
-                    } else {
-                        [x, y]
-                    };
-                    [d[0], d[1], k.strength]
-                })
-                .collect(),
-        ),
-        LevelMap::AnisotropyRoughness => (
-            1,
-            level
-                .roughness
-                .iter()
-                .map(|t| to_khr_anisotropy(*t).roughness)
-                .collect(),
-        ),
-        LevelMap::Metallic => (1, level.metallic.clone()),
-        LevelMap::Height => (1, level.height_map.clone()),
-    }
+    let values = match map {
+        LevelMap::BaseColor => level
+            .base_color
+            .iter()
+            .flat_map(|c| c.map(|v| if srgb { linear_to_srgb(v) } else { v }))
+            .collect(),
+        LevelMap::Normal => level
+            .normal
+            .iter()
+            .flat_map(|n| {
+                let n = [n[0], if flip { -n[1] } else { n[1] }, n[2]];
+                n.map(|v| if srgb { 0.5 * v + 0.5 } else { v })
+            })
+            .collect(),
+        LevelMap::Roughness => level
+            .roughness
+            .iter()
+            .map(|t| t.perceptual_isotropic())
+            .collect(),
+        LevelMap::Tensor => level
+            .roughness
+            .iter()
+            .flat_map(|t| [t.a, t.b, if srgb { t.c + 0.5 } else { t.c }])
+            .collect(),
+        LevelMap::Anisotropy => level
+            .roughness
+            .iter()
+            .flat_map(|t| {
+                let k = to_khr_anisotropy(*t);
+                let (x, y) = (k.rotation.cos(), k.rotation.sin());
+                let d = if srgb {
+                    [0.5 * x + 0.5, 0.5 * y + 0.5]
+                } else {
+                    [x, y]
+                };
+                [d[0], d[1], k.strength]
+            })
+            .collect(),
+        LevelMap::AnisotropyRoughness => level
+            .roughness
+            .iter()
+            .map(|t| to_khr_anisotropy(*t).roughness)
+            .collect(),
+        LevelMap::Metallic => level.metallic.clone(),
+        LevelMap::Height => level.height_map.clone(),
+    };
+    (map.channels(), values)
 }
 
 fn write_one(levels: &[Material], map: LevelMap, tmp: &Path, options: &WriteOptions) -> Result<()> {
-    let file = File::create(tmp).map_err(|e| Error::output(tmp, e))?;
-    let mut out = BufWriter::new(file);
     let level = &levels[0];
     let (w, h) = (level.width, level.height);
+    let bytes_to = |write: &dyn Fn(&mut BufWriter<File>) -> std::result::Result<(), String>| {
+        let file = File::create(tmp).map_err(|e| Error::output(tmp, e))?;
+        let mut out = BufWriter::new(file);
+        write(&mut out).map_err(|e| Error::output(tmp, e))?;
+        out.flush().map_err(|e| Error::output(tmp, e))?;
+        out.get_ref().sync_all().map_err(|e| Error::output(tmp, e))
+    };
     match options.format {
         OutputFormat::Png => {
             let (nc, values) = channels(level, map, options);
-            write_png(&mut out, w, h, nc, &values, map, options.png_depth)
-                .ok_or_else(|| Error::output(tmp, "level size does not match its data"))?
-                .map_err(|e| Error::output(tmp, e))?
+            let mut png = PngStream::create(tmp, (w, h), nc, map, options.png_depth)?;
+            png.write_rows(&values)?;
+            png.finish()
         }
         OutputFormat::Exr => {
             let (nc, values) = channels(level, map, options);
-            write_exr(&mut out, w, h, nc, &values).map_err(|e| Error::output(tmp, e))?
+            bytes_to(&|out| write_exr(out, w, h, nc, &values).map_err(|e| e.to_string()))
         }
-        OutputFormat::Ktx2 { zstd } => out
-            .write_all(&super::ktx2::encode_ktx2(
-                levels,
-                map,
-                options.normal_convention,
-                zstd,
-            ))
-            .map_err(|e| Error::output(tmp, e))?,
-    }
-    out.flush().map_err(|e| Error::output(tmp, e))?;
-    out.get_ref().sync_all().map_err(|e| Error::output(tmp, e))
-}
-
-/// 8-bit or 16-bit PNG of `values` (`nc` per texel); None if the size is wrong.
-fn write_png(
-    out: &mut BufWriter<File>,
-    w: u32,
-    h: u32,
-    nc: usize,
-    values: &[f32],
-    map: LevelMap,
-    depth: PngDepth,
-) -> Option<image::ImageResult<()>> {
-    let sixteen = match depth {
-        PngDepth::Sixteen => true,
-        PngDepth::Eight => false,
-        PngDepth::Auto => !map.eight_bits_suffice(),
-    };
-    if sixteen {
-        let data: Vec<u16> = values
-            .iter()
-            .map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
-            .collect();
-        if nc == 3 {
-            ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, data)
-                .map(|b| b.write_to(out, ImageFormat::Png))
-        } else {
-            ImageBuffer::<Luma<u16>, _>::from_raw(w, h, data)
-                .map(|b| b.write_to(out, ImageFormat::Png))
-        }
-    } else {
-        let data: Vec<u8> = values
-            .iter()
-            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
-            .collect();
-        if nc == 3 {
-            ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, data)
-                .map(|b| b.write_to(out, ImageFormat::Png))
-        } else {
-            ImageBuffer::<Luma<u8>, _>::from_raw(w, h, data)
-                .map(|b| b.write_to(out, ImageFormat::Png))
+        OutputFormat::Ktx2 { zstd } => {
+            let bytes = super::ktx2::encode_ktx2(levels, map, options.normal_convention, zstd);
+            bytes_to(&|out| out.write_all(&bytes).map_err(|e| e.to_string()))
         }
     }
 }

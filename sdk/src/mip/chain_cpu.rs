@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use super::encoding::{decode, encode, Texel};
 use super::planes::{pack_into, unpack_plane, PLANES};
 use super::{footprint, Filter};
-use crate::material::{level_sizes, next_level_size, Material};
+use crate::material::{next_level_size, Material};
 
 /// Three planes of `width * height` texels.
 pub type Planes = [Vec<[f32; 4]>; 3];
@@ -90,26 +90,92 @@ pub(crate) fn to_material(width: u32, height: u32, planes: &Planes) -> Material 
     m
 }
 
-/// The whole chain of `level0` by `filter`, down to 1x1, level 0 included.
-pub fn pyramid_cpu(filter: Filter, level0: &Material) -> Vec<Material> {
-    let sizes = level_sizes(level0.width, level0.height);
-    let linear = filter != Filter::Box;
-    let mut encoded = to_planes(level0);
-    if linear {
-        map_texels(&mut encoded, |t| encode(filter, t));
-    }
-    let mut levels = vec![level0.clone()];
-    for k in 1..sizes.len() {
-        let (w, h) = sizes[k - 1];
-        encoded = downsample_cpu(&encoded, w, h, !linear);
-        let (w, h) = sizes[k];
-        if linear {
-            let mut decoded = encoded.clone();
-            map_texels(&mut decoded, |t| decode(filter, t));
-            levels.push(to_material(w, h, &decoded));
-        } else {
-            levels.push(to_material(w, h, &encoded));
+/// One level of a filter's chain as the planes it averages: the filter's
+/// linear encoding of the texels (box: the texels themselves). The next
+/// level is the footprint mean of these planes, so this is all the coarser
+/// levels need: a band of a map hands it on to the levels it cannot reach.
+#[derive(Clone, Debug)]
+pub struct EncodedLevel {
+    pub filter: Filter,
+    pub width: u32,
+    pub height: u32,
+    pub planes: Planes,
+}
+
+impl EncodedLevel {
+    /// Level 0 of `filter`'s chain of `m`.
+    pub fn of(filter: Filter, m: &Material) -> Self {
+        let mut planes = to_planes(m);
+        if filter != Filter::Box {
+            map_texels(&mut planes, |t| encode(filter, t));
+        }
+        EncodedLevel {
+            filter,
+            width: m.width,
+            height: m.height,
+            planes,
         }
     }
+
+    /// The next level (box renormalises its mean normals).
+    pub fn next(&self) -> Self {
+        let (width, height) = next_level_size(self.width, self.height);
+        EncodedLevel {
+            filter: self.filter,
+            width,
+            height,
+            planes: downsample_cpu(
+                &self.planes,
+                self.width,
+                self.height,
+                self.filter == Filter::Box,
+            ),
+        }
+    }
+
+    /// The level's texels, decoded.
+    pub fn decode(&self) -> Material {
+        if self.filter == Filter::Box {
+            return to_material(self.width, self.height, &self.planes);
+        }
+        let mut decoded = self.planes.clone();
+        map_texels(&mut decoded, |t| decode(self.filter, t));
+        to_material(self.width, self.height, &decoded)
+    }
+
+    /// The levels after this one down to 1x1, decoded.
+    pub fn coarser_levels(&self) -> Vec<Material> {
+        let mut levels = vec![];
+        let mut level = self.next_if_any();
+        while let Some(l) = level {
+            levels.push(l.decode());
+            level = l.next_if_any();
+        }
+        levels
+    }
+
+    fn next_if_any(&self) -> Option<Self> {
+        (self.width > 1 || self.height > 1).then(|| self.next())
+    }
+
+    /// The level of a map cut into bands of full rows, from the same level
+    /// of each band, top band first.
+    pub fn stack(bands: Vec<EncodedLevel>) -> Option<Self> {
+        let mut bands = bands.into_iter();
+        let mut whole = bands.next()?;
+        for band in bands {
+            whole.height += band.height;
+            for (plane, rows) in whole.planes.iter_mut().zip(band.planes) {
+                plane.extend(rows);
+            }
+        }
+        Some(whole)
+    }
+}
+
+/// The whole chain of `level0` by `filter`, down to 1x1, level 0 included.
+pub fn pyramid_cpu(filter: Filter, level0: &Material) -> Vec<Material> {
+    let mut levels = vec![level0.clone()];
+    levels.extend(EncodedLevel::of(filter, level0).coarser_levels());
     levels
 }

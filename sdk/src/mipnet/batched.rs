@@ -9,11 +9,11 @@
 
 use rayon::prelude::*;
 
-use super::cpu::{a_input, b_input, base_texels, chain, store, LevelRef};
+use super::cpu::{a_input, b_input, base_levels, base_texels, cascade, store, LevelRef};
 use super::model::leaky_relu;
 use super::{residual, Mlp, Model, CHANNELS, OUTPUTS};
 use crate::material::Material;
-use crate::mip::Planes;
+use crate::mip::{EncodedLevel, Planes};
 
 /// Texels per batch: H_B's widest activations (128 x 128 f32, 64 KiB) and
 /// its inputs stay in L2.
@@ -153,5 +153,21 @@ pub fn pyramid_batched(
     level0: &Material,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
-    chain(model, level0, mipnet_level, progress)
+    let mut levels = vec![level0.clone()];
+    let bases = base_levels(model, level0);
+    levels.extend(cascade(model, None, level0, bases, mipnet_level, progress));
+    levels
+}
+
+/// The MIPNet levels after `level` down to 1x1 on the CPU backend, from
+/// the MIPNet level before it (`previous`, none at level 0) and the model's
+/// base filters at `level` (in the model's order): how a banded build goes
+/// on from the stacked bands of a coarse level.
+pub fn coarser_levels_batched(
+    model: &Model,
+    previous: Option<&Material>,
+    level: &Material,
+    bases: Vec<EncodedLevel>,
+) -> Vec<Material> {
+    cascade(model, previous, level, bases, mipnet_level, &mut |_, _| {})
 }

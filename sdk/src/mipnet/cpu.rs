@@ -6,8 +6,8 @@ use rayon::prelude::*;
 use super::{
     b_inputs, network_texel, residual, stored_normal, Model, CHANNELS, MAX_BASES, OUTPUTS,
 };
-use crate::material::{level_sizes, Material};
-use crate::mip::{downsample_cpu, pyramid_cpu as filter_pyramid, to_material, to_planes, Planes};
+use crate::material::{level_sizes, next_level_size, Material};
+use crate::mip::{downsample_cpu, to_material, to_planes, EncodedLevel, Planes};
 
 /// The normal and tensor planes of one level.
 #[derive(Clone, Copy)]
@@ -172,50 +172,67 @@ fn mipnet_level(
 /// k-2 and the base filters' levels k.
 pub(super) type LevelStep = fn(&Model, Option<LevelRef>, LevelRef, &[&Material], &mut Planes);
 
-/// The MIPNet chain of `level0` down to 1x1, level 0 included, each level's
-/// networks run by `step`; `progress(done, total)` counts levels.
-pub(super) fn chain(
+/// The MIPNet levels after `level` down to 1x1, each level's networks run
+/// by `step`: `previous` is the MIPNet level before `level` (none at level
+/// 0) and `bases` the model's base filters at `level`. `progress(done,
+/// total)` counts levels. From level 0 this is the whole chain; from the
+/// stacked bands of a coarse level it is how a banded build goes on.
+pub(super) fn cascade(
     model: &Model,
-    level0: &Material,
+    previous: Option<&Material>,
+    level: &Material,
+    mut bases: Vec<EncodedLevel>,
     step: LevelStep,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
-    let sizes = level_sizes(level0.width, level0.height);
-    let bases: Vec<Vec<Material>> = model
-        .bases
-        .iter()
-        .map(|&f| filter_pyramid(f, level0))
-        .collect();
-    let mut planes = vec![to_planes(level0)];
-    for k in 1..sizes.len() {
-        let (w, h) = sizes[k - 1];
-        let mut next = downsample_cpu(&planes[k - 1], w, h, true);
-        let k2 = (k >= 2).then(|| LevelRef::of(&planes[k - 2], sizes[k - 2]));
+    let size = |m: &Material| (m.width, m.height);
+    let mut k2 = previous.map(|m| (to_planes(m), size(m)));
+    let mut k1 = (to_planes(level), size(level));
+    let total = level_sizes(level.width, level.height).len() - 1;
+    let mut levels = vec![];
+    while k1.1 != (1, 1) {
+        bases = bases.iter().map(EncodedLevel::next).collect();
+        let decoded: Vec<Material> = bases.iter().map(EncodedLevel::decode).collect();
+        let (w, h) = k1.1;
+        let mut next = downsample_cpu(&k1.0, w, h, true);
         step(
             model,
-            k2,
-            LevelRef::of(&planes[k - 1], sizes[k - 1]),
-            &bases.iter().map(|p| &p[k]).collect::<Vec<_>>(),
+            k2.as_ref().map(|(p, s)| LevelRef::of(p, *s)),
+            LevelRef::of(&k1.0, k1.1),
+            &decoded.iter().collect::<Vec<_>>(),
             &mut next,
         );
-        planes.push(next);
-        progress(k, sizes.len() - 1);
+        let next_size = next_level_size(w, h);
+        levels.push(to_material(next_size.0, next_size.1, &next));
+        k2 = Some(std::mem::replace(&mut k1, (next, next_size)));
+        progress(levels.len(), total);
     }
-    let mut levels = vec![level0.clone()];
-    levels.extend(
-        planes
-            .iter()
-            .zip(&sizes)
-            .skip(1)
-            .map(|(p, &(w, h))| to_material(w, h, p)),
-    );
     levels
+}
+
+/// The model's base filters at level 0 of `m`.
+pub(super) fn base_levels(model: &Model, m: &Material) -> Vec<EncodedLevel> {
+    model
+        .bases
+        .iter()
+        .map(|&f| EncodedLevel::of(f, m))
+        .collect()
 }
 
 /// The MIPNet chain of `level0` down to 1x1, level 0 included: the
 /// reference, one texel at a time.
 pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
-    chain(model, level0, mipnet_level, &mut |_, _| {})
+    let mut levels = vec![level0.clone()];
+    let bases = base_levels(model, level0);
+    levels.extend(cascade(
+        model,
+        None,
+        level0,
+        bases,
+        mipnet_level,
+        &mut |_, _| {},
+    ));
+    levels
 }
 
 #[cfg(test)]
@@ -223,7 +240,7 @@ mod tests {
     use super::*;
     use crate::brdf::BrdfModel;
     use crate::material::procedural::{generate, Pattern};
-    use crate::mip::Filter;
+    use crate::mip::{pyramid_cpu as filter_pyramid, Filter};
     use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp};
 
     /// A model over `bases` whose every weight is 0: deltas and gate logits of 0.

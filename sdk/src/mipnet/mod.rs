@@ -33,7 +33,7 @@ mod cpu;
 mod gpu;
 mod model;
 
-pub use batched::pyramid_batched;
+pub use batched::{coarser_levels_batched, pyramid_batched};
 pub use cpu::pyramid_cpu;
 pub use gpu::{
     pyramid_gpu, GpuOptions, Precision, MIPNET_DENSE, MIPNET_DENSE_F16, MIPNET_FINISH,
