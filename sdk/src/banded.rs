@@ -19,10 +19,10 @@ use crate::material::{
 use crate::mip::{EncodedLevel, Filter, Method};
 use crate::mipnet::coarser_levels_batched;
 
-/// Peak bytes a texel of a whole-material build takes, measured on the CPU
-/// backend at 8192^2 (`matmip-bench banded`): the decoded maps, the
-/// material, every level and the chain's planes.
-const WHOLE_BYTES_PER_TEXEL: [u64; 2] = [150, 280];
+/// Peak bytes a texel of a whole-material build takes ([filter, MIPNet]),
+/// measured on the CPU backend at 2048^2 (`matmip-bench banded`): the
+/// decoded maps, the material, every level and the chain's planes.
+const WHOLE_BYTES_PER_TEXEL: [u64; 2] = [200, 300];
 /// Peak bytes a band texel takes, the same way: the band, its levels, the
 /// planes and the network's activations ([filter, MIPNet]).
 const BAND_BYTES_PER_TEXEL: [u64; 2] = [400, 800];

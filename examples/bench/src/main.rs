@@ -8,6 +8,7 @@
 //! - `cargo run --release -p matmip-bench -- morph --sizes 1024,2048`
 //! - `cargo run --release -p matmip-bench -- peak`
 
+mod banded;
 mod box_pyramid;
 mod mipnet;
 mod morph;
@@ -52,6 +53,8 @@ enum Command {
     },
     /// The device's FMA throughput and the CPU's SGEMM ceiling.
     Peak,
+    /// Peak memory and time of `matmip mips` on large materials, whole and in bands.
+    Banded(banded::BandedArgs),
 }
 
 /// The best (smallest) of `runs` measurements.
@@ -60,19 +63,22 @@ pub fn best_ms(runs: usize, mut f: impl FnMut() -> f64) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let ctx = Context::new(&ContextOptions {
-        validation: Validation::Off,
-        ..ContextOptions::default()
-    })?;
+    let context = || {
+        Context::new(&ContextOptions {
+            validation: Validation::Off,
+            ..ContextOptions::default()
+        })
+    };
     match Cli::parse().command {
-        Command::Box { size, runs, json } => box_pyramid::run(&ctx, size, runs, json),
-        Command::Mipnet(args) => mipnet::run(&ctx, &args),
+        Command::Box { size, runs, json } => box_pyramid::run(&context()?, size, runs, json),
+        Command::Mipnet(args) => mipnet::run(&context()?, &args),
         Command::Morph {
             precompute_size,
             sizes,
             runs,
-        } => morph::run(&ctx, precompute_size, &sizes, runs),
+        } => morph::run(&context()?, precompute_size, &sizes, runs),
         Command::Peak => {
+            let ctx = context()?;
             let gflops = mipnet::peak(&ctx)?;
             println!(
                 "FMA peak on {}: {gflops:.1} GFLOP/s",
@@ -85,5 +91,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             Ok(())
         }
+        Command::Banded(args) => banded::run(&args),
     }
 }

@@ -488,6 +488,7 @@ pub fn run(args: &MipsArgs) -> Result<()> {
             "files": built.files,
             "bands": built.bands,
             "seconds": s,
+            "peak_memory_bytes": peak_memory_bytes(),
         });
         println!(
             "{}",
@@ -530,6 +531,14 @@ pub fn run(args: &MipsArgs) -> Result<()> {
         s.load, s.filter, s.write, s.total
     );
     Ok(())
+}
+
+/// This process's peak resident memory (Linux: VmHWM), if the platform says.
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// `$XDG_CACHE_HOME/matmip` or `~/.cache/matmip`, where the pipeline cache persists.

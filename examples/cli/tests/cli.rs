@@ -732,3 +732,51 @@ fn a_material_beyond_a_device_limit_gives_11() {
     assert!(err.contains("maxStorageBufferRange"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `--memory-budget` below the whole build's needs: the sample is built in
+/// bands of rows (said in the JSON and the manifest) into byte-identical
+/// files on the CPU backend. EXR output needs whole levels: it is built
+/// whole, with a notice. A budget that is not a byte count is exit 2.
+#[test]
+fn a_memory_budget_builds_in_bands_with_the_same_files() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (whole, bands) = (tmp.path().join("whole"), tmp.path().join("bands"));
+    let cpu = ["--backend", "cpu", "--json"];
+    let o = sample_mips(&whole, &cpu, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert!(summary["bands"].is_null(), "{summary}");
+    let o = sample_mips(
+        &bands,
+        &[&cpu[..], &["--memory-budget", "2M"]].concat(),
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert!(summary["bands"]["bands"].as_u64() > Some(1), "{summary}");
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(bands.join("manifest.json")).expect("manifest"))
+            .expect("JSON");
+    assert_eq!(manifest["bands"], summary["bands"]);
+    let files = summary["files"].as_array().expect("files");
+    assert_eq!(files.len(), 9 * 8);
+    for file in files {
+        let name = Path::new(file["path"].as_str().expect("path"))
+            .file_name()
+            .unwrap();
+        let (a, b) = (
+            std::fs::read(whole.join(name)),
+            std::fs::read(bands.join(name)),
+        );
+        assert!(a.expect("whole") == b.expect("bands"), "{name:?} differs");
+    }
+    let o = sample_mips(
+        &tmp.path().join("exr"),
+        &["--format", "exr", "--memory-budget", "2M"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("writes whole levels"), "{}", stderr(&o));
+    let o = sample_mips(&tmp.path().join("bad"), &["--memory-budget", "lots"], &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
