@@ -87,11 +87,12 @@ fn largest_difference(
     let mut largest = 0.0f32;
     for (fa, fb) in a.iter().zip(b) {
         let (ra, rb) = (read_map(&fa.path).unwrap(), read_map(&fb.path).unwrap());
+        let (ha, hb) = (&ra.header, &rb.header);
         assert_eq!(
-            (ra.width, ra.height, ra.channels, ra.bits),
-            (rb.width, rb.height, rb.channels, rb.bits)
+            (ha.width, ha.height, ha.channels, ha.bits),
+            (hb.width, hb.height, hb.channels, hb.bits)
         );
-        let code = 1.0 / ((1u32 << ra.bits) - 1) as f32;
+        let code = 1.0 / ((1u32 << ha.bits) - 1) as f32;
         let skip = |i: usize| !directions && fa.map == LevelMap::Anisotropy && i % 3 < 2;
         let pairs = ra.data.iter().zip(&rb.data).enumerate();
         for (_, (x, y)) in pairs.filter(|(i, _)| !skip(*i)) {

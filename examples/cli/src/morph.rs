@@ -330,11 +330,11 @@ fn albedo_contrast(m: &Material) -> f64 {
 /// A greyscale ratio map (PNG, JPEG or EXR; the first channel).
 fn load_alpha_map(path: &Path) -> Result<Alpha> {
     let map = matmip::material::read_map(path)?;
-    let n = map.width as usize * map.height as usize;
+    let (width, height) = (map.header.width as usize, map.header.height as usize);
     Ok(Alpha::Map(Grey {
-        width: map.width as usize,
-        height: map.height as usize,
-        values: (0..n).map(|i| map.sample(i, 0)).collect(),
+        width,
+        height,
+        values: (0..width * height).map(|i| map.sample(i, 0)).collect(),
     }))
 }
 

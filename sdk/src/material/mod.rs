@@ -11,6 +11,7 @@ mod png_out;
 pub mod procedural;
 mod raster;
 mod rows;
+pub use rows::MapHeader;
 mod write;
 
 pub use color::{linear_to_srgb, srgb_to_linear};

@@ -1,25 +1,20 @@
 //! Decodes one map file (PNG 8/16-bit, JPEG, EXR half/float) into interleaved
 //! f32 samples, with size and finiteness checks that name the file.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use image::DynamicImage;
 
+use super::rows::{MapHeader, Samples};
 use super::MAX_SIZE;
 use crate::error::{Error, Result};
 
-/// A decoded image: `channels` interleaved samples per texel. Integer formats
-/// are normalised to [0, 1]; EXR samples are kept as stored.
+/// A decoded image: its header and `channels` interleaved samples per
+/// texel. Integer formats are normalised to [0, 1]; EXR samples are kept
+/// as stored.
 #[derive(Clone, Debug)]
 pub struct Raster {
-    pub path: PathBuf,
-    pub width: u32,
-    pub height: u32,
-    pub channels: usize,
-    /// Bits per sample in the file: 8, 16 (integer), 16 (half) or 32 (float).
-    pub bits: u8,
-    /// True for EXR (linear floating point), false for integer formats.
-    pub float: bool,
+    pub header: MapHeader,
     pub data: Vec<f32>,
 }
 
@@ -27,9 +22,9 @@ impl Raster {
     /// Sample `channel` of texel `i`; channels past the last repeat the last
     /// color channel (grey maps read the same in R, G and B).
     pub fn sample(&self, i: usize, channel: usize) -> f32 {
-        let samples = super::rows::Samples {
+        let samples = Samples {
             data: &self.data,
-            channels: self.channels,
+            channels: self.header.channels,
         };
         samples.sample(i, channel)
     }
@@ -116,14 +111,15 @@ pub(crate) fn decode(path: &Path) -> Result<Raster> {
         read_image(path)?
     };
     if let Some(i) = raster.data.iter().position(|v| !v.is_finite()) {
-        let texel = i / raster.channels;
-        let (x, y) = (texel as u32 % raster.width, texel as u32 / raster.width);
+        let (channels, width) = (raster.header.channels, raster.header.width);
+        let texel = i / channels;
+        let (x, y) = (texel as u32 % width, texel as u32 / width);
         return Err(Error::InvalidData {
             path: path.into(),
             reason: format!(
                 "non-finite value {} at texel ({x}, {y}), channel {}",
                 raster.data[i],
-                i % raster.channels
+                i % channels
             ),
         });
     }
@@ -158,12 +154,14 @@ fn read_image(path: &Path) -> Result<Raster> {
         }
     };
     Ok(Raster {
-        path: path.into(),
-        width,
-        height,
-        channels,
-        bits,
-        float: bits == 32,
+        header: MapHeader {
+            path: path.into(),
+            width,
+            height,
+            channels,
+            bits,
+            float: bits == 32,
+        },
         data,
     })
 }
@@ -250,12 +248,14 @@ fn read_exr(path: &Path) -> Result<Raster> {
         }
     }
     Ok(Raster {
-        path: path.into(),
-        width,
-        height,
-        channels,
-        bits,
-        float: true,
+        header: MapHeader {
+            path: path.into(),
+            width,
+            height,
+            channels,
+            bits,
+            float: true,
+        },
         data,
     })
 }

@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use super::raster::{self, Raster};
 use crate::error::{Error, Result};
 
-/// What a map's header says.
-#[derive(Clone, Debug)]
-pub(crate) struct MapHeader {
+/// What a map file's header says.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MapHeader {
     pub path: PathBuf,
     pub width: u32,
     pub height: u32,
@@ -89,14 +89,7 @@ impl MapRows {
         }
         let r = raster::decode(path)?;
         Ok(MapRows {
-            header: MapHeader {
-                path: r.path.clone(),
-                width: r.width,
-                height: r.height,
-                channels: r.channels,
-                bits: r.bits,
-                float: r.float,
-            },
+            header: r.header.clone(),
             source: Source::Memory(r),
             row: 0,
         })
@@ -268,11 +261,7 @@ mod tests {
             let whole = raster::decode(&path).unwrap();
             let mut rows = MapRows::open(&path, true).unwrap();
             assert!(matches!(rows.source, Source::Png { .. }), "case {i}");
-            assert_eq!(
-                (rows.header.channels, rows.header.bits),
-                (whole.channels, whole.bits),
-                "case {i}"
-            );
+            assert_eq!(rows.header, whole.header, "case {i}");
             for pass in 0..2 {
                 let mut streamed = vec![];
                 for _ in 0..h.div_ceil(3) {
