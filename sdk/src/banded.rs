@@ -77,10 +77,18 @@ impl BandPlan {
     }
 }
 
+/// What a banded build wrote.
+pub struct BandedBuild {
+    /// The size of every level, level 0 first.
+    pub sizes: Vec<(u32, u32)>,
+    /// The staged files, level by level.
+    pub files: Vec<WrittenFile>,
+}
+
 /// The chain of the material `reader` reads, by `method` on `backend`, in
 /// the bands of `plan`, staged in `out` as PNG levels: levels 0..=B band by
 /// band, the coarser ones whole at the end. `progress(done, total)` counts
-/// bands. Returns the size of every level and the files.
+/// bands.
 pub fn build_banded(
     reader: &mut FolderReader,
     backend: &Backend,
@@ -89,7 +97,7 @@ pub fn build_banded(
     out: &mut OutputSet,
     options: &WriteOptions,
     progress: &mut dyn FnMut(usize, usize),
-) -> Result<(Vec<(u32, u32)>, Vec<WrittenFile>)> {
+) -> Result<BandedBuild> {
     let (width, height) = reader.size();
     let sizes = level_sizes(width, height);
     let b = plan.band_levels;
@@ -142,5 +150,8 @@ pub fn build_banded(
         }
         (Method::MipNet(_), _) => vec![],
     };
-    Ok((sizes, streams.finish(&coarse)?))
+    Ok(BandedBuild {
+        sizes,
+        files: streams.finish(&coarse)?,
+    })
 }

@@ -53,7 +53,7 @@ fn banded(
     let plan = BandPlan::new(reader.size().1, band_levels);
     assert!(plan.bands > 1, "{plan:?}");
     let mut set = OutputSet::begin(out).unwrap();
-    let (_, files) = build_banded(
+    let build = build_banded(
         &mut reader,
         backend,
         method,
@@ -64,7 +64,7 @@ fn banded(
     )
     .unwrap();
     set.commit().unwrap();
-    files
+    build.files
 }
 
 /// Largest difference between the decoded values of the two runs' files,

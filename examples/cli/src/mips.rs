@@ -324,7 +324,7 @@ pub fn build_material(
     let (levels, files, wall, kernels, write_seconds) = match plan.filter(|_| png) {
         Some(plan) => {
             let banding = bar(visible, plan.bands as u64, "bands");
-            let (sizes, files) = build_banded(
+            let build = build_banded(
                 &mut reader,
                 backend,
                 method,
@@ -336,7 +336,7 @@ pub fn build_material(
             banding.finish_and_clear();
             extra.insert("bands".into(), serde_json::json!(plan));
             banded = Some(plan);
-            (sizes, files, WallTimes::default(), 0.0, 0.0)
+            (build.sizes, build.files, WallTimes::default(), 0.0, 0.0)
         }
         None => {
             if plan.is_some() && visible {

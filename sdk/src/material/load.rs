@@ -377,7 +377,7 @@ impl NormalStats {
     fn push(&mut self, band: &Samples) {
         for i in 0..band.texels() {
             let v = [0, 1, 2].map(|c| band.sample(i, c));
-            if (self.texels + i) % self.stride == 0 {
+            if (self.texels + i).is_multiple_of(self.stride) {
                 self.samples.push(v);
             }
             self.counts[0].add(NormalRule::stored(true, v));
