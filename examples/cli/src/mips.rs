@@ -78,6 +78,10 @@ pub struct BuildArgs {
     /// Zstandard-supercompress the levels (KTX2 only).
     #[arg(long)]
     zstd: bool,
+    /// UASTC blocks encoded by Basis Universal (KHR_texture_basisu, for glTF
+    /// viewers) instead of plain texels (KTX2 only).
+    #[arg(long)]
+    uastc: bool,
     /// Normal-map convention of the input (auto: from the file name, else from the height map).
     #[arg(long, value_enum, default_value = "auto")]
     normal_convention: ConventionArg,
@@ -177,10 +181,12 @@ impl BuildArgs {
     /// Checks the arguments that need no input (the model included) and
     /// returns the method.
     pub fn method(&self) -> Result<Method> {
-        if self.zstd && !matches!(self.format, FormatArg::Ktx2) {
-            return Err(matmip::Error::InvalidArgument(
-                "--zstd applies to --format ktx2 only".into(),
-            ));
+        for (given, flag) in [(self.zstd, "--zstd"), (self.uastc, "--uastc")] {
+            if given && !matches!(self.format, FormatArg::Ktx2) {
+                return Err(matmip::Error::InvalidArgument(format!(
+                    "{flag} applies to --format ktx2 only"
+                )));
+            }
         }
         Method::from_name(&self.filter, self.model.as_deref(), self.brdf.model())
     }
@@ -220,7 +226,10 @@ impl BuildArgs {
             format: match self.format {
                 FormatArg::Png => OutputFormat::Png,
                 FormatArg::Exr => OutputFormat::Exr,
-                FormatArg::Ktx2 => OutputFormat::Ktx2 { zstd: self.zstd },
+                FormatArg::Ktx2 => OutputFormat::Ktx2 {
+                    zstd: self.zstd,
+                    uastc: self.uastc,
+                },
             },
             png_depth: match self.png_depth {
                 DepthArg::Auto => PngDepth::Auto,
@@ -251,6 +260,7 @@ impl BuildArgs {
             "brdf": self.brdf.model().name(),
             "format": self.format_name(),
             "zstd": self.zstd,
+            "uastc": self.uastc,
             "normal_convention": value_name(&self.normal_convention),
             "out_normal_convention": value_name(&self.out_normal_convention),
             "png_depth": value_name(&self.png_depth),
@@ -386,7 +396,7 @@ pub fn build_material(
         "normal_convention": write.normal_convention.name(),
         "format": args.format_name(),
         "supercompression": if args.zstd { "zstd" } else { "none" },
-        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| LevelMap::ALL.iter().map(|m| serde_json::json!({"map": m, "vk_format": matmip::material::ktx2::Ktx2Format::of_map(*m).name()})).collect::<Vec<_>>()),
+        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| LevelMap::ALL.iter().map(|m| serde_json::json!({"map": m, "vk_format": if args.uastc { "VK_FORMAT_UNDEFINED (UASTC, KHR_texture_basisu)" } else { matmip::material::ktx2::Ktx2Format::of_map(*m).name() }})).collect::<Vec<_>>()),
         "maps": LevelMap::ALL.iter().map(|map| serde_json::json!({"map": map, "encoding": map.encoding()})).collect::<Vec<_>>(),
         "levels": levels_json(&levels),
         "files": files,

@@ -667,6 +667,44 @@ fn ktx2_output_holds_each_map_s_chain_with_its_vulkan_format() {
         "--zstd without ktx2: {}",
         stderr(&o)
     );
+    let o = sample_mips(&tmp.path().join("png"), &["--uastc"], &[]);
+    assert_eq!(
+        o.status.code(),
+        Some(12),
+        "--uastc without ktx2: {}",
+        stderr(&o)
+    );
+}
+
+/// `--uastc`: every map's KTX2 holds UASTC blocks of its own 9 levels
+/// (VK_FORMAT_UNDEFINED, the UASTC colour model, 16-byte 4x4 blocks), as
+/// KHR_texture_basisu asks; the SDK's tests decode them.
+#[test]
+fn uastc_ktx2_output_holds_every_level_as_uastc_blocks() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let out = tmp.path().join("uastc");
+    let o = sample_mips(
+        &out,
+        &["--filter", "box", "--format", "ktx2", "--uastc"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for map in ["basecolor", "normal", "roughness", "anisotropy"] {
+        let bytes = std::fs::read(out.join(format!("{map}.ktx2"))).expect("a KTX2 file");
+        let reader = ktx2::Reader::new(&bytes[..]).unwrap_or_else(|e| panic!("{map}: {e:?}"));
+        let header = reader.header();
+        assert_eq!(header.format, None, "{map}");
+        assert_eq!(header.level_count, 9, "{map}");
+        let dfd = reader.basic_dfd().expect("basic DFD");
+        assert_eq!(dfd.color_model, Some(ktx2::ColorModel::UASTC), "{map}");
+        let srgb = dfd.transfer_function == Some(ktx2::TransferFunction::SRGB);
+        assert_eq!(srgb, map == "basecolor", "{map}");
+        for (k, level) in reader.levels().enumerate() {
+            let (w, h) = ((384u32 >> k).max(1), (256u32 >> k).max(1));
+            let blocks = w.div_ceil(4) * h.div_ceil(4);
+            assert_eq!(level.data.len(), blocks as usize * 16, "{map} level {k}");
+        }
+    }
 }
 
 #[test]

@@ -11,6 +11,7 @@
 
 use half::f16;
 
+use super::raster::quantise;
 use super::{map_values, LevelMap, Material, NormalConvention};
 
 const IDENTIFIER: [u8; 12] = [
@@ -106,11 +107,11 @@ impl Ktx2Format {
             };
             for x in rgba {
                 match self.channel_bytes() {
-                    1 => out.push((x.clamp(0.0, 1.0) * 255.0).round() as u8),
+                    1 => out.push(quantise(x, 8) as u8),
                     _ if self == Ktx2Format::R16G16B16A16Sfloat => {
                         out.extend(f16::from_f32(x).to_le_bytes())
                     }
-                    _ => out.extend(((x.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()),
+                    _ => out.extend(quantise(x, 16).to_le_bytes()),
                 }
             }
         }
@@ -184,10 +185,37 @@ pub fn encode_ktx2(
     zstd: bool,
 ) -> Vec<u8> {
     let format = Ktx2Format::of_map(map);
-    let payloads: Vec<(Vec<u8>, u64)> = levels
+    let raw = levels
         .iter()
-        .map(|level| {
-            let raw = level_bytes(level, map, convention);
+        .map(|level| level_bytes(level, map, convention))
+        .collect();
+    let header = Header {
+        vk_format: format.vk_format(),
+        type_size: format.channel_bytes() as u32,
+        size: levels.first().map_or((0, 0), |l| (l.width, l.height)),
+        descriptor: format.descriptor(),
+    };
+    container(&header, raw, zstd)
+}
+
+/// What a KTX2 file says of all its levels.
+pub(crate) struct Header {
+    /// VkFormat (0, VK_FORMAT_UNDEFINED, for Basis Universal data).
+    pub vk_format: u32,
+    pub type_size: u32,
+    /// Level 0's width and height.
+    pub size: (u32, u32),
+    /// The basic data format descriptor block.
+    pub descriptor: Vec<u8>,
+}
+
+/// The KTX2 file of `header` holding the bytes of each level (level 0
+/// first), each Zstandard-compressed when `zstd`. Levels are stored
+/// smallest first, uncompressed ones aligned to 16 bytes.
+pub(crate) fn container(header: &Header, levels: Vec<Vec<u8>>, zstd: bool) -> Vec<u8> {
+    let payloads: Vec<(Vec<u8>, u64)> = levels
+        .into_iter()
+        .map(|raw| {
             let length = raw.len() as u64;
             let stored = if zstd {
                 ruzstd::encoding::compress_to_vec(
@@ -200,22 +228,22 @@ pub fn encode_ktx2(
             (stored, length)
         })
         .collect();
-    let mut dfd = format.descriptor();
+    let mut dfd = header.descriptor.clone();
     dfd.splice(0..0, (dfd.len() as u32 + 4).to_le_bytes());
     let writer = format!("KTXwriter\0matmip {}\0", env!("CARGO_PKG_VERSION"));
     let mut kvd = ((writer.len()) as u32).to_le_bytes().to_vec();
     kvd.extend(writer.as_bytes());
     pad_to(&mut kvd, 4);
-    let level_count = levels.len();
+    let level_count = payloads.len();
     let index_end = 12 + 68 + 24 * level_count;
     let dfd_offset = index_end;
     let kvd_offset = dfd_offset + dfd.len();
     let mut out = Vec::new();
     out.extend(IDENTIFIER);
-    let (w, h) = levels.first().map_or((0, 0), |l| (l.width, l.height));
+    let (w, h) = header.size;
     for v in [
-        format.vk_format(),
-        format.channel_bytes() as u32,
+        header.vk_format,
+        header.type_size,
         w,
         h,
         0,
@@ -261,7 +289,7 @@ pub fn encode_ktx2(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::material::procedural::{generate, Pattern};
     use crate::mip::{pyramid_cpu, Filter};
@@ -271,7 +299,8 @@ mod tests {
         pyramid_cpu(Filter::Box, &generate(Pattern::Bricks, 40, 24, 2))
     }
 
-    fn decoded(reader: &ktx2::Reader<&[u8]>, zstd: bool) -> Vec<Vec<u8>> {
+    /// Each level's bytes, Zstandard-decoded when `zstd`.
+    pub(crate) fn decoded(reader: &ktx2::Reader<&[u8]>, zstd: bool) -> Vec<Vec<u8>> {
         reader
             .levels()
             .map(|l| {

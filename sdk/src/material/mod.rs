@@ -1,6 +1,8 @@
 //! The material model: one PBR material as planes of linear, decoded texels,
 //! plus loading from a folder of maps and writing levels back out.
 
+#[cfg(feature = "basisu")]
+pub mod basisu;
 mod color;
 mod convention;
 pub mod ktx2;

@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use super::level_map::LevelMap;
+use super::raster::quantise;
 use super::write::PngDepth;
 use crate::error::{Error, Result};
 
@@ -70,13 +71,10 @@ impl PngStream {
         let bytes: Vec<u8> = if self.sixteen {
             values
                 .iter()
-                .flat_map(|v| ((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes())
+                .flat_map(|&v| quantise(v, 16).to_be_bytes())
                 .collect()
         } else {
-            values
-                .iter()
-                .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
-                .collect()
+            values.iter().map(|&v| quantise(v, 8) as u8).collect()
         };
         self.stream
             .write_all(&bytes)

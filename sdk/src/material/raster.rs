@@ -179,6 +179,12 @@ pub(crate) fn unorm(v: f32, bits: u8) -> f32 {
     v / ((1u32 << bits) - 1) as f32
 }
 
+/// The nearest `bits`-bit integer sample (8 or 16) of `v`, clamped to [0, 1]:
+/// how files store values.
+pub(crate) fn quantise(v: f32, bits: u8) -> u16 {
+    (v.clamp(0.0, 1.0) * ((1u32 << bits) - 1) as f32).round() as u16
+}
+
 /// Which EXR channels to read, in order: R, G, B (and A), X, Y, Z (a
 /// vector), or Y (grey), matched by
 /// the last part of the name, so that a layer's `diffuse.R` counts as R; of

@@ -25,9 +25,11 @@ pub enum OutputFormat {
     /// 32-bit float, linear color, normals as vectors in [-1, 1].
     Exr,
     /// KTX 2.0, one file per map with every level ([`super::ktx2`]);
-    /// `zstd`: Zstandard supercompression.
+    /// `zstd`: Zstandard supercompression; `uastc`: UASTC blocks by Basis
+    /// Universal (`KHR_texture_basisu`) instead of plain texels.
     Ktx2 {
         zstd: bool,
+        uastc: bool,
     },
 }
 
@@ -577,11 +579,33 @@ fn write_one(levels: &[Material], map: LevelMap, tmp: &Path, options: &WriteOpti
             let (nc, values) = channels(level, map, options);
             bytes_to(&|out| write_exr(out, w, h, nc, &values).map_err(|e| e.to_string()))
         }
-        OutputFormat::Ktx2 { zstd } => {
-            let bytes = super::ktx2::encode_ktx2(levels, map, options.normal_convention, zstd);
+        OutputFormat::Ktx2 { zstd, uastc } => {
+            let convention = options.normal_convention;
+            let bytes = if uastc {
+                uastc_ktx2(levels, map, convention, zstd)?
+            } else {
+                super::ktx2::encode_ktx2(levels, map, convention, zstd)
+            };
             bytes_to(&|out| out.write_all(&bytes).map_err(|e| e.to_string()))
         }
     }
+}
+
+#[cfg(feature = "basisu")]
+fn uastc_ktx2(
+    levels: &[Material],
+    map: LevelMap,
+    convention: NormalConvention,
+    zstd: bool,
+) -> Result<Vec<u8>> {
+    super::basisu::encode_uastc_ktx2(levels, map, convention, zstd)
+}
+
+#[cfg(not(feature = "basisu"))]
+fn uastc_ktx2(_: &[Material], _: LevelMap, _: NormalConvention, _: bool) -> Result<Vec<u8>> {
+    Err(Error::InvalidArgument(
+        "UASTC KTX2 needs matmip built with its basisu feature".into(),
+    ))
 }
 
 fn write_exr(
