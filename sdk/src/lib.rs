@@ -21,6 +21,8 @@ pub mod capi;
 pub mod error;
 #[cfg(feature = "eval")]
 pub mod eval;
+#[cfg(feature = "basisu")]
+pub mod gltf;
 pub mod gpu;
 pub mod material;
 pub mod mip;

@@ -8,6 +8,7 @@ mod backend;
 mod batch;
 mod eval;
 mod exit;
+mod gltf;
 mod info;
 mod methods;
 mod mips;
@@ -36,6 +37,8 @@ enum Command {
     BatchReport(batch::report::BatchReportArgs),
     /// Measure mip filters against supersampled ground truth (FLIP, L1, MSE per level).
     Eval(eval::EvalArgs),
+    /// Put a material's chain on a plane as glTF: UASTC KTX2 textures with every level, anisotropy.
+    Gltf(gltf::GltfArgs),
     /// Print the Vulkan device matmip would use, its driver, limits and features.
     Info(info::InfoArgs),
     /// Render the perspective scene: each filter's mips vs supersampled ground truth.
@@ -57,6 +60,7 @@ fn main() -> ExitCode {
     let result = std::panic::catch_unwind(|| match cli.command {
         Command::Batch(args) => batch::run(&args),
         Command::Mips(args) => mips::run(&args).map(|()| 0),
+        Command::Gltf(args) => gltf::run(&args).map(|()| 0),
         Command::BatchReport(args) => batch::report::run(&args).map(|()| 0),
         Command::Eval(args) => eval::run(&args).map(|()| 0),
         Command::Info(args) => info::run(&args).map(|()| 0),

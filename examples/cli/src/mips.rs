@@ -193,17 +193,7 @@ impl BuildArgs {
 
     /// Opens the backend these arguments ask for.
     pub fn open_backend(&self, show_compiling: bool) -> Result<Backend> {
-        let backend = Backend::open(
-            self.backend.kind(),
-            &ContextOptions {
-                pipeline_cache_dir: cache_dir(),
-                ..ContextOptions::default()
-            },
-        )?;
-        if let Some(ctx) = backend.context() {
-            ctx.on_compile(compile_progress(show_compiling))?;
-        }
-        Ok(backend)
+        open_backend(self.backend.kind(), show_compiling)
     }
 
     fn load_options(&self) -> LoadOptions {
@@ -543,8 +533,24 @@ pub fn run(args: &MipsArgs) -> Result<()> {
     Ok(())
 }
 
+/// Opens the backend `kind`, with the pipeline cache on disk and the
+/// "compiling kernels" bar when `show_compiling`.
+pub fn open_backend(kind: matmip::BackendKind, show_compiling: bool) -> Result<Backend> {
+    let backend = Backend::open(
+        kind,
+        &ContextOptions {
+            pipeline_cache_dir: cache_dir(),
+            ..ContextOptions::default()
+        },
+    )?;
+    if let Some(ctx) = backend.context() {
+        ctx.on_compile(compile_progress(show_compiling))?;
+    }
+    Ok(backend)
+}
+
 /// This process's peak resident memory (Linux: VmHWM), if the platform says.
-fn peak_memory_bytes() -> Option<u64> {
+pub fn peak_memory_bytes() -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;

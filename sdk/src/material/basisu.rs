@@ -34,55 +34,69 @@ pub fn encode_uastc_ktx2(
     convention: NormalConvention,
     zstd: bool,
 ) -> Result<Vec<u8>> {
-    let srgb = map == LevelMap::BaseColor;
-    let blocks = uastc_levels(levels, map, convention, srgb)?;
+    let images: Vec<Rgba8> = levels
+        .iter()
+        .map(|level| Rgba8::of_map(level, map, convention))
+        .collect();
+    let channels = if map.channels() == 1 { 1 } else { 3 };
+    uastc_ktx2(&images, map == LevelMap::BaseColor, channels, zstd)
+}
+
+/// One level as 8-bit RGBA texels, alpha 255.
+pub struct Rgba8 {
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<u8>,
+}
+
+impl Rgba8 {
+    /// `map` of `level` as files store it (grey maps in R, G and B).
+    pub fn of_map(level: &Material, map: LevelMap, convention: NormalConvention) -> Self {
+        let (nc, values) = map_values(level, map, true, convention);
+        Rgba8::from_values(level, nc, &values)
+    }
+
+    /// `values` of `level`'s texels, `nc` a texel in [0, 1] (one value
+    /// fills R, G and B).
+    pub fn from_values(level: &Material, nc: usize, values: &[f32]) -> Self {
+        let texels = values
+            .chunks_exact(nc)
+            .flat_map(|v| {
+                let c = |i: usize| quantise(v[i.min(nc - 1)], 8) as u8;
+                [c(0), c(1), c(2), 255]
+            })
+            .collect();
+        Rgba8 {
+            width: level.width,
+            height: level.height,
+            texels,
+        }
+    }
+}
+
+/// The UASTC KTX2 file of `images` (level 0 first), sRGB or linear, whose
+/// texels hold 3 channels or 1 (the same value in R, G and B).
+pub fn uastc_ktx2(images: &[Rgba8], srgb: bool, channels: usize, zstd: bool) -> Result<Vec<u8>> {
+    let fail = |what: String| Error::Internal(format!("Basis Universal UASTC encoding: {what}"));
+    let blocks = basis_slices(&encode_basis(images, srgb)?).map_err(fail)?;
+    if blocks.len() != images.len() {
+        return Err(fail(format!(
+            "{} levels in, {} slices out",
+            images.len(),
+            blocks.len()
+        )));
+    }
     let header = Header {
         vk_format: 0,
         type_size: 1,
-        size: levels.first().map_or((0, 0), |l| (l.width, l.height)),
-        descriptor: descriptor(srgb, map.channels()),
+        size: images.first().map_or((0, 0), |l| (l.width, l.height)),
+        descriptor: descriptor(srgb, channels),
     };
     Ok(container(&header, blocks, zstd))
 }
 
-/// The RGBA8 texels of `map` of `level` as files store them (grey maps in R, G and B).
-fn rgba8(level: &Material, map: LevelMap, convention: NormalConvention) -> Vec<u8> {
-    let (nc, values) = map_values(level, map, true, convention);
-    values
-        .chunks_exact(nc)
-        .flat_map(|v| {
-            let c = |i: usize| quantise(v[i.min(nc - 1)], 8) as u8;
-            [c(0), c(1), c(2), 255]
-        })
-        .collect()
-}
-
-/// The UASTC blocks of each level of `map` (level 0 first).
-fn uastc_levels(
-    levels: &[Material],
-    map: LevelMap,
-    convention: NormalConvention,
-    srgb: bool,
-) -> Result<Vec<Vec<u8>>> {
-    let fail = |what: String| Error::Internal(format!("Basis Universal UASTC encoding: {what}"));
-    let slices = basis_slices(&encode_basis(levels, map, convention, srgb)?).map_err(fail)?;
-    if slices.len() != levels.len() {
-        return Err(fail(format!(
-            "{} levels in, {} slices out",
-            levels.len(),
-            slices.len()
-        )));
-    }
-    Ok(slices)
-}
-
-/// The `.basis` file of `map` as one UASTC image whose mips are `levels`.
-fn encode_basis(
-    levels: &[Material],
-    map: LevelMap,
-    convention: NormalConvention,
-    srgb: bool,
-) -> Result<Vec<u8>> {
+/// The `.basis` file of one UASTC image whose mips are `images`.
+fn encode_basis(images: &[Rgba8], srgb: bool) -> Result<Vec<u8>> {
     let mut params = CompressorParams::new();
     params.set_basis_format(BasisTextureFormat::UASTC4x4);
     params.set_uastc_quality_level(UASTC_QUALITY_DEFAULT);
@@ -93,13 +107,12 @@ fn encode_basis(
     });
     params.set_generate_mipmaps(false);
     params.set_print_status_to_stdout(false);
-    for (k, level) in levels.iter().enumerate() {
-        let texels = rgba8(level, map, convention);
+    for (k, level) in images.iter().enumerate() {
         let mut image = match k {
             0 => params.source_image_mut(0),
             _ => params.source_mipmap_image_mut(0, k as u32 - 1),
         };
-        image.init(&texels, level.width, level.height, 4);
+        image.init(&level.texels, level.width, level.height, 4);
     }
     // Files are encoded in parallel by the caller: one thread each.
     let mut compressor = Compressor::new(1);
@@ -205,11 +218,15 @@ mod tests {
         let levels = pyramid_cpu(Filter::Box, &generate(Pattern::Bricks, 40, 24, 2));
         for map in [LevelMap::BaseColor, LevelMap::Normal, LevelMap::Roughness] {
             let srgb = map == LevelMap::BaseColor;
-            let basis = encode_basis(&levels, map, NormalConvention::Gl, srgb).unwrap();
+            let images: Vec<Rgba8> = levels
+                .iter()
+                .map(|l| Rgba8::of_map(l, map, NormalConvention::Gl))
+                .collect();
+            let basis = encode_basis(&images, srgb).unwrap();
             let blocks = basis_slices(&basis).unwrap();
             let mut transcoder = Transcoder::new();
             transcoder.prepare_transcoding(&basis).unwrap();
-            for (k, level) in levels.iter().enumerate() {
+            for (k, image) in images.iter().enumerate() {
                 let parameters = TranscodeParameters {
                     level_index: k as u32,
                     ..Default::default()
@@ -217,7 +234,7 @@ mod tests {
                 let decoded = transcoder
                     .transcode_image_level(&basis, TranscoderTextureFormat::RGBA32, parameters)
                     .unwrap();
-                let source = rgba8(level, map, NormalConvention::Gl);
+                let source = &image.texels;
                 assert_eq!(decoded.len(), source.len(), "{map} level {k}");
                 let error = source
                     .iter()

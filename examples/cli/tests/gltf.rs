@@ -1,0 +1,124 @@
+//! `matmip gltf`: the bundled sample on a plane, as GLB and as .gltf with a
+//! .bin beside it. Each file is read back (its JSON, its KTX2 textures) and
+//! checked by the Khronos glTF-Validator (`scripts/gltf-validate`, node),
+//! which must also fail on a broken copy.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::{matmip, sample_dir, stderr};
+
+fn gltf(out: &Path, extra: &[&str]) {
+    let sample = sample_dir();
+    let mut args = vec!["gltf", "--material", sample.to_str().unwrap()];
+    args.extend(["--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    args.extend_from_slice(extra);
+    let o = matmip(&args, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+fn validate(files: &[&Path]) -> std::process::Output {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/gltf-validate");
+    Command::new(script)
+        .args(files)
+        .output()
+        .expect("scripts/gltf-validate runs")
+}
+
+/// The JSON chunk of a GLB.
+fn glb_json(bytes: &[u8]) -> serde_json::Value {
+    assert_eq!(&bytes[0..4], b"glTF");
+    let length = json_length(bytes);
+    assert_eq!(&bytes[16..20], b"JSON");
+    serde_json::from_slice(&bytes[20..20 + length]).expect("JSON chunk")
+}
+
+#[test]
+fn a_material_on_a_plane_with_every_level_and_anisotropy() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (glb, text) = (
+        tmp.path().join("bricks.glb"),
+        tmp.path().join("bricks.gltf"),
+    );
+    gltf(&glb, &[]);
+    gltf(&text, &["--filter", "box", "--zstd"]);
+    assert!(tmp.path().join("bricks.bin").exists());
+    let bytes = std::fs::read(&glb).expect("the GLB");
+    let json = glb_json(&bytes);
+    let material = &json["materials"][0];
+    assert_eq!(
+        material["extensions"]["KHR_materials_anisotropy"]["anisotropyStrength"],
+        1.0
+    );
+    assert_eq!(json["extensionsRequired"][0], "KHR_texture_basisu");
+    let bin_start = 20 + json_length(&bytes) + 8;
+    for (i, image) in json["images"]
+        .as_array()
+        .expect("images")
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(image["mimeType"], "image/ktx2");
+        let view = &json["bufferViews"][image["bufferView"].as_u64().unwrap() as usize];
+        let offset = bin_start + view["byteOffset"].as_u64().unwrap() as usize;
+        let length = view["byteLength"].as_u64().unwrap() as usize;
+        let reader = ktx2::Reader::new(&bytes[offset..offset + length]).expect("KTX2");
+        let header = reader.header();
+        assert_eq!(
+            (header.pixel_width, header.level_count),
+            (384, 9),
+            "image {i}"
+        );
+        assert_eq!(
+            reader.basic_dfd().and_then(|d| d.color_model),
+            Some(ktx2::ColorModel::UASTC)
+        );
+    }
+    let o = validate(&[&glb, &text]);
+    let report = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{report}{}", stderr(&o));
+    assert!(report.contains("0 errors, 0 warnings"), "{report}");
+
+    // A broken copy must fail: POSITION without its required bounds.
+    let mut broken: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&text).expect("the .gltf")).expect("JSON");
+    broken["accessors"][0]
+        .as_object_mut()
+        .expect("accessor")
+        .remove("min");
+    let bad = tmp.path().join("broken.gltf");
+    std::fs::write(&bad, serde_json::to_vec(&broken).unwrap()).unwrap();
+    let o = validate(&[&bad]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+/// Bytes of a GLB's JSON chunk.
+fn json_length(glb: &[u8]) -> usize {
+    u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize
+}
+
+#[test]
+fn bad_gltf_arguments_are_refused_before_any_work() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let sample = sample_dir();
+    for (out, extra, code) in [
+        ("plane.obj", vec![], 12),
+        ("plane.glb", vec!["--repeats", "0"], 12),
+        ("plane.glb", vec!["--filter", "nope"], 2),
+    ] {
+        let out = tmp.path().join(out);
+        let mut args = vec!["gltf", "--material", sample.to_str().unwrap(), "--out"];
+        args.push(out.to_str().unwrap());
+        args.extend(extra);
+        let o = matmip(&args, &[]);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+}
