@@ -171,13 +171,9 @@ impl Document {
     /// The binary glTF (GLB): header, JSON chunk, BIN chunk.
     pub fn to_glb(&self) -> Vec<u8> {
         let mut json = serde_json::to_vec(&self.json).unwrap_or_default();
-        while json.len() % 4 != 0 {
-            json.push(b' ');
-        }
+        pad(&mut json, b' ');
         let mut bin = self.bin.clone();
-        while bin.len() % 4 != 0 {
-            bin.push(0);
-        }
+        pad(&mut bin, 0);
         let total = 12 + 8 + json.len() + 8 + bin.len();
         let mut out = Vec::with_capacity(total);
         out.extend(b"glTF");
@@ -199,6 +195,14 @@ impl Document {
     }
 }
 
+/// Pads `bytes` with `fill` to a multiple of 4 bytes, as GLB chunks and
+/// buffer views want.
+fn pad(bytes: &mut Vec<u8>, fill: u8) {
+    while !bytes.len().is_multiple_of(4) {
+        bytes.push(fill);
+    }
+}
+
 /// The one binary buffer and its views.
 #[derive(Default)]
 struct Buffer {
@@ -209,9 +213,7 @@ struct Buffer {
 impl Buffer {
     /// Appends `bytes` (4-byte aligned) as a view, for `target` if given.
     fn bytes(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.data.len() % 4 != 0 {
-            self.data.push(0);
-        }
+        pad(&mut self.data, 0);
         let mut view =
             json!({"buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len()});
         if let Some(target) = target {
