@@ -12,8 +12,9 @@
 //!
 //! Every texture is a UASTC KTX2 image under `KHR_texture_basisu`
 //! ([`crate::material::basisu`]) holding matmip's levels, so viewers never
-//! make their own mips. The vertices carry tangents, which normal and
-//! anisotropy maps need.
+//! make their own mips (a PNG of level 0 can be added as each texture's
+//! core source, for viewers without KTX2). The vertices carry tangents,
+//! which normal and anisotropy maps need.
 
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -31,6 +32,11 @@ pub struct PlaneOptions {
     pub repeats: f32,
     /// Zstandard-supercompress the KTX2 levels.
     pub zstd: bool,
+    /// Also a PNG of level 0 of each texture, as the texture's core source,
+    /// for viewers without KTX2 (which then make their own mips); the KTX2
+    /// image stays the `KHR_texture_basisu` source, and the extension is
+    /// then used but not required.
+    pub fallback_png: bool,
 }
 
 /// A glTF document: its JSON and its one binary buffer.
@@ -95,6 +101,14 @@ pub fn material_plane(levels: &[Material], options: &PlaneOptions) -> Result<Doc
         .par_iter()
         .map(|t| t.ktx2(levels, options.zstd))
         .collect::<Result<_>>()?;
+    let fallbacks: Vec<Vec<u8>> = if options.fallback_png {
+        Texture::ALL
+            .par_iter()
+            .map(|t| png_of(&t.image(&levels[0])))
+            .collect::<Result<_>>()?
+    } else {
+        vec![]
+    };
     let mut bin = Buffer::default();
     let r = options.repeats;
     let positions = [
@@ -122,18 +136,29 @@ pub fn material_plane(levels: &[Material], options: &PlaneOptions) -> Result<Doc
         accessor(views[3], "VEC2", 4),
         {"bufferView": views[4], "componentType": 5123, "count": 6, "type": "SCALAR"},
     ]);
-    let image_json: Vec<Value> = images
+    let mut image_json: Vec<Value> = images
         .iter()
         .map(|bytes| json!({"bufferView": bin.bytes(bytes, None), "mimeType": "image/ktx2"}))
         .collect();
+    image_json.extend(
+        fallbacks
+            .iter()
+            .map(|bytes| json!({"bufferView": bin.bytes(bytes, None), "mimeType": "image/png"})),
+    );
     let textures: Vec<Value> = (0..images.len())
-        .map(|i| json!({"sampler": 0, "extensions": {"KHR_texture_basisu": {"source": i}}}))
+        .map(|i| {
+            let mut texture =
+                json!({"sampler": 0, "extensions": {"KHR_texture_basisu": {"source": i}}});
+            if options.fallback_png {
+                texture["source"] = json!(images.len() + i);
+            }
+            texture
+        })
         .collect();
     let index = |t: Texture| Texture::ALL.iter().position(|&u| u == t).unwrap_or(0);
     let json = json!({
         "asset": {"version": "2.0", "generator": format!("matmip {}", env!("CARGO_PKG_VERSION"))},
         "extensionsUsed": ["KHR_texture_basisu", "KHR_materials_anisotropy"],
-        "extensionsRequired": ["KHR_texture_basisu"],
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "name": options.name}],
@@ -161,10 +186,34 @@ pub fn material_plane(levels: &[Material], options: &PlaneOptions) -> Result<Doc
         "bufferViews": bin.views,
         "buffers": [{"byteLength": bin.data.len()}],
     });
+    let mut json = json;
+    if !options.fallback_png {
+        json["extensionsRequired"] = json!(["KHR_texture_basisu"]);
+    }
     Ok(Document {
         json,
         bin: bin.data,
     })
+}
+
+/// An 8-bit RGB PNG of `image` (its alpha dropped).
+fn png_of(image: &Rgba8) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    let rgb: Vec<u8> = image
+        .texels
+        .chunks_exact(4)
+        .flat_map(|t| [t[0], t[1], t[2]])
+        .collect();
+    let mut out = vec![];
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(
+            &rgb,
+            image.width,
+            image.height,
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| Error::Internal(format!("PNG fallback image: {e}")))?;
+    Ok(out)
 }
 
 impl Document {

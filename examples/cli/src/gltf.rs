@@ -42,6 +42,9 @@ pub struct GltfArgs {
     /// Zstandard-supercompress the KTX2 levels.
     #[arg(long)]
     zstd: bool,
+    /// Also a PNG of each texture's level 0 for viewers without KTX2 (they make their own mips).
+    #[arg(long)]
+    fallback_png: bool,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -105,6 +108,7 @@ pub fn run(args: &GltfArgs) -> Result<()> {
             name: report.name.clone(),
             repeats: args.repeats,
             zstd: args.zstd,
+            fallback_png: args.fallback_png,
         },
     )?;
     encoding.finish_and_clear();

@@ -43,7 +43,7 @@ fn a_material_on_a_plane_with_every_level_and_anisotropy() {
         tmp.path().join("bricks.gltf"),
     );
     gltf(&glb, &[]);
-    gltf(&text, &["--filter", "box", "--zstd"]);
+    gltf(&text, &["--filter", "box", "--zstd", "--fallback-png"]);
     assert!(tmp.path().join("bricks.bin").exists());
     let bytes = std::fs::read(&glb).expect("the GLB");
     let json = glb_json(&bytes);
@@ -74,6 +74,29 @@ fn a_material_on_a_plane_with_every_level_and_anisotropy() {
         assert_eq!(
             reader.basic_dfd().and_then(|d| d.color_model),
             Some(ktx2::ColorModel::UASTC)
+        );
+    }
+    let fallback: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&text).expect("the .gltf")).expect("JSON");
+    assert!(
+        fallback["extensionsRequired"].is_null(),
+        "optional with a fallback"
+    );
+    for (i, texture) in fallback["textures"]
+        .as_array()
+        .expect("textures")
+        .iter()
+        .enumerate()
+    {
+        let png = texture["source"].as_u64().expect("a core source") as usize;
+        assert_eq!(
+            fallback["images"][png]["mimeType"], "image/png",
+            "texture {i}"
+        );
+        let ktx2 = texture["extensions"]["KHR_texture_basisu"]["source"].as_u64();
+        assert_eq!(
+            fallback["images"][ktx2.unwrap() as usize]["mimeType"],
+            "image/ktx2"
         );
     }
     let o = validate(&[&glb, &text]);
