@@ -1,7 +1,8 @@
 //! `matmip gltf`: the bundled sample on a plane, as GLB and as .gltf with a
-//! .bin beside it. Each file is read back (its JSON, its KTX2 textures) and
-//! checked by the Khronos glTF-Validator (`scripts/gltf-validate`, node),
-//! which must also fail on a broken copy.
+//! .bin beside it. Each file is read back (its JSON, its KTX2 textures),
+//! checked by the Khronos glTF-Validator (`scripts/gltf-validate`, node) and
+//! loaded by three.js in headless Chromium (`scripts/browser-check`); both
+//! checks must also fail on a broken copy.
 
 mod common;
 
@@ -19,12 +20,15 @@ fn gltf(out: &Path, extra: &[&str]) {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
-fn validate(files: &[&Path]) -> std::process::Output {
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/gltf-validate");
-    Command::new(script)
+/// Runs `scripts/<script>` on `files`.
+fn script(script: &str, files: &[&Path]) -> std::process::Output {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scripts")
+        .join(script);
+    Command::new(path)
         .args(files)
         .output()
-        .expect("scripts/gltf-validate runs")
+        .unwrap_or_else(|e| panic!("scripts/{script} runs: {e}"))
 }
 
 /// The JSON chunk of a GLB.
@@ -99,10 +103,40 @@ fn a_material_on_a_plane_with_every_level_and_anisotropy() {
             "image/ktx2"
         );
     }
-    let o = validate(&[&glb, &text]);
+    let o = script("gltf-validate", &[&glb, &text]);
     let report = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(o.status.success(), "{report}{}", stderr(&o));
     assert!(report.contains("0 errors, 0 warnings"), "{report}");
+    let o = script("browser-check", &[&glb, &text]);
+    let report = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{report}{}", stderr(&o));
+    assert_eq!(
+        report
+            .matches(r#""levels":9,"generateMipmaps":false"#)
+            .count(),
+        10,
+        "{report}"
+    );
+
+    // Without KHR_texture_basisu three.js takes the PNG fallback and makes
+    // its own mips: the browser check must fail.
+    let mut png_only = fallback.clone();
+    for texture in png_only["textures"].as_array_mut().expect("textures") {
+        texture
+            .as_object_mut()
+            .expect("texture")
+            .remove("extensions");
+    }
+    let png_file = tmp.path().join("png-only.gltf");
+    std::fs::write(&png_file, serde_json::to_vec(&png_only).unwrap()).unwrap();
+    let o = script("browser-check", &[&png_file]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(stderr(&o).contains("runtime mips true"), "{}", stderr(&o));
 
     // A broken copy must fail: POSITION without its required bounds.
     let mut broken: serde_json::Value =
@@ -113,7 +147,7 @@ fn a_material_on_a_plane_with_every_level_and_anisotropy() {
         .remove("min");
     let bad = tmp.path().join("broken.gltf");
     std::fs::write(&bad, serde_json::to_vec(&broken).unwrap()).unwrap();
-    let o = validate(&[&bad]);
+    let o = script("gltf-validate", &[&bad]);
     assert_eq!(
         o.status.code(),
         Some(1),
