@@ -106,6 +106,15 @@ typedef enum MatmipMap {
   MATMIP_MAP_ANISOTROPY_ROUGHNESS = 7,
 } MatmipMap;
 
+// How `matmip_pyramid_write_ktx2` stores texels.
+typedef enum MatmipKtx2Encoding {
+  // Plain texels in the map's VkFormat (those of `matmip mips --format ktx2`).
+  MATMIP_KTX2_ENCODING_RAW = 0,
+  // UASTC blocks by Basis Universal, for glTF's KHR_texture_basisu
+  // (VK_FORMAT_UNDEFINED; viewers transcode them).
+  MATMIP_KTX2_ENCODING_UASTC = 1,
+} MatmipKtx2Encoding;
+
 // Where matmip builds chains: a Vulkan device or the CPU backend. Made by
 // matmip_context_create or matmip_context_create_from_vulkan, destroyed by
 // matmip_context_destroy; pyramids and materials made on it outlive it.
@@ -550,6 +559,28 @@ enum MatmipStatus matmip_pyramid_read(const struct MatmipPyramid *pyramid,
                                       void *dst,
                                       uintptr_t row_stride,
                                       uintptr_t dst_size);
+
+// Writes the whole chain of map `map` of `pyramid` as one KTX2 file at
+// `path`, level 0 first in the index and smallest first in the file,
+// normals in the GL convention. The file is replaced atomically: a failed
+// call leaves a previous file as it was.
+//
+// @param pyramid The pyramid.
+// @param map A MatmipMap value.
+// @param path The file to write (UTF-8, NUL-terminated).
+// @param encoding A MatmipKtx2Encoding value.
+// @param zstd Nonzero: Zstandard-supercompress each level.
+// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+//   MATMIP_STATUS_INVALID_ARGUMENT (an unknown map or encoding, a path that is not UTF-8,
+//   UASTC in a build without the basisu feature); MATMIP_STATUS_OUTPUT (the file cannot be written).
+//
+// # Safety
+// `path` is null or a NUL-terminated string.
+enum MatmipStatus matmip_pyramid_write_ktx2(const struct MatmipPyramid *pyramid,
+                                            uint32_t map,
+                                            const char *path,
+                                            uint32_t encoding,
+                                            uint32_t zstd);
 
 // Destroys a pyramid (null is ignored).
 //

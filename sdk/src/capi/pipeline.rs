@@ -7,7 +7,9 @@ use std::sync::Arc;
 use super::material::{MatmipMaterial, MatmipPixelFormat};
 use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Object};
 use crate::brdf::BrdfModel;
-use crate::material::{map_values, LevelMap, NormalConvention};
+use crate::material::{
+    ktx2_file, map_values, quantise, write_atomically, LevelMap, NormalConvention,
+};
 use crate::mip::{Filter, Method};
 use crate::mipnet::Model;
 use crate::{Backend, BackendKind, ContextOptions, Material, Validation};
@@ -459,6 +461,54 @@ pub unsafe extern "C" fn matmip_pyramid_read(
     })
 }
 
+/// How `matmip_pyramid_write_ktx2` stores texels.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MatmipKtx2Encoding {
+    /// Plain texels in the map's VkFormat (those of `matmip mips --format ktx2`).
+    Raw = 0,
+    /// UASTC blocks by Basis Universal, for glTF's KHR_texture_basisu
+    /// (VK_FORMAT_UNDEFINED; viewers transcode them).
+    Uastc = 1,
+}
+
+c_enum_from_u32!(MatmipKtx2Encoding, "KTX2 encoding", [Raw, Uastc]);
+
+/// Writes the whole chain of map `map` of `pyramid` as one KTX2 file at
+/// `path`, level 0 first in the index and smallest first in the file,
+/// normals in the GL convention. The file is replaced atomically: a failed
+/// call leaves a previous file as it was.
+///
+/// @param pyramid The pyramid.
+/// @param map A MatmipMap value.
+/// @param path The file to write (UTF-8, NUL-terminated).
+/// @param encoding A MatmipKtx2Encoding value.
+/// @param zstd Nonzero: Zstandard-supercompress each level.
+/// @return MATMIP_STATUS_SUCCESS; MATMIP_STATUS_NULL_POINTER; MATMIP_STATUS_INVALID_HANDLE;
+///   MATMIP_STATUS_INVALID_ARGUMENT (an unknown map or encoding, a path that is not UTF-8,
+///   UASTC in a build without the basisu feature); MATMIP_STATUS_OUTPUT (the file cannot be written).
+///
+/// # Safety
+/// `path` is null or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn matmip_pyramid_write_ktx2(
+    pyramid: *const MatmipPyramid,
+    map: u32,
+    path: *const c_char,
+    encoding: u32,
+    zstd: u32,
+) -> MatmipStatus {
+    guard("matmip_pyramid_write_ktx2", || {
+        let levels = levels(pyramid)?;
+        let map = LevelMap::from(MatmipMap::from_u32(map)?);
+        let path = text_arg(path, "path")?;
+        let uastc = MatmipKtx2Encoding::from_u32(encoding)? == MatmipKtx2Encoding::Uastc;
+        let bytes = ktx2_file(&levels, map, NormalConvention::Gl, zstd != 0, uastc)?;
+        write_atomically(Path::new(path), &bytes)?;
+        Ok(())
+    })
+}
+
 /// Writes map `map` of `l` into `dst` as `format` (see `matmip_pyramid_read`).
 ///
 /// # Safety
@@ -511,10 +561,8 @@ pub(crate) unsafe fn read_map(
                     };
                     let at = y * row_stride + (x * nc + c) * cb;
                     match cb {
-                        1 => out[at] = (v.clamp(0.0, 1.0) * 255.0).round() as u8,
-                        2 => out[at..at + 2].copy_from_slice(
-                            &((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_ne_bytes(),
-                        ),
+                        1 => out[at] = quantise(v, 8) as u8,
+                        2 => out[at..at + 2].copy_from_slice(&quantise(v, 16).to_ne_bytes()),
                         _ => out[at..at + 4].copy_from_slice(&v.to_ne_bytes()),
                     }
                 }

@@ -580,14 +580,24 @@ fn write_one(levels: &[Material], map: LevelMap, tmp: &Path, options: &WriteOpti
             bytes_to(&|out| write_exr(out, w, h, nc, &values).map_err(|e| e.to_string()))
         }
         OutputFormat::Ktx2 { zstd, uastc } => {
-            let convention = options.normal_convention;
-            let bytes = if uastc {
-                uastc_ktx2(levels, map, convention, zstd)?
-            } else {
-                super::ktx2::encode_ktx2(levels, map, convention, zstd)
-            };
+            let bytes = ktx2_file(levels, map, options.normal_convention, zstd, uastc)?;
             bytes_to(&|out| out.write_all(&bytes).map_err(|e| e.to_string()))
         }
+    }
+}
+
+/// The KTX2 file of `map` over `levels`: plain texels, or UASTC blocks.
+pub(crate) fn ktx2_file(
+    levels: &[Material],
+    map: LevelMap,
+    convention: NormalConvention,
+    zstd: bool,
+    uastc: bool,
+) -> Result<Vec<u8>> {
+    if uastc {
+        uastc_ktx2(levels, map, convention, zstd)
+    } else {
+        Ok(super::ktx2::encode_ktx2(levels, map, convention, zstd))
     }
 }
 
