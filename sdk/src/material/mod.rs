@@ -24,13 +24,17 @@ pub use load::{
     find_maps, load_folder, FolderMaps, FolderReader, FoundMap, LoadOptions, LoadReport,
 };
 pub use naming::{classify, MapKind};
-pub(crate) use raster::{quantise, read_input};
+#[cfg(feature = "capi")]
+pub(crate) use raster::quantise;
+pub(crate) use raster::read_input;
 pub use raster::{read as read_map, Raster};
+#[cfg(feature = "capi")]
+pub(crate) use write::ktx2_file;
+pub(crate) use write::map_values;
 pub use write::{
     check_output_dir, write_atomically, write_levels, write_material, OutputFormat, OutputSet,
     PngDepth, StreamedLevels, WriteOptions, WrittenFile,
 };
-pub(crate) use write::{ktx2_file, map_values};
 
 /// Height of the material plane above its mean at height-map value `h`,
 /// in level-0 plane units (the renderers' geometry and MIPNet's h' input).
