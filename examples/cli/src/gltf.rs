@@ -8,13 +8,9 @@ use std::time::Instant;
 use clap::Args;
 use matmip::gltf::{material_plane, PlaneOptions};
 use matmip::material::{load_folder, LoadOptions, OutputSet};
-use matmip::mip::Method;
 use matmip::{Error, Result};
 
-use crate::backend::BackendArg;
-use crate::eval::BrdfArg;
-use crate::methods::parse_method_name;
-use crate::mips::{bar, open_backend, peak_memory_bytes};
+use crate::mips::{bar, peak_memory_bytes, MethodArgs};
 
 #[derive(Args)]
 pub struct GltfArgs {
@@ -24,18 +20,8 @@ pub struct GltfArgs {
     /// Output file: .glb (binary), or .gltf with its buffer in a .bin beside it.
     #[arg(long)]
     out: PathBuf,
-    /// Mip filter (as `matmip mips --filter`).
-    #[arg(long, default_value = "mipnet", value_parser = parse_method_name)]
-    filter: String,
-    /// BRDF the mips are made for (picks the built-in MIPNet model).
-    #[arg(long, value_enum, default_value = "ggx")]
-    brdf: BrdfArg,
-    /// MIPNet model (.safetensors with its .json beside it) instead of the built-in one.
-    #[arg(long)]
-    model: Option<PathBuf>,
-    /// Where the chain is built.
-    #[arg(long, value_enum, default_value = "auto")]
-    backend: BackendArg,
+    #[command(flatten)]
+    chain: MethodArgs,
     /// Texture repeats across each side of the 1 m plane.
     #[arg(long, default_value_t = 4.0)]
     repeats: f32,
@@ -81,14 +67,14 @@ pub fn run(args: &GltfArgs) -> Result<()> {
         )));
     }
     let (name, bin_name) = output_names(&args.out)?;
-    let method = Method::from_name(&args.filter, args.model.as_deref(), args.brdf.model())?;
+    let method = args.chain.method()?;
     let folder = match args.out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
     let mut out = OutputSet::begin(&folder)?;
     let visible = !args.quiet && !args.json;
-    let backend = open_backend(args.backend.kind(), visible)?;
+    let backend = args.chain.open_backend(visible)?;
     let started = Instant::now();
     let (material, report) = load_folder(&args.material, &LoadOptions::default())?;
     let load = started.elapsed().as_secs_f64();

@@ -57,9 +57,9 @@ enum DepthArg {
     Sixteen,
 }
 
-/// What decides a material's outputs: shared by `mips` and `batch`.
+/// Which chain is built and where: shared by `mips`, `batch` and `gltf`.
 #[derive(Args, Clone)]
-pub struct BuildArgs {
+pub struct MethodArgs {
     /// Mip filter: mipnet (MIPNet, the default), box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear.
     #[arg(long, default_value = "mipnet", value_parser = parse_method_name)]
     filter: String,
@@ -72,6 +72,25 @@ pub struct BuildArgs {
     /// Where the chain is built.
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
+}
+
+impl MethodArgs {
+    /// The method (its model loaded and checked).
+    pub fn method(&self) -> Result<Method> {
+        Method::from_name(&self.filter, self.model.as_deref(), self.brdf.model())
+    }
+
+    /// Opens the backend these arguments ask for.
+    pub fn open_backend(&self, show_compiling: bool) -> Result<Backend> {
+        open_backend(self.backend.kind(), show_compiling)
+    }
+}
+
+/// What decides a material's outputs: shared by `mips` and `batch`.
+#[derive(Args, Clone)]
+pub struct BuildArgs {
+    #[command(flatten)]
+    chain: MethodArgs,
     /// Output file format.
     #[arg(long, value_enum, default_value = "png")]
     format: FormatArg,
@@ -188,12 +207,12 @@ impl BuildArgs {
                 )));
             }
         }
-        Method::from_name(&self.filter, self.model.as_deref(), self.brdf.model())
+        self.chain.method()
     }
 
     /// Opens the backend these arguments ask for.
     pub fn open_backend(&self, show_compiling: bool) -> Result<Backend> {
-        open_backend(self.backend.kind(), show_compiling)
+        self.chain.open_backend(show_compiling)
     }
 
     fn load_options(&self) -> LoadOptions {
@@ -246,8 +265,8 @@ impl BuildArgs {
     /// is not one: both give the same levels to 1e-4).
     pub fn output_options(&self) -> serde_json::Value {
         serde_json::json!({
-            "filter": self.filter,
-            "brdf": self.brdf.model().name(),
+            "filter": self.chain.filter,
+            "brdf": self.chain.brdf.model().name(),
             "format": self.format_name(),
             "zstd": self.zstd,
             "uastc": self.uastc,
@@ -381,7 +400,7 @@ pub fn build_material(
         "source": dir.to_string_lossy(),
         "filter": method.name(),
         "model": model_json(method),
-        "brdf": args.brdf.model().name(),
+        "brdf": args.chain.brdf.model().name(),
         "device": backend.description(),
         "normal_convention": write.normal_convention.name(),
         "format": args.format_name(),
