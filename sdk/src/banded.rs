@@ -23,8 +23,11 @@ use crate::mipnet::coarser_levels_batched;
 /// measured on the CPU backend at 2048^2 (`matmip-bench banded`): the
 /// decoded maps, the material, every level and the chain's planes.
 const WHOLE_BYTES_PER_TEXEL: [u64; 2] = [200, 300];
-/// Peak bytes a band texel takes, the same way: the band, its levels, the
-/// planes and the network's activations ([filter, MIPNet]).
+/// Peak bytes a band texel may take ([filter, MIPNet]): the band, its
+/// levels, the planes, the network's activations and the PNG streams. The
+/// 16K runs of `matmip-bench banded` peaked at about 270 (box, 128-row
+/// bands) and 440 (MIPNet, 64-row bands), the process's base included;
+/// these are bounds above that.
 const BAND_BYTES_PER_TEXEL: [u64; 2] = [400, 800];
 
 /// How a banded build cuts a material.
