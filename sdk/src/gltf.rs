@@ -21,6 +21,7 @@ use serde_json::{json, Value};
 
 use crate::error::{Error, Result};
 use crate::material::basisu::{uastc_ktx2, Rgba8};
+use crate::material::ktx2::UastcLevel;
 use crate::material::{map_values, LevelMap, Material, NormalConvention};
 
 /// How the plane is written.
@@ -32,6 +33,8 @@ pub struct PlaneOptions {
     pub repeats: f32,
     /// Zstandard-supercompress the KTX2 levels.
     pub zstd: bool,
+    /// The UASTC encoder's level.
+    pub uastc_level: UastcLevel,
     /// Also a PNG of level 0 of each texture, as the texture's core source,
     /// for viewers without KTX2 (which then make their own mips); the KTX2
     /// image stays the `KHR_texture_basisu` source, and the extension is
@@ -84,9 +87,10 @@ impl Texture {
     }
 
     /// The KTX2 file of this texture over `levels`.
-    fn ktx2(self, levels: &[Material], zstd: bool) -> Result<Vec<u8>> {
+    fn ktx2(self, levels: &[Material], options: &PlaneOptions) -> Result<Vec<u8>> {
         let images: Vec<Rgba8> = levels.iter().map(|l| self.image(l)).collect();
-        uastc_ktx2(&images, self == Texture::BaseColor, 3, zstd)
+        let srgb = self == Texture::BaseColor;
+        uastc_ktx2(&images, srgb, 3, options.zstd, options.uastc_level)
     }
 }
 
@@ -99,7 +103,7 @@ pub fn material_plane(levels: &[Material], options: &PlaneOptions) -> Result<Doc
     }
     let images: Vec<Vec<u8>> = Texture::ALL
         .par_iter()
-        .map(|t| t.ktx2(levels, options.zstd))
+        .map(|t| t.ktx2(levels, options))
         .collect::<Result<_>>()?;
     let fallbacks: Vec<Vec<u8>> = if options.fallback_png {
         Texture::ALL

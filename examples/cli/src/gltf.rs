@@ -7,10 +7,11 @@ use std::time::Instant;
 
 use clap::Args;
 use matmip::gltf::{material_plane, PlaneOptions};
+use matmip::material::ktx2::UastcLevel;
 use matmip::material::{load_folder, LoadOptions, OutputSet};
 use matmip::{Error, Result};
 
-use crate::mips::{bar, peak_memory_bytes, MethodArgs};
+use crate::mips::{bar, parse_uastc_level, peak_memory_bytes, MethodArgs};
 
 #[derive(Args)]
 pub struct GltfArgs {
@@ -28,6 +29,9 @@ pub struct GltfArgs {
     /// Zstandard-supercompress the KTX2 levels.
     #[arg(long)]
     zstd: bool,
+    /// The UASTC encoder's level: fastest, faster, default, slower, veryslow.
+    #[arg(long, default_value = "default", value_parser = parse_uastc_level)]
+    uastc_level: UastcLevel,
     /// Also a PNG of each texture's level 0 for viewers without KTX2 (they make their own mips).
     #[arg(long)]
     fallback_png: bool,
@@ -94,6 +98,7 @@ pub fn run(args: &GltfArgs) -> Result<()> {
             name: report.name.clone(),
             repeats: args.repeats,
             zstd: args.zstd,
+            uastc_level: args.uastc_level,
             fallback_png: args.fallback_png,
         },
     )?;

@@ -7,6 +7,7 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::banded::{build_banded, BandPlan};
+use matmip::material::ktx2::UastcLevel;
 use matmip::material::{
     write_levels, EdgeMode, FolderReader, LevelMap, LoadOptions, LoadReport, NormalConvention,
     OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
@@ -101,6 +102,9 @@ pub struct BuildArgs {
     /// viewers) instead of plain texels (KTX2 only).
     #[arg(long)]
     uastc: bool,
+    /// The UASTC encoder's level: fastest, faster, default, slower, veryslow.
+    #[arg(long, default_value = "default", value_parser = parse_uastc_level)]
+    uastc_level: UastcLevel,
     /// Normal-map convention of the input (auto: from the file name, else from the height map).
     #[arg(long, value_enum, default_value = "auto")]
     normal_convention: ConventionArg,
@@ -123,6 +127,14 @@ pub struct BuildArgs {
     /// written as it goes (PNG output), with the same levels.
     #[arg(long, value_name = "BYTES", default_value = "4G", value_parser = parse_bytes)]
     memory_budget: u64,
+}
+
+/// A UASTC encoder level by name.
+pub fn parse_uastc_level(text: &str) -> std::result::Result<UastcLevel, String> {
+    UastcLevel::from_name(text).ok_or_else(|| {
+        let names: Vec<&str> = UastcLevel::ALL.iter().map(|l| l.name()).collect();
+        format!("{text:?} is not a UASTC level ({})", names.join(", "))
+    })
 }
 
 /// A byte count such as 512M or 4G (binary multiples).
@@ -237,7 +249,7 @@ impl BuildArgs {
                 FormatArg::Exr => OutputFormat::Exr,
                 FormatArg::Ktx2 => OutputFormat::Ktx2 {
                     zstd: self.zstd,
-                    uastc: self.uastc,
+                    uastc: self.uastc.then_some(self.uastc_level),
                 },
             },
             png_depth: match self.png_depth {
@@ -269,7 +281,7 @@ impl BuildArgs {
             "brdf": self.chain.brdf.model().name(),
             "format": self.format_name(),
             "zstd": self.zstd,
-            "uastc": self.uastc,
+            "uastc": self.uastc.then(|| self.uastc_level.name()),
             "normal_convention": value_name(&self.normal_convention),
             "out_normal_convention": value_name(&self.out_normal_convention),
             "png_depth": value_name(&self.png_depth),

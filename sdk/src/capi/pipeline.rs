@@ -7,6 +7,7 @@ use std::sync::Arc;
 use super::material::{MatmipMaterial, MatmipPixelFormat};
 use super::{guard, handle_of, id, insert, write_out, Failure, MatmipStatus, Object};
 use crate::brdf::BrdfModel;
+use crate::material::ktx2::UastcLevel;
 use crate::material::{
     ktx2_file, map_values, quantise, write_atomically, LevelMap, NormalConvention,
 };
@@ -502,7 +503,8 @@ pub unsafe extern "C" fn matmip_pyramid_write_ktx2(
         let levels = levels(pyramid)?;
         let map = LevelMap::from(MatmipMap::from_u32(map)?);
         let path = text_arg(path, "path")?;
-        let uastc = MatmipKtx2Encoding::from_u32(encoding)? == MatmipKtx2Encoding::Uastc;
+        let uastc = (MatmipKtx2Encoding::from_u32(encoding)? == MatmipKtx2Encoding::Uastc)
+            .then_some(UastcLevel::Default);
         let bytes = ktx2_file(&levels, map, NormalConvention::Gl, zstd != 0, uastc)?;
         write_atomically(Path::new(path), &bytes)?;
         Ok(())

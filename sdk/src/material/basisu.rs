@@ -9,11 +9,9 @@
 //! format descriptor (VK_FORMAT_UNDEFINED, colour model 166), optionally
 //! Zstandard-supercompressed as the extension allows.
 
-use basis_universal::{
-    BasisTextureFormat, ColorSpace, Compressor, CompressorParams, UASTC_QUALITY_DEFAULT,
-};
+use basis_universal::{BasisTextureFormat, ColorSpace, Compressor, CompressorParams};
 
-use super::ktx2::{container, Header};
+use super::ktx2::{container, Header, UastcLevel};
 use super::raster::quantise;
 use super::{map_values, LevelMap, Material, NormalConvention};
 use crate::error::{Error, Result};
@@ -33,13 +31,14 @@ pub fn encode_uastc_ktx2(
     map: LevelMap,
     convention: NormalConvention,
     zstd: bool,
+    level: UastcLevel,
 ) -> Result<Vec<u8>> {
     let images: Vec<Rgba8> = levels
         .iter()
         .map(|level| Rgba8::of_map(level, map, convention))
         .collect();
     let channels = if map.channels() == 1 { 1 } else { 3 };
-    uastc_ktx2(&images, map == LevelMap::BaseColor, channels, zstd)
+    uastc_ktx2(&images, map == LevelMap::BaseColor, channels, zstd, level)
 }
 
 /// One level as 8-bit RGBA texels, alpha 255.
@@ -75,10 +74,16 @@ impl Rgba8 {
 }
 
 /// The UASTC KTX2 file of `images` (level 0 first), sRGB or linear, whose
-/// texels hold 3 channels or 1 (the same value in R, G and B).
-pub fn uastc_ktx2(images: &[Rgba8], srgb: bool, channels: usize, zstd: bool) -> Result<Vec<u8>> {
+/// texels hold 3 channels or 1 (the same value in R, G and B), encoded at `level`.
+pub fn uastc_ktx2(
+    images: &[Rgba8],
+    srgb: bool,
+    channels: usize,
+    zstd: bool,
+    level: UastcLevel,
+) -> Result<Vec<u8>> {
     let fail = |what: String| Error::Internal(format!("Basis Universal UASTC encoding: {what}"));
-    let blocks = basis_slices(&encode_basis(images, srgb)?).map_err(fail)?;
+    let blocks = basis_slices(&encode_basis(images, srgb, level)?).map_err(fail)?;
     if blocks.len() != images.len() {
         return Err(fail(format!(
             "{} levels in, {} slices out",
@@ -96,10 +101,10 @@ pub fn uastc_ktx2(images: &[Rgba8], srgb: bool, channels: usize, zstd: bool) -> 
 }
 
 /// The `.basis` file of one UASTC image whose mips are `images`.
-fn encode_basis(images: &[Rgba8], srgb: bool) -> Result<Vec<u8>> {
+fn encode_basis(images: &[Rgba8], srgb: bool, level: UastcLevel) -> Result<Vec<u8>> {
     let mut params = CompressorParams::new();
     params.set_basis_format(BasisTextureFormat::UASTC4x4);
-    params.set_uastc_quality_level(UASTC_QUALITY_DEFAULT);
+    params.set_uastc_quality_level(level.number());
     params.set_color_space(if srgb {
         ColorSpace::Srgb
     } else {
@@ -222,43 +227,49 @@ mod tests {
                 .iter()
                 .map(|l| Rgba8::of_map(l, map, NormalConvention::Gl))
                 .collect();
-            let basis = encode_basis(&images, srgb).unwrap();
-            let blocks = basis_slices(&basis).unwrap();
-            let mut transcoder = Transcoder::new();
-            transcoder.prepare_transcoding(&basis).unwrap();
-            for (k, image) in images.iter().enumerate() {
-                let parameters = TranscodeParameters {
-                    level_index: k as u32,
-                    ..Default::default()
-                };
-                let decoded = transcoder
-                    .transcode_image_level(&basis, TranscoderTextureFormat::RGBA32, parameters)
-                    .unwrap();
-                let source = &image.texels;
-                assert_eq!(decoded.len(), source.len(), "{map} level {k}");
-                let error = source
-                    .iter()
-                    .zip(&decoded)
-                    .map(|(a, b)| (*a as f64 - *b as f64).abs())
-                    .sum::<f64>()
-                    / source.len() as f64;
-                assert!(error < 3.0, "{map} level {k}: mean error {error:.2} codes");
-            }
-            for zstd in [false, true] {
-                let file = encode_uastc_ktx2(&levels, map, NormalConvention::Gl, zstd).unwrap();
-                let reader = ktx2::Reader::new(&file[..]).unwrap();
-                let header = reader.header();
-                assert_eq!(header.format, None, "VK_FORMAT_UNDEFINED");
-                assert_eq!(header.level_count as usize, levels.len());
-                assert_eq!((header.pixel_width, header.pixel_height), (40, 24));
-                assert_eq!(header.supercompression_scheme.is_some(), zstd);
-                let dfd = reader.basic_dfd().expect("basic DFD");
-                assert_eq!(dfd.color_model, Some(ktx2::ColorModel::UASTC));
-                assert_eq!(dfd.bytes_planes[0], 16);
-                let channel = dfd.sample_information[0].channel_type;
-                assert_eq!(channel as u32 == CHANNEL_RRR, map.channels() == 1, "{map}");
-                let stored = crate::material::ktx2::tests::decoded(&reader, zstd);
-                assert_eq!(stored, blocks, "{map}");
+            for level in [UastcLevel::Fastest, UastcLevel::Default] {
+                let basis = encode_basis(&images, srgb, level).unwrap();
+                let blocks = basis_slices(&basis).unwrap();
+                let mut transcoder = Transcoder::new();
+                transcoder.prepare_transcoding(&basis).unwrap();
+                for (k, image) in images.iter().enumerate() {
+                    let parameters = TranscodeParameters {
+                        level_index: k as u32,
+                        ..Default::default()
+                    };
+                    let decoded = transcoder
+                        .transcode_image_level(&basis, TranscoderTextureFormat::RGBA32, parameters)
+                        .unwrap();
+                    let source = &image.texels;
+                    assert_eq!(decoded.len(), source.len(), "{map} level {k}");
+                    let error = source
+                        .iter()
+                        .zip(&decoded)
+                        .map(|(a, b)| (*a as f64 - *b as f64).abs())
+                        .sum::<f64>()
+                        / source.len() as f64;
+                    assert!(
+                        error < 3.0,
+                        "{map} {level:?} level {k}: mean error {error:.2} codes"
+                    );
+                }
+                for zstd in [false, true] {
+                    let file =
+                        encode_uastc_ktx2(&levels, map, NormalConvention::Gl, zstd, level).unwrap();
+                    let reader = ktx2::Reader::new(&file[..]).unwrap();
+                    let header = reader.header();
+                    assert_eq!(header.format, None, "VK_FORMAT_UNDEFINED");
+                    assert_eq!(header.level_count as usize, levels.len());
+                    assert_eq!((header.pixel_width, header.pixel_height), (40, 24));
+                    assert_eq!(header.supercompression_scheme.is_some(), zstd);
+                    let dfd = reader.basic_dfd().expect("basic DFD");
+                    assert_eq!(dfd.color_model, Some(ktx2::ColorModel::UASTC));
+                    assert_eq!(dfd.bytes_planes[0], 16);
+                    let channel = dfd.sample_information[0].channel_type;
+                    assert_eq!(channel as u32 == CHANNEL_RRR, map.channels() == 1, "{map}");
+                    let stored = crate::material::ktx2::tests::decoded(&reader, zstd);
+                    assert_eq!(stored, blocks, "{map}");
+                }
             }
         }
     }

@@ -18,6 +18,51 @@ const IDENTIFIER: [u8; 12] = [
     0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
 ];
 
+/// How hard Basis Universal's UASTC encoder searches (its `-uastc_level`,
+/// 0-4): the faster levels encode several times faster for a little more
+/// error.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub enum UastcLevel {
+    Fastest,
+    Faster,
+    #[default]
+    Default,
+    Slower,
+    VerySlow,
+}
+
+impl UastcLevel {
+    /// Every level, fastest first.
+    pub const ALL: [UastcLevel; 5] = [
+        UastcLevel::Fastest,
+        UastcLevel::Faster,
+        UastcLevel::Default,
+        UastcLevel::Slower,
+        UastcLevel::VerySlow,
+    ];
+
+    /// The name the CLI takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            UastcLevel::Fastest => "fastest",
+            UastcLevel::Faster => "faster",
+            UastcLevel::Default => "default",
+            UastcLevel::Slower => "slower",
+            UastcLevel::VerySlow => "veryslow",
+        }
+    }
+
+    /// The level called `name`.
+    pub fn from_name(name: &str) -> Option<UastcLevel> {
+        UastcLevel::ALL.into_iter().find(|l| l.name() == name)
+    }
+
+    /// Basis Universal's number for it (0 fastest .. 4).
+    pub fn number(self) -> u32 {
+        self as u32
+    }
+}
+
 /// Zstandard, the KTX2 supercompression scheme 2.
 pub const SUPERCOMPRESSION_ZSTD: u32 = 2;
 

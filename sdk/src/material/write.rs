@@ -12,6 +12,7 @@ use rayon::prelude::*;
 
 use super::color::linear_to_srgb;
 use super::convention::NormalConvention;
+use super::ktx2::UastcLevel;
 use super::level_map::LevelMap;
 use super::png_out::PngStream;
 use super::Material;
@@ -26,10 +27,11 @@ pub enum OutputFormat {
     Exr,
     /// KTX 2.0, one file per map with every level ([`super::ktx2`]);
     /// `zstd`: Zstandard supercompression; `uastc`: UASTC blocks by Basis
-    /// Universal (`KHR_texture_basisu`) instead of plain texels.
+    /// Universal (`KHR_texture_basisu`), at that encoder level, instead of
+    /// plain texels.
     Ktx2 {
         zstd: bool,
-        uastc: bool,
+        uastc: Option<UastcLevel>,
     },
 }
 
@@ -592,12 +594,11 @@ pub(crate) fn ktx2_file(
     map: LevelMap,
     convention: NormalConvention,
     zstd: bool,
-    uastc: bool,
+    uastc: Option<UastcLevel>,
 ) -> Result<Vec<u8>> {
-    if uastc {
-        uastc_ktx2(levels, map, convention, zstd)
-    } else {
-        Ok(super::ktx2::encode_ktx2(levels, map, convention, zstd))
+    match uastc {
+        Some(level) => uastc_ktx2(levels, map, convention, zstd, level),
+        None => Ok(super::ktx2::encode_ktx2(levels, map, convention, zstd)),
     }
 }
 
@@ -607,12 +608,19 @@ fn uastc_ktx2(
     map: LevelMap,
     convention: NormalConvention,
     zstd: bool,
+    level: UastcLevel,
 ) -> Result<Vec<u8>> {
-    super::basisu::encode_uastc_ktx2(levels, map, convention, zstd)
+    super::basisu::encode_uastc_ktx2(levels, map, convention, zstd, level)
 }
 
 #[cfg(not(feature = "basisu"))]
-fn uastc_ktx2(_: &[Material], _: LevelMap, _: NormalConvention, _: bool) -> Result<Vec<u8>> {
+fn uastc_ktx2(
+    _: &[Material],
+    _: LevelMap,
+    _: NormalConvention,
+    _: bool,
+    _: UastcLevel,
+) -> Result<Vec<u8>> {
     Err(Error::InvalidArgument(
         "UASTC KTX2 needs matmip built with its basisu feature".into(),
     ))
