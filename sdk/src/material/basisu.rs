@@ -104,7 +104,7 @@ pub fn uastc_ktx2(
 fn encode_basis(images: &[Rgba8], srgb: bool, level: UastcLevel) -> Result<Vec<u8>> {
     let mut params = CompressorParams::new();
     params.set_basis_format(BasisTextureFormat::UASTC4x4);
-    params.set_uastc_quality_level(level.number());
+    set_level(&mut params, level);
     params.set_color_space(if srgb {
         ColorSpace::Srgb
     } else {
@@ -131,6 +131,20 @@ fn encode_basis(images: &[Rgba8], srgb: bool, level: UastcLevel) -> Result<Vec<u
         compressor.process().map_err(|e| fail(format!("{e:?}")))?;
     }
     Ok(compressor.basis_file().to_vec())
+}
+
+/// Sets the UASTC level of `params`. The crate's `set_uastc_quality_level`
+/// ORs the level into flags that already hold the default level, so it can
+/// never select a faster one; this clears the level bits first.
+fn set_level(params: &mut CompressorParams, level: UastcLevel) {
+    use basis_universal::sys;
+    // SAFETY: `params.0` is the live parameter object the crate allocated.
+    unsafe {
+        let flags = sys::compressor_params_get_pack_uastc_flags(params.0);
+        let mask = sys::UastcPackFlags_PackUASTCLevelMask;
+        let level = level.number() as sys::UastcPackFlags;
+        sys::compressor_params_set_pack_uastc_flags(params.0, (flags & !mask) | level);
+    }
 }
 
 /// Little-endian unsigned integer of `n` bytes at `at` of `file`.
@@ -227,9 +241,11 @@ mod tests {
                 .iter()
                 .map(|l| Rgba8::of_map(l, map, NormalConvention::Gl))
                 .collect();
+            let mut by_level = vec![];
             for level in [UastcLevel::Fastest, UastcLevel::Default] {
                 let basis = encode_basis(&images, srgb, level).unwrap();
                 let blocks = basis_slices(&basis).unwrap();
+                by_level.push(blocks.clone());
                 let mut transcoder = Transcoder::new();
                 transcoder.prepare_transcoding(&basis).unwrap();
                 for (k, image) in images.iter().enumerate() {
@@ -270,6 +286,11 @@ mod tests {
                     let stored = crate::material::ktx2::tests::decoded(&reader, zstd);
                     assert_eq!(stored, blocks, "{map}");
                 }
+            }
+            // The level reaches the encoder: on the textured maps its
+            // searches choose other blocks (the bricks' roughness is flat).
+            if map != LevelMap::Roughness {
+                assert_ne!(by_level[0], by_level[1], "{map}: fastest and default agree");
             }
         }
     }
