@@ -597,33 +597,14 @@ pub(crate) fn ktx2_file(
     uastc: Option<UastcLevel>,
 ) -> Result<Vec<u8>> {
     match uastc {
-        Some(level) => uastc_ktx2(levels, map, convention, zstd, level),
+        #[cfg(feature = "basisu")]
+        Some(level) => super::basisu::encode_uastc_ktx2(levels, map, convention, zstd, level),
+        #[cfg(not(feature = "basisu"))]
+        Some(_) => Err(Error::InvalidArgument(
+            "UASTC KTX2 needs matmip built with its basisu feature".into(),
+        )),
         None => Ok(super::ktx2::encode_ktx2(levels, map, convention, zstd)),
     }
-}
-
-#[cfg(feature = "basisu")]
-fn uastc_ktx2(
-    levels: &[Material],
-    map: LevelMap,
-    convention: NormalConvention,
-    zstd: bool,
-    level: UastcLevel,
-) -> Result<Vec<u8>> {
-    super::basisu::encode_uastc_ktx2(levels, map, convention, zstd, level)
-}
-
-#[cfg(not(feature = "basisu"))]
-fn uastc_ktx2(
-    _: &[Material],
-    _: LevelMap,
-    _: NormalConvention,
-    _: bool,
-    _: UastcLevel,
-) -> Result<Vec<u8>> {
-    Err(Error::InvalidArgument(
-        "UASTC KTX2 needs matmip built with its basisu feature".into(),
-    ))
 }
 
 fn write_exr(
