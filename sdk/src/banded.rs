@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::material::{
     level_sizes, FolderReader, Material, OutputSet, StreamedLevels, WriteOptions, WrittenFile,
 };
-use crate::mip::{EncodedLevel, Filter, Method};
+use crate::mip::{box_occlusion, EncodedLevel, Filter, Method};
 use crate::mipnet::coarser_levels_batched;
 
 /// Peak bytes a texel of a whole-material build takes ([filter, MIPNet]),
@@ -109,7 +109,8 @@ pub fn build_banded(
             "a {width}x{height} material has no level {b} to cut into bands at"
         )));
     }
-    let mut streams = StreamedLevels::begin(out, options, &sizes[..=b])?;
+    let has_occlusion = reader.has_occlusion();
+    let mut streams = StreamedLevels::begin(out, options, &sizes[..=b], has_occlusion)?;
     let filters: Vec<Filter> = match method {
         Method::Filter(f) => vec![*f],
         Method::MipNet(model) => model.bases.clone(),
@@ -143,7 +144,8 @@ pub fn build_banded(
         .into_iter()
         .filter_map(EncodedLevel::stack)
         .collect();
-    let coarse = match (method, kept) {
+    let level_b = kept[1].clone();
+    let mut coarse = match (method, kept) {
         (Method::Filter(_), _) => stacked
             .first()
             .map(EncodedLevel::coarser_levels)
@@ -153,6 +155,12 @@ pub fn build_banded(
         }
         (Method::MipNet(_), _) => vec![],
     };
+    if let Some(level_b) = level_b.filter(|_| has_occlusion) {
+        let mut chain = vec![level_b];
+        chain.append(&mut coarse);
+        box_occlusion(&mut chain);
+        coarse = chain.split_off(1);
+    }
     Ok(BandedBuild {
         sizes,
         files: streams.finish(&coarse)?,

@@ -5,7 +5,9 @@
 //! per side. Its material uses:
 //! - baseColorTexture: base color, sRGB;
 //! - normalTexture: the normal (OpenGL convention, as glTF has it);
-//! - metallicRoughnessTexture: G the anisotropy base roughness, B metallic;
+//! - metallicRoughnessTexture: G the anisotropy base roughness, B metallic,
+//!   and R the ambient occlusion, which is then also the occlusionTexture
+//!   (glTF's packed ORM) when the material has an occlusion map;
 //! - `KHR_materials_anisotropy`: the anisotropy map (RG direction, B
 //!   strength) with anisotropyStrength 1, so the roughness tensor's
 //!   stretch shows.
@@ -22,7 +24,7 @@ use serde_json::{json, Value};
 use crate::error::{Error, Result};
 use crate::material::basisu::{uastc_ktx2, Rgba8};
 use crate::material::ktx2::UastcLevel;
-use crate::material::{map_values, LevelMap, Material, NormalConvention};
+use crate::material::{map_values, occlusion_or_none, LevelMap, Material, NormalConvention};
 
 /// How the plane is written.
 #[derive(Clone, Debug)]
@@ -76,10 +78,11 @@ impl Texture {
             Texture::MetallicRoughness => {
                 let (_, roughness) = map_values(level, LevelMap::AnisotropyRoughness, true, gl);
                 let (_, metallic) = map_values(level, LevelMap::Metallic, true, gl);
-                let values: Vec<f32> = roughness
-                    .iter()
+                let values: Vec<f32> = occlusion_or_none(level)
+                    .into_iter()
+                    .zip(&roughness)
                     .zip(&metallic)
-                    .flat_map(|(&r, &m)| [1.0, r, m])
+                    .flat_map(|((o, &r), &m)| [o, r, m])
                     .collect();
                 Rgba8::from_values(level, 3, &values)
             }
@@ -160,6 +163,21 @@ pub fn material_plane(levels: &[Material], options: &PlaneOptions) -> Result<Doc
         })
         .collect();
     let index = |t: Texture| Texture::ALL.iter().position(|&u| u == t).unwrap_or(0);
+    let mut material = json!({
+        "name": options.name,
+        "pbrMetallicRoughness": {
+            "baseColorTexture": {"index": index(Texture::BaseColor)},
+            "metallicRoughnessTexture": {"index": index(Texture::MetallicRoughness)},
+        },
+        "normalTexture": {"index": index(Texture::Normal)},
+        "extensions": {"KHR_materials_anisotropy": {
+            "anisotropyStrength": 1.0,
+            "anisotropyTexture": {"index": index(Texture::Anisotropy)},
+        }},
+    });
+    if !levels[0].occlusion.is_empty() {
+        material["occlusionTexture"] = json!({"index": index(Texture::MetallicRoughness)});
+    }
     let json = json!({
         "asset": {"version": "2.0", "generator": format!("matmip {}", env!("CARGO_PKG_VERSION"))},
         "extensionsUsed": ["KHR_texture_basisu", "KHR_materials_anisotropy"],
@@ -171,18 +189,7 @@ pub fn material_plane(levels: &[Material], options: &PlaneOptions) -> Result<Doc
             "indices": 4,
             "material": 0,
         }]}],
-        "materials": [{
-            "name": options.name,
-            "pbrMetallicRoughness": {
-                "baseColorTexture": {"index": index(Texture::BaseColor)},
-                "metallicRoughnessTexture": {"index": index(Texture::MetallicRoughness)},
-            },
-            "normalTexture": {"index": index(Texture::Normal)},
-            "extensions": {"KHR_materials_anisotropy": {
-                "anisotropyStrength": 1.0,
-                "anisotropyTexture": {"index": index(Texture::Anisotropy)},
-            }},
-        }],
+        "materials": [material],
         "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}],
         "textures": textures,
         "images": image_json,

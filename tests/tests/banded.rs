@@ -22,6 +22,7 @@ fn write_options() -> WriteOptions {
         format: OutputFormat::Png,
         png_depth: PngDepth::Auto,
         normal_convention: NormalConvention::Gl,
+        pack_orm: false,
     }
 }
 

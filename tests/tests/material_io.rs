@@ -114,6 +114,7 @@ fn convention_detected_from_height_and_overridden_by_flag() {
         format: OutputFormat::Png,
         png_depth: PngDepth::Sixteen,
         normal_convention: NormalConvention::Dx,
+        pack_orm: false,
     };
     let mut out = OutputSet::begin(p).unwrap();
     write_material(&m, &mut out, "wall", &opts).unwrap();
@@ -164,6 +165,7 @@ fn levels_round_trip_through_exr() {
         format: OutputFormat::Exr,
         png_depth: PngDepth::Auto,
         normal_convention: NormalConvention::Gl,
+        pack_orm: false,
     };
     let mut out = OutputSet::begin(dir.path()).unwrap();
     let files = write_levels(&levels, &mut out, &opts, &mut |_, _| {}).unwrap();
@@ -269,6 +271,7 @@ mod normal_rules {
             format: OutputFormat::Exr,
             png_depth: PngDepth::Auto,
             normal_convention: NormalConvention::Gl,
+            pack_orm: false,
         };
         let mut out = OutputSet::begin(dir.path()).unwrap();
         write_material(&m, &mut out, "own", &opts).unwrap();

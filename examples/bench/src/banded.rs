@@ -49,6 +49,7 @@ pub fn run(args: &BandedArgs) -> Result<(), BoxError> {
                 format: OutputFormat::Png,
                 png_depth: PngDepth::Auto,
                 normal_convention: NormalConvention::Gl,
+                pack_orm: false,
             };
             write_material(
                 &generate(Pattern::Rock, 1024, 1024, 1),

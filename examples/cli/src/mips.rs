@@ -9,8 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use matmip::banded::{build_banded, BandPlan};
 use matmip::material::ktx2::UastcLevel;
 use matmip::material::{
-    write_levels, EdgeMode, FolderReader, LevelMap, LoadOptions, LoadReport, NormalConvention,
-    OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
+    write_levels, written_maps, EdgeMode, FolderReader, LoadOptions, LoadReport,
+    NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
 };
 use matmip::mip::{Method, WallTimes};
 use matmip::{Backend, ContextOptions, Result};
@@ -46,6 +46,12 @@ enum OutConventionArg {
 enum EdgeArg {
     Repeat,
     Clamp,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum PackArg {
+    /// glTF's occlusion-roughness-metallic texture (R occlusion, G roughness, B metallic).
+    Orm,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -114,6 +120,9 @@ pub struct BuildArgs {
     /// Bit depth of PNG output.
     #[arg(long, value_enum, default_value = "auto")]
     png_depth: DepthArg,
+    /// Also write a packed texture per level: orm (`orm_mip<k>`, glTF's occlusionTexture and metallicRoughnessTexture in one).
+    #[arg(long, value_enum)]
+    pack: Option<PackArg>,
     /// Border handling where neighbours are read: repeat (tileable maps) or clamp.
     #[arg(long, value_enum, default_value = "repeat")]
     edge: EdgeArg,
@@ -262,6 +271,7 @@ impl BuildArgs {
                 OutConventionArg::Gl => NormalConvention::Gl,
                 OutConventionArg::Dx => NormalConvention::Dx,
             },
+            pack_orm: self.pack == Some(PackArg::Orm),
         }
     }
 
@@ -286,6 +296,7 @@ impl BuildArgs {
             "out_normal_convention": value_name(&self.out_normal_convention),
             "png_depth": value_name(&self.png_depth),
             "edge": value_name(&self.edge),
+            "pack": self.pack.as_ref().map(value_name),
         })
     }
 }
@@ -349,6 +360,7 @@ pub fn build_material(
     let load = started.elapsed().as_secs_f64();
     on_loaded(reader.report(), reader.size());
     let write = args.write_options(reader.report().normal_convention);
+    let maps = written_maps(reader.has_occlusion(), &write);
 
     let t = Instant::now();
     let mut banded = None;
@@ -388,7 +400,7 @@ pub fn build_material(
             let file_count = match args.format {
                 FormatArg::Ktx2 => 1,
                 _ => pyramid.levels.len(),
-            } * LevelMap::ALL.len();
+            } * maps.len();
             let writing = bar(visible, file_count as u64, "writing");
             let files = write_levels(&pyramid.levels, &mut out, &write, &mut |done, _| {
                 writing.set_position(done as u64)
@@ -417,8 +429,8 @@ pub fn build_material(
         "normal_convention": write.normal_convention.name(),
         "format": args.format_name(),
         "supercompression": if args.zstd { "zstd" } else { "none" },
-        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| LevelMap::ALL.iter().map(|m| serde_json::json!({"map": m, "vk_format": if args.uastc { "VK_FORMAT_UNDEFINED (UASTC, KHR_texture_basisu)" } else { matmip::material::ktx2::Ktx2Format::of_map(*m).name() }})).collect::<Vec<_>>()),
-        "maps": LevelMap::ALL.iter().map(|map| serde_json::json!({"map": map, "encoding": map.encoding()})).collect::<Vec<_>>(),
+        "ktx2_formats": matches!(args.format, FormatArg::Ktx2).then(|| maps.iter().map(|m| serde_json::json!({"map": m, "vk_format": if args.uastc { "VK_FORMAT_UNDEFINED (UASTC, KHR_texture_basisu)" } else { matmip::material::ktx2::Ktx2Format::of_map(*m).name() }})).collect::<Vec<_>>()),
+        "maps": maps.iter().map(|map| serde_json::json!({"map": map, "encoding": map.encoding()})).collect::<Vec<_>>(),
         "levels": levels_json(&levels),
         "files": files,
     });
@@ -466,7 +478,7 @@ fn print_report(report: &LoadReport, (width, height): (u32, u32)) {
     eprintln!("material {} ({width}x{height})", report.name);
     for m in &report.maps {
         eprintln!(
-            "  {:<16} {} ({} ch, {}-bit)",
+            "  {:<17} {} ({} ch, {}-bit)",
             m.kind.name(),
             m.path.display(),
             m.channels,

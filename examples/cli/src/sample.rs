@@ -60,6 +60,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
         format: OutputFormat::Png,
         png_depth: PngDepth::Auto,
         normal_convention: NormalConvention::Gl,
+        pack_orm: false,
     };
     let mut out = OutputSet::begin(&args.out)?;
     let files = write_material(&material, &mut out, args.pattern.name(), &options)?;

@@ -37,15 +37,6 @@ fn fails_with(material: &Path, code: i32, needle: &str) {
     assert!(!out.exists(), "an output folder was left behind");
 }
 
-/// A copy of the bundled sample in a temp folder.
-fn sample_copy() -> tempfile::TempDir {
-    let tmp = tempfile::tempdir().expect("temp dir");
-    for entry in std::fs::read_dir(sample_dir()).expect("sample exists") {
-        let p = entry.expect("entry").path();
-        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).expect("copy");
-    }
-    tmp
-}
 
 #[test]
 fn mips_of_the_bundled_sample() {

@@ -106,10 +106,11 @@ impl Backend {
             return method.pyramid(ctx, level0, progress);
         }
         let clock = Instant::now();
-        let levels = match method {
+        let mut levels = match method {
             Method::Filter(f) => mip::pyramid_cpu(*f, level0),
             Method::MipNet(model) => mipnet::pyramid_batched(model, level0, progress),
         };
+        mip::box_occlusion(&mut levels);
         Ok(Pyramid {
             method: method.label(),
             levels,

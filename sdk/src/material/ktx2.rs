@@ -81,10 +81,15 @@ impl Ktx2Format {
     pub fn of_map(map: LevelMap) -> Ktx2Format {
         match map {
             LevelMap::BaseColor => Ktx2Format::R8G8B8A8Srgb,
-            LevelMap::Anisotropy => Ktx2Format::R8G8B8A8Unorm,
+            LevelMap::Anisotropy | LevelMap::OcclusionRoughnessMetallic => {
+                Ktx2Format::R8G8B8A8Unorm
+            }
             LevelMap::Normal | LevelMap::Tensor => Ktx2Format::R16G16B16A16Sfloat,
             LevelMap::Metallic => Ktx2Format::R8Unorm,
-            LevelMap::Roughness | LevelMap::Height | LevelMap::AnisotropyRoughness => {
+            LevelMap::Roughness
+            | LevelMap::Height
+            | LevelMap::AnisotropyRoughness
+            | LevelMap::Occlusion => {
                 Ktx2Format::R16Unorm
             }
         }

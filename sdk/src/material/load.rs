@@ -116,11 +116,7 @@ pub fn find_maps(dir: &Path) -> Result<FolderMaps> {
         list.sort_by_key(|(p, c)| preference(p, *c));
         let mut it = list.into_iter();
         if let Some((path, conv)) = it.next() {
-            if kind == MapKind::Occlusion {
-                ignored.push(path);
-            } else {
-                chosen.push((kind, path, conv));
-            }
+            chosen.push((kind, path, conv));
         }
         ignored.extend(it.map(|(p, _)| p));
     }
@@ -237,6 +233,11 @@ impl FolderReader {
         &self.report
     }
 
+    /// Whether the material has ambient occlusion (its own map, or a packed ORM's R).
+    pub fn has_occlusion(&self) -> bool {
+        self.rules.occlusion.is_some()
+    }
+
     /// The material's width and height.
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
@@ -320,6 +321,8 @@ struct Rules {
     /// 1 - value: the roughness source is a gloss map.
     gloss: bool,
     metallic: Source,
+    /// Where ambient occlusion comes from; `None`: the material has none.
+    occlusion: Option<Source>,
 }
 
 /// Rows read at a time while the rules are decided.
@@ -528,6 +531,17 @@ impl Rules {
             ));
             Source::Default
         };
+        let occlusion = if maps.contains_key(&MapKind::Occlusion) {
+            Some(Source::Map(MapKind::Occlusion, 0))
+        } else if let Some(p) = &orm {
+            report.notices.push(format!(
+                "ambient occlusion read from the R channel of {}",
+                p.display()
+            ));
+            Some(Source::Map(MapKind::OcclusionRoughnessMetallic, 0))
+        } else {
+            None
+        };
         Ok(Rules {
             color_float: color.is_some_and(|c| c.float),
             height_range,
@@ -535,6 +549,7 @@ impl Rules {
             roughness,
             gloss,
             metallic,
+            occlusion,
         })
     }
 
@@ -592,6 +607,9 @@ impl Rules {
                 .collect(),
             metallic: channel(self.metallic, defaults::METALLIC, &|v| v.clamp(0.0, 1.0)),
             height_map,
+            occlusion: self
+                .occlusion
+                .map_or_else(Vec::new, |s| channel(s, 1.0, &|v| v.clamp(0.0, 1.0))),
         }
     }
 }

@@ -30,10 +30,10 @@ pub(crate) use raster::read_input;
 pub use raster::{read as read_map, Raster};
 #[cfg(feature = "capi")]
 pub(crate) use write::ktx2_file;
-pub(crate) use write::map_values;
+pub(crate) use write::{map_values, occlusion_or_none};
 pub use write::{
-    check_output_dir, write_atomically, write_levels, write_material, OutputFormat, OutputSet,
-    PngDepth, StreamedLevels, WriteOptions, WrittenFile,
+    check_output_dir, write_atomically, write_levels, write_material, written_maps, OutputFormat,
+    OutputSet, PngDepth, StreamedLevels, WriteOptions, WrittenFile,
 };
 
 /// Height of the material plane above its mean at height-map value `h`,
@@ -132,6 +132,10 @@ pub struct Material {
     pub metallic: Vec<f32>,
     /// Height in [0, 1].
     pub height_map: Vec<f32>,
+    /// Ambient occlusion in [0, 1] (1: unoccluded), or empty when the
+    /// material has no occlusion map. The filters never see it: every chain
+    /// box filters it beside the other maps ([`crate::mip::box_occlusion`]).
+    pub occlusion: Vec<f32>,
 }
 
 impl Material {
@@ -154,6 +158,7 @@ impl Material {
             roughness: vec![roughness; n],
             metallic: vec![metallic; n],
             height_map: vec![h; n],
+            occlusion: vec![],
         }
     }
 
@@ -185,6 +190,7 @@ impl Material {
         self.roughness.extend(below.roughness);
         self.metallic.extend(below.metallic);
         self.height_map.extend(below.height_map);
+        self.occlusion.extend(below.occlusion);
     }
 
     /// The `w x h` texels from `(x0, y0)`; the rectangle must lie inside the map.
@@ -207,6 +213,11 @@ impl Material {
             roughness: (0..n).map(|i| self.roughness[index(i)]).collect(),
             metallic: (0..n).map(|i| self.metallic[index(i)]).collect(),
             height_map: (0..n).map(|i| self.height_map[index(i)]).collect(),
+            occlusion: if self.occlusion.is_empty() {
+                vec![]
+            } else {
+                (0..n).map(|i| self.occlusion[index(i)]).collect()
+            },
         }
     }
 }

@@ -15,7 +15,7 @@ pub enum MapKind {
     Height,
     /// Packed R occlusion, G roughness, B metallic (glTF ORM, Unreal ARM).
     OcclusionRoughnessMetallic,
-    /// Ambient occlusion: recognised, not used by the mip filters.
+    /// Ambient occlusion: box filtered beside the chain, never seen by the filters.
     Occlusion,
 }
 

@@ -51,6 +51,21 @@ pub struct WriteOptions {
     pub png_depth: PngDepth,
     /// Convention of the written normal maps.
     pub normal_convention: NormalConvention,
+    /// Also the packed occlusion-roughness-metallic map of glTF per level.
+    pub pack_orm: bool,
+}
+
+/// The maps an output writes per level: every one of [`LevelMap::ALL`],
+/// occlusion when the material has it, the packed ORM map when asked for.
+pub fn written_maps(has_occlusion: bool, options: &WriteOptions) -> Vec<LevelMap> {
+    let mut maps = LevelMap::ALL.to_vec();
+    maps.extend(has_occlusion.then_some(LevelMap::Occlusion));
+    maps.extend(
+        options
+            .pack_orm
+            .then_some(LevelMap::OcclusionRoughnessMetallic),
+    );
+    maps
 }
 
 /// One written file.
@@ -290,23 +305,30 @@ pub fn write_levels(
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
+    let has_occlusion = levels.first().is_some_and(|l| !l.occlusion.is_empty());
+    let maps = written_maps(has_occlusion, options);
     let files = if matches!(options.format, OutputFormat::Ktx2 { .. }) {
-        LevelMap::ALL
-            .iter()
+        maps.iter()
             .map(|&map| (levels, map, 0, format!("{map}.{ext}")))
             .collect()
     } else {
-        level_files(0, levels, ext)
+        level_files(0, levels, &maps, ext)
     };
     write_set(out, files, options, on_file)
 }
 
-/// One file per map of each of `levels`, the first being level `first`.
-fn level_files<'a>(first: usize, levels: &'a [Material], ext: &str) -> FileSet<'a> {
+/// One file per map of `maps` of each of `levels`, the first being level `first`.
+fn level_files<'a>(
+    first: usize,
+    levels: &'a [Material],
+    maps: &[LevelMap],
+    ext: &str,
+) -> FileSet<'a> {
     (0..levels.len())
         .flat_map(|i| {
             let k = first + i;
-            LevelMap::ALL.map(|map| (&levels[i..=i], map, k, level_file_name(map, k, ext)))
+            maps.iter()
+                .map(move |&map| (&levels[i..=i], map, k, level_file_name(map, k, ext)))
         })
         .collect()
 }
@@ -322,18 +344,22 @@ fn level_file_name(map: LevelMap, level: usize, ext: &str) -> String {
 pub struct StreamedLevels<'a> {
     out: &'a mut OutputSet,
     options: WriteOptions,
-    /// Per streamed level, one stream per map in [`LevelMap::ALL`] order, and the files.
+    /// The maps of every level ([`written_maps`]).
+    maps: Vec<LevelMap>,
+    /// Per streamed level, one stream per map of `maps`, and the files.
     streams: Vec<Vec<(PngStream, Staged)>>,
     files: Vec<WrittenFile>,
 }
 
 impl<'a> StreamedLevels<'a> {
     /// Stages levels `0..sizes.len()` (of those sizes) in `out`, to be
-    /// written band by band. PNG only: the other formats need whole levels.
+    /// written band by band, for a material with or without an occlusion
+    /// map. PNG only: the other formats need whole levels.
     pub fn begin(
         out: &'a mut OutputSet,
         options: &WriteOptions,
         sizes: &[(u32, u32)],
+        has_occlusion: bool,
     ) -> Result<Self> {
         if options.format != OutputFormat::Png {
             return Err(Error::InvalidArgument(
@@ -341,11 +367,12 @@ impl<'a> StreamedLevels<'a> {
                     .into(),
             ));
         }
+        let maps = written_maps(has_occlusion, options);
         let mut streams = vec![];
         let mut files = vec![];
         for (k, &size) in sizes.iter().enumerate() {
             let mut level = vec![];
-            for map in LevelMap::ALL {
+            for &map in &maps {
                 let target = out.reserve(&level_file_name(map, k, extension(options.format)))?;
                 let png =
                     PngStream::create(&target.tmp, size, map.channels(), map, options.png_depth)
@@ -364,6 +391,7 @@ impl<'a> StreamedLevels<'a> {
         Ok(StreamedLevels {
             out,
             options: options.clone(),
+            maps,
             streams,
             files,
         })
@@ -377,7 +405,7 @@ impl<'a> StreamedLevels<'a> {
         let options = &self.options;
         streams
             .par_iter_mut()
-            .zip(LevelMap::ALL.par_iter())
+            .zip(self.maps.par_iter())
             .map(|((png, target), &map)| {
                 let (_, values) = channels(rows, map, options);
                 png.write_rows(&values).map_err(|e| target.name_errors(e))
@@ -400,7 +428,7 @@ impl<'a> StreamedLevels<'a> {
         let ext = extension(self.options.format);
         files.extend(write_set(
             self.out,
-            level_files(first, coarse, ext),
+            level_files(first, coarse, &self.maps, ext),
             &self.options,
             &mut |_, _| {},
         )?);
@@ -419,9 +447,11 @@ pub fn write_material(
 ) -> Result<Vec<WrittenFile>> {
     let ext = extension(options.format);
     let levels = std::slice::from_ref(material);
+    let occlusion = (!material.occlusion.is_empty()).then_some(LevelMap::Occlusion);
     let files = LevelMap::MATERIAL
-        .map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}")))
         .into_iter()
+        .chain(occlusion)
+        .map(|map| (levels, map, 0, format!("{prefix}_{map}.{ext}")))
         .collect();
     write_set(out, files, options, &mut |_, _| {})
 }
@@ -556,8 +586,24 @@ pub(crate) fn map_values(
             .collect(),
         LevelMap::Metallic => level.metallic.clone(),
         LevelMap::Height => level.height_map.clone(),
+        LevelMap::Occlusion => occlusion_or_none(level),
+        LevelMap::OcclusionRoughnessMetallic => occlusion_or_none(level)
+            .into_iter()
+            .zip(&level.roughness)
+            .zip(&level.metallic)
+            .flat_map(|((o, t), &m)| [o, t.perceptual_isotropic(), m])
+            .collect(),
     };
     (map.channels(), values)
+}
+
+/// The level's ambient occlusion, 1 (none) where it has no occlusion map.
+pub(crate) fn occlusion_or_none(level: &Material) -> Vec<f32> {
+    if level.occlusion.is_empty() {
+        vec![1.0; level.texels()]
+    } else {
+        level.occlusion.clone()
+    }
 }
 
 fn write_one(levels: &[Material], map: LevelMap, tmp: &Path, options: &WriteOptions) -> Result<()> {

@@ -83,6 +83,7 @@ pub(crate) fn to_material(width: u32, height: u32, planes: &Planes) -> Material 
         roughness: vec![],
         metallic: vec![],
         height_map: vec![],
+        occlusion: vec![],
     };
     for (p, plane) in PLANES.into_iter().enumerate() {
         unpack_plane(&mut m, plane, &planes[p]);

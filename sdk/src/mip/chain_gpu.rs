@@ -201,6 +201,7 @@ pub fn pyramid_gpu(ctx: &Context, filter: Filter, level0: &Material) -> Result<P
             roughness: vec![],
             metallic: vec![],
             height_map: vec![],
+            occlusion: vec![],
         };
         for (buffer, plane) in planes_k.iter_mut().zip(planes::PLANES) {
             buffer.read_with(ctx, n, |texels: &[[f32; 4]]| {

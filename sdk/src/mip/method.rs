@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use super::{pyramid_gpu, Filter, Pyramid};
+use super::{box_occlusion, pyramid_gpu, Filter, Pyramid};
 use crate::brdf::BrdfModel;
 use crate::error::{Error, Result};
 use crate::gpu::Context;
@@ -91,11 +91,13 @@ impl Method {
         level0: &Material,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<Pyramid> {
-        match self {
+        let mut pyramid = match self {
             Method::Filter(f) => pyramid_gpu(ctx, *f, level0),
             Method::MipNet(model) => {
                 mipnet::pyramid_gpu(ctx, model, level0, &GpuOptions::default(), progress)
             }
-        }
+        }?;
+        box_occlusion(&mut pyramid.levels);
+        Ok(pyramid)
     }
 }

@@ -11,6 +11,7 @@ mod chain_cpu;
 mod chain_gpu;
 pub mod encoding;
 mod method;
+mod occlusion;
 pub(crate) mod planes;
 
 pub(crate) use chain_cpu::to_material;
@@ -18,6 +19,7 @@ pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, EncodedLevel, Planes
 pub(crate) use chain_gpu::{kernel_requests, record_level};
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
 pub use method::Method;
+pub use occlusion::{box_next, box_occlusion};
 
 use crate::gpu::GpuSpan;
 use crate::material::Material;

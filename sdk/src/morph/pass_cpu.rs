@@ -194,6 +194,7 @@ pub fn morph_cpu(pair: &Pair, alpha: &Alpha) -> crate::Result<Material> {
             .collect(),
         metallic: texels.iter().map(|(f, _)| f.metallic).collect(),
         height_map,
+        occlusion: vec![],
     })
 }
 
@@ -261,5 +262,6 @@ pub fn linear_blend_cpu(a: &Material, b: &Material, t: f32) -> Material {
             .collect(),
         metallic: texels.iter().map(|(s, _, _)| s[3]).collect(),
         height_map: texels.iter().map(|(_, n, _)| n[3]).collect(),
+        occlusion: vec![],
     }
 }

@@ -229,6 +229,7 @@ fn assemble(
             .collect(),
         metallic: surface.iter().map(|s| s[3]).collect(),
         height_map: height.iter().map(|d| d[3]).collect(),
+        occlusion: vec![],
     }
 }
 

@@ -31,6 +31,16 @@ pub fn sample_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bricks")
 }
 
+/// A copy of the bundled sample in a temp folder.
+pub fn sample_copy() -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    for entry in std::fs::read_dir(sample_dir()).expect("sample exists") {
+        let p = entry.expect("entry").path();
+        std::fs::copy(&p, tmp.path().join(p.file_name().unwrap())).expect("copy");
+    }
+    tmp
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

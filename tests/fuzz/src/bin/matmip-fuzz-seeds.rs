@@ -46,6 +46,7 @@ fn material_files(format: OutputFormat) -> Vec<(String, Vec<u8>)> {
         format,
         png_depth: PngDepth::Auto,
         normal_convention: NormalConvention::Gl,
+        pack_orm: false,
     };
     write_material(
         &generate(Pattern::Cellular, 8, 8, 1),
