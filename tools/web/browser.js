@@ -1,9 +1,9 @@
 // Opens tools/web/view/index.html?file=FILE in headless Chromium (SwiftShader
 // WebGL) over the DevTools protocol, waits until the page has written its
 // result, and prints it (JSON); the rendered frame goes to SCREENSHOT.png.
-// Exit 1 unless three.js took every texture with its own levels (compressed,
-// more than one level, no runtime mips), the anisotropy extension is active
-// and the plane was drawn. Usage: node browser.js URL [SCREENSHOT.png]
+// Exit 1 unless three.js took every texture of every material with its own
+// levels (compressed, more than one level, no runtime mips), the anisotropy
+// extension is active on each and the planes were drawn. Usage: node browser.js URL [SCREENSHOT.png]
 const { spawn } = require('child_process');
 const http = require('http');
 const fs = require('fs');
@@ -74,13 +74,15 @@ async function main() {
 function problems(result) {
   if (result.error) return [result.error];
   const found = [];
-  for (const [slot, t] of Object.entries(result.textures)) {
-    if (!t) continue;
-    if (!t.compressed || t.levels < 2 || t.generateMipmaps) {
-      found.push(`${slot}: compressed ${t.compressed}, ${t.levels} levels, runtime mips ${t.generateMipmaps}`);
+  for (const material of result.materials) {
+    for (const [slot, t] of Object.entries(material.textures)) {
+      if (!t) continue;
+      if (!t.compressed || t.levels < 2 || t.generateMipmaps) {
+        found.push(`${material.name} ${slot}: compressed ${t.compressed}, ${t.levels} levels, runtime mips ${t.generateMipmaps}`);
+      }
     }
+    if (!(material.anisotropy > 0)) found.push(`${material.name}: material.anisotropy is ${material.anisotropy}`);
   }
-  if (!(result.anisotropy > 0)) found.push(`material.anisotropy is ${result.anisotropy}`);
   if (!(result.litPixels > 0.05)) found.push(`only ${result.litPixels} of the frame is lit`);
   return found;
 }

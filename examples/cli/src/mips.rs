@@ -9,8 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use matmip::banded::{build_banded, BandPlan};
 use matmip::material::ktx2::UastcLevel;
 use matmip::material::{
-    write_levels, written_maps, EdgeMode, FolderReader, LoadOptions, LoadReport,
-    NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
+    write_levels, written_maps, EdgeMode, FolderReader, LoadOptions, LoadReport, NormalConvention,
+    OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
 };
 use matmip::mip::{Method, WallTimes};
 use matmip::{Backend, ContextOptions, Result};

@@ -6,7 +6,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{matmip, sample_dir, stderr};
+use common::{matmip, sample_copy, sample_dir, stderr};
 
 /// Runs `mips` on the bundled sample into `out` with `extra` arguments.
 fn sample_mips(out: &Path, extra: &[&str], env: &[(&str, &str)]) -> std::process::Output {
@@ -36,7 +36,6 @@ fn fails_with(material: &Path, code: i32, needle: &str) {
     assert!(!err.contains("panicked"), "{err}");
     assert!(!out.exists(), "an output folder was left behind");
 }
-
 
 #[test]
 fn mips_of_the_bundled_sample() {

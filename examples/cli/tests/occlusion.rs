@@ -134,15 +134,26 @@ fn a_packed_orm_map_gives_the_occlusion_and_no_occlusion_packs_as_one() {
         .expect("roughness")
         .into_luma8();
     let orm = image::RgbImage::from_fn(roughness.width(), roughness.height(), |x, y| {
-        image::Rgb([((x + 3 * y) % 200 + 30) as u8, roughness.get_pixel(x, y).0[0], 0])
+        image::Rgb([
+            ((x + 3 * y) % 200 + 30) as u8,
+            roughness.get_pixel(x, y).0[0],
+            0,
+        ])
     });
     std::fs::remove_file(dir.join("bricks_roughness.png")).expect("remove");
     std::fs::remove_file(dir.join("bricks_metallic.png")).expect("remove");
     orm.save(dir.join("bricks_orm.png")).expect("ORM written");
     let tmp = tempfile::tempdir().expect("temp dir");
-    let summary = mips(dir, &tmp.path().join("a"), &["--filter", "box", "--backend", "cpu"]);
+    let summary = mips(
+        dir,
+        &tmp.path().join("a"),
+        &["--filter", "box", "--backend", "cpu"],
+    );
     let notices = summary["material"]["notices"].to_string();
-    assert!(notices.contains("ambient occlusion read from the R channel"), "{notices}");
+    assert!(
+        notices.contains("ambient occlusion read from the R channel"),
+        "{notices}"
+    );
     let (_, _, occlusion) = grey16(&tmp.path().join("a/occlusion_mip0.png"));
     for (i, t) in orm.pixels().enumerate().step_by(101) {
         close(occlusion[i], t.0[0] as f32 * 257.0, "occlusion from ORM R");
@@ -157,5 +168,7 @@ fn a_packed_orm_map_gives_the_occlusion_and_no_occlusion_packs_as_one() {
     );
     assert_eq!(summary["files"].as_array().map(Vec::len), Some(9 * 9));
     assert!(!plain.join("occlusion_mip0.png").exists());
-    assert!(rgb16(&plain.join("orm_mip3.png")).iter().all(|t| t[0] == 65535));
+    assert!(rgb16(&plain.join("orm_mip3.png"))
+        .iter()
+        .all(|t| t[0] == 65535));
 }

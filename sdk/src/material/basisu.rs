@@ -18,8 +18,9 @@ use crate::error::{Error, Result};
 
 /// KHR_DF_MODEL_UASTC.
 const MODEL_UASTC: u32 = 166;
-/// KHR_DF_CHANNEL_UASTC_RGB and _RRR: three channels, or one.
+/// KHR_DF_CHANNEL_UASTC_RGB, _RGBA and _RRR: three channels, four, or one.
 const CHANNEL_RGB: u32 = 0;
+const CHANNEL_RGBA: u32 = 3;
 const CHANNEL_RRR: u32 = 4;
 /// Bytes of a 4x4 UASTC block.
 const BLOCK_BYTES: usize = 16;
@@ -74,7 +75,8 @@ impl Rgba8 {
 }
 
 /// The UASTC KTX2 file of `images` (level 0 first), sRGB or linear, whose
-/// texels hold 3 channels or 1 (the same value in R, G and B), encoded at `level`.
+/// texels hold 4 channels, 3 (alpha 255) or 1 (the same value in R, G and
+/// B), encoded at `level`.
 pub fn uastc_ktx2(
     images: &[Rgba8],
     srgb: bool,
@@ -200,10 +202,10 @@ fn basis_slices(file: &[u8]) -> std::result::Result<Vec<Vec<u8>>, String> {
 /// primaries, sRGB or linear transfer, `channels` RGB or R.
 fn descriptor(srgb: bool, channels: usize) -> Vec<u8> {
     let transfer = if srgb { 2 } else { 1 };
-    let channel = if channels == 1 {
-        CHANNEL_RRR
-    } else {
-        CHANNEL_RGB
+    let channel = match channels {
+        1 => CHANNEL_RRR,
+        4 => CHANNEL_RGBA,
+        _ => CHANNEL_RGB,
     };
     let mut d = vec![];
     let mut word = |v: u32| d.extend(v.to_le_bytes());

@@ -89,9 +89,7 @@ impl Ktx2Format {
             LevelMap::Roughness
             | LevelMap::Height
             | LevelMap::AnisotropyRoughness
-            | LevelMap::Occlusion => {
-                Ktx2Format::R16Unorm
-            }
+            | LevelMap::Occlusion => Ktx2Format::R16Unorm,
         }
     }
 

@@ -56,7 +56,10 @@ mod tests {
             .collect();
         levels[0] = m;
         box_occlusion(&mut levels);
-        let last = levels.last().map(|l| l.occlusion.clone()).unwrap_or_default();
+        let last = levels
+            .last()
+            .map(|l| l.occlusion.clone())
+            .unwrap_or_default();
         assert_eq!(last.len(), 1);
         assert!((last[0] - mean).abs() < 1e-6, "{} against {mean}", last[0]);
         // Level 1 texel (0, 0) is the mean of the 2x2 block at the origin.

@@ -37,8 +37,8 @@ async function main() {
   camera.position.set(0, 0.12, 0.7);
   camera.lookAt(0, 0, -0.3);
   renderer.render(scene, camera);
-  let material = null;
-  gltf.scene.traverse((o) => { if (o.isMesh) material = o.material; });
+  const materials = [];
+  gltf.scene.traverse((o) => { if (o.isMesh && !materials.includes(o.material)) materials.push(o.material); });
   const gl = renderer.getContext();
   const pixels = new Uint8Array(size * size * 4);
   gl.readPixels(0, 0, size, size, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
@@ -46,14 +46,18 @@ async function main() {
   for (let i = 0; i < pixels.length; i += 4) lit += pixels[i] + pixels[i + 1] + pixels[i + 2] > 30 ? 1 : 0;
   result.textContent = JSON.stringify({
     three: THREE.REVISION,
-    anisotropy: material.anisotropy,
-    textures: {
-      map: describe(material.map),
-      normalMap: describe(material.normalMap),
-      roughnessMap: describe(material.roughnessMap),
-      metalnessMap: describe(material.metalnessMap),
-      anisotropyMap: describe(material.anisotropyMap),
-    },
+    materials: materials.map((material) => ({
+      name: material.name,
+      anisotropy: material.anisotropy,
+      textures: {
+        map: describe(material.map),
+        normalMap: describe(material.normalMap),
+        roughnessMap: describe(material.roughnessMap),
+        metalnessMap: describe(material.metalnessMap),
+        aoMap: describe(material.aoMap),
+        anisotropyMap: describe(material.anisotropyMap),
+      },
+    })),
     litPixels: lit / (size * size),
     png: renderer.domElement.toDataURL('image/png'),
   });
