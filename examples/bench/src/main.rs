@@ -7,9 +7,11 @@
 //! - `cargo run --release -p matmip-bench -- mipnet --sizes 1024,2048,4096`
 //! - `cargo run --release -p matmip-bench -- morph --sizes 1024,2048`
 //! - `cargo run --release -p matmip-bench -- peak`
+//! - `cargo run --release -p matmip-bench -- gltf` (builds the `matmip` binary first)
 
 mod banded;
 mod box_pyramid;
+mod gltf;
 mod mipnet;
 mod morph;
 
@@ -55,6 +57,8 @@ enum Command {
     Peak,
     /// Peak memory and time of `matmip mips` on large materials, whole and in bands.
     Banded(banded::BandedArgs),
+    /// Time of `matmip gltf IN.glb` on a glTF of several materials, and its UASTC share.
+    Gltf(gltf::GltfArgs),
 }
 
 /// The best (smallest) of `runs` measurements.
@@ -92,5 +96,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Ok(())
         }
         Command::Banded(args) => banded::run(&args),
+        Command::Gltf(args) => gltf::run(&args),
     }
 }

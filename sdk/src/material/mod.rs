@@ -30,13 +30,13 @@ pub(crate) use raster::read_input;
 pub use raster::{read as read_map, Raster};
 #[cfg(feature = "capi")]
 pub(crate) use write::ktx2_file;
+pub(crate) use write::map_values;
+#[cfg(feature = "basisu")]
+pub(crate) use write::occlusion_or_none;
 pub use write::{
     check_output_dir, write_atomically, write_levels, write_material, written_maps, OutputFormat,
     OutputSet, PngDepth, StreamedLevels, WriteOptions, WrittenFile,
 };
-pub(crate) use write::map_values;
-#[cfg(feature = "basisu")]
-pub(crate) use write::occlusion_or_none;
 
 /// Height of the material plane above its mean at height-map value `h`,
 /// in level-0 plane units (the renderers' geometry and MIPNet's h' input).
