@@ -32,7 +32,7 @@ pub struct GltfArgs {
     out: PathBuf,
     #[command(flatten)]
     chain: MethodArgs,
-    /// Texture repeats across each side of the 1 m plane (with --material).
+    /// Texture repeats across the 1 m plane (with --material); down it, as many as keep texels square.
     #[arg(long, default_value_t = 4.0)]
     repeats: f32,
     /// Zstandard-supercompress the KTX2 levels.

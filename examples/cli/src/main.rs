@@ -8,6 +8,7 @@ mod backend;
 mod batch;
 mod eval;
 mod exit;
+mod frames;
 mod gltf;
 mod info;
 mod methods;
@@ -37,8 +38,10 @@ enum Command {
     BatchReport(batch::report::BatchReportArgs),
     /// Measure mip filters against supersampled ground truth (FLIP, L1, MSE per level).
     Eval(eval::EvalArgs),
-    /// Put a material's chain on a plane as glTF: UASTC KTX2 textures with every level, anisotropy.
+    /// Rebuild a glTF's materials, or put material folders on planes: UASTC KTX2 textures with every level, anisotropy.
     Gltf(gltf::GltfArgs),
+    /// Compare frames another renderer made of a `matmip gltf` plane with matmip's ground truth of the view (FLIP).
+    CompareFrames(frames::CompareFramesArgs),
     /// Print the Vulkan device matmip would use, its driver, limits and features.
     Info(info::InfoArgs),
     /// Render the perspective scene: each filter's mips vs supersampled ground truth.
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
         Command::Batch(args) => batch::run(&args),
         Command::Mips(args) => mips::run(&args).map(|()| 0),
         Command::Gltf(args) => gltf::run(&args).map(|()| 0),
+        Command::CompareFrames(args) => frames::run(&args).map(|()| 0),
         Command::BatchReport(args) => batch::report::run(&args).map(|()| 0),
         Command::Eval(args) => eval::run(&args).map(|()| 0),
         Command::Info(args) => info::run(&args).map(|()| 0),

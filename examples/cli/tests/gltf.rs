@@ -179,3 +179,26 @@ fn bad_gltf_arguments_are_refused_before_any_work() {
         assert!(!out.exists());
     }
 }
+
+/// three.js's frames of the bundled sample's plane with box and with MIPNet
+/// mips, against matmip's supersampled ground truth of the same view
+/// (`scripts/browser-flip`): MIPNet's frame is the closer by FLIP.
+#[test]
+fn in_the_browser_mipnet_mips_come_closer_to_the_ground_truth_than_box() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scripts/browser-flip");
+    let o = Command::new(path)
+        .arg(sample_dir())
+        .args(["--filters", "box,mipnet", "--json"])
+        .env("MATMIP", env!("CARGO_BIN_EXE_matmip"))
+        .output()
+        .expect("scripts/browser-flip runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let flip = |i: usize| report["frames"][i]["flip"].as_f64().expect("a FLIP");
+    let (boxed, mipnet, runtime) = (flip(0), flip(1), flip(2));
+    assert!(mipnet < boxed, "MIPNet {mipnet} against box {boxed}");
+    // Every frame is a view of the material: far from a blank or wrong image.
+    for f in [boxed, mipnet, runtime] {
+        assert!(f > 0.0 && f < 0.5, "{report}");
+    }
+}

@@ -68,6 +68,56 @@ impl Camera {
     }
 }
 
+/// A view of a glTF plane as [`crate::gltf`] writes it (1 m, Y up, the
+/// texture's u along +X and v along +Z from the corner (-0.5, 0, -0.5)), in
+/// the glTF's metres: a camera as three.js's `PerspectiveCamera` with
+/// `lookAt` (up +Y), and a directional light.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+pub struct PlaneView {
+    pub position: [f32; 3],
+    pub target: [f32; 3],
+    /// Vertical field of view in degrees.
+    pub fov: f32,
+    /// The square image's side in pixels.
+    pub size: u32,
+    /// Towards the light, and its intensity (irradiance at normal incidence).
+    pub light_direction: [f32; 3],
+    pub light_intensity: f32,
+}
+
+impl PlaneView {
+    /// A glTF direction in this scene (texture u = +x, v = -y, up = +z).
+    fn direction(d: Vec3) -> Vec3 {
+        Vec3::new(d.x, -d.z, d.y)
+    }
+
+    /// The camera in this scene's texel units, the texture repeating every
+    /// `1 / texels_per_metre` metres.
+    pub fn camera(&self, texels_per_metre: f32) -> Camera {
+        let (p, t) = (Vec3::from(self.position), Vec3::from(self.target));
+        let forward = (t - p).normalize();
+        let right = forward.cross(Vec3::Y).normalize();
+        let up = right.cross(forward);
+        let s = texels_per_metre;
+        Camera {
+            position: Vec3::new((p.x + 0.5) * s, -(p.z + 0.5) * s, p.y * s),
+            forward: Self::direction(forward),
+            right: Self::direction(right),
+            up: Self::direction(up),
+            tan_half_fov: (self.fov.to_radians() / 2.0).tan(),
+            width: self.size,
+            height: self.size,
+        }
+    }
+
+    pub fn light(&self) -> DirectionalLight {
+        DirectionalLight {
+            direction: Self::direction(Vec3::from(self.light_direction)).normalize(),
+            irradiance: self.light_intensity,
+        }
+    }
+}
+
 /// A directional light: unit direction towards the light, and irradiance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DirectionalLight {
@@ -282,6 +332,29 @@ mod tests {
     use super::*;
     use crate::brdf::tensor::{eigen, from_directional};
     use crate::material::ALPHA_EPS;
+
+    #[test]
+    fn a_plane_view_sees_the_texels_three_js_puts_there() {
+        // Straight down from 0.2 m above the plane's centre (target a hair
+        // ahead so lookAt has a direction): the image centre sees the
+        // texel half way across, and the image top lies towards -Z (v falls).
+        let view = PlaneView {
+            position: [0.0, 0.2, 0.0],
+            target: [0.0, 0.0, -1e-4],
+            fov: 40.0,
+            size: 64,
+            light_direction: [0.0, 1.0, 0.0],
+            light_intensity: 1.0,
+        };
+        let camera = view.camera(100.0);
+        let centre = camera.hit(32.0, 32.0).expect("a hit");
+        assert!((to_texels(centre) - Vec2::new(50.0, 50.0)).length() < 0.1);
+        let top = to_texels(camera.hit(32.0, 0.0).expect("a hit"));
+        assert!(top.y < 50.0 - 5.0, "{top}");
+        let right = to_texels(camera.hit(63.0, 32.0).expect("a hit"));
+        assert!(right.x > 55.0, "{right}");
+        assert_eq!(view.light().direction, Vec3::Z);
+    }
 
     #[test]
     fn the_scene_spans_one_to_hundreds_of_texels_per_pixel() {

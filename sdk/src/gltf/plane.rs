@@ -1,6 +1,7 @@
 //! Materials on planes: each a 1 m square (Y up) whose texture repeats
-//! `repeats` times per side, side by side along +X, with tangents (normal
-//! and anisotropy maps need them).
+//! `repeats` times across (+X) and as many times down (+Z) as keep its
+//! texels square, side by side along +X, with tangents (normal and
+//! anisotropy maps need them).
 //!
 //! With KTX2 images (the default) each material has the four [`Texture`]s
 //! of its chain and `KHR_materials_anisotropy` with anisotropyStrength 1,
@@ -34,7 +35,7 @@ pub enum PlaneImages {
 /// How the planes are written.
 #[derive(Clone, Debug)]
 pub struct PlaneOptions {
-    /// Texture repeats across each side of a plane.
+    /// Texture repeats across a plane (+X); down it (+Z), as many as keep its texels square.
     pub repeats: f32,
     pub images: PlaneImages,
     /// Zstandard-supercompress the KTX2 levels.
@@ -112,20 +113,25 @@ pub fn material_planes(
         bin.floats(&[[0.0f32, 1.0, 0.0]; 4].concat(), 34962),
         // Tangent +X (u), bitangent cross(N, T) = -Z: up the image (v falls).
         bin.floats(&[[1.0f32, 0.0, 0.0, 1.0]; 4].concat(), 34962),
-        bin.floats(&[0.0, 0.0, r, 0.0, r, r, 0.0, r], 34962),
         bin.indices(&[0, 2, 1, 0, 3, 2]),
     ];
     let accessor = |view: usize, kind: &str, count: usize| json!({"bufferView": view, "componentType": 5126, "count": count, "type": kind});
     let mut position = accessor(views[0], "VEC3", 4);
     position["min"] = json!([-0.5, 0.0, -0.5]);
     position["max"] = json!([0.5, 0.0, 0.5]);
-    let accessors = json!([
+    let mut accessors = vec![
         position,
         accessor(views[1], "VEC3", 4),
         accessor(views[2], "VEC4", 4),
-        accessor(views[3], "VEC2", 4),
-        {"bufferView": views[4], "componentType": 5123, "count": 6, "type": "SCALAR"},
-    ]);
+        json!({"bufferView": views[3], "componentType": 5123, "count": 6, "type": "SCALAR"}),
+    ];
+    // Per material its texture coordinates: `repeats` across, as many down
+    // as keep its texels square.
+    for (_, levels) in materials {
+        let v = r * levels[0].width as f32 / levels[0].height as f32;
+        let view = bin.floats(&[0.0, 0.0, r, 0.0, r, v, 0.0, v], 34962);
+        accessors.push(accessor(view, "VEC2", 4));
+    }
     let (mut images, mut texture_json, mut material_json) = (vec![], vec![], vec![]);
     let (mut nodes, mut meshes) = (vec![], vec![]);
     let ktx2 = matches!(options.images, PlaneImages::Ktx2 { .. });
@@ -174,8 +180,8 @@ pub fn material_planes(
         }
         material_json.push(material);
         meshes.push(json!({"name": name, "primitives": [{
-            "attributes": {"POSITION": 0, "NORMAL": 1, "TANGENT": 2, "TEXCOORD_0": 3},
-            "indices": 4,
+            "attributes": {"POSITION": 0, "NORMAL": 1, "TANGENT": 2, "TEXCOORD_0": 4 + m},
+            "indices": 3,
             "material": m,
         }]}));
         let mut node = json!({"mesh": m, "name": name});
