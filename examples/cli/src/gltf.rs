@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use clap::Args;
 use matmip::gltf::rebuild::{rebuild, RebuildOptions};
-use matmip::gltf::{material_planes, GltfFile, PlaneImages, PlaneOptions};
+use matmip::gltf::{material_planes, Document, GltfFile, PlaneImages, PlaneOptions};
 use matmip::material::ktx2::UastcLevel;
 use matmip::material::{load_folder, LoadOptions, OutputSet};
 use matmip::{Error, Result};
@@ -76,6 +76,25 @@ pub fn run(args: &GltfArgs) -> Result<()> {
         Some(input) => run_rebuild(args, input),
         None => run_plane(args, &args.material),
     }
+}
+
+/// Stages `document` as `name` (GLB, or .gltf with its buffer in `bin`);
+/// the path and the bytes written.
+fn stage_document(
+    out: &mut OutputSet,
+    name: &str,
+    bin: Option<&str>,
+    document: &Document,
+) -> Result<(PathBuf, usize)> {
+    let bytes = match bin {
+        Some(bin) => {
+            out.stage_bytes(bin, &document.bin)?;
+            document.to_gltf(bin)
+        }
+        None => document.to_glb(),
+    };
+    let path = out.stage_bytes(name, &bytes)?;
+    Ok((path, bytes.len() + bin.map_or(0, |_| document.bin.len())))
 }
 
 /// The folder `path` is in.
@@ -145,14 +164,7 @@ fn run_rebuild(args: &GltfArgs, input: &Path) -> Result<()> {
             false => bin,
         }
     });
-    let bytes = match &bin_name {
-        Some(bin) => {
-            out.stage_bytes(bin, &document.bin)?;
-            document.to_gltf(bin)
-        }
-        None => document.to_glb(),
-    };
-    let path = out.stage_bytes(&name, &bytes)?;
+    let (path, bytes) = stage_document(&mut out, &name, bin_name.as_deref(), document)?;
     out.commit()?;
     let write = t.elapsed().as_secs_f64();
     let total = started.elapsed().as_secs_f64();
@@ -167,7 +179,7 @@ fn run_rebuild(args: &GltfArgs, input: &Path) -> Result<()> {
             "materials": rebuilt.materials,
             "rebuilt": rebuilt.materials.iter().filter(|m| m.rebuilt).count(),
             "copied": copied,
-            "bytes": bytes.len() + bin_name.as_ref().map_or(0, |_| document.bin.len()),
+            "bytes": bytes,
             "seconds": {"filter": filter, "uastc": uastc, "write": write, "total": total},
             "peak_memory_bytes": peak_memory_bytes(),
         });
@@ -267,14 +279,7 @@ fn run_plane(args: &GltfArgs, folders: &[PathBuf]) -> Result<()> {
     encoding.finish_and_clear();
     let encode = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let bytes = match &bin_name {
-        Some(bin) => {
-            out.stage_bytes(bin, &document.bin)?;
-            document.to_gltf(bin)
-        }
-        None => document.to_glb(),
-    };
-    let path = out.stage_bytes(&name, &bytes)?;
+    let (path, bytes) = stage_document(&mut out, &name, bin_name.as_deref(), &document)?;
     out.commit()?;
     let write = t.elapsed().as_secs_f64();
     let total = started.elapsed().as_secs_f64();
@@ -289,7 +294,7 @@ fn run_plane(args: &GltfArgs, folders: &[PathBuf]) -> Result<()> {
             "filter": method.name(),
             "device": device,
             "levels": levels,
-            "bytes": bytes.len() + bin_name.as_ref().map_or(0, |_| document.bin.len()),
+            "bytes": bytes,
             "seconds": {"load": load, "filter": filter, "encode": encode, "write": write, "total": total},
             "peak_memory_bytes": peak_memory_bytes(),
         });

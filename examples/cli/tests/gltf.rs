@@ -9,7 +9,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{matmip, sample_dir, stderr};
+use common::{matmip, sample_dir, script, stderr};
 
 fn gltf(out: &Path, extra: &[&str]) {
     let sample = sample_dir();
@@ -18,17 +18,6 @@ fn gltf(out: &Path, extra: &[&str]) {
     args.extend_from_slice(extra);
     let o = matmip(&args, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-}
-
-/// Runs `scripts/<script>` on `files`.
-fn script(script: &str, files: &[&Path]) -> std::process::Output {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scripts")
-        .join(script);
-    Command::new(path)
-        .args(files)
-        .output()
-        .unwrap_or_else(|e| panic!("scripts/{script} runs: {e}"))
 }
 
 /// The JSON chunk of a GLB.

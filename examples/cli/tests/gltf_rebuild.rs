@@ -8,10 +8,9 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use base64::Engine;
-use common::{matmip, sample_dir, stderr};
+use common::{matmip, sample_dir, script, stderr};
 use serde_json::{json, Value};
 
 /// Runs `matmip` and returns its JSON summary.
@@ -21,16 +20,6 @@ fn run_json(args: &[&str]) -> Value {
     let o = matmip(&args, &[]);
     assert!(o.status.success(), "{args:?}: {}", stderr(&o));
     serde_json::from_slice(&o.stdout).expect("JSON summary")
-}
-
-fn script(script: &str, files: &[&Path]) -> std::process::Output {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scripts")
-        .join(script);
-    Command::new(path)
-        .args(files)
-        .output()
-        .unwrap_or_else(|e| panic!("scripts/{script} runs: {e}"))
 }
 
 /// Validator and browser check on `files`, both clean.

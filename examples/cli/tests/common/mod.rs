@@ -41,6 +41,17 @@ pub fn sample_copy() -> tempfile::TempDir {
     tmp
 }
 
+/// Runs `scripts/<script>` on `files`.
+pub fn script(script: &str, files: &[&Path]) -> Output {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scripts")
+        .join(script);
+    Command::new(path)
+        .args(files)
+        .output()
+        .unwrap_or_else(|e| panic!("scripts/{script} runs: {e}"))
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
