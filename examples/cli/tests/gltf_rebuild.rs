@@ -98,6 +98,7 @@ fn a_glb_s_materials_are_rebuilt_with_every_level_and_anisotropy() {
     assert_eq!(materials[0]["levels"], 9, "bricks 384x256");
     assert_eq!(materials[1]["levels"], 8, "rock 128x128");
     for m in materials {
+        assert_eq!(m["wrap"], json!(["repeat", "repeat"]));
         assert_eq!(
             m["textures"],
             json!([

@@ -52,6 +52,9 @@ pub struct MaterialReport {
     pub levels: usize,
     /// Textures it shares with an earlier material, which were not rebuilt again.
     pub shared: Vec<&'static str>,
+    /// The wrap modes (S, T) of the surface textures' sampler: chains never
+    /// read across a border, so they are reported, not used.
+    pub wrap: Option<[&'static str; 2]>,
     pub notices: Vec<String>,
     /// Seconds building the chains and encoding UASTC (PNG fallbacks included).
     pub filter_seconds: f64,
@@ -564,6 +567,7 @@ pub fn rebuild(
             size: None,
             levels: 0,
             shared: vec![],
+            wrap: None,
             notices: vec![],
             filter_seconds: 0.0,
             uastc_seconds: 0.0,
@@ -724,6 +728,25 @@ fn remove_at(root: &mut Value, path: &[&str], keys: &[&str]) {
     }
 }
 
+/// glTF's name of a wrap mode.
+fn wrap_name(mode: Option<u64>) -> &'static str {
+    match mode {
+        Some(33071) => "clamp-to-edge",
+        Some(33648) => "mirrored-repeat",
+        _ => "repeat",
+    }
+}
+
+/// The wrap modes of texture `texture`'s sampler (repeat without one).
+fn wrap_of(file: &GltfFile, texture: usize) -> [&'static str; 2] {
+    let sampler = file.array("textures")[texture]
+        .get("sampler")
+        .and_then(Value::as_u64)
+        .and_then(|s| file.array("samplers").get(s as usize));
+    let mode = |key: &str| sampler.and_then(|s| s.get(key)).and_then(Value::as_u64);
+    [wrap_name(mode("wrapS")), wrap_name(mode("wrapT"))]
+}
+
 /// Builds (or reuses) the chains of material `index` and points its
 /// textureInfos at the new textures.
 #[allow(clippy::too_many_arguments)]
@@ -737,6 +760,9 @@ fn rebuild_material(
     report: &mut MaterialReport,
     index: usize,
 ) -> Result<()> {
+    report.wrap = (plan.normal.as_ref())
+        .or(plan.metallic_roughness.as_ref())
+        .map(|t| wrap_of(file, t.texture));
     let mut made: Vec<(Texture, usize)> = vec![];
     // The chains not made for an earlier material, and their images.
     let mut built = vec![];
