@@ -44,28 +44,34 @@ mod tests {
     use super::*;
     use crate::material::level_sizes;
 
-    #[test]
-    fn occlusion_keeps_its_mean_through_odd_sizes() {
-        let (w, h) = (13u32, 6u32);
-        let mut m = Material::flat(w, h);
-        m.occlusion = (0..w * h).map(|i| (i % 7) as f32 / 6.0).collect();
-        let mean = m.occlusion.iter().sum::<f32>() / m.occlusion.len() as f32;
+    /// The chain of a `w x h` occlusion map whose texels differ.
+    fn chain(w: u32, h: u32) -> Vec<Material> {
         let mut levels: Vec<Material> = level_sizes(w, h)
             .into_iter()
             .map(|(w, h)| Material::flat(w, h))
             .collect();
-        levels[0] = m;
+        levels[0].occlusion = (0..w * h).map(|i| (i % 7) as f32 / 6.0).collect();
         box_occlusion(&mut levels);
-        let last = levels
-            .last()
-            .map(|l| l.occlusion.clone())
-            .unwrap_or_default();
+        levels
+    }
+
+    #[test]
+    fn occlusion_levels_are_footprint_means() {
+        // Equal footprints keep the mean down to 1x1.
+        let levels = chain(16, 8);
+        let o = &levels[0].occlusion;
+        let mean = o.iter().sum::<f32>() / o.len() as f32;
+        let last = &levels[levels.len() - 1].occlusion;
         assert_eq!(last.len(), 1);
         assert!((last[0] - mean).abs() < 1e-6, "{} against {mean}", last[0]);
-        // Level 1 texel (0, 0) is the mean of the 2x2 block at the origin.
+        // An odd width: level 1's last column takes the last three columns.
+        let levels = chain(13, 6);
         let o = &levels[0].occlusion;
-        let block = (o[0] + o[1] + o[13] + o[14]) / 4.0;
-        assert!((levels[1].occlusion[0] - block).abs() < 1e-6);
+        let at = |x: usize, y: usize| o[y * 13 + x];
+        let block = (10..13).map(|x| at(x, 0) + at(x, 1)).sum::<f32>() / 6.0;
+        assert!((levels[1].occlusion[5] - block).abs() < 1e-6);
+        let first = (at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1)) / 4.0;
+        assert!((levels[1].occlusion[0] - first).abs() < 1e-6);
     }
 
     #[test]
