@@ -286,7 +286,7 @@ impl BuildArgs {
     /// Every option that changes the files written, by name (the backend
     /// is not one: both give the same levels to 1e-4).
     pub fn output_options(&self) -> serde_json::Value {
-        serde_json::json!({
+        let mut options = serde_json::json!({
             "filter": self.chain.filter,
             "brdf": self.chain.brdf.model().name(),
             "format": self.format_name(),
@@ -296,8 +296,12 @@ impl BuildArgs {
             "out_normal_convention": value_name(&self.out_normal_convention),
             "png_depth": value_name(&self.png_depth),
             "edge": value_name(&self.edge),
-            "pack": self.pack.as_ref().map(value_name),
-        })
+        });
+        // Only when given, so that the build keys of earlier outputs hold.
+        if let Some(pack) = &self.pack {
+            options["pack"] = serde_json::json!(value_name(pack));
+        }
+        options
     }
 }
 
