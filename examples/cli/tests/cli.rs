@@ -6,7 +6,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{matmip, sample_copy, sample_dir, stderr};
+use common::{matmip, png_header_only, sample_copy, sample_dir, stderr};
 
 /// Runs `mips` on the bundled sample into `out` with `extra` arguments.
 fn sample_mips(out: &Path, extra: &[&str], env: &[(&str, &str)]) -> std::process::Output {
@@ -224,38 +224,6 @@ fn maps_of_different_sizes() {
         7,
         "bricks_basecolor.png: size 100x80 differs from",
     );
-}
-
-/// A PNG holding only a header that claims `width x height`.
-fn png_header_only(width: u32, height: u32) -> Vec<u8> {
-    fn crc32(data: &[u8]) -> u32 {
-        let mut crc = 0xffff_ffffu32;
-        for &b in data {
-            crc ^= b as u32;
-            for _ in 0..8 {
-                crc = if crc & 1 != 0 {
-                    (crc >> 1) ^ 0xedb8_8320
-                } else {
-                    crc >> 1
-                };
-            }
-        }
-        !crc
-    }
-    let mut chunk = b"IHDR".to_vec();
-    chunk.extend(width.to_be_bytes());
-    chunk.extend(height.to_be_bytes());
-    chunk.extend([8, 0, 0, 0, 0]); // 8-bit grey, no interlace
-    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
-    png.extend(13u32.to_be_bytes());
-    png.extend(&chunk);
-    png.extend(crc32(&chunk).to_be_bytes());
-    for tag in [b"IDAT", b"IEND"] {
-        png.extend(0u32.to_be_bytes());
-        png.extend(tag);
-        png.extend(crc32(tag).to_be_bytes());
-    }
-    png
 }
 
 #[test]

@@ -10,7 +10,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use base64::Engine;
-use common::{matmip, sample_dir, script, stderr};
+use common::{matmip, png_header_only, sample_dir, script, stderr};
 use serde_json::{json, Value};
 
 /// Runs `matmip` and returns its JSON summary.
@@ -298,6 +298,23 @@ fn materials_matmip_cannot_rebuild_pass_through_or_fail_clearly() {
         stderr(&o)
     );
     assert!(!refused.exists());
+    // An image whose header declares more than matmip takes: refused before decoding.
+    let huge = base64::engine::general_purpose::STANDARD.encode(png_header_only(20000, 16));
+    doc["images"][image] = json!({"uri": format!("data:image/png;base64,{huge}")});
+    std::fs::write(&bad, serde_json::to_vec(&doc).unwrap()).expect("bad");
+    let o = matmip(
+        &[
+            "gltf",
+            bad.to_str().unwrap(),
+            "--out",
+            refused.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(8), "{}", stderr(&o));
+    assert!(stderr(&o).contains("20000x16"), "{}", stderr(&o));
     let o = matmip(
         &[
             "gltf",

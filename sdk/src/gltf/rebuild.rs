@@ -12,6 +12,7 @@
 //! materials is rebuilt once.
 
 use std::collections::HashMap;
+use std::path::PathBuf;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -20,10 +21,10 @@ use serde_json::{json, Value};
 use super::container::{pad, Document, GltfFile};
 use super::textures::{png_of, Texture};
 use crate::backend::Backend;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::material::basisu::Rgba8;
 use crate::material::ktx2::UastcLevel;
-use crate::material::{level_sizes, srgb_to_linear, Material, RoughnessTensor};
+use crate::material::{level_sizes, srgb_to_linear, Material, RoughnessTensor, MAX_SIZE};
 use crate::mip::{box_next, box_occlusion, Method};
 
 /// How the rebuilt textures are written.
@@ -249,11 +250,24 @@ struct Decoded {
     texels: Vec<[f32; 4]>,
 }
 
+/// Decodes image `image`, its size checked from its header first (a few
+/// bytes can declare a huge image).
 fn decode(file: &GltfFile, image: usize) -> Result<Decoded> {
     let bytes = file.image_bytes(image)?;
-    let decoded = image::load_from_memory(&bytes)
-        .map_err(|e| file.invalid(format!("images[{image}]: {e}")))?
-        .into_rgba32f();
+    let bad = |e: image::ImageError| file.invalid(format!("images[{image}]: {e}"));
+    let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
+        .with_guessed_format()
+        .map_err(|e| file.invalid(format!("images[{image}]: {e}")))?;
+    let (width, height) = reader.into_dimensions().map_err(bad)?;
+    if !(1..=MAX_SIZE).contains(&width) || !(1..=MAX_SIZE).contains(&height) {
+        return Err(Error::BadSize {
+            path: PathBuf::from(format!("{} images[{image}]", file.path.display())),
+            width,
+            height,
+            max: MAX_SIZE,
+        });
+    }
+    let decoded = image::load_from_memory(&bytes).map_err(bad)?.into_rgba32f();
     Ok(Decoded {
         width: decoded.width(),
         height: decoded.height(),

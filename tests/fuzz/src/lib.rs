@@ -11,23 +11,26 @@ use matmip::capi::{
     matmip_material_create, matmip_material_destroy, MatmipImage, MatmipMaterial,
     MatmipMaterialDesc, MatmipPixelFormat, MatmipStatus,
 };
-use matmip::material::ktx2::{encode_ktx2, Ktx2Format};
+use matmip::gltf::rebuild::{rebuild, RebuildOptions};
+use matmip::gltf::GltfFile;
+use matmip::material::ktx2::{encode_ktx2, Ktx2Format, UastcLevel};
 use matmip::material::{load_folder, LevelMap, LoadOptions, NormalConvention};
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::mipnet::Model;
 use matmip::morph::Grid;
-use matmip::{Material, RoughnessTensor};
+use matmip::{Backend, Material, RoughnessTensor};
 
 /// A fuzz target: its name (the corpus folder) and its entry point.
 pub type Target = (&'static str, fn(&[u8]));
 
 /// Every target.
-pub const TARGETS: [Target; 5] = [
+pub const TARGETS: [Target; 6] = [
     ("material_folder", material_folder),
     ("model", model),
     ("grid", grid),
     ("ktx2_round_trip", ktx2_round_trip),
     ("capi_material", capi_material),
+    ("gltf", gltf),
 ];
 
 /// File names a fuzzed material folder may use (one per map kind and
@@ -265,5 +268,42 @@ pub fn capi_material(data: &[u8]) {
     assert_ne!(status, MatmipStatus::Panic, "a panic reached the C ABI");
     if status == MatmipStatus::Success {
         assert_eq!(matmip_material_destroy(out), MatmipStatus::Success);
+    }
+}
+
+/// A glTF file (GLB or JSON, told apart by the first bytes, its images in
+/// data URIs or buffer views): one that reads gives each image's bytes or
+/// an error, and its materials rebuild (box, the CPU backend, fastest
+/// UASTC) or fail with an error. Images past the texel budget are left
+/// out of the rebuild, as in `material_folder`.
+pub fn gltf(data: &[u8]) {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join("fuzz.glb");
+    std::fs::write(&path, data).expect("a temporary file");
+    let Ok(file) = GltfFile::read(&path) else {
+        return;
+    };
+    let mut small = true;
+    for i in 0..file.array("images").len() {
+        if let Ok(bytes) = file.image_bytes(i) {
+            let size = image::ImageReader::new(std::io::Cursor::new(&bytes))
+                .with_guessed_format()
+                .ok()
+                .and_then(|r| r.into_dimensions().ok());
+            small &= size.is_none_or(|(w, h)| w as u64 * h as u64 <= FUZZ_MAX_TEXELS);
+        }
+    }
+    if small {
+        let options = RebuildOptions {
+            zstd: false,
+            uastc_level: UastcLevel::Fastest,
+            fallback_png: false,
+        };
+        let method = matmip::mip::Method::Filter(Filter::Box);
+        if let Ok(rebuilt) = rebuild(&file, &Backend::Cpu, &method, &options, &mut |_, _, _| {}) {
+            let glb = rebuilt.document.to_glb();
+            std::fs::write(&path, glb).expect("a temporary file");
+            GltfFile::read(&path).expect("a rebuilt glTF reads back");
+        }
     }
 }

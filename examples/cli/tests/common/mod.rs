@@ -41,6 +41,38 @@ pub fn sample_copy() -> tempfile::TempDir {
     tmp
 }
 
+/// A PNG holding only a header that claims `width x height`.
+pub fn png_header_only(width: u32, height: u32) -> Vec<u8> {
+    fn crc32(data: &[u8]) -> u32 {
+        let mut crc = 0xffff_ffffu32;
+        for &b in data {
+            crc ^= b as u32;
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 {
+                    (crc >> 1) ^ 0xedb8_8320
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        !crc
+    }
+    let mut chunk = b"IHDR".to_vec();
+    chunk.extend(width.to_be_bytes());
+    chunk.extend(height.to_be_bytes());
+    chunk.extend([8, 0, 0, 0, 0]); // 8-bit grey, no interlace
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(13u32.to_be_bytes());
+    png.extend(&chunk);
+    png.extend(crc32(&chunk).to_be_bytes());
+    for tag in [b"IDAT", b"IEND"] {
+        png.extend(0u32.to_be_bytes());
+        png.extend(tag);
+        png.extend(crc32(tag).to_be_bytes());
+    }
+    png
+}
+
 /// Runs `scripts/<script>` on `files`.
 pub fn script(script: &str, files: &[&Path]) -> Output {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -27,6 +27,12 @@ fn write(target: &str, name: &str, bytes: &[u8]) {
             Model::from_bytes(&bytes[split + 1..], meta, "seed").is_ok()
         }
         "grid" => Grid::from_bytes(bytes).is_ok(),
+        "gltf" => {
+            let dir = tempfile::tempdir().expect("a temporary folder");
+            let path = dir.path().join("seed.glb");
+            std::fs::write(&path, bytes).expect("a temporary file");
+            matmip::gltf::GltfFile::read(&path).is_ok()
+        }
         _ => true,
     };
     assert!(valid, "seed {target}/{name} is not a valid input");
@@ -89,7 +95,29 @@ fn folder_seed(files: &[(String, Vec<u8>)], ext: u8) -> Vec<u8> {
     matmip_fuzz::folder_bytes(&parts)
 }
 
+/// An exporter-like glTF of a small material (level 0 as PNG): as GLB, and
+/// as `.gltf` JSON with the buffer in a data URI.
+fn gltf_seeds() -> (Vec<u8>, Vec<u8>) {
+    use base64::Engine;
+    use matmip::gltf::{material_planes, PlaneImages, PlaneOptions};
+    let material = generate(Pattern::Cellular, 8, 8, 1);
+    let options = PlaneOptions {
+        repeats: 2.0,
+        images: PlaneImages::Png,
+        zstd: false,
+        uastc_level: matmip::material::ktx2::UastcLevel::Fastest,
+    };
+    let document = material_planes(&[("rock".into(), vec![material])], &options).expect("a plane");
+    let mut json = document.json.clone();
+    let data = base64::engine::general_purpose::STANDARD.encode(&document.bin);
+    json["buffers"][0]["uri"] = format!("data:application/octet-stream;base64,{data}").into();
+    (document.to_glb(), serde_json::to_vec(&json).expect("JSON"))
+}
+
 fn main() {
+    let (glb, gltf) = gltf_seeds();
+    write("gltf", "glb", &glb);
+    write("gltf", "gltf", &gltf);
     write(
         "material_folder",
         "png",
