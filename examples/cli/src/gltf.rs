@@ -86,15 +86,16 @@ fn stage_document(
     bin: Option<&str>,
     document: &Document,
 ) -> Result<(PathBuf, usize)> {
-    let bytes = match bin {
-        Some(bin) => {
+    let (bytes, bin_bytes) = match bin {
+        Some(bin) if document.has_own_buffer() => {
             out.stage_bytes(bin, &document.bin)?;
-            document.to_gltf(bin)
+            (document.to_gltf(bin), document.bin.len())
         }
-        None => document.to_glb(),
+        Some(bin) => (document.to_gltf(bin), 0),
+        None => (document.to_glb(), 0),
     };
     let path = out.stage_bytes(name, &bytes)?;
-    Ok((path, bytes.len() + bin.map_or(0, |_| document.bin.len())))
+    Ok((path, bytes.len() + bin_bytes))
 }
 
 /// The folder `path` is in.

@@ -51,11 +51,20 @@ impl Document {
         out
     }
 
-    /// The JSON of a `.gltf` whose buffer 0 is the file `bin_uri` beside it.
+    /// Whether buffer 0 is this document's own `bin` (it has no URI), which
+    /// a GLB holds as its BIN chunk and a `.gltf` as a file beside it.
+    pub fn has_own_buffer(&self) -> bool {
+        self.json
+            .pointer("/buffers/0")
+            .is_some_and(|b| b.get("uri").is_none())
+    }
+
+    /// The JSON of a `.gltf` whose own buffer 0, if it has one, is the file
+    /// `bin_uri` beside it.
     pub fn to_gltf(&self, bin_uri: &str) -> Vec<u8> {
         let mut json = self.json.clone();
-        if let Some(buffer) = json.pointer_mut("/buffers/0") {
-            buffer["uri"] = json!(bin_uri);
+        if self.has_own_buffer() {
+            json["buffers"][0]["uri"] = json!(bin_uri);
         }
         serde_json::to_vec_pretty(&json).unwrap_or_default()
     }

@@ -520,15 +520,16 @@ impl Editor {
 }
 
 /// Moves every buffer one index up for a new buffer 0: the references of
-/// buffer views, and those of the meshopt extensions inside them.
-fn make_room_for_buffer_0(json: &mut Value) {
+/// the first `views` buffer views (the input's), and those of the meshopt
+/// extensions inside them.
+fn make_room_for_buffer_0(json: &mut Value, views: usize) {
     let shift = |v: &mut Value| {
         if let Some(b) = v.get("buffer").and_then(Value::as_u64) {
             v["buffer"] = json!(b + 1);
         }
     };
-    if let Some(views) = json.get_mut("bufferViews").and_then(Value::as_array_mut) {
-        for view in views {
+    if let Some(all) = json.get_mut("bufferViews").and_then(Value::as_array_mut) {
+        for view in all.iter_mut().take(views) {
             shift(view);
             if let Some(extensions) = view.get_mut("extensions").and_then(Value::as_object_mut) {
                 extensions.values_mut().for_each(shift);
@@ -552,15 +553,13 @@ pub fn rebuild(
     options: &RebuildOptions,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<Rebuilt> {
-    let mut json = file.json.clone();
-    let bin = if file.glb_bin {
-        file.buffers[0].clone()
-    } else {
-        make_room_for_buffer_0(&mut json);
-        vec![]
+    let bin = match file.glb_bin {
+        true => file.buffers[0].clone(),
+        false => vec![],
     };
+    let input_views = file.array("bufferViews").len();
     let mut editor = Editor {
-        json,
+        json: file.json.clone(),
         bin,
         made: HashMap::new(),
         samplers: HashMap::new(),
@@ -619,10 +618,14 @@ pub fn rebuild(
             editor.declare("extensionsRequired", "KHR_texture_basisu");
         }
     }
-    pad(&mut editor.bin, 0);
-    editor.json["buffers"][0]["byteLength"] = json!(editor.bin.len());
-    if let Some(buffer) = editor.json["buffers"][0].as_object_mut() {
-        buffer.remove("uri");
+    // New data needs a buffer 0 without a URI: the GLB's BIN chunk, or a
+    // new first buffer ahead of a .gltf's own.
+    if !file.glb_bin && !editor.bin.is_empty() {
+        make_room_for_buffer_0(&mut editor.json, input_views);
+    }
+    if file.glb_bin || !editor.bin.is_empty() {
+        pad(&mut editor.bin, 0);
+        editor.json["buffers"][0]["byteLength"] = json!(editor.bin.len());
     }
     let mut external_uris: Vec<String> = ["buffers", "images"]
         .iter()
