@@ -86,7 +86,11 @@ fn rock(dir: &Path) -> PathBuf {
 fn a_glb_s_materials_are_rebuilt_with_every_level_and_anisotropy() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let (input, output) = (tmp.path().join("in.glb"), tmp.path().join("out.glb"));
-    exported(&input, &rock(tmp.path()));
+    // The rock has ambient occlusion: its plane packs it into the
+    // metallicRoughness R (glTF's ORM), which the rebuild must keep packed.
+    let rock = rock(tmp.path());
+    std::fs::copy(rock.join("rock_height.png"), rock.join("rock_ao.png")).expect("an AO map");
+    exported(&input, &rock);
     let summary = run_json(&[
         "gltf",
         input.to_str().unwrap(),
@@ -122,6 +126,16 @@ fn a_glb_s_materials_are_rebuilt_with_every_level_and_anisotropy() {
         m["extensions"]["KHR_materials_anisotropy"]["anisotropyStrength"],
         1.0
     );
+    let input_orm = &before["materials"][1]["pbrMetallicRoughness"]["metallicRoughnessTexture"];
+    assert_eq!(
+        before["materials"][1]["occlusionTexture"]["index"],
+        input_orm["index"]
+    );
+    let orm = &m["pbrMetallicRoughness"]["metallicRoughnessTexture"]["index"];
+    assert_eq!(
+        &m["occlusionTexture"]["index"], orm,
+        "occlusion stays packed in the new ORM"
+    );
     let report = checked_by_validator_and_three(&[&output]);
     assert_eq!(
         report
@@ -134,7 +148,7 @@ fn a_glb_s_materials_are_rebuilt_with_every_level_and_anisotropy() {
         report
             .matches(r#""levels":8,"generateMipmaps":false"#)
             .count(),
-        5,
+        6, // the rock's aoMap too
         "{report}"
     );
 }
