@@ -285,50 +285,28 @@ fn materials_matmip_cannot_rebuild_pass_through_or_fail_clearly() {
     small
         .write_to(&mut png, image::ImageFormat::Png)
         .expect("png");
-    let data = base64::engine::general_purpose::STANDARD.encode(png.into_inner());
     let mr = doc["materials"][0]["pbrMetallicRoughness"]["metallicRoughnessTexture"]["index"]
         .as_u64()
         .unwrap() as usize;
     let image = doc["textures"][mr]["source"].as_u64().unwrap() as usize;
-    doc["images"][image] = json!({"uri": format!("data:image/png;base64,{data}")});
     let bad = tmp.path().join("bad.gltf");
-    std::fs::write(&bad, serde_json::to_vec(&doc).unwrap()).expect("bad");
     let refused = tmp.path().join("refused.glb");
-    let o = matmip(
-        &[
-            "gltf",
-            bad.to_str().unwrap(),
-            "--out",
-            refused.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ],
-        &[],
-    );
-    assert_eq!(o.status.code(), Some(6), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("bad.gltf") && stderr(&o).contains("8x8"),
-        "{}",
-        stderr(&o)
-    );
-    assert!(!refused.exists());
-    // An image whose header declares more than matmip takes: refused before decoding.
-    let huge = base64::engine::general_purpose::STANDARD.encode(png_header_only(20000, 16));
-    doc["images"][image] = json!({"uri": format!("data:image/png;base64,{huge}")});
-    std::fs::write(&bad, serde_json::to_vec(&doc).unwrap()).expect("bad");
-    let o = matmip(
-        &[
-            "gltf",
-            bad.to_str().unwrap(),
-            "--out",
-            refused.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ],
-        &[],
-    );
-    assert_eq!(o.status.code(), Some(8), "{}", stderr(&o));
-    assert!(stderr(&o).contains("20000x16"), "{}", stderr(&o));
+    // The input with `png` as the metallicRoughness image fails with `code`,
+    // its message naming the file and `size`, and writes nothing.
+    let mut refuses = |png: Vec<u8>, code: i32, size: &str| {
+        let data = base64::engine::general_purpose::STANDARD.encode(png);
+        doc["images"][image] = json!({"uri": format!("data:image/png;base64,{data}")});
+        std::fs::write(&bad, serde_json::to_vec(&doc).unwrap()).expect("bad");
+        let (input, out) = (bad.to_str().unwrap(), refused.to_str().unwrap());
+        let o = matmip(&["gltf", input, "--out", out, "--backend", "cpu"], &[]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(code), "{err}");
+        assert!(err.contains("bad.gltf") && err.contains(size), "{err}");
+        assert!(!refused.exists());
+    };
+    refuses(png.into_inner(), 6, "8x8");
+    // A header that declares more than matmip takes: refused before decoding.
+    refuses(png_header_only(20000, 16), 8, "20000x16");
     let o = matmip(
         &[
             "gltf",
