@@ -24,8 +24,10 @@ use crate::backend::Backend;
 use crate::error::{Error, Result};
 use crate::material::basisu::Rgba8;
 use crate::material::ktx2::UastcLevel;
-use crate::material::{level_sizes, srgb_to_linear, Material, RoughnessTensor, MAX_SIZE};
-use crate::mip::{box_next, box_occlusion, Method};
+use crate::material::{
+    next_level_size, quantise, srgb_to_linear, Material, RoughnessTensor, MAX_SIZE,
+};
+use crate::mip::{box_next, Method};
 
 /// How the rebuilt textures are written.
 #[derive(Clone, Debug)]
@@ -372,16 +374,14 @@ fn box_channels(
     channels: usize,
     linear: impl Fn(usize, f32) -> f32,
 ) -> Vec<(u32, u32, Vec<Vec<f32>>)> {
-    let mut level: Vec<Vec<f32>> = (0..channels)
+    let level0: Vec<Vec<f32>> = (0..channels)
         .map(|c| d.texels.iter().map(|t| linear(c, t[c])).collect())
         .collect();
-    let mut out = vec![];
-    for (k, &(w, h)) in level_sizes(d.width, d.height).iter().enumerate() {
-        if k > 0 {
-            let (pw, ph) = level_sizes(d.width, d.height)[k - 1];
-            level = level.iter().map(|v| box_next(v, pw, ph)).collect();
-        }
-        out.push((w, h, level.clone()));
+    let mut out = vec![(d.width, d.height, level0)];
+    while let Some((w, h, level)) = out.last().filter(|(w, h, _)| *w > 1 || *h > 1) {
+        let next = level.iter().map(|v| box_next(v, *w, *h)).collect();
+        let (nw, nh) = next_level_size(*w, *h);
+        out.push((nw, nh, next));
     }
     out
 }
@@ -399,8 +399,8 @@ fn base_color_images(file: &GltfFile, image: usize) -> Result<(Vec<Rgba8>, bool)
                 .map(|i| [v[0][i], v[1][i], v[2][i]])
                 .collect();
             let mut image = Texture::BaseColor.image(&m);
-            for (t, a) in image.texels.chunks_exact_mut(4).zip(&v[3]) {
-                t[3] = (a.clamp(0.0, 1.0) * 255.0).round() as u8;
+            for (t, &a) in image.texels.chunks_exact_mut(4).zip(&v[3]) {
+                t[3] = quantise(a, 8) as u8;
             }
             image
         })
@@ -411,13 +411,15 @@ fn base_color_images(file: &GltfFile, image: usize) -> Result<(Vec<Rgba8>, bool)
 /// The occlusion texture's box chain (its R).
 fn occlusion_images(file: &GltfFile, image: usize) -> Result<Vec<Rgba8>> {
     let d = decode(file, image)?;
-    let mut levels: Vec<Material> = level_sizes(d.width, d.height)
+    let levels = box_channels(&d, 1, |_, v| v);
+    Ok(levels
         .into_iter()
-        .map(|(w, h)| Material::flat(w, h))
-        .collect();
-    levels[0].occlusion = d.texels.iter().map(|t| t[0]).collect();
-    box_occlusion(&mut levels);
-    Ok(levels.iter().map(|l| Texture::Occlusion.image(l)).collect())
+        .map(|(w, h, mut v)| {
+            let mut m = Material::flat(w, h);
+            m.occlusion = v.remove(0);
+            Texture::Occlusion.image(&m)
+        })
+        .collect())
 }
 
 /// The document being edited: its JSON, buffer 0's bytes, and the textures made so far.
@@ -430,14 +432,23 @@ struct Editor {
     samplers: HashMap<Option<u64>, Option<usize>>,
 }
 
+/// The top-level array `name` of `json`, taken out of it (empty when it is
+/// missing or not an array), to be put back by the caller.
+fn take_array(json: &mut Value, name: &str) -> Vec<Value> {
+    match json[name].take() {
+        Value::Array(list) => list,
+        _ => vec![],
+    }
+}
+
 impl Editor {
+    /// Appends `value` to the top-level array `array`; its index.
     fn push(&mut self, array: &str, value: Value) -> usize {
-        if !self.json[array].is_array() {
-            self.json[array] = json!([]);
-        }
-        let list = self.json[array].as_array_mut().expect("an array");
+        let mut list = take_array(&mut self.json, array);
         list.push(value);
-        list.len() - 1
+        let index = list.len() - 1;
+        self.json[array] = Value::Array(list);
+        index
     }
 
     /// A view of `bytes` in buffer 0.
@@ -509,13 +520,11 @@ impl Editor {
 
     /// Adds `name` to the top-level list `list` once.
     fn declare(&mut self, list: &str, name: &str) {
-        if !self.json[list].is_array() {
-            self.json[list] = json!([]);
-        }
-        let names = self.json[list].as_array_mut().expect("an array");
+        let mut names = take_array(&mut self.json, list);
         if !names.iter().any(|n| n == name) {
             names.push(json!(name));
         }
+        self.json[list] = Value::Array(names);
     }
 }
 

@@ -24,7 +24,7 @@ pub use load::{
     find_maps, load_folder, FolderMaps, FolderReader, FoundMap, LoadOptions, LoadReport,
 };
 pub use naming::{classify, MapKind};
-#[cfg(feature = "capi")]
+#[cfg(any(feature = "capi", feature = "basisu"))]
 pub(crate) use raster::quantise;
 pub(crate) use raster::read_input;
 pub use raster::{read as read_map, Raster};
