@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::encoding::{decode, encode, Texel};
+use super::encoding::{decode_in_place, encode, Texel};
 use super::planes::{pack_into, unpack_plane, PLANES};
 use super::{footprint, Filter};
 use crate::material::{next_level_size, Material};
@@ -55,14 +55,25 @@ pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) 
     out
 }
 
-/// Applies `f` to every texel in place.
-fn map_texels(planes: &mut Planes, f: impl Fn(Texel) -> Texel + Sync) {
+/// Texels one thread takes at a time in [`map_texels`].
+const RUN: usize = 1024;
+
+/// Applies `f` to every texel in place, to runs of [`RUN`] texels.
+fn map_texels(planes: &mut Planes, f: impl Fn(&mut [Texel]) + Sync) {
     let [p0, p1, p2] = planes;
-    p0.par_iter_mut()
-        .zip(p1.par_iter_mut())
-        .zip(p2.par_iter_mut())
-        .for_each(|((a, b), c)| {
-            [*a, *b, *c] = f([*a, *b, *c]);
+    p0.par_chunks_mut(RUN)
+        .zip(p1.par_chunks_mut(RUN))
+        .zip(p2.par_chunks_mut(RUN))
+        .for_each_init(Vec::new, |texels, ((a, b), c)| {
+            texels.clear();
+            texels.extend(a.iter().zip(&*b).zip(&*c).map(|((a, b), c)| [*a, *b, *c]));
+            f(texels);
+            for (t, ((a, b), c)) in texels
+                .iter()
+                .zip(a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()))
+            {
+                [*a, *b, *c] = *t;
+            }
         });
 }
 
@@ -108,7 +119,9 @@ impl EncodedLevel {
     pub fn of(filter: Filter, m: &Material) -> Self {
         let mut planes = to_planes(m);
         if filter != Filter::Box {
-            map_texels(&mut planes, |t| encode(filter, t));
+            map_texels(&mut planes, |ts| {
+                ts.iter_mut().for_each(|t| *t = encode(filter, *t))
+            });
         }
         EncodedLevel {
             filter,
@@ -140,7 +153,7 @@ impl EncodedLevel {
             return to_material(self.width, self.height, &self.planes);
         }
         let mut decoded = self.planes.clone();
-        map_texels(&mut decoded, |t| decode(self.filter, t));
+        map_texels(&mut decoded, |ts| decode_in_place(self.filter, ts));
         to_material(self.width, self.height, &decoded)
     }
 

@@ -106,44 +106,124 @@ fn toksvig_widen(variant: ToksvigVariant, s: RoughnessTensor, r: f32) -> Roughne
     }
 }
 
-/// The symmetric 3x3 eigenvector of the largest eigenvalue (cyclic Jacobi).
-fn top_eigenvector(m: [[f32; 3]; 3]) -> [f32; 3] {
+/// Texels whose SGGX eigenproblems [`decode_in_place`] solves together, one
+/// per SIMD lane.
+const LANES: usize = 16;
+
+/// Symmetric 3x3 matrices, one per lane: `m[row][column][lane]`.
+type Lanes = [[[f32; LANES]; 3]; 3];
+
+/// The identity in every lane.
+fn identities() -> Lanes {
+    std::array::from_fn(|r| std::array::from_fn(|c| [if r == c { 1.0 } else { 0.0 }; LANES]))
+}
+
+/// The eigenvectors of the largest eigenvalues of [`LANES`] symmetric matrices
+/// (cyclic Jacobi, 8 sweeps), `[component][lane]`. A rotation whose element
+/// is already below 1e-12 is the identity, as in shaders/filter_decode.comp,
+/// so each lane gives exactly that shader's operations; without branches
+/// the compiler runs the lanes in SIMD registers.
+fn top_eigenvectors(m: Lanes) -> [[f32; LANES]; 3] {
     let mut a = m;
-    let mut v = [[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let mut v = identities();
     for _ in 0..8 {
         for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
-            if a[p][q].abs() < 1e-12 {
-                continue;
+            let (mut c, mut s) = ([1.0f32; LANES], [0.0f32; LANES]);
+            for l in 0..LANES {
+                let apq = a[p][q][l];
+                let rotate = apq.abs() >= 1e-12;
+                let theta = 0.5 * (a[q][q][l] - a[p][p][l]) / if rotate { apq } else { 1.0 };
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let cos = 1.0 / (t * t + 1.0).sqrt();
+                c[l] = if rotate { cos } else { 1.0 };
+                s[l] = if rotate { t * cos } else { 0.0 };
             }
-            let theta = 0.5 * (a[q][q] - a[p][p]) / a[p][q];
-            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-            let t = if theta == 0.0 { 1.0 } else { t };
-            let c = 1.0 / (t * t + 1.0).sqrt();
-            let s = t * c;
+            let turn = |x: &mut [f32; LANES], y: &mut [f32; LANES]| {
+                for l in 0..LANES {
+                    let (xp, yq) = (x[l], y[l]);
+                    x[l] = c[l] * xp - s[l] * yq;
+                    y[l] = s[l] * xp + c[l] * yq;
+                }
+            };
             for row in a.iter_mut() {
-                let (akp, akq) = (row[p], row[q]);
-                row[p] = c * akp - s * akq;
-                row[q] = s * akp + c * akq;
+                let [x, y] = row.get_disjoint_mut([p, q]).expect("p < q < 3");
+                turn(x, y);
             }
-            let (rp, rq) = (a[p], a[q]);
-            a[p] = std::array::from_fn(|k| c * rp[k] - s * rq[k]);
-            a[q] = std::array::from_fn(|k| s * rp[k] + c * rq[k]);
+            let [rp, rq] = a.get_disjoint_mut([p, q]).expect("p < q < 3");
+            for (x, y) in rp.iter_mut().zip(rq.iter_mut()) {
+                turn(x, y);
+            }
             for row in v.iter_mut() {
-                let (vp, vq) = (row[p], row[q]);
-                row[p] = c * vp - s * vq;
-                row[q] = s * vp + c * vq;
+                let [x, y] = row.get_disjoint_mut([p, q]).expect("p < q < 3");
+                turn(x, y);
             }
         }
     }
-    let i = (0..3)
-        .max_by(|&i, &j| a[i][i].total_cmp(&a[j][j]))
-        .unwrap_or(2);
-    let e = [v[0][i], v[1][i], v[2][i]];
-    // Normals face up.
-    if e[2] < 0.0 {
-        [-e[0], -e[1], -e[2]]
-    } else {
-        e
+    let mut e = [[0.0; LANES]; 3];
+    for l in 0..LANES {
+        let i = (0..3)
+            .max_by(|&i, &j| a[i][i][l].total_cmp(&a[j][j][l]))
+            .unwrap_or(2);
+        // Normals face up.
+        let flip = if v[2][i][l] < 0.0 { -1.0 } else { 1.0 };
+        for (k, ek) in e.iter_mut().enumerate() {
+            ek[l] = flip * v[k][i][l];
+        }
+    }
+    e
+}
+
+/// SGGX-linear's averaged matrix of a texel.
+fn sggx_matrix(t: &Texel) -> [[f32; 3]; 3] {
+    let [_, p1, p2] = t;
+    [
+        [p1[0], p2[0], p2[1]],
+        [p2[0], p1[1], p2[2]],
+        [p2[1], p2[2], p1[2]],
+    ]
+}
+
+/// SGGX-linear's decode of texel `t` whose matrix has top eigenvector `n`:
+/// `n` becomes the normal, the tangential part of the matrix the tensor.
+fn sggx_decoded(t: Texel, n: [f32; 3]) -> Texel {
+    let m = sggx_matrix(&t);
+    let (tt, bb) = tangent_frame(n);
+    let quad = |u: [f32; 3], w: [f32; 3]| {
+        (0..3)
+            .map(|i| (0..3).map(|j| u[i] * m[i][j] * w[j]).sum::<f32>())
+            .sum::<f32>()
+    };
+    let s = project(sqrt_sigma(
+        quad(tt, tt).max(0.0),
+        quad(bb, bb).max(0.0),
+        quad(tt, bb),
+    ));
+    [t[0], [n[0], n[1], n[2], t[1][3]], [s.a, s.b, s.c, 0.0]]
+}
+
+/// Decodes averaged texels in place, SGGX-linear's eigenproblems
+/// [`LANES`] at a time.
+pub fn decode_in_place(filter: Filter, texels: &mut [Texel]) {
+    if filter != Filter::SggxLinear {
+        texels.iter_mut().for_each(|t| *t = decode(filter, *t));
+        return;
+    }
+    for chunk in texels.chunks_mut(LANES) {
+        // Lanes past the chunk's end solve the identity.
+        let mut m = identities();
+        for (l, t) in chunk.iter().enumerate() {
+            let tm = sggx_matrix(t);
+            for (r, row) in m.iter_mut().enumerate() {
+                for (c, x) in row.iter_mut().enumerate() {
+                    x[l] = tm[r][c];
+                }
+            }
+        }
+        let e = top_eigenvectors(m);
+        for (l, t) in chunk.iter_mut().enumerate() {
+            *t = sggx_decoded(*t, [e[0][l], e[1][l], e[2][l]]);
+        }
     }
 }
 
@@ -179,24 +259,9 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
             [surface, [n[0], n[1], n[2], p2[1]], [s.a, s.b, s.c, 0.0]]
         }
         Filter::SggxLinear => {
-            let m = [
-                [p1[0], p2[0], p2[1]],
-                [p2[0], p1[1], p2[2]],
-                [p2[1], p2[2], p1[2]],
-            ];
-            let n = top_eigenvector(m);
-            let (tt, bb) = tangent_frame(n);
-            let quad = |u: [f32; 3], w: [f32; 3]| {
-                (0..3)
-                    .map(|i| (0..3).map(|j| u[i] * m[i][j] * w[j]).sum::<f32>())
-                    .sum::<f32>()
-            };
-            let s = project(sqrt_sigma(
-                quad(tt, tt).max(0.0),
-                quad(bb, bb).max(0.0),
-                quad(tt, bb),
-            ));
-            [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
+            let mut one = [t];
+            decode_in_place(filter, &mut one);
+            one[0]
         }
     }
 }
