@@ -111,6 +111,8 @@ pub struct Batch {
     pub level0: Level,
     /// The base filters' levels 1..=5 of the tiles (constants of the cascade).
     pub bases: Vec<Level>,
+    /// The tiles' box levels 1..=5 (the baseline).
+    pub boxed: Vec<Level>,
     pub levels: Vec<LevelTargets>,
 }
 
@@ -164,6 +166,14 @@ pub fn batch(
     Batch {
         level0: level_tensor(&inputs, device),
         bases: base_levels(bases, &inputs, device),
+        boxed: (1..=LEVELS)
+            .map(|k| {
+                level_tensor(
+                    &tiles.iter().map(|t| &t.levels[k]).collect::<Vec<_>>(),
+                    device,
+                )
+            })
+            .collect(),
         levels: (1..=LEVELS)
             .map(|k| level_targets(k, tiles, &configs, &truths, device))
             .collect(),

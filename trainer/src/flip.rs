@@ -302,6 +302,11 @@ fn features(f: &Filters, c: &V3<4>) -> (Tensor<4>, Tensor<4>) {
 /// The mean FLIP error of test images `p` against references `g`: linear
 /// RGB in [0, 1], [tiles, pairs, rows, columns], at `ppd` pixels per degree.
 pub fn flip(p: &V3<4>, g: &V3<4>, ppd: f32) -> Tensor<1> {
+    flip_map(p, g, ppd).mean()
+}
+
+/// FLIP's error per pixel of [`flip`]'s images.
+pub fn flip_map(p: &V3<4>, g: &V3<4>, ppd: f32) -> Tensor<4> {
     let f = Filters::new(ppd);
     let color = color_error(&f, p, g);
     let ((edge_p, point_p), (edge_g, point_g)) = (features(&f, p), features(&f, g));
@@ -309,6 +314,5 @@ pub fn flip(p: &V3<4>, g: &V3<4>, ppd: f32) -> Tensor<1> {
         * std::f32::consts::FRAC_1_SQRT_2
         + FLOOR)
         .powf_scalar(QF);
-    let error = ((feature.neg() + 1.0) * color.clamp_min(FLOOR).log()).exp();
-    error.mean()
+    ((feature.neg() + 1.0) * color.clamp_min(FLOOR).log()).exp()
 }

@@ -8,8 +8,8 @@ use burn::prelude::*;
 use matmip::brdf::BrdfModel;
 
 use crate::cascade::{cascade, Level};
-use crate::data::{level_tensor, texels, Batch, Tile, LEVELS};
-use crate::flip::flip;
+use crate::data::{texels, Batch, LevelTargets};
+use crate::flip::flip_map;
 use crate::model::MipNet;
 use crate::perceptual::color_error;
 use crate::render::{radiance, reinhard, tone_map, V3};
@@ -24,6 +24,12 @@ pub struct Objective {
     pub perceptual: f32,
     /// Weight of the FLIP term (0: none).
     pub flip: f32,
+    /// 0: the loss is the mean over tiles and levels. Above 0: each tile's
+    /// loss at a level is divided by box's loss on it plus this floor, so
+    /// that a nearly flat photographed tile, where every filter is close to
+    /// the truth, weighs as much as a rough procedural one: the loss then
+    /// measures what the evaluation reports, the change against box.
+    pub relative_to_box: f32,
 }
 
 impl Objective {
@@ -36,11 +42,56 @@ impl Objective {
             l1: weight("l1", 1.0),
             perceptual: weight("flip_color", 0.0),
             flip: weight("flip", 0.0),
+            relative_to_box: weight("relative_to_box", 0.0),
         }
     }
 }
 
-/// The objective on `levels` (1..=5) against the batch's truth.
+/// The mean of [tiles, pairs, rows, columns] per tile.
+fn per_tile(t: Tensor<4>) -> Tensor<1> {
+    let [n, pairs, h, w] = t.dims();
+    t.reshape([n, pairs * h * w]).mean_dim(1).reshape([n])
+}
+
+/// The objective's terms for one level, per tile.
+fn tile_losses(
+    objective: Objective,
+    level: &Level,
+    targets: &LevelTargets,
+    pairs: usize,
+) -> Tensor<1> {
+    let t = texels(level, targets, pairs);
+    let r = radiance(
+        objective.brdf,
+        &t,
+        &targets.light,
+        targets.intensity.clone(),
+        &targets.view,
+    );
+    let term = |p: Tensor<4>, g: Tensor<4>| per_tile((tone_map(p) - tone_map(g)).abs());
+    let mut loss = (term(r.x.clone(), targets.truth.x.clone())
+        + term(r.y.clone(), targets.truth.y.clone())
+        + term(r.z.clone(), targets.truth.z.clone()))
+        * (objective.l1 / 3.0);
+    let linear = |c: &V3<4>| V3 {
+        x: reinhard(c.x.clone()),
+        y: reinhard(c.y.clone()),
+        z: reinhard(c.z.clone()),
+    };
+    if objective.perceptual > 0.0 {
+        let color = color_error(&linear(&r), &linear(&targets.truth));
+        loss = loss + per_tile(color) * objective.perceptual;
+    }
+    if objective.flip > 0.0 {
+        let ppd = matmip::eval::metrics::FLIP_PIXELS_PER_DEGREE;
+        loss =
+            loss + per_tile(flip_map(&linear(&r), &linear(&targets.truth), ppd)) * objective.flip;
+    }
+    loss
+}
+
+/// The objective on `levels` (1..=5) against the batch's truth: the mean
+/// over levels and tiles, relative to box where the objective says so.
 pub fn levels_loss(
     objective: Objective,
     levels: &[Level],
@@ -48,32 +99,13 @@ pub fn levels_loss(
     pairs: usize,
 ) -> Tensor<1> {
     let mut total: Option<Tensor<1>> = None;
-    for (level, targets) in levels.iter().zip(&batch.levels) {
-        let t = texels(level, targets, pairs);
-        let r = radiance(
-            objective.brdf,
-            &t,
-            &targets.light,
-            targets.intensity.clone(),
-            &targets.view,
-        );
-        let term = |p: Tensor<4>, g: Tensor<4>| (tone_map(p) - tone_map(g)).abs().mean();
-        let mut loss = (term(r.x.clone(), targets.truth.x.clone())
-            + term(r.y.clone(), targets.truth.y.clone())
-            + term(r.z.clone(), targets.truth.z.clone()))
-            * (objective.l1 / 3.0);
-        let linear = |c: &V3<4>| V3 {
-            x: reinhard(c.x.clone()),
-            y: reinhard(c.y.clone()),
-            z: reinhard(c.z.clone()),
-        };
-        if objective.perceptual > 0.0 {
-            loss = loss + color_error(&linear(&r), &linear(&targets.truth)) * objective.perceptual;
+    for (k, (level, targets)) in levels.iter().zip(&batch.levels).enumerate() {
+        let mut loss = tile_losses(objective, level, targets, pairs);
+        if objective.relative_to_box > 0.0 {
+            let boxed = tile_losses(objective, &batch.boxed[k], targets, pairs).detach();
+            loss = loss / (boxed + objective.relative_to_box);
         }
-        if objective.flip > 0.0 {
-            let ppd = matmip::eval::metrics::FLIP_PIXELS_PER_DEGREE;
-            loss = loss + flip(&linear(&r), &linear(&targets.truth), ppd) * objective.flip;
-        }
+        let loss = loss.mean();
         total = Some(match total {
             Some(t) => t + loss,
             None => loss,
@@ -104,15 +136,6 @@ pub fn base_loss(objective: Objective, batch: &Batch, pairs: usize) -> Tensor<1>
 }
 
 /// The same loss for the box pyramids of the batch's tiles (the baseline).
-pub fn box_loss(objective: Objective, tiles: &[Tile], batch: &Batch, pairs: usize) -> Tensor<1> {
-    let device = batch.level0.device();
-    let levels: Vec<Level> = (1..=LEVELS)
-        .map(|k| {
-            level_tensor(
-                &tiles.iter().map(|t| &t.levels[k]).collect::<Vec<_>>(),
-                &device,
-            )
-        })
-        .collect();
-    levels_loss(objective, &levels, batch, pairs)
+pub fn box_loss(objective: Objective, batch: &Batch, pairs: usize) -> Tensor<1> {
+    levels_loss(objective, &batch.boxed, batch, pairs)
 }

@@ -32,12 +32,12 @@ pub fn blur(t: Tensor<4>) -> Tensor<4> {
     binomial(binomial(t, 2), 3)
 }
 
-/// The mean color error of two linear [0, 1] images, in [0, 1].
-pub fn color_error(p: &V3<4>, g: &V3<4>) -> Tensor<1> {
+/// The color error per pixel of two linear [0, 1] images, in [0, 1].
+pub fn color_error(p: &V3<4>, g: &V3<4>) -> Tensor<4> {
     let low = |c: &V3<4>| V3 {
         x: blur(c.x.clone()),
         y: blur(c.y.clone()),
         z: blur(c.z.clone()),
     };
-    compressed_hyab(&hunt_lab(&low(p)), &hunt_lab(&low(g))).mean() / largest_difference()
+    compressed_hyab(&hunt_lab(&low(p)), &hunt_lab(&low(g))) / largest_difference()
 }

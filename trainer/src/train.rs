@@ -29,6 +29,8 @@ pub struct TrainOptions {
     pub perceptual: f32,
     /// Weight of the loss's FLIP term.
     pub flip: f32,
+    /// The floor of the loss relative to box (0: the plain loss), [`Objective::relative_to_box`].
+    pub relative_to_box: f32,
     pub steps: usize,
     /// Tiles per batch.
     pub batch: usize,
@@ -53,6 +55,7 @@ impl TrainOptions {
             l1: self.l1,
             perceptual: self.perceptual,
             flip: self.flip,
+            relative_to_box: self.relative_to_box,
         }
     }
 }
@@ -195,7 +198,7 @@ pub fn validate(
             device,
         );
         ours += scalar(mipnet_loss(options.objective(), net, &b, options.pairs));
-        boxed += scalar(box_loss(options.objective(), chunk, &b, options.pairs));
+        boxed += scalar(box_loss(options.objective(), &b, options.pairs));
         n += 1;
     }
     (ours / n.max(1) as f32, boxed / n.max(1) as f32)

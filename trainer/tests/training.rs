@@ -17,6 +17,7 @@ const GGX: Objective = Objective {
     l1: 1.0,
     perceptual: 0.5,
     flip: 0.5,
+    relative_to_box: 0.0,
 };
 use matmip_trainer::model::{MipNet, FAST};
 

@@ -55,6 +55,7 @@ fn main() -> ExitCode {
         l1,
         perceptual,
         flip,
+        relative_to_box: 0.0,
     };
     println!("| group | filter | L1 | color | FLIP |\n|---|---|---|---|---|");
     for (name, materials) in &groups {

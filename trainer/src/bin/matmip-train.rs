@@ -97,6 +97,10 @@ struct Args {
     /// Weight of the loss's FLIP term (the evaluation's metric, differentiable).
     #[arg(long, default_value_t = 0.0)]
     flip: f32,
+    /// Divide each tile's loss at a level by box's loss on it plus this floor
+    /// (0: the plain mean), so every tile counts by its change against box.
+    #[arg(long, default_value_t = 0.0)]
+    relative_to_box: f32,
     /// Side the protocol's validation materials are cut to (whole when larger than the map).
     #[arg(long, default_value_t = 1024)]
     protocol_size: u32,
@@ -353,6 +357,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         l1: args.l1,
         perceptual: args.perceptual,
         flip: args.flip,
+        relative_to_box: args.relative_to_box,
         steps: args.steps,
         batch: args.batch,
         pairs: args.pairs,
