@@ -24,8 +24,9 @@ void main() {
         vec3 t;
         vec3 b;
         tangent_frame(n, t, b);
-        // S = [t b] Sigma [t b]^T + n n^T
-        mat3 m = sig.x * outerProduct(t, t) + sig.y * outerProduct(b, b) + sig.z * (outerProduct(t, b) + outerProduct(b, t)) + outerProduct(n, n);
+        // S = [t b] Sigma [t b]^T + w n n^T
+        float w = pc.variant == SGGX_WEIGHTED ? 2.0 : 1.0;
+        mat3 m = sig.x * outerProduct(t, t) + sig.y * outerProduct(b, b) + sig.z * (outerProduct(t, b) + outerProduct(b, t)) + w * outerProduct(n, n);
         normal[i] = vec4(m[0][0], m[1][1], m[2][2], nh.w);
         tensor[i] = vec4(m[1][0], m[2][0], m[2][1], 0.0);
     }

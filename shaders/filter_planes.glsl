@@ -11,7 +11,7 @@ layout(std430, set = 0, binding = 2) buffer Tensor { vec4 tensor[]; };
 
 layout(push_constant) uniform Push {
     uint filter_id;  // FILTER_* of ids.glsl
-    uint variant;    // toksvig: TOKSVIG_* of ids.glsl
+    uint variant;    // toksvig: TOKSVIG_*, sggx: SGGX_* of ids.glsl
     uint count;      // texels in this band
     uint base;       // element offset of the band's first texel in the bound ranges
 } pc;

@@ -85,6 +85,7 @@ typedef enum MatmipFilter {
   MATMIP_FILTER_TOKSVIG_EA = 4,
   MATMIP_FILTER_LEAN = 5,
   MATMIP_FILTER_SGGX_LINEAR = 6,
+  MATMIP_FILTER_SGGX_WEIGHTED = 7,
 } MatmipFilter;
 
 // BRDFs (they pick the built-in MIPNet model).

@@ -18,8 +18,12 @@ shader_constants! { u32, ALL_SHADER_IDS {
     FILTER_TOKSVIG = 1;
     /// LEAN mapping.
     FILTER_LEAN = 2;
-    /// SGGX, linear averaging.
+    /// SGGX, linear averaging (variant below).
     FILTER_SGGX = 3;
+    /// SGGX variants: the matrices as Heitz et al. define them.
+    SGGX_LINEAR = 0;
+    /// The normal's outer product weighted twice.
+    SGGX_WEIGHTED = 1;
     /// Toksvig variants: Filament's roughness prefilter.
     TOKSVIG_FILAMENT = 0;
     /// Godot's.

@@ -53,6 +53,7 @@ fn encoded_filters_handle_odd_sizes_and_bands() {
         Filter::Toksvig(matmip::mip::ToksvigVariant::Filament),
         Filter::Lean,
         Filter::SggxLinear,
+        Filter::SggxWeighted,
     ] {
         compare_filter(
             options.clone(),

@@ -93,7 +93,7 @@ pub struct MethodValidation {
 
 /// The analytic filters the protocol compares MIPNet with (Toksvig in its
 /// Filament form, as `matmip eval` names it).
-const COMPARED: [&str; 4] = ["box", "toksvig", "lean", "sggx-linear"];
+const COMPARED: [&str; 5] = ["box", "toksvig", "lean", "sggx-linear", "sggx-weighted"];
 
 /// MIPNet against the analytic filters on whole `materials` with the
 /// evaluation protocol of `matmip eval` (CPU reference renderer).

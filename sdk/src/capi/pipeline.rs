@@ -58,6 +58,7 @@ pub enum MatmipFilter {
     ToksvigEa = 4,
     Lean = 5,
     SggxLinear = 6,
+    SggxWeighted = 7,
 }
 
 /// BRDFs (they pick the built-in MIPNet model).
@@ -93,7 +94,8 @@ c_enum_from_u32!(
         ToksvigGodot,
         ToksvigEa,
         Lean,
-        SggxLinear
+        SggxLinear,
+        SggxWeighted
     ]
 );
 c_enum_from_u32!(MatmipBrdf, "BRDF", [Ggx, Beckmann, AshikhminShirley]);
@@ -124,6 +126,7 @@ impl MatmipFilter {
             MatmipFilter::ToksvigEa => Some(Filter::Toksvig(ToksvigVariant::Ea)),
             MatmipFilter::Lean => Some(Filter::Lean),
             MatmipFilter::SggxLinear => Some(Filter::SggxLinear),
+            MatmipFilter::SggxWeighted => Some(Filter::SggxWeighted),
         }
     }
 }
@@ -597,12 +600,13 @@ mod tests {
             "toksvig-ea",
             "lean",
             "sggx-linear",
+            "sggx-weighted",
         ];
         for (v, name) in names.iter().enumerate() {
             let f = MatmipFilter::from_u32(v as u32).ok().unwrap();
             assert_eq!(f.analytic().map_or("mipnet", |f| f.name()), *name);
         }
-        assert!(MatmipFilter::from_u32(7).is_err());
+        assert!(MatmipFilter::from_u32(8).is_err());
         for (v, b) in BrdfModel::ALL.iter().enumerate() {
             assert_eq!(
                 BrdfModel::from(MatmipBrdf::from_u32(v as u32).ok().unwrap()),

@@ -9,6 +9,7 @@
 //! | toksvig | unit normal, height | S | n = mean / abs(mean), Sigma += w(kappa) I |
 //! | lean | E1 = x, E2 = y, E3 = x^2 + Sxx/2, E4 = y^2 + Syy/2 | E5 = x y + Sxy/2, height | mean slope, covariance |
 //! | sggx-linear | Sxx, Syy, Szz, height | Sxy, Sxz, Syz | top eigenvector, tangential part |
+//! | sggx-weighted | the same, with n n^T weighted twice | as sggx-linear |
 //!
 //! Plane 0 is always (linear color, metallic). Slopes are x = -nx/nz,
 //! y = -ny/nz; a slope covariance C is the Beckmann/GGX Sigma / 2.
@@ -24,6 +25,15 @@ pub type Texel = [[f32; 4]; 3];
 
 /// Normal z is kept above this in slope encodings.
 const MIN_NZ: f32 = 1e-3;
+
+/// The weight of n n^T in an SGGX filter's matrix (shaders/filter_encode.comp).
+fn normal_weight(filter: Filter) -> f32 {
+    if filter == Filter::SggxWeighted {
+        2.0
+    } else {
+        1.0
+    }
+}
 
 /// An orthonormal tangent frame (t, b) of unit n, as the shading frame.
 fn tangent_frame(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
@@ -56,8 +66,9 @@ pub fn encode(filter: Filter, t: Texel) -> Texel {
                 [x * y + 0.5 * sxy, nh[3], 0.0, 0.0],
             ]
         }
-        Filter::SggxLinear => {
-            // S_sggx = [t b] Sigma [t b]^T + n n^T.
+        Filter::SggxLinear | Filter::SggxWeighted => {
+            // S_sggx = [t b] Sigma [t b]^T + w n n^T.
+            let w = normal_weight(filter);
             let n = [nh[0], nh[1], nh[2]];
             let (tt, bb) = tangent_frame(n);
             let (sxx, syy, sxy) = sigma_parts(s);
@@ -65,7 +76,7 @@ pub fn encode(filter: Filter, t: Texel) -> Texel {
                 sxx * tt[i] * tt[j]
                     + syy * bb[i] * bb[j]
                     + sxy * (tt[i] * bb[j] + bb[i] * tt[j])
-                    + n[i] * n[j]
+                    + w * n[i] * n[j]
             };
             [
                 surface,
@@ -205,7 +216,7 @@ fn sggx_decoded(t: Texel, n: [f32; 3]) -> Texel {
 /// Decodes averaged texels in place, SGGX-linear's eigenproblems
 /// [`LANES`] at a time.
 pub fn decode_in_place(filter: Filter, texels: &mut [Texel]) {
-    if filter != Filter::SggxLinear {
+    if !matches!(filter, Filter::SggxLinear | Filter::SggxWeighted) {
         texels.iter_mut().for_each(|t| *t = decode(filter, *t));
         return;
     }
@@ -258,7 +269,7 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
             let s = project(sqrt_sigma(2.0 * cxx, 2.0 * cyy, 2.0 * cxy));
             [surface, [n[0], n[1], n[2], p2[1]], [s.a, s.b, s.c, 0.0]]
         }
-        Filter::SggxLinear => {
+        Filter::SggxLinear | Filter::SggxWeighted => {
             let mut one = [t];
             decode_in_place(filter, &mut one);
             one[0]
@@ -351,6 +362,40 @@ mod tests {
                     "{f:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn sggx_weighted_keeps_the_normal_of_fully_rough_texels() {
+        // At alpha = 1 SGGX-linear's matrix is the identity for any normal;
+        // weighting n n^T twice leaves the normals' principal axis on top.
+        let rough = RoughnessTensor::from_perceptual(1.0);
+        let tilted = |x: f32| texel([x, 0.3, 0.9], rough);
+        let (a, b) = (tilted(0.1), tilted(0.5));
+        for f in [Filter::SggxLinear, Filter::SggxWeighted] {
+            let (ea, eb) = (encode(f, a), encode(f, b));
+            let mean: Texel =
+                std::array::from_fn(|p| std::array::from_fn(|k| 0.5 * (ea[p][k] + eb[p][k])));
+            let d = decode(f, mean);
+            if f == Filter::SggxLinear {
+                let identity = [[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]];
+                let m = [
+                    [mean[1][0], mean[1][1], mean[1][2]],
+                    [mean[2][0], mean[2][1], mean[2][2]],
+                ];
+                assert!(
+                    m.iter()
+                        .flatten()
+                        .zip(identity.iter().flatten())
+                        .all(|(x, y)| (x - y).abs() < 1e-5),
+                    "{m:?}"
+                );
+                continue;
+            }
+            let want = unit([0.3, 0.3, 0.9]);
+            let dot = (0..3).map(|i| d[1][i] * want[i]).sum::<f32>();
+            assert!(dot > 0.999, "normal {:?}, want {want:?}", d[1]);
+            assert!(d[2][0] > 0.99 && d[2][1] > 0.99, "tensor {:?}", d[2]);
         }
     }
 

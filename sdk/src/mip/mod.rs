@@ -39,6 +39,11 @@ pub enum Filter {
     Lean,
     /// SGGX matrices averaged linearly (Patry 2020).
     SggxLinear,
+    /// SGGX-linear with the normal's outer product weighted twice in the
+    /// matrix, so that the normal stays its top eigenvector at any roughness
+    /// (at alpha = 1 SGGX-linear's matrix is the identity, whatever the
+    /// normal).
+    SggxWeighted,
 }
 
 /// The widening formula of [`Filter::Toksvig`], with kappa = (3r - r^3) / (1 - r^2)
@@ -55,13 +60,14 @@ pub enum ToksvigVariant {
 
 impl Filter {
     /// Every filter, in the order reports list them.
-    pub const ALL: [Filter; 6] = [
+    pub const ALL: [Filter; 7] = [
         Filter::Box,
         Filter::Toksvig(ToksvigVariant::Filament),
         Filter::Toksvig(ToksvigVariant::Godot),
         Filter::Toksvig(ToksvigVariant::Ea),
         Filter::Lean,
         Filter::SggxLinear,
+        Filter::SggxWeighted,
     ];
 
     /// The name the CLI takes.
@@ -73,6 +79,7 @@ impl Filter {
             Filter::Toksvig(ToksvigVariant::Ea) => "toksvig-ea",
             Filter::Lean => "lean",
             Filter::SggxLinear => "sggx-linear",
+            Filter::SggxWeighted => "sggx-weighted",
         }
     }
 
@@ -95,7 +102,8 @@ impl Filter {
                 },
             ),
             Filter::Lean => (FILTER_LEAN, 0),
-            Filter::SggxLinear => (FILTER_SGGX, 0),
+            Filter::SggxLinear => (FILTER_SGGX, SGGX_LINEAR),
+            Filter::SggxWeighted => (FILTER_SGGX, SGGX_WEIGHTED),
         }
     }
 }

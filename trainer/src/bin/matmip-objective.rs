@@ -18,7 +18,7 @@ use matmip_trainer::train::scalar;
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
 const SIDE: u32 = 256;
 const PAIRS: usize = 16;
-const FILTERS: [&str; 4] = ["box", "toksvig", "lean", "sggx-linear"];
+const FILTERS: [&str; 5] = ["box", "toksvig", "lean", "sggx-linear", "sggx-weighted"];
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
