@@ -9,7 +9,7 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{Filter, ToksvigVariant};
 use matmip_trainer::cascade::{cascade, EPS};
 use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Rng, Tile};
-use matmip_trainer::loss::{base_loss, mipnet_loss, Objective};
+use matmip_trainer::loss::{base_loss, box_loss, mipnet_loss, Objective};
 
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
 const GGX: Objective = Objective {
@@ -55,6 +55,37 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
             assert!(t[0] * t[0] + t[1] * t[1] <= 0.999 * 0.999 + 1e-5);
         }
     }
+}
+
+#[test]
+fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
+    let device = matmip_trainer::cpu_device();
+    let tiles = training_tiles(Pattern::Grooves);
+    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let relative = |floor| Objective {
+        relative_to_box: floor,
+        ..GGX
+    };
+    let plain = values(box_loss(GGX, &b, 4))[0];
+    // Box against itself: b / (b + floor) per tile and level, so 1 for a
+    // floor near 0, and the plain mean / floor for a large one.
+    let near_zero = values(box_loss(relative(1e-9), &b, 4))[0];
+    assert!(
+        (near_zero - 1.0).abs() < 1e-4,
+        "box relative to itself: {near_zero}"
+    );
+    let large = values(box_loss(relative(1e4), &b, 4))[0] * 1e4;
+    assert!(
+        (large - plain).abs() < 1e-3 * plain,
+        "{large} against {plain}"
+    );
+    let boxed = values(box_loss(relative(0.02), &b, 4))[0];
+    let toksvig = values(base_loss(relative(0.02), &b, 4))[0];
+    // Grooves are where Toksvig differs from box: the ratio moves.
+    assert!(
+        (toksvig - boxed).abs() > 1e-4,
+        "Toksvig {toksvig} against box {boxed}"
+    );
 }
 
 #[test]
@@ -127,6 +158,7 @@ fn training_checkpoints_resumes_and_exports() {
         l1: 1.0,
         perceptual: 0.5,
         flip: 0.5,
+        relative_to_box: 0.0,
         steps: 3,
         batch: 2,
         pairs: 2,
