@@ -450,7 +450,7 @@ mod tests {
             m.bases,
             [
                 Filter::Toksvig(ToksvigVariant::Filament),
-                Filter::SggxLinear
+                Filter::SggxWeighted
             ]
         );
         assert_eq!(m.a.layers.len(), 3);
