@@ -150,24 +150,23 @@ fn top_eigenvectors(m: Lanes) -> [[f32; LANES]; 3] {
                 c[l] = if rotate { cos } else { 1.0 };
                 s[l] = if rotate { t * cos } else { 0.0 };
             }
-            let turn = |x: &mut [f32; LANES], y: &mut [f32; LANES]| {
+            // (x, y) rotated lane by lane.
+            let turn = |x: [f32; LANES], y: [f32; LANES]| {
+                let mut out = (x, y);
                 for l in 0..LANES {
-                    let (xp, yq) = (x[l], y[l]);
-                    x[l] = c[l] * xp - s[l] * yq;
-                    y[l] = s[l] * xp + c[l] * yq;
+                    out.0[l] = c[l] * x[l] - s[l] * y[l];
+                    out.1[l] = s[l] * x[l] + c[l] * y[l];
                 }
+                out
             };
             for row in a.iter_mut() {
-                let [x, y] = row.get_disjoint_mut([p, q]).expect("p < q < 3");
-                turn(x, y);
+                (row[p], row[q]) = turn(row[p], row[q]);
             }
-            let [rp, rq] = a.get_disjoint_mut([p, q]).expect("p < q < 3");
-            for (x, y) in rp.iter_mut().zip(rq.iter_mut()) {
-                turn(x, y);
+            for k in 0..3 {
+                (a[p][k], a[q][k]) = turn(a[p][k], a[q][k]);
             }
             for row in v.iter_mut() {
-                let [x, y] = row.get_disjoint_mut([p, q]).expect("p < q < 3");
-                turn(x, y);
+                (row[p], row[q]) = turn(row[p], row[q]);
             }
         }
     }
