@@ -162,9 +162,9 @@ fn top_eigenvectors(m: Lanes) -> [[f32; LANES]; 3] {
             for row in a.iter_mut() {
                 (row[p], row[q]) = turn(row[p], row[q]);
             }
-            for k in 0..3 {
-                (a[p][k], a[q][k]) = turn(a[p][k], a[q][k]);
-            }
+            let (rp, rq) = (a[p], a[q]);
+            let rows: [_; 3] = std::array::from_fn(|k| turn(rp[k], rq[k]));
+            (a[p], a[q]) = (rows.map(|r| r.0), rows.map(|r| r.1));
             for row in v.iter_mut() {
                 (row[p], row[q]) = turn(row[p], row[q]);
             }
