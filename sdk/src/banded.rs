@@ -132,11 +132,7 @@ pub fn build_banded(
             }
         }
         for (f, bands) in filters.iter().zip(&mut encoded) {
-            let mut level = EncodedLevel::of(*f, &band);
-            for _ in 0..b {
-                level = level.next();
-            }
-            bands.push(level);
+            bands.push(EncodedLevel::at_level(*f, &band, b));
         }
         progress(i as usize + 1, plan.bands as usize);
     }

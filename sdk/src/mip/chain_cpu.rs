@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::encoding::{decode_in_place, encode, Texel};
-use super::planes::{pack_into, unpack_plane, PLANES};
+use super::planes::{pack_into, texels, unpack_plane, PLANES};
 use super::{footprint, Filter};
 use crate::material::{next_level_size, Material};
 
@@ -14,6 +14,28 @@ pub type Planes = [Vec<[f32; 4]>; 3];
 /// The next level of `src` (`width x height`): the footprint mean of every
 /// plane; with `renormalise` (the box filter), plane 1's xyz is made unit.
 pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) -> Planes {
+    downsample_rows(width, height, renormalise, |y, out| {
+        let [p0, p1, p2] = src.each_ref().map(|p| &p[row(y, width)]);
+        out.extend(p0.iter().zip(p1).zip(p2).map(|((a, b), c)| [*a, *b, *c]));
+    })
+}
+
+/// The texel indices of row `y` of a level `width` texels wide.
+fn row(y: u32, width: u32) -> std::ops::Range<usize> {
+    let (y, width) = (y as usize, width as usize);
+    y * width..(y + 1) * width
+}
+
+/// The next level of a `width x height` level whose row y `source(y, out)`
+/// appends to `out`, as [`downsample_cpu`]. A level need not exist as
+/// planes to be averaged, so a filter's encoded level 0 never has to: only
+/// the rows under one output row at a time do.
+fn downsample_rows(
+    width: u32,
+    height: u32,
+    renormalise: bool,
+    source: impl Fn(u32, &mut Vec<Texel>) + Sync,
+) -> Planes {
     let (w, h) = next_level_size(width, height);
     let n = w as usize * h as usize;
     let mut out: Planes = [vec![[0.0; 4]; n], vec![[0.0; 4]; n], vec![[0.0; 4]; n]];
@@ -22,36 +44,41 @@ pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) 
         .par_chunks_mut(w as usize)
         .zip(o1.par_chunks_mut(w as usize))
         .zip(o2.par_chunks_mut(w as usize));
-    rows.enumerate().for_each(|(y, ((r0, r1), r2))| {
-        let (y0, y1) = footprint(y as u32, height, h);
-        for x in 0..w {
-            let (x0, x1) = footprint(x, width, w);
-            let mut t = [[0.0f32; 4]; 3];
+    rows.enumerate()
+        .for_each_init(Vec::new, |src, (y, ((r0, r1), r2))| {
+            let (y0, y1) = footprint(y as u32, height, h);
+            src.clear();
             for sy in y0..y1 {
-                for sx in x0..x1 {
-                    let i = (sy * width + sx) as usize;
-                    for (p, plane) in src.iter().enumerate() {
-                        for k in 0..4 {
-                            t[p][k] += plane[i][k];
+                source(sy, src);
+            }
+            for x in 0..w {
+                let (x0, x1) = footprint(x, width, w);
+                let mut t = [[0.0f32; 4]; 3];
+                for sy in 0..y1 - y0 {
+                    for sx in x0..x1 {
+                        let s = src[(sy * width + sx) as usize];
+                        for p in 0..3 {
+                            for k in 0..4 {
+                                t[p][k] += s[p][k];
+                            }
                         }
                     }
                 }
+                let inv = 1.0 / ((x1 - x0) * (y1 - y0)) as f32;
+                t = t.map(|v| v.map(|c| c * inv));
+                if renormalise {
+                    let nn = t[1];
+                    let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
+                    t[1] = if len > 1e-12 {
+                        [nn[0] / len, nn[1] / len, nn[2] / len, nn[3]]
+                    } else {
+                        [0.0, 0.0, 1.0, nn[3]]
+                    };
+                }
+                let x = x as usize;
+                (r0[x], r1[x], r2[x]) = (t[0], t[1], t[2]);
             }
-            let inv = 1.0 / ((x1 - x0) * (y1 - y0)) as f32;
-            t = t.map(|v| v.map(|c| c * inv));
-            if renormalise {
-                let nn = t[1];
-                let len = (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).sqrt();
-                t[1] = if len > 1e-12 {
-                    [nn[0] / len, nn[1] / len, nn[2] / len, nn[3]]
-                } else {
-                    [0.0, 0.0, 1.0, nn[3]]
-                };
-            }
-            let x = x as usize;
-            (r0[x], r1[x], r2[x]) = (t[0], t[1], t[2]);
-        }
-    });
+        });
     out
 }
 
@@ -85,7 +112,7 @@ pub fn to_planes(m: &Material) -> Planes {
     [s, nn, t]
 }
 
-pub(crate) fn to_material(width: u32, height: u32, planes: &Planes) -> Material {
+fn to_material(width: u32, height: u32, planes: &Planes) -> Material {
     let mut m = Material {
         width,
         height,
@@ -131,6 +158,34 @@ impl EncodedLevel {
         }
     }
 
+    /// Level 1 of `filter`'s chain of `m`: the texels are encoded as they
+    /// are averaged, so level 0's encoding is never stored.
+    pub fn level1(filter: Filter, m: &Material) -> Self {
+        let (width, height) = next_level_size(m.width, m.height);
+        EncodedLevel {
+            filter,
+            width,
+            height,
+            planes: downsample_rows(m.width, m.height, filter == Filter::Box, |y, out| {
+                let first = out.len();
+                out.extend(row(y, m.width).map(|i| texels(m, i)));
+                if filter != Filter::Box {
+                    out[first..]
+                        .iter_mut()
+                        .for_each(|t| *t = encode(filter, *t));
+                }
+            }),
+        }
+    }
+
+    /// Level `k` of `filter`'s chain of `m`.
+    pub fn at_level(filter: Filter, m: &Material, k: usize) -> Self {
+        if k == 0 {
+            return Self::of(filter, m);
+        }
+        (1..k).fold(Self::level1(filter, m), |level, _| level.next())
+    }
+
     /// The next level (box renormalises its mean normals).
     pub fn next(&self) -> Self {
         let (width, height) = next_level_size(self.width, self.height);
@@ -152,15 +207,46 @@ impl EncodedLevel {
         if self.filter == Filter::Box {
             return to_material(self.width, self.height, &self.planes);
         }
+        to_material(self.width, self.height, &self.decoded_planes())
+    }
+
+    /// The level's texels, decoded, in the three-plane layout.
+    pub fn decoded_planes(&self) -> Planes {
         let mut decoded = self.planes.clone();
-        map_texels(&mut decoded, |ts| decode_in_place(self.filter, ts));
-        to_material(self.width, self.height, &decoded)
+        if self.filter != Filter::Box {
+            map_texels(&mut decoded, |ts| decode_in_place(self.filter, ts));
+        }
+        decoded
+    }
+
+    /// `count` texels from texel `first` on, decoded into `out`.
+    pub fn decode_run(&self, first: usize, count: usize, out: &mut Vec<Texel>) {
+        let [p0, p1, p2] = &self.planes;
+        let run = first..first + count;
+        out.clear();
+        out.extend(
+            p0[run.clone()]
+                .iter()
+                .zip(&p1[run.clone()])
+                .zip(&p2[run])
+                .map(|((a, b), c)| [*a, *b, *c]),
+        );
+        if self.filter != Filter::Box {
+            decode_in_place(self.filter, out);
+        }
     }
 
     /// The levels after this one down to 1x1, decoded.
     pub fn coarser_levels(&self) -> Vec<Material> {
+        self.next_if_any()
+            .map(Self::and_coarser)
+            .unwrap_or_default()
+    }
+
+    /// This level and the coarser ones down to 1x1, decoded.
+    fn and_coarser(self) -> Vec<Material> {
         let mut levels = vec![];
-        let mut level = self.next_if_any();
+        let mut level = Some(self);
         while let Some(l) = level {
             levels.push(l.decode());
             level = l.next_if_any();
@@ -190,6 +276,8 @@ impl EncodedLevel {
 /// The whole chain of `level0` by `filter`, down to 1x1, level 0 included.
 pub fn pyramid_cpu(filter: Filter, level0: &Material) -> Vec<Material> {
     let mut levels = vec![level0.clone()];
-    levels.extend(EncodedLevel::of(filter, level0).coarser_levels());
+    if level0.width > 1 || level0.height > 1 {
+        levels.extend(EncodedLevel::level1(filter, level0).and_coarser());
+    }
     levels
 }

@@ -14,7 +14,6 @@ mod method;
 mod occlusion;
 pub(crate) mod planes;
 
-pub(crate) use chain_cpu::to_material;
 pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, EncodedLevel, Planes};
 pub(crate) use chain_gpu::{kernel_requests, record_level};
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};

@@ -16,28 +16,23 @@ pub fn pack_into(
     tensor: &mut [[f32; 4]],
 ) {
     for i in 0..m.texels() {
-        surface[i] = texel(m, Plane::Surface, i);
-        normal[i] = texel(m, Plane::Normal, i);
-        tensor[i] = texel(m, Plane::Tensor, i);
+        [surface[i], normal[i], tensor[i]] = texels(m, i);
     }
+}
+
+/// Texel `i` of `m` in all three planes.
+pub fn texels(m: &Material, i: usize) -> [[f32; 4]; 3] {
+    let (c, n, t) = (m.base_color[i], m.normal[i], m.roughness[i]);
+    [
+        [c[0], c[1], c[2], m.metallic[i]],
+        [n[0], n[1], n[2], m.height_map[i]],
+        [t.a, t.b, t.c, 0.0],
+    ]
 }
 
 /// Texel `i` of `m` in `plane`'s layout.
 fn texel(m: &Material, plane: Plane, i: usize) -> [f32; 4] {
-    match plane {
-        Plane::Surface => {
-            let c = m.base_color[i];
-            [c[0], c[1], c[2], m.metallic[i]]
-        }
-        Plane::Normal => {
-            let n = m.normal[i];
-            [n[0], n[1], n[2], m.height_map[i]]
-        }
-        Plane::Tensor => {
-            let t = m.roughness[i];
-            [t.a, t.b, t.c, 0.0]
-        }
-    }
+    texels(m, i)[plane as usize]
 }
 
 /// A rectangle of texels of a level.

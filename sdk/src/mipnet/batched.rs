@@ -9,10 +9,11 @@
 
 use rayon::prelude::*;
 
-use super::cpu::{a_input, b_input, base_levels, base_texels, cascade, store, LevelRef};
+use super::cpu::{a_input, b_input, cascade, pyramid_levels, store, NetworkLevel};
 use super::model::leaky_relu;
-use super::{residual, Mlp, Model, CHANNELS, OUTPUTS};
+use super::{network_texel, residual, Mlp, Model, CHANNELS, OUTPUTS};
 use crate::material::Material;
+use crate::mip::encoding::Texel;
 use crate::mip::{EncodedLevel, Planes};
 
 /// Texels per batch: H_B's widest activations (128 x 128 f32, 64 KiB) and
@@ -24,7 +25,9 @@ const CHUNK: usize = 128;
 struct Scratch {
     input: Vec<f32>,
     activations: [Vec<f32>; 2],
-    /// The base filters' texels, one row of them per texel.
+    /// One base filter's decoded texels.
+    decoded: Vec<Texel>,
+    /// The base filters' network texels, one row of them per texel.
     bases: Vec<[f32; CHANNELS]>,
     estimate: Vec<[f32; OUTPUTS]>,
 }
@@ -85,12 +88,13 @@ fn forward<'s>(
 }
 
 /// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
-/// on top of `bases` (the base filters' levels k), a chunk of texels at a time.
+/// on top of `bases` (the base filters' encoded levels k, decoded a chunk at
+/// a time), a chunk of texels at a time.
 fn mipnet_level(
     model: &Model,
-    k2: Option<LevelRef>,
-    k1: LevelRef,
-    bases: &[&Material],
+    k2: Option<&NetworkLevel>,
+    k1: &NetworkLevel,
+    bases: &[EncodedLevel],
     next: &mut Planes,
 ) {
     let [_, normal, tensor] = next;
@@ -109,12 +113,15 @@ fn mipnet_level(
             let first = chunk * CHUNK;
             let rows = normals.len();
             s.bases.resize(rows * k, [0.0; CHANNELS]);
-            for (r, b) in s.bases.chunks_exact_mut(k).enumerate() {
-                base_texels(bases, first + r, b);
+            for (j, base) in bases.iter().enumerate() {
+                base.decode_run(first, rows, &mut s.decoded);
+                for (b, [_, normal, tensor]) in s.bases.chunks_exact_mut(k).zip(&s.decoded) {
+                    b[j] = network_texel(*normal, *tensor);
+                }
             }
             s.input.resize(rows * b_width, 0.0);
             for (r, b) in s.bases.chunks_exact(k).enumerate() {
-                a_input(&k1, at(first + r), b, &mut s.input[r * a_width..]);
+                a_input(k1, at(first + r), b, &mut s.input[r * a_width..]);
             }
             let outputs = forward(&model.a, &s.input, rows, &mut s.activations);
             let per_row = outputs.len() / rows;
@@ -125,9 +132,9 @@ fn mipnet_level(
                     .zip(outputs.chunks_exact(per_row))
                     .map(|(b, o)| residual(b, o)),
             );
-            if let Some(k2) = &k2 {
+            if let Some(k2) = k2 {
                 for (r, (b, e)) in s.bases.chunks_exact(k).zip(&s.estimate).enumerate() {
-                    b_input(k2, &k1, at(first + r), e, b, &mut s.input[r * b_width..]);
+                    b_input(k2, k1, at(first + r), e, b, &mut s.input[r * b_width..]);
                 }
                 let outputs = forward(&model.b, &s.input, rows, &mut s.activations);
                 for ((e, b), o) in s
@@ -154,8 +161,7 @@ pub fn pyramid_batched(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
     let mut levels = vec![level0.clone()];
-    let bases = base_levels(model, level0);
-    levels.extend(cascade(model, None, level0, bases, mipnet_level, progress));
+    levels.extend(pyramid_levels(model, level0, mipnet_level, progress));
     levels
 }
 
@@ -169,5 +175,9 @@ pub fn coarser_levels_batched(
     level: &Material,
     bases: Vec<EncodedLevel>,
 ) -> Vec<Material> {
+    if level.width == 1 && level.height == 1 {
+        return vec![];
+    }
+    let bases = bases.iter().map(EncodedLevel::next).collect();
     cascade(model, previous, level, bases, mipnet_level, &mut |_, _| {})
 }

@@ -6,31 +6,49 @@ use rayon::prelude::*;
 use super::{
     b_inputs, network_texel, residual, stored_normal, Model, CHANNELS, MAX_BASES, OUTPUTS,
 };
-use crate::material::{level_sizes, next_level_size, Material};
-use crate::mip::{downsample_cpu, to_material, to_planes, EncodedLevel, Planes};
+use crate::material::{level_sizes, Material};
+use crate::mip::planes::texels;
+use crate::mip::{EncodedLevel, Filter, Planes};
 
-/// The normal and tensor planes of one level.
-#[derive(Clone, Copy)]
-pub(crate) struct LevelRef<'a> {
+/// One level as the networks read it: every texel's network inputs
+/// (nx, ny, a, b, c, displacement), row-major.
+pub(crate) struct NetworkLevel {
     pub width: u32,
     pub height: u32,
-    pub normal: &'a [[f32; 4]],
-    pub tensor: &'a [[f32; 4]],
+    pub texels: Vec<[f32; CHANNELS]>,
 }
 
-impl<'a> LevelRef<'a> {
-    fn of(planes: &'a Planes, (width, height): (u32, u32)) -> Self {
-        LevelRef {
+impl NetworkLevel {
+    fn of_material(m: &Material) -> Self {
+        let texels = (0..m.texels())
+            .into_par_iter()
+            .map(|i| {
+                let [_, normal, tensor] = texels(m, i);
+                network_texel(normal, tensor)
+            })
+            .collect();
+        NetworkLevel {
+            width: m.width,
+            height: m.height,
+            texels,
+        }
+    }
+
+    fn of_planes([_, normal, tensor]: &Planes, (width, height): (u32, u32)) -> Self {
+        let texels = normal
+            .par_iter()
+            .zip(tensor)
+            .map(|(n, t)| network_texel(*n, *t))
+            .collect();
+        NetworkLevel {
             width,
             height,
-            normal: &planes[1],
-            tensor: &planes[2],
+            texels,
         }
     }
 
     fn texel(&self, x: u32, y: u32) -> [f32; CHANNELS] {
-        let i = (y * self.width + x) as usize;
-        network_texel(self.normal[i], self.tensor[i])
+        self.texels[(y * self.width + x) as usize]
     }
 
     /// Column and row of texel `d` of the 2x2 block under output (x, y), clamped.
@@ -43,7 +61,7 @@ impl<'a> LevelRef<'a> {
 }
 
 /// The 2x2 block of `level` under output texel (x, y), row-major: 24 inputs.
-fn block2(level: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
+fn block2(level: &NetworkLevel, x: u32, y: u32, out: &mut [f32]) {
     for d in 0..4 {
         let (cx, cy) = level.child(x, y, d);
         out[d * CHANNELS..(d + 1) * CHANNELS].copy_from_slice(&level.texel(cx, cy));
@@ -52,7 +70,7 @@ fn block2(level: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
 
 /// The 4x4 block of `k2` under output texel (x, y) (through the 2x2 block of
 /// `k1`), row-major: 96 inputs.
-fn block4(k2: &LevelRef, k1: &LevelRef, x: u32, y: u32, out: &mut [f32]) {
+fn block4(k2: &NetworkLevel, k1: &NetworkLevel, x: u32, y: u32, out: &mut [f32]) {
     for d1 in 0..4 {
         let (x1, y1) = k1.child(x, y, d1);
         for d2 in 0..4 {
@@ -75,7 +93,7 @@ fn put_bases(bases: &[[f32; CHANNELS]], at: usize, out: &mut [f32]) {
 /// H_A's input for output texel (x, y): the 2x2 block of `k1`, then the base
 /// filters' texels (`a_inputs(bases.len())` values into `out`).
 pub(super) fn a_input(
-    k1: &LevelRef,
+    k1: &NetworkLevel,
     (x, y): (u32, u32),
     bases: &[[f32; CHANNELS]],
     out: &mut [f32],
@@ -88,8 +106,8 @@ pub(super) fn a_input(
 /// of `k1`, H_A's estimate with the bases' h', then the base filters' texels
 /// (`b_inputs(bases.len())` values into `out`).
 pub(super) fn b_input(
-    k2: &LevelRef,
-    k1: &LevelRef,
+    k2: &NetworkLevel,
+    k1: &NetworkLevel,
     (x, y): (u32, u32),
     estimate: &[f32; OUTPUTS],
     bases: &[[f32; CHANNELS]],
@@ -108,8 +126,8 @@ pub(super) fn b_input(
 /// (`bases`). Returns (nx, ny, a, b, c).
 fn texel_step(
     model: &Model,
-    k2: Option<&LevelRef>,
-    k1: &LevelRef,
+    k2: Option<&NetworkLevel>,
+    k1: &NetworkLevel,
     x: u32,
     y: u32,
     bases: &[[f32; CHANNELS]],
@@ -122,12 +140,11 @@ fn texel_step(
     residual(bases, &model.b.forward(&input[..model.b.layers[0].inputs]))
 }
 
-/// The network texels of texel `i` of the base filters' levels, into `out`
-/// (one per base).
-pub(super) fn base_texels(bases: &[&Material], i: usize, out: &mut [[f32; CHANNELS]]) {
-    for (o, base) in out.iter_mut().zip(bases) {
-        let (n, t) = (base.normal[i], base.roughness[i]);
-        *o = network_texel([n[0], n[1], n[2], base.height_map[i]], [t.a, t.b, t.c, 0.0]);
+/// The network texels of texel `i` of the base filters' decoded levels,
+/// into `out` (one per base).
+fn base_texels(bases: &[Planes], i: usize, out: &mut [[f32; CHANNELS]]) {
+    for (o, [_, normal, tensor]) in out.iter_mut().zip(bases) {
+        *o = network_texel(normal[i], tensor[i]);
     }
 }
 
@@ -143,11 +160,12 @@ pub(super) fn store(v: [f32; OUTPUTS], normal: &mut [f32; 4], tensor: &mut [f32;
 /// on top of `bases` (the base filters' levels k), one texel at a time.
 fn mipnet_level(
     model: &Model,
-    k2: Option<LevelRef>,
-    k1: LevelRef,
-    bases: &[&Material],
+    k2: Option<&NetworkLevel>,
+    k1: &NetworkLevel,
+    bases: &[EncodedLevel],
     next: &mut Planes,
 ) {
+    let decoded: Vec<Planes> = bases.iter().map(EncodedLevel::decoded_planes).collect();
     let [_, normal, tensor] = next;
     let w = bases[0].width as usize;
     normal
@@ -158,25 +176,23 @@ fn mipnet_level(
             let mut b = [[0.0; CHANNELS]; MAX_BASES];
             let b = &mut b[..bases.len()];
             for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
-                base_texels(bases, y * w + x, b);
-                store(
-                    texel_step(model, k2.as_ref(), &k1, x as u32, y as u32, b),
-                    n,
-                    t,
-                );
+                base_texels(&decoded, y * w + x, b);
+                store(texel_step(model, k2, k1, x as u32, y as u32, b), n, t);
             }
         });
 }
 
 /// Rewrites level k's normal and tensor (box level `next`) from levels k-1,
-/// k-2 and the base filters' levels k.
-pub(super) type LevelStep = fn(&Model, Option<LevelRef>, LevelRef, &[&Material], &mut Planes);
+/// k-2 and the base filters' encoded levels k.
+pub(super) type LevelStep =
+    fn(&Model, Option<&NetworkLevel>, &NetworkLevel, &[EncodedLevel], &mut Planes);
 
 /// The MIPNet levels after `level` down to 1x1, each level's networks run
 /// by `step`: `previous` is the MIPNet level before `level` (none at level
-/// 0) and `bases` the model's base filters at `level`. `progress(done,
-/// total)` counts levels. From level 0 this is the whole chain; from the
-/// stacked bands of a coarse level it is how a banded build goes on.
+/// 0) and `bases` the model's base filters at the level after `level`.
+/// `progress(done, total)` counts levels. From level 0 this is the whole
+/// chain; from the stacked bands of a coarse level it is how a banded
+/// build goes on.
 pub(super) fn cascade(
     model: &Model,
     previous: Option<&Material>,
@@ -185,53 +201,53 @@ pub(super) fn cascade(
     step: LevelStep,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
-    let size = |m: &Material| (m.width, m.height);
-    let mut k2 = previous.map(|m| (to_planes(m), size(m)));
-    let mut k1 = (to_planes(level), size(level));
+    let mut k2 = previous.map(NetworkLevel::of_material);
+    let mut k1 = NetworkLevel::of_material(level);
+    // The box level after k1, which the networks rewrite.
+    let mut next = EncodedLevel::level1(Filter::Box, level);
     let total = level_sizes(level.width, level.height).len() - 1;
     let mut levels = vec![];
-    while k1.1 != (1, 1) {
-        bases = bases.iter().map(EncodedLevel::next).collect();
-        let decoded: Vec<Material> = bases.iter().map(EncodedLevel::decode).collect();
-        let (w, h) = k1.1;
-        let mut next = downsample_cpu(&k1.0, w, h, true);
-        step(
-            model,
-            k2.as_ref().map(|(p, s)| LevelRef::of(p, *s)),
-            LevelRef::of(&k1.0, k1.1),
-            &decoded.iter().collect::<Vec<_>>(),
-            &mut next,
-        );
-        let next_size = next_level_size(w, h);
-        levels.push(to_material(next_size.0, next_size.1, &next));
-        k2 = Some(std::mem::replace(&mut k1, (next, next_size)));
+    loop {
+        step(model, k2.as_ref(), &k1, &bases, &mut next.planes);
+        levels.push(next.decode());
         progress(levels.len(), total);
+        if (next.width, next.height) == (1, 1) {
+            return levels;
+        }
+        let coarser = next.next();
+        k2 = Some(std::mem::replace(
+            &mut k1,
+            NetworkLevel::of_planes(&next.planes, (next.width, next.height)),
+        ));
+        next = coarser;
+        bases = bases.iter().map(EncodedLevel::next).collect();
     }
-    levels
 }
 
-/// The model's base filters at level 0 of `m`.
-pub(super) fn base_levels(model: &Model, m: &Material) -> Vec<EncodedLevel> {
-    model
+/// The MIPNet levels of `level0` after level 0, each level's networks run
+/// by `step`.
+pub(super) fn pyramid_levels(
+    model: &Model,
+    level0: &Material,
+    step: LevelStep,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Material> {
+    if level0.width == 1 && level0.height == 1 {
+        return vec![];
+    }
+    let bases = model
         .bases
         .iter()
-        .map(|&f| EncodedLevel::of(f, m))
-        .collect()
+        .map(|&f| EncodedLevel::level1(f, level0))
+        .collect();
+    cascade(model, None, level0, bases, step, progress)
 }
 
 /// The MIPNet chain of `level0` down to 1x1, level 0 included: the
 /// reference, one texel at a time.
 pub fn pyramid_cpu(model: &Model, level0: &Material) -> Vec<Material> {
     let mut levels = vec![level0.clone()];
-    let bases = base_levels(model, level0);
-    levels.extend(cascade(
-        model,
-        None,
-        level0,
-        bases,
-        mipnet_level,
-        &mut |_, _| {},
-    ));
+    levels.extend(pyramid_levels(model, level0, mipnet_level, &mut |_, _| {}));
     levels
 }
 
