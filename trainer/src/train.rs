@@ -240,6 +240,21 @@ fn write_checkpoint_if_due(
         .map_err(|e| e.to_string())
 }
 
+/// Drops the rows of loss.csv past `step`: a run cut off after its last
+/// checkpoint logged steps that the resumed run trains again.
+fn truncate_curve(csv: &Path, step: usize) -> Result<(), String> {
+    let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
+    let kept: String = text
+        .lines()
+        .enumerate()
+        .filter(|(i, line)| {
+            *i == 0 || line.split(',').next().and_then(|s| s.parse::<usize>().ok()) <= Some(step)
+        })
+        .map(|(_, line)| format!("{line}\n"))
+        .collect();
+    std::fs::write(csv, kept).map_err(|e| format!("{}: {e}", csv.display()))
+}
+
 /// loss.png from loss.csv: the training loss (a running mean over 100 steps)
 /// and the validation losses of MIPNet and box.
 fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
@@ -273,8 +288,12 @@ fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
         ("val mipnet".to_string(), column(2)),
         ("val box".to_string(), column(3)),
     ];
-    let img =
-        matmip::eval::figures::line_plot("MIPNet training", "step", "L1 (tone-mapped)", &series);
+    let img = matmip::eval::figures::line_plot(
+        "MIPNet training",
+        "step",
+        "loss (docs/training.md)",
+        &series,
+    );
     img.save(png).map_err(|e| format!("{}: {e}", png.display()))
 }
 
@@ -307,6 +326,9 @@ pub fn train(
     let mut rng = Rng(options.seed ^ start as u64);
     let curve_path = options.out.join("loss.csv");
     let fresh = !curve_path.exists();
+    if !fresh {
+        truncate_curve(&curve_path, start)?;
+    }
     let mut curve = std::fs::OpenOptions::new()
         .create(true)
         .append(true)

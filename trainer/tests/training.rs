@@ -179,6 +179,11 @@ fn training_checkpoints_resumes_and_exports() {
     )
     .expect("train");
     assert_eq!(v.iter().map(|v| v.step).collect::<Vec<_>>(), vec![2, 3]);
+    // A run cut off after its last checkpoint (step 3) had logged step 4.
+    let csv_path = out.join("loss.csv");
+    let mut cut_off = std::fs::read_to_string(&csv_path).unwrap();
+    cut_off.push_str("4,0.5,,\n");
+    std::fs::write(&csv_path, cut_off).unwrap();
     options.steps = 5;
     let mut seen = vec![];
     train(
@@ -191,8 +196,13 @@ fn training_checkpoints_resumes_and_exports() {
     )
     .expect("resume");
     assert_eq!(seen, vec![4, 5], "the second run resumes after step 3");
-    let csv = std::fs::read_to_string(out.join("loss.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 5);
+    let csv = std::fs::read_to_string(&csv_path).unwrap();
+    let steps: Vec<&str> = csv.lines().skip(1).map(|l| &l[..1]).collect();
+    assert_eq!(
+        steps,
+        ["1", "2", "3", "4", "5"],
+        "each step logged once:\n{csv}"
+    );
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap())
             .unwrap();

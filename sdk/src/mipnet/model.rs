@@ -443,25 +443,28 @@ mod tests {
     }
 
     #[test]
-    fn builtin_ggx_loads_with_its_widths() {
-        let m = Model::builtin(BrdfModel::Ggx).unwrap();
-        assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, BrdfModel::Ggx));
-        assert_eq!(
-            m.bases,
-            [
-                Filter::Toksvig(ToksvigVariant::Filament),
-                Filter::SggxWeighted
-            ]
-        );
-        assert_eq!(m.a.layers.len(), 3);
-        assert_eq!(m.b.layers.len(), 4);
-        // Two bases: 12 more inputs per network and two gate logits.
-        assert_eq!(
-            m.macs_per_texel(),
-            (36 * 64 + 64 * 64 + 64 * 7) + (138 * 128 + 2 * 128 * 128 + 128 * 7)
-        );
-        for brdf in [BrdfModel::Beckmann, BrdfModel::AshikhminShirley] {
-            assert_eq!(Model::builtin(brdf).unwrap().brdf, brdf);
+    fn builtin_models_load_with_their_widths_and_bases() {
+        for brdf in [
+            BrdfModel::Ggx,
+            BrdfModel::Beckmann,
+            BrdfModel::AshikhminShirley,
+        ] {
+            let m = Model::builtin(brdf).unwrap();
+            assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, brdf));
+            assert_eq!(
+                m.bases,
+                [
+                    Filter::Toksvig(ToksvigVariant::Filament),
+                    Filter::SggxWeighted
+                ]
+            );
+            assert_eq!(m.a.layers.len(), 3);
+            assert_eq!(m.b.layers.len(), 4);
+            // Two bases: 12 more inputs per network and two gate logits.
+            assert_eq!(
+                m.macs_per_texel(),
+                (36 * 64 + 64 * 64 + 64 * 7) + (138 * 128 + 2 * 128 * 128 + 128 * 7)
+            );
         }
     }
 
