@@ -35,6 +35,10 @@ vec3 top_eigenvector(mat3 m) {
         }
     }
     for (int sweep = 0; sweep < 8; ++sweep) {
+        // Diagonal already: the remaining sweeps would not rotate.
+        if (abs(a[0][1]) < 1e-12 && abs(a[0][2]) < 1e-12 && abs(a[1][2]) < 1e-12) {
+            break;
+        }
         for (int pair = 0; pair < 3; ++pair) {
             int p = pair == 2 ? 1 : 0;
             int q = pair == 0 ? 1 : 2;

@@ -176,16 +176,21 @@ pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::E
     let device = ctx.device_info().name.clone();
     let peak = peak(ctx)?;
     let cpu_peak = matmip::backend::measure_cpu_peak(1024, 2);
-    // A first MIPNet call on this context builds its pipelines (the pipeline cache is empty).
-    let t = Instant::now();
-    pyramid_gpu(
-        ctx,
-        &model,
-        &procedural::bricks(8, 8, 1),
-        &GpuOptions::default(),
-        &mut |_, _| {},
-    )?;
-    let first_call_ms = t.elapsed().as_secs_f64() * 1e3;
+    // A first MIPNet call on this context builds its pipelines (the pipeline
+    // cache is empty); skipped when no size runs on Vulkan.
+    let first_call_ms = if sizes.iter().any(|&s| s <= args.vulkan_max) {
+        let t = Instant::now();
+        pyramid_gpu(
+            ctx,
+            &model,
+            &procedural::bricks(8, 8, 1),
+            &GpuOptions::default(),
+            &mut |_, _| {},
+        )?;
+        Some(t.elapsed().as_secs_f64() * 1e3)
+    } else {
+        None
+    };
     let mut rows = vec![];
     for &size in sizes {
         rows.push(size_row(ctx, args, &model, size, peak, cpu_peak)?);
@@ -198,7 +203,9 @@ pub fn run(ctx: &Context, args: &MipnetArgs) -> Result<(), Box<dyn std::error::E
             "MIPNet ({}, W_A {} / W_B {}) vs box, bricks materials, best of {runs}, on {device}",
             model.source, model.width_a, model.width_b
         );
-        println!("measured FMA peak: {peak:.1} GFLOP/s; CPU SGEMM ceiling: {cpu_peak:.1} GFLOP/s; first MIPNet call (pipelines built, empty cache): {first_call_ms:.0} ms");
+        println!("measured FMA peak: {peak:.1} GFLOP/s; CPU SGEMM ceiling: {cpu_peak:.1} GFLOP/s; first MIPNet call (pipelines built, empty cache): {}",
+            first_call_ms.map_or("-".into(), |ms| format!("{ms:.0} ms"))
+        );
         print_table(&rows);
     }
     Ok(())

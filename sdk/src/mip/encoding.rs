@@ -119,7 +119,11 @@ fn toksvig_widen(variant: ToksvigVariant, s: RoughnessTensor, r: f32) -> Roughne
 
 /// Texels whose SGGX eigenproblems [`decode_in_place`] solves together, one
 /// per SIMD lane.
-const LANES: usize = 16;
+const LANES: usize = 32;
+
+/// Off-diagonal elements below this are not rotated (as in
+/// shaders/filter_decode.comp).
+const ROTATION_THRESHOLD: f32 = 1e-12;
 
 /// Symmetric 3x3 matrices, one per lane: `m[row][column][lane]`.
 type Lanes = [[[f32; LANES]; 3]; 3];
@@ -130,45 +134,106 @@ fn identities() -> Lanes {
 }
 
 /// The eigenvectors of the largest eigenvalues of [`LANES`] symmetric matrices
-/// (cyclic Jacobi, 8 sweeps), `[component][lane]`. A rotation whose element
-/// is already below 1e-12 is the identity, as in shaders/filter_decode.comp,
-/// so each lane gives exactly that shader's operations; without branches
-/// the compiler runs the lanes in SIMD registers.
+/// (cyclic Jacobi, at most 8 sweeps), `[component][lane]`. A rotation whose
+/// element is already below 1e-12 is the identity, as in
+/// shaders/filter_decode.comp, so each lane gives exactly that shader's
+/// operations; the sweeps stop once every lane is diagonal. Without branches
+/// inside a sweep the compiler runs the lanes in SIMD registers, and each
+/// instruction set gets its own copy of the solve.
 fn top_eigenvectors(m: Lanes) -> [[f32; LANES]; 3] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { jacobi_avx512(m) };
+        }
+        if is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { jacobi_avx2(m) };
+        }
+    }
+    jacobi(m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn jacobi_avx512(m: Lanes) -> [[f32; LANES]; 3] {
+    jacobi(m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn jacobi_avx2(m: Lanes) -> [[f32; LANES]; 3] {
+    jacobi(m)
+}
+
+/// (x, y) rotated by (c, s) lane by lane.
+#[inline(always)]
+fn turn(
+    c: &[f32; LANES],
+    s: &[f32; LANES],
+    x: [f32; LANES],
+    y: [f32; LANES],
+) -> ([f32; LANES], [f32; LANES]) {
+    let mut out = (x, y);
+    for l in 0..LANES {
+        out.0[l] = c[l] * x[l] - s[l] * y[l];
+        out.1[l] = s[l] * x[l] + c[l] * y[l];
+    }
+    out
+}
+
+/// One Jacobi rotation of every lane's (P, Q) element of `a` to zero,
+/// accumulated into the eigenvectors `v`. P and Q are constants so that the
+/// matrices can stay in registers.
+#[inline(always)]
+fn rotate<const P: usize, const Q: usize>(a: &mut Lanes, v: &mut Lanes) {
+    let (mut c, mut s) = ([1.0f32; LANES], [0.0f32; LANES]);
+    for l in 0..LANES {
+        let apq = a[P][Q][l];
+        let rotate = apq.abs() >= ROTATION_THRESHOLD;
+        let theta = 0.5 * (a[Q][Q][l] - a[P][P][l]) / if rotate { apq } else { 1.0 };
+        let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+        let t = if theta == 0.0 { 1.0 } else { t };
+        let cos = 1.0 / (t * t + 1.0).sqrt();
+        c[l] = if rotate { cos } else { 1.0 };
+        s[l] = if rotate { t * cos } else { 0.0 };
+    }
+    let turn = |x, y| turn(&c, &s, x, y);
+    for row in a.iter_mut() {
+        (row[P], row[Q]) = turn(row[P], row[Q]);
+    }
+    let (rp, rq) = (a[P], a[Q]);
+    let rows: [_; 3] = std::array::from_fn(|k| turn(rp[k], rq[k]));
+    (a[P], a[Q]) = (rows.map(|r| r.0), rows.map(|r| r.1));
+    for row in v.iter_mut() {
+        (row[P], row[Q]) = turn(row[P], row[Q]);
+    }
+}
+
+/// Whether every lane's off-diagonal elements are below the rotation
+/// threshold, so that the remaining sweeps would not rotate.
+#[inline(always)]
+fn diagonal(a: &Lanes) -> bool {
+    (0..LANES).all(|l| {
+        [a[0][1][l], a[0][2][l], a[1][2][l]]
+            .iter()
+            .all(|x| x.abs() < ROTATION_THRESHOLD)
+    })
+}
+
+/// [`top_eigenvectors`]'s solve, inlined into each instruction set's copy.
+#[inline(always)]
+fn jacobi(m: Lanes) -> [[f32; LANES]; 3] {
     let mut a = m;
     let mut v = identities();
     for _ in 0..8 {
-        for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
-            let (mut c, mut s) = ([1.0f32; LANES], [0.0f32; LANES]);
-            for l in 0..LANES {
-                let apq = a[p][q][l];
-                let rotate = apq.abs() >= 1e-12;
-                let theta = 0.5 * (a[q][q][l] - a[p][p][l]) / if rotate { apq } else { 1.0 };
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let cos = 1.0 / (t * t + 1.0).sqrt();
-                c[l] = if rotate { cos } else { 1.0 };
-                s[l] = if rotate { t * cos } else { 0.0 };
-            }
-            // (x, y) rotated lane by lane.
-            let turn = |x: [f32; LANES], y: [f32; LANES]| {
-                let mut out = (x, y);
-                for l in 0..LANES {
-                    out.0[l] = c[l] * x[l] - s[l] * y[l];
-                    out.1[l] = s[l] * x[l] + c[l] * y[l];
-                }
-                out
-            };
-            for row in a.iter_mut() {
-                (row[p], row[q]) = turn(row[p], row[q]);
-            }
-            let (rp, rq) = (a[p], a[q]);
-            let rows: [_; 3] = std::array::from_fn(|k| turn(rp[k], rq[k]));
-            (a[p], a[q]) = (rows.map(|r| r.0), rows.map(|r| r.1));
-            for row in v.iter_mut() {
-                (row[p], row[q]) = turn(row[p], row[q]);
-            }
+        if diagonal(&a) {
+            break;
         }
+        rotate::<0, 1>(&mut a, &mut v);
+        rotate::<0, 2>(&mut a, &mut v);
+        rotate::<1, 2>(&mut a, &mut v);
     }
     let mut e = [[0.0; LANES]; 3];
     for l in 0..LANES {
