@@ -250,10 +250,15 @@ pub fn next_level_size(width: u32, height: u32) -> (u32, u32) {
     ((width / 2).max(1), (height / 2).max(1))
 }
 
+/// Whether a `(width, height)` level is a chain's last (1x1).
+pub fn is_last_level(width: u32, height: u32) -> bool {
+    width == 1 && height == 1
+}
+
 /// Sizes of the whole chain from `(width, height)` down to 1x1, level 0 first.
 pub fn level_sizes(width: u32, height: u32) -> Vec<(u32, u32)> {
     let mut sizes = vec![(width, height)];
-    while sizes.last().is_some_and(|&(w, h)| w > 1 || h > 1) {
+    while sizes.last().is_some_and(|&(w, h)| !is_last_level(w, h)) {
         let &(w, h) = sizes.last().unwrap_or(&(1, 1));
         sizes.push(next_level_size(w, h));
     }

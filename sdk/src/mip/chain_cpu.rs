@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use super::encoding::{decode_in_place, encode, Texel};
 use super::planes::{pack_into, texels, unpack_plane, PLANES};
 use super::{footprint, Filter};
-use crate::material::{next_level_size, Material};
+use crate::material::{is_last_level, next_level_size, Material};
 
 /// Three planes of `width * height` texels.
 pub type Planes = [Vec<[f32; 4]>; 3];
@@ -15,9 +15,14 @@ pub type Planes = [Vec<[f32; 4]>; 3];
 /// plane; with `renormalise` (the box filter), plane 1's xyz is made unit.
 pub fn downsample_cpu(src: &Planes, width: u32, height: u32, renormalise: bool) -> Planes {
     downsample_rows(width, height, renormalise, |y, out| {
-        let [p0, p1, p2] = src.each_ref().map(|p| &p[row(y, width)]);
-        out.extend(p0.iter().zip(p1).zip(p2).map(|((a, b), c)| [*a, *b, *c]));
+        out.extend(texel_run(src, row(y, width)));
     })
+}
+
+/// The texels of `planes` in `run`, each with its three planes.
+fn texel_run(planes: &Planes, run: std::ops::Range<usize>) -> impl Iterator<Item = Texel> + '_ {
+    let [p0, p1, p2] = planes.each_ref().map(|p| &p[run.clone()]);
+    p0.iter().zip(p1).zip(p2).map(|((a, b), c)| [*a, *b, *c])
 }
 
 /// The texel indices of row `y` of a level `width` texels wide.
@@ -221,16 +226,8 @@ impl EncodedLevel {
 
     /// `count` texels from texel `first` on, decoded into `out`.
     pub fn decode_run(&self, first: usize, count: usize, out: &mut Vec<Texel>) {
-        let [p0, p1, p2] = &self.planes;
-        let run = first..first + count;
         out.clear();
-        out.extend(
-            p0[run.clone()]
-                .iter()
-                .zip(&p1[run.clone()])
-                .zip(&p2[run])
-                .map(|((a, b), c)| [*a, *b, *c]),
-        );
+        out.extend(texel_run(&self.planes, first..first + count));
         if self.filter != Filter::Box {
             decode_in_place(self.filter, out);
         }
@@ -255,7 +252,7 @@ impl EncodedLevel {
     }
 
     fn next_if_any(&self) -> Option<Self> {
-        (self.width > 1 || self.height > 1).then(|| self.next())
+        (!is_last_level(self.width, self.height)).then(|| self.next())
     }
 
     /// The level of a map cut into bands of full rows, from the same level
@@ -276,7 +273,7 @@ impl EncodedLevel {
 /// The whole chain of `level0` by `filter`, down to 1x1, level 0 included.
 pub fn pyramid_cpu(filter: Filter, level0: &Material) -> Vec<Material> {
     let mut levels = vec![level0.clone()];
-    if level0.width > 1 || level0.height > 1 {
+    if !is_last_level(level0.width, level0.height) {
         levels.extend(EncodedLevel::level1(filter, level0).and_coarser());
     }
     levels

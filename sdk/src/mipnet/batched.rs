@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use super::cpu::{a_input, b_input, cascade, pyramid_levels, store, NetworkLevel};
 use super::model::leaky_relu;
 use super::{network_texel, residual, Mlp, Model, CHANNELS, OUTPUTS};
-use crate::material::Material;
+use crate::material::{is_last_level, Material};
 use crate::mip::encoding::Texel;
 use crate::mip::{EncodedLevel, Planes};
 
@@ -175,7 +175,7 @@ pub fn coarser_levels_batched(
     level: &Material,
     bases: Vec<EncodedLevel>,
 ) -> Vec<Material> {
-    if level.width == 1 && level.height == 1 {
+    if is_last_level(level.width, level.height) {
         return vec![];
     }
     let bases = bases.iter().map(EncodedLevel::next).collect();

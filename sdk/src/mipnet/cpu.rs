@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use super::{
     b_inputs, network_texel, residual, stored_normal, Model, CHANNELS, MAX_BASES, OUTPUTS,
 };
-use crate::material::{level_sizes, Material};
+use crate::material::{is_last_level, level_sizes, Material};
 use crate::mip::planes::texels;
 use crate::mip::{EncodedLevel, Filter, Planes};
 
@@ -211,7 +211,7 @@ pub(super) fn cascade(
         step(model, k2.as_ref(), &k1, &bases, &mut next.planes);
         levels.push(next.decode());
         progress(levels.len(), total);
-        if (next.width, next.height) == (1, 1) {
+        if is_last_level(next.width, next.height) {
             return levels;
         }
         let coarser = next.next();
@@ -232,7 +232,7 @@ pub(super) fn pyramid_levels(
     step: LevelStep,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
-    if level0.width == 1 && level0.height == 1 {
+    if is_last_level(level0.width, level0.height) {
         return vec![];
     }
     let bases = model
