@@ -27,7 +27,7 @@ use crate::mip::{record_level, Pyramid, WallTimes};
 /// `shaders/mipnet_inputs.comp`: base term and network inputs of a chunk.
 pub static MIPNET_INPUTS: KernelSpec =
     KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 52);
-/// `shaders/mipnet_dense.comp`: 16 outputs of a dense layer, specialised on its input count.
+/// `shaders/mipnet_dense.comp`: [`BLOCK`] outputs of a dense layer, specialised on its input count.
 pub static MIPNET_DENSE: KernelSpec =
     KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
 /// `shaders/mipnet_finish.comp`: residual and projection into the level.
@@ -71,7 +71,8 @@ impl Precision {
     }
 }
 
-/// Outputs per invocation of `mipnet_dense`.
+/// Outputs per invocation of `mipnet_dense` (its specialisation constant
+/// GROUPS is `BLOCK / 4`).
 const BLOCK: usize = 16;
 
 /// Feature rows of `inputs` inputs in the scratch buffers: `mipnet_dense`
@@ -100,14 +101,15 @@ struct LayerPlan {
     offset: u32,
     /// Input rows it reads (a multiple of 4).
     inputs: u32,
-    /// Blocks of 16 outputs.
+    /// Blocks of [`BLOCK`] outputs.
     blocks: u32,
     slope: f32,
 }
 
 /// Packs the layers of one network for `mipnet_dense` (see the shader):
-/// per block of 16 outputs, 4 vec4 per input row, then 4 vec4 of biases.
-/// Hidden widths are padded to 16 with zero weights (their outputs stay 0).
+/// per block of [`BLOCK`] outputs, `BLOCK / 4` vec4 per input row, then
+/// `BLOCK / 4` vec4 of biases. Hidden widths are padded to [`BLOCK`] with
+/// zero weights (their outputs stay 0).
 fn pack_mlp(mlp: &super::Mlp, first_rows: usize, out: &mut Vec<[f32; 4]>) -> Vec<LayerPlan> {
     let mut rows = first_rows;
     let last = mlp.layers.len() - 1;
@@ -129,11 +131,11 @@ fn pack_mlp(mlp: &super::Mlp, first_rows: usize, out: &mut Vec<[f32; 4]>) -> Vec
         });
         for b in 0..blocks {
             for i in 0..rows {
-                for q in 0..4 {
+                for q in 0..BLOCK / 4 {
                     out.push(std::array::from_fn(|j| weight(i, b * BLOCK + q * 4 + j)));
                 }
             }
-            for q in 0..4 {
+            for q in 0..BLOCK / 4 {
                 out.push(std::array::from_fn(|j| {
                     layer
                         .bias
@@ -196,7 +198,11 @@ impl Network {
         inputs_counts.sort_unstable();
         inputs_counts.dedup();
         let mut requests: Vec<KernelRequest> = vec![(inputs_spec, vec![]), (finish_spec, vec![])];
-        requests.extend(inputs_counts.iter().map(|&n| (dense_spec, vec![n])));
+        requests.extend(
+            inputs_counts
+                .iter()
+                .map(|&n| (dense_spec, vec![n, (BLOCK / 4) as u32])),
+        );
         for &base in &model.bases {
             requests.extend(crate::mip::kernel_requests(base));
         }
@@ -556,10 +562,11 @@ fn record_mlp<'a>(
             (&scratch.x, &scratch.y)
         };
         for block in 0..plan.blocks {
-            let offset = plan.offset + block * (plan.inputs * 4 + 4);
+            let groups = (BLOCK / 4) as u32;
+            let offset = plan.offset + block * (plan.inputs + 1) * groups;
             let push = push_words(&[
                 offset,
-                offset + plan.inputs * 4,
+                offset + plan.inputs * groups,
                 block,
                 count,
                 scratch.stride,
