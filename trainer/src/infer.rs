@@ -8,7 +8,7 @@ use matmip::material::RoughnessTensor;
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
 
-use crate::cascade::cascade;
+use crate::cascade::{cascade, Level};
 use crate::data::{base_levels, level_tensor, LEVELS};
 use crate::model::MipNet;
 use crate::tiles::{tiles, TILE};
@@ -35,26 +35,32 @@ pub fn mipnet_levels(
             &level_tensor(&tiles, device),
             &base_levels(bases, &tiles, device),
         );
-        for (k, level) in predicted.into_iter().enumerate() {
-            let [n, s, _, _] = level.dims();
-            let values = level.into_data().try_to_vec::<f32>().unwrap_or_default();
-            let target = &mut levels[k + 1];
-            for t in 0..n {
-                let tile = chunk_index * 64 + t;
-                let (tx, ty) = (tile % cols, tile / cols);
-                for i in 0..s * s {
-                    let (x, y) = (tx * s + i % s, ty * s + i / s);
-                    let v = &values[(t * s * s + i) * 6..(t * s * s + i + 1) * 6];
-                    let j = y * target.width as usize + x;
-                    target.normal[j] = matmip::mipnet::stored_normal(v[0], v[1]);
-                    target.roughness[j] = RoughnessTensor {
-                        a: v[2],
-                        b: v[3],
-                        c: v[4],
-                    };
-                }
+        stitch(&mut levels, cols, chunk_index * 64, predicted);
+    }
+    levels
+}
+
+/// Writes the normals and tensors of `predicted` (levels 1..=5 of
+/// consecutive aligned tiles, the first being tile `first` of a material
+/// `cols` tiles wide, row by row) into `levels` (0..=5 of that material).
+pub fn stitch(levels: &mut [Material], cols: usize, first: usize, predicted: Vec<Level>) {
+    for (k, level) in predicted.into_iter().enumerate() {
+        let [n, s, _, _] = level.dims();
+        let values = level.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let target = &mut levels[k + 1];
+        for t in 0..n {
+            let (tx, ty) = ((first + t) % cols, (first + t) / cols);
+            for i in 0..s * s {
+                let (x, y) = (tx * s + i % s, ty * s + i / s);
+                let v = &values[(t * s * s + i) * 6..(t * s * s + i + 1) * 6];
+                let j = y * target.width as usize + x;
+                target.normal[j] = matmip::mipnet::stored_normal(v[0], v[1]);
+                target.roughness[j] = RoughnessTensor {
+                    a: v[2],
+                    b: v[3],
+                    c: v[4],
+                };
             }
         }
     }
-    levels
 }

@@ -81,6 +81,27 @@ pub struct ProtocolValidation {
     pub methods: Vec<MethodValidation>,
 }
 
+impl ProtocolValidation {
+    /// One validation group's table: every method's mean of levels 1-5, its
+    /// change against box, and on how many materials it has the lowest FLIP.
+    pub fn print(&self, group: &str) {
+        println!(
+            "  protocol, {group} ({} materials): FLIP / L1 / MSE, mean of levels 1-5",
+            self.materials
+        );
+        let Some(boxed) = self.methods.iter().find(|m| m.method == "box") else {
+            return;
+        };
+        let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+        for m in &self.methods {
+            println!(
+                "    {:<12} {:.4} ({:+5.1} %)  {:.5} ({:+5.1} %)  {:.3e} ({:+5.1} %)  lowest FLIP on {}",
+                m.method, m.mean.flip, pct(m.mean.flip, boxed.mean.flip), m.mean.l1, pct(m.mean.l1, boxed.mean.l1), m.mean.mse, pct(m.mean.mse, boxed.mean.mse), m.best_flip
+            );
+        }
+    }
+}
+
 /// One method's protocol figures.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct MethodValidation {
@@ -95,6 +116,10 @@ pub struct MethodValidation {
 /// Filament form, as `matmip eval` names it).
 const COMPARED: [&str; 5] = ["box", "toksvig", "lean", "sggx-linear", "sggx-weighted"];
 
+/// A method the protocol compares besides the analytic filters: its name
+/// and how it builds a material's levels 0..=5.
+pub type ProtocolMethod<'a> = (&'a str, &'a dyn Fn(&matmip::Material) -> Vec<matmip::Material>);
+
 /// MIPNet against the analytic filters on whole `materials` with the
 /// evaluation protocol of `matmip eval` (CPU reference renderer).
 pub fn validate_protocol(
@@ -104,10 +129,21 @@ pub fn validate_protocol(
     materials: &[matmip::Material],
     device: &Device,
 ) -> ProtocolValidation {
+    let mipnet = |m: &matmip::Material| crate::infer::mipnet_levels(net, bases, m, device);
+    compare_on_protocol(model, materials, &[("mipnet", &mipnet)])
+}
+
+/// The analytic filters and `methods` on whole `materials` with the
+/// evaluation protocol of `matmip eval` (CPU reference renderer).
+pub fn compare_on_protocol(
+    model: BrdfModel,
+    materials: &[matmip::Material],
+    methods: &[ProtocolMethod],
+) -> ProtocolValidation {
     use matmip::eval::{evaluate, protocol::evaluation_configs, Backend, Metrics};
     let configs = evaluation_configs();
     let mut names: Vec<String> = COMPARED.iter().map(|s| s.to_string()).collect();
-    names.push("mipnet".into());
+    names.extend(methods.iter().map(|(name, _)| name.to_string()));
     let mut per_method: Vec<Vec<Vec<Metrics>>> = vec![vec![]; names.len()];
     let mut best = vec![0; names.len()];
     for m in materials {
@@ -116,7 +152,7 @@ pub fn validate_protocol(
             .filter_map(|n| Filter::from_name(n))
             .map(|f| matmip::mip::pyramid_cpu(f, m))
             .collect();
-        pyramids.push(crate::infer::mipnet_levels(net, bases, m, device));
+        pyramids.extend(methods.iter().map(|(_, levels)| levels(m)));
         let Ok(e) = evaluate(
             Backend::Cpu,
             model,

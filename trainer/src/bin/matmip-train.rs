@@ -8,31 +8,13 @@ use std::path::PathBuf;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use matmip::brdf::BrdfModel;
-use matmip::material::procedural::{generate, Pattern};
+use matmip::material::procedural::Pattern;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
+use matmip_trainer::procedural::{training_materials, validation_groups};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
-use matmip_trainer::train::{train, ProtocolValidation, TrainOptions};
-
-/// One validation group's table: every method's mean of levels 1-5, its
-/// change against box, and on how many materials it has the lowest FLIP.
-fn print_protocol(group: &str, p: &ProtocolValidation) {
-    println!(
-        "  protocol, {group} ({} materials): FLIP / L1 / MSE, mean of levels 1-5",
-        p.materials
-    );
-    let Some(boxed) = p.methods.iter().find(|m| m.method == "box") else {
-        return;
-    };
-    let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
-    for m in &p.methods {
-        println!(
-            "    {:<12} {:.4} ({:+5.1} %)  {:.5} ({:+5.1} %)  {:.3e} ({:+5.1} %)  lowest FLIP on {}",
-            m.method, m.mean.flip, pct(m.mean.flip, boxed.mean.flip), m.mean.l1, pct(m.mean.l1, boxed.mean.l1), m.mean.mse, pct(m.mean.mse, boxed.mean.mse), m.best_flip
-        );
-    }
-}
+use matmip_trainer::train::{train, TrainOptions};
 
 #[derive(Parser)]
 #[command(
@@ -127,16 +109,6 @@ fn dataset_spec(spec: &str, tiles: usize, protocol: usize) -> Option<(PathBuf, u
         (3, [Some(t), Some(p)]) => Some((PathBuf::from(parts[0]), *t, *p)),
         _ => None,
     }
-}
-
-/// Seeds of the scan-like validation materials (four of each pattern).
-const SCAN_LIKE_VALIDATION_SEEDS: std::ops::RangeInclusive<u32> = 1001..=1004;
-
-fn materials(size: u32, seeds: std::ops::RangeInclusive<u32>) -> Vec<matmip::Material> {
-    Pattern::ALL
-        .iter()
-        .flat_map(|&p| seeds.clone().map(move |s| generate(p, size, size, s)))
-        .collect()
 }
 
 fn pool(materials: &[matmip::Material]) -> Vec<Tile> {
@@ -257,34 +229,12 @@ struct Data {
 
 /// The procedural materials, the `--data` folders and the `--dataset` sets.
 fn gather(args: &Args) -> Result<Data, Stop> {
-    let mut train = pool(&materials(args.size, 1..=args.per_pattern));
+    let mut train = pool(&training_materials(args.size, args.per_pattern));
     for dir in &args.data {
         let (m, _) = load_folder(dir, &LoadOptions::default()).map_err(|e| (1, e.to_string()))?;
         train.extend(material_tiles(&m));
     }
-    let (scan_like, classic): (Vec<Pattern>, Vec<Pattern>) = Pattern::ALL
-        .into_iter()
-        .partition(|p| Pattern::SCAN_LIKE.contains(p));
-    let validation_of = |patterns: &[Pattern], seeds: std::ops::RangeInclusive<u32>| {
-        patterns
-            .iter()
-            .flat_map(|&p| {
-                seeds
-                    .clone()
-                    .map(move |s| generate(p, args.size, args.size, s))
-            })
-            .collect::<Vec<_>>()
-    };
-    let mut groups = vec![
-        (
-            "procedural".to_string(),
-            validation_of(&classic, 1001..=1001),
-        ),
-        (
-            "scan-like procedural".to_string(),
-            validation_of(&scan_like, SCAN_LIKE_VALIDATION_SEEDS),
-        ),
-    ];
+    let mut groups = validation_groups(args.size);
     let mut validation: Vec<Tile> = groups.iter().flat_map(|(_, ms)| pool(ms)).collect();
     for spec in &args.dataset {
         let (dir, per_material, protocol) = dataset_spec(
@@ -411,7 +361,7 @@ fn run(args: &Args) -> Result<(), Stop> {
             100.0 * (v.mipnet / v.box_filter - 1.0)
         );
         for (group, p) in &v.protocol {
-            print_protocol(group, p);
+            p.print(group);
         }
     }
     Ok(())
