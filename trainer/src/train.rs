@@ -118,7 +118,10 @@ const COMPARED: [&str; 5] = ["box", "toksvig", "lean", "sggx-linear", "sggx-weig
 
 /// A method the protocol compares besides the analytic filters: its name
 /// and how it builds a material's levels 0..=5.
-pub type ProtocolMethod<'a> = (&'a str, &'a dyn Fn(&matmip::Material) -> Vec<matmip::Material>);
+pub type ProtocolMethod<'a> = (
+    &'a str,
+    &'a dyn Fn(&matmip::Material) -> Vec<matmip::Material>,
+);
 
 /// MIPNet against the analytic filters on whole `materials` with the
 /// evaluation protocol of `matmip eval` (CPU reference renderer).

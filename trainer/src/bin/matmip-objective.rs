@@ -8,11 +8,11 @@
 use std::process::ExitCode;
 
 use matmip::brdf::BrdfModel;
-use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{batch, material_tiles, Rng};
 use matmip_trainer::loss::{base_loss, Objective};
+use matmip_trainer::procedural::validation_groups;
 use matmip_trainer::train::scalar;
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
@@ -32,11 +32,10 @@ fn main() -> ExitCode {
         brdf = b;
         args.drain(i..(i + 2).min(args.len()));
     }
-    let scan_like: Vec<matmip::Material> = Pattern::SCAN_LIKE
-        .iter()
-        .flat_map(|&p| (1001..=1004).map(move |s| generate(p, SIDE, SIDE, s)))
+    let mut groups: Vec<(String, Vec<matmip::Material>)> = validation_groups(SIDE)
+        .into_iter()
+        .filter(|(name, _)| name.starts_with("scan-like"))
         .collect();
-    let mut groups = vec![("scan-like procedural".to_string(), scan_like)];
     for dir in &args {
         match load_folder(std::path::Path::new(dir), &LoadOptions::default()) {
             Ok((m, _)) => {

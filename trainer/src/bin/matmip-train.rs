@@ -12,8 +12,8 @@ use matmip::material::procedural::Pattern;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
-use matmip_trainer::procedural::{training_materials, validation_groups};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
+use matmip_trainer::procedural::{training_materials, validation_groups};
 use matmip_trainer::train::{train, TrainOptions};
 
 #[derive(Parser)]

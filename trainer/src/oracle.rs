@@ -1,0 +1,109 @@
+//! The oracle: a material's levels 1..=5 fitted texel by texel to the
+//! training loss, Adam on the texels themselves instead of on a network's
+//! weights. A filter that writes one texel of this form (normal and
+//! roughness tensor) per footprint cannot do better on the loss than the
+//! fitted texels, so the oracle's figures on the evaluation protocol bound
+//! what any MIPNet design with this output and this loss can reach, however
+//! wide or well fed its networks.
+
+use burn::module::Param;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use matmip::mip::{pyramid_cpu, Filter};
+use matmip::Material;
+
+use crate::cascade::{project, Level};
+use crate::data::{batch, material_tiles, Batch, Rng, LEVELS};
+use crate::infer::stitch;
+use crate::loss::{levels_loss, Objective};
+use crate::model::OUTPUTS;
+use crate::tiles::TILE;
+use crate::train::scalar;
+
+/// How the oracle fits.
+#[derive(Clone, Copy, Debug)]
+pub struct OracleOptions {
+    pub objective: Objective,
+    /// The filter whose levels the fit starts from.
+    pub start: Filter,
+    pub steps: usize,
+    /// Light-view pairs per tile in each batch of ground truth.
+    pub pairs: usize,
+    /// Batches of ground truth (each with its own pairs) the steps cycle through.
+    pub batches: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+}
+
+/// The fitted (nx, ny, a, b, c) of levels 1..=5 of every tile.
+#[derive(Module, Debug)]
+struct FittedTexels {
+    levels: Vec<Param<Tensor<4>>>,
+}
+
+impl FittedTexels {
+    /// The fitted levels, projected onto the valid set, with `heights`.
+    fn levels(&self, heights: &[Level]) -> Vec<Level> {
+        self.levels
+            .iter()
+            .zip(heights)
+            .map(|(p, h)| project(Tensor::cat(vec![p.val(), h.clone()], 3)))
+            .collect()
+    }
+}
+
+/// Levels 0..=5 of `m` (sides multiples of 32) with levels 1..=5's normals
+/// and tensors fitted to the objective on `m`'s aligned tiles (color,
+/// metallic and height box filtered). `on_step(step, loss)` reports progress.
+pub fn oracle_levels(
+    options: &OracleOptions,
+    m: &Material,
+    on_step: &mut dyn FnMut(usize, f32),
+) -> Vec<Material> {
+    let device = crate::cpu_device().autodiff();
+    let tiles = material_tiles(m);
+    let mut rng = Rng(options.seed);
+    let batches: Vec<Batch> = (0..options.batches.max(1))
+        .map(|_| {
+            batch(
+                options.objective.brdf,
+                &[options.start],
+                &tiles,
+                options.pairs,
+                &mut rng,
+                &device,
+            )
+        })
+        .collect();
+    let start = &batches[0].bases;
+    let heights: Vec<Level> = start
+        .iter()
+        .map(|b| b.clone().narrow(3, OUTPUTS, 1))
+        .collect();
+    let mut fitted = FittedTexels {
+        levels: start
+            .iter()
+            .map(|b| Param::from_tensor(b.clone().narrow(3, 0, OUTPUTS)))
+            .collect(),
+    };
+    let mut optim = AdamConfig::new().init();
+    for step in 0..options.steps {
+        let b = &batches[step % batches.len()];
+        let loss = levels_loss(
+            options.objective,
+            &fitted.levels(&heights),
+            b,
+            options.pairs,
+        );
+        on_step(step, scalar(loss.clone()));
+        let grads = GradientsParams::from_grads(loss.backward(), &fitted);
+        fitted = optim.step(options.learning_rate, fitted, grads);
+    }
+    let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m)
+        .into_iter()
+        .take(LEVELS + 1)
+        .collect();
+    let cols = (m.width / TILE) as usize;
+    stitch(&mut levels, cols, 0, fitted.levels(&heights));
+    levels
+}
