@@ -151,7 +151,7 @@ pub fn base_levels(bases: &[Filter], tiles: &[&Material], device: &Device) -> Ve
 }
 
 /// Assembles a batch of `tiles` (each already augmented) with `pairs`
-/// random light-view pairs per tile, on top of the `base` filter.
+/// random light-view pairs per tile, on top of the `bases` filters.
 pub fn batch(
     model: BrdfModel,
     bases: &[Filter],
@@ -160,8 +160,25 @@ pub fn batch(
     rng: &mut Rng,
     device: &Device,
 ) -> Batch {
-    let configs = draw_configs(tiles.len(), pairs, rng);
-    let truths = ground_truths(model, tiles, &configs);
+    batch_under(
+        model,
+        bases,
+        tiles,
+        &draw_configs(tiles.len(), pairs, rng),
+        device,
+    )
+}
+
+/// A batch of `tiles` under the given configurations (`configs[t]` for
+/// tile t, the same number for every tile), on top of the `bases` filters.
+pub fn batch_under(
+    model: BrdfModel,
+    bases: &[Filter],
+    tiles: &[Tile],
+    configs: &[Vec<Config>],
+    device: &Device,
+) -> Batch {
+    let truths = ground_truths(model, tiles, configs);
     let inputs: Vec<&Material> = tiles.iter().map(|t| &t.levels[0]).collect();
     Batch {
         level0: level_tensor(&inputs, device),
@@ -175,7 +192,7 @@ pub fn batch(
             })
             .collect(),
         levels: (1..=LEVELS)
-            .map(|k| level_targets(k, tiles, &configs, &truths, device))
+            .map(|k| level_targets(k, tiles, configs, &truths, device))
             .collect(),
     }
 }

@@ -9,11 +9,12 @@
 use burn::module::Param;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
+use matmip::eval::protocol::evaluation_configs;
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
 
 use crate::cascade::{project, Level};
-use crate::data::{batch, material_tiles, Batch, Rng, LEVELS};
+use crate::data::{batch, batch_under, material_tiles, Batch, Rng, LEVELS};
 use crate::infer::stitch;
 use crate::loss::{levels_loss, Objective};
 use crate::model::OUTPUTS;
@@ -31,6 +32,10 @@ pub struct OracleOptions {
     pub pairs: usize,
     /// Batches of ground truth (each with its own pairs) the steps cycle through.
     pub batches: usize,
+    /// Fit under the evaluation protocol's own configurations (one batch)
+    /// instead of random training pairs: the fit is then the best these
+    /// texels can do on what the protocol measures, up to the loss.
+    pub protocol_configs: bool,
     pub learning_rate: f64,
     pub seed: u64,
 }
@@ -63,18 +68,36 @@ pub fn oracle_levels(
     let device = crate::cpu_device().autodiff();
     let tiles = material_tiles(m);
     let mut rng = Rng(options.seed);
-    let batches: Vec<Batch> = (0..options.batches.max(1))
-        .map(|_| {
-            batch(
-                options.objective.brdf,
-                &[options.start],
-                &tiles,
-                options.pairs,
-                &mut rng,
-                &device,
-            )
-        })
-        .collect();
+    let brdf = options.objective.brdf;
+    let protocol = evaluation_configs();
+    let pairs = if options.protocol_configs {
+        protocol.len()
+    } else {
+        options.pairs
+    };
+    let batches: Vec<Batch> = if options.protocol_configs {
+        let configs = vec![protocol; tiles.len()];
+        vec![batch_under(
+            brdf,
+            &[options.start],
+            &tiles,
+            &configs,
+            &device,
+        )]
+    } else {
+        (0..options.batches.max(1))
+            .map(|_| {
+                batch(
+                    brdf,
+                    &[options.start],
+                    &tiles,
+                    options.pairs,
+                    &mut rng,
+                    &device,
+                )
+            })
+            .collect()
+    };
     let start = &batches[0].bases;
     let heights: Vec<Level> = start
         .iter()
@@ -89,12 +112,7 @@ pub fn oracle_levels(
     let mut optim = AdamConfig::new().init();
     for step in 0..options.steps {
         let b = &batches[step % batches.len()];
-        let loss = levels_loss(
-            options.objective,
-            &fitted.levels(&heights),
-            b,
-            options.pairs,
-        );
+        let loss = levels_loss(options.objective, &fitted.levels(&heights), b, pairs);
         on_step(step, scalar(loss.clone()));
         let grads = GradientsParams::from_grads(loss.backward(), &fitted);
         fitted = optim.step(options.learning_rate, fitted, grads);

@@ -20,6 +20,7 @@ fn options(steps: usize) -> OracleOptions {
         steps,
         pairs: 4,
         batches: 2,
+        protocol_configs: false,
         learning_rate: 3e-3,
         seed: 7,
     }
@@ -63,4 +64,16 @@ fn fitting_lowers_the_loss() {
         losses[10] < losses[0] && losses[11] < losses[1],
         "{losses:?}"
     );
+}
+
+#[test]
+fn fitting_under_the_protocol_configurations_lowers_the_loss() {
+    let m = generate(Pattern::Pebbles, 32, 32, 6);
+    let mut losses = vec![];
+    let options = OracleOptions {
+        protocol_configs: true,
+        ..options(6)
+    };
+    oracle_levels(&options, &m, &mut |_, loss| losses.push(loss));
+    assert!(losses[5] < losses[0], "{losses:?}");
 }

@@ -51,6 +51,10 @@ struct Args {
     batches: usize,
     #[arg(long, default_value_t = 3e-3)]
     lr: f64,
+    /// Fit under the protocol's own 65 configurations instead of random
+    /// training pairs (--pairs and --batches then do not apply).
+    #[arg(long)]
+    protocol_configs: bool,
     /// Weight of the loss's L1 term, as in matmip-train.
     #[arg(long, default_value_t = 0.3)]
     l1: f32,
@@ -126,6 +130,7 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
         steps: args.steps,
         pairs: args.pairs,
         batches: args.batches,
+        protocol_configs: args.protocol_configs,
         learning_rate: args.lr,
         seed: args.seed,
     };
@@ -143,16 +148,21 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
         &materials,
         &[("mipnet", &mipnet), ("oracle", &oracle)],
     );
+    let fitted_on = if args.protocol_configs {
+        "the protocol's configurations".to_string()
+    } else {
+        format!("{} x {} training pairs", args.batches, args.pairs)
+    };
     println!(
-        "{name}, {} materials at {}^2, {} BRDF, oracle from {} ({} steps, {} x {} pairs, lr {})",
+        "{name}, {} materials at {}^2, {} BRDF, oracle from {} ({} steps on {fitted_on}, lr {}, L1 {} + FLIP {})",
         materials.len(),
         args.side,
         brdf.name(),
         start.name(),
         args.steps,
-        args.batches,
-        args.pairs,
-        args.lr
+        args.lr,
+        args.l1,
+        args.flip
     );
     table.print(&name);
     println!("  FLIP per level 1-5:");
