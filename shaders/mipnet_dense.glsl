@@ -16,6 +16,11 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(constant_id = 0) const uint IN = 64;     // inputs, a multiple of 4
 layout(constant_id = 1) const uint GROUPS = 4;  // vec4 of outputs per invocation
+// The accumulators' array has a fixed size (an array sized by a
+// specialisation constant is not valid for every SPIR-V consumer); GROUPS
+// may be at most this. Once specialised, the unrolled loops index it with
+// constants, so the unused entries cost nothing.
+const uint MAX_GROUPS = 16u;
 
 layout(std430, set = 0, binding = 0) readonly buffer Weights { WEIGHT w[]; };
 layout(std430, set = 0, binding = 1) readonly buffer X { ACT x[]; };
@@ -35,7 +40,7 @@ void main() {
     // No early return: past the end the last texel is recomputed and not
     // stored, so the unrolled loop stays outside divergent control flow.
     uint t = min(gid, pc.count - 1u);
-    vec4 acc[GROUPS];
+    vec4 acc[MAX_GROUPS];
     [[unroll]] for (uint g = 0u; g < GROUPS; ++g) {
         acc[g] = vec4(w[pc.bias + g]);
     }

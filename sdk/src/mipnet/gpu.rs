@@ -72,7 +72,7 @@ impl Precision {
 }
 
 /// Outputs per invocation of `mipnet_dense` (its specialisation constant
-/// GROUPS is `BLOCK / 4`).
+/// GROUPS is `BLOCK / 4`, at most the shader's MAX_GROUPS, 16).
 const BLOCK: usize = 16;
 
 /// Feature rows of `inputs` inputs in the scratch buffers: `mipnet_dense`
