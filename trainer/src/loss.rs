@@ -1,6 +1,6 @@
 //! The training loss: L1 between tone-mapped renderings of the predicted
-//! levels and of the ground truth, averaged over levels 1..=5, and two
-//! optional perceptual terms on the tone-mapped images: FLIP itself
+//! levels and of the ground truth, averaged over levels 1..=5, an optional
+//! squared error on the same images, and two optional perceptual terms on the tone-mapped images: FLIP itself
 //! ([`crate::flip`]) and an earlier stand-in for its color pipeline
 //! ([`crate::perceptual`]).
 
@@ -24,6 +24,8 @@ pub struct Objective {
     pub perceptual: f32,
     /// Weight of the FLIP term (0: none).
     pub flip: f32,
+    /// Weight of the squared error term (0: none), the evaluation's MSE.
+    pub mse: f32,
     /// 0: the loss is the mean over tiles and levels. Above 0: each tile's
     /// loss at a level is divided by box's loss on it plus this floor, so
     /// that a nearly flat photographed tile, where every filter is close to
@@ -42,6 +44,7 @@ impl Objective {
             l1: weight("l1", 1.0),
             perceptual: weight("flip_color", 0.0),
             flip: weight("flip", 0.0),
+            mse: weight("mse", 0.0),
             relative_to_box: weight("relative_to_box", 0.0),
         }
     }
@@ -68,11 +71,26 @@ fn tile_losses(
         targets.intensity.clone(),
         &targets.view,
     );
-    let term = |p: Tensor<4>, g: Tensor<4>| per_tile((tone_map(p) - tone_map(g)).abs());
-    let mut loss = (term(r.x.clone(), targets.truth.x.clone())
-        + term(r.y.clone(), targets.truth.y.clone())
-        + term(r.z.clone(), targets.truth.z.clone()))
+    let difference = |p: &Tensor<4>, g: &Tensor<4>| tone_map(p.clone()) - tone_map(g.clone());
+    let channels = [
+        (&r.x, &targets.truth.x),
+        (&r.y, &targets.truth.y),
+        (&r.z, &targets.truth.z),
+    ];
+    let mut loss = channels
+        .iter()
+        .map(|(p, g)| per_tile(difference(p, g).abs()))
+        .reduce(|a, b| a + b)
+        .expect("three channels")
         * (objective.l1 / 3.0);
+    if objective.mse > 0.0 {
+        let squared = channels
+            .iter()
+            .map(|(p, g)| per_tile(difference(p, g).powi_scalar(2)))
+            .reduce(|a, b| a + b)
+            .expect("three channels");
+        loss = loss + squared * (objective.mse / 3.0);
+    }
     let linear = |c: &V3<4>| V3 {
         x: reinhard(c.x.clone()),
         y: reinhard(c.y.clone()),

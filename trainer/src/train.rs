@@ -29,6 +29,8 @@ pub struct TrainOptions {
     pub perceptual: f32,
     /// Weight of the loss's FLIP term.
     pub flip: f32,
+    /// Weight of the loss's squared error term.
+    pub mse: f32,
     /// The floor of the loss relative to box (0: the plain loss), [`Objective::relative_to_box`].
     pub relative_to_box: f32,
     pub steps: usize,
@@ -55,6 +57,7 @@ impl TrainOptions {
             l1: self.l1,
             perceptual: self.perceptual,
             flip: self.flip,
+            mse: self.mse,
             relative_to_box: self.relative_to_box,
         }
     }

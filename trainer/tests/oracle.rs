@@ -14,6 +14,7 @@ fn options(steps: usize) -> OracleOptions {
             l1: 0.3,
             perceptual: 0.0,
             flip: 3.0,
+            mse: 0.0,
             relative_to_box: 0.0,
         },
         start: Filter::SggxWeighted,

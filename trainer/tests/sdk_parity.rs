@@ -80,6 +80,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         l1: 1.0,
         perceptual: 0.0,
         flip: 0.0,
+        mse: 0.0,
         relative_to_box: 0.0,
         steps: 3,
         batch: 2,

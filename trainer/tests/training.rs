@@ -17,6 +17,7 @@ const GGX: Objective = Objective {
     l1: 1.0,
     perceptual: 0.5,
     flip: 0.5,
+    mse: 0.0,
     relative_to_box: 0.0,
 };
 use matmip_trainer::model::{MipNet, FAST};
@@ -85,6 +86,30 @@ fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
     assert!(
         (toksvig - boxed).abs() > 1e-4,
         "Toksvig {toksvig} against box {boxed}"
+    );
+}
+
+#[test]
+fn the_squared_error_term_squares_the_l1_terms_differences() {
+    let device = matmip_trainer::cpu_device();
+    let tiles = training_tiles(Pattern::Grooves);
+    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let only = |l1, mse| Objective {
+        l1,
+        perceptual: 0.0,
+        flip: 0.0,
+        mse,
+        ..GGX
+    };
+    let l1 = values(base_loss(only(1.0, 0.0), &b, 4))[0];
+    let mse = values(base_loss(only(0.0, 1.0), &b, 4))[0];
+    let both = values(base_loss(only(1.0, 1.0), &b, 4))[0];
+    // Tone-mapped differences lie in (-1, 1): their squares are smaller
+    // but not zero where Toksvig differs from the truth.
+    assert!(mse > 0.0 && mse < l1, "MSE term {mse} against L1 term {l1}");
+    assert!(
+        (both - (l1 + mse)).abs() < 1e-5,
+        "{both} against {l1} + {mse}"
     );
 }
 
@@ -158,6 +183,7 @@ fn training_checkpoints_resumes_and_exports() {
         l1: 1.0,
         perceptual: 0.5,
         flip: 0.5,
+        mse: 0.0,
         relative_to_box: 0.0,
         steps: 3,
         batch: 2,

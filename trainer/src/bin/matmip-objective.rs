@@ -54,6 +54,7 @@ fn main() -> ExitCode {
         l1,
         perceptual,
         flip,
+        mse: 0.0,
         relative_to_box: 0.0,
     };
     println!("| group | filter | L1 | color | FLIP |\n|---|---|---|---|---|");

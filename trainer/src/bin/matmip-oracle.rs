@@ -61,6 +61,9 @@ struct Args {
     /// Weight of the loss's FLIP term, as in matmip-train.
     #[arg(long, default_value_t = 3.0)]
     flip: f32,
+    /// Weight of the loss's squared error term, as in matmip-train.
+    #[arg(long, default_value_t = 0.0)]
+    mse: f32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Material folders to fit instead of the procedural group (each cut
@@ -124,6 +127,7 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
             l1: args.l1,
             perceptual: 0.0,
             flip: args.flip,
+            mse: args.mse,
             relative_to_box: 0.0,
         },
         start,
@@ -154,7 +158,7 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
         format!("{} x {} training pairs", args.batches, args.pairs)
     };
     println!(
-        "{name}, {} materials at {}^2, {} BRDF, oracle from {} ({} steps on {fitted_on}, lr {}, L1 {} + FLIP {})",
+        "{name}, {} materials at {}^2, {} BRDF, oracle from {} ({} steps on {fitted_on}, lr {}, L1 {} + FLIP {} + MSE {})",
         materials.len(),
         args.side,
         brdf.name(),
@@ -162,7 +166,8 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
         args.steps,
         args.lr,
         args.l1,
-        args.flip
+        args.flip,
+        args.mse
     );
     table.print(&name);
     println!("  FLIP per level 1-5:");

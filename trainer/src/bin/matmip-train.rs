@@ -79,6 +79,9 @@ struct Args {
     /// Weight of the loss's FLIP term (the evaluation's metric, differentiable).
     #[arg(long, default_value_t = 0.0)]
     flip: f32,
+    /// Weight of the loss's squared error term (tone-mapped radiance, as the evaluation's MSE).
+    #[arg(long, default_value_t = 0.0)]
+    mse: f32,
     /// Divide each tile's loss at a level by box's loss on it plus this floor
     /// (0: the plain mean), so every tile counts by its change against box.
     #[arg(long, default_value_t = 0.0)]
@@ -307,6 +310,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         l1: args.l1,
         perceptual: args.perceptual,
         flip: args.flip,
+        mse: args.mse,
         relative_to_box: args.relative_to_box,
         steps: args.steps,
         batch: args.batch,
