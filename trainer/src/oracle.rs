@@ -109,7 +109,11 @@ pub fn oracle_levels(
             .map(|b| Param::from_tensor(b.clone().narrow(3, 0, OUTPUTS)))
             .collect(),
     };
-    let mut optim = AdamConfig::new().init();
+    // Each texel's gradient is its share of a mean over every tile, pair
+    // and level, far below Adam's default epsilon (1e-5), which would then
+    // shrink the steps of the flattest materials most: a negligible one
+    // keeps the step size independent of the loss's scale.
+    let mut optim = AdamConfig::new().with_epsilon(1e-12).init();
     for step in 0..options.steps {
         let b = &batches[step % batches.len()];
         let loss = levels_loss(options.objective, &fitted.levels(&heights), b, pairs);
