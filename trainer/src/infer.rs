@@ -22,28 +22,32 @@ pub fn mipnet_levels(
     m: &Material,
     device: &Device,
 ) -> Vec<Material> {
-    let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m)
-        .into_iter()
-        .take(LEVELS + 1)
-        .collect();
-    let all = tiles(m);
-    let cols = (m.width / TILE) as usize;
-    for (chunk_index, chunk) in all.chunks(64).enumerate() {
+    let mut levels = box_levels(m);
+    for (chunk_index, chunk) in tiles(m).chunks(64).enumerate() {
         let tiles: Vec<&Material> = chunk.iter().collect();
         let predicted = cascade(
             net,
             &level_tensor(&tiles, device),
             &base_levels(bases, &tiles, device),
         );
-        stitch(&mut levels, cols, chunk_index * 64, predicted);
+        stitch(&mut levels, chunk_index * 64, predicted);
     }
     levels
 }
 
+/// Levels 0..=5 of `m`'s box pyramid: what [`stitch`] writes into.
+pub fn box_levels(m: &Material) -> Vec<Material> {
+    pyramid_cpu(Filter::Box, m)
+        .into_iter()
+        .take(LEVELS + 1)
+        .collect()
+}
+
 /// Writes the normals and tensors of `predicted` (levels 1..=5 of
-/// consecutive aligned tiles, the first being tile `first` of a material
-/// `cols` tiles wide, row by row) into `levels` (0..=5 of that material).
-pub fn stitch(levels: &mut [Material], cols: usize, first: usize, predicted: Vec<Level>) {
+/// consecutive aligned tiles, the first being tile `first` of the material,
+/// row by row) into `levels` (0..=5 of that material).
+pub fn stitch(levels: &mut [Material], first: usize, predicted: Vec<Level>) {
+    let cols = (levels[0].width / TILE) as usize;
     for (k, level) in predicted.into_iter().enumerate() {
         let [n, s, _, _] = level.dims();
         let values = level.into_data().try_to_vec::<f32>().unwrap_or_default();

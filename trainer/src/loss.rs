@@ -1,8 +1,8 @@
 //! The training loss: L1 between tone-mapped renderings of the predicted
 //! levels and of the ground truth, averaged over levels 1..=5, an optional
-//! squared error on the same images, and two optional perceptual terms on the tone-mapped images: FLIP itself
-//! ([`crate::flip`]) and an earlier stand-in for its color pipeline
-//! ([`crate::perceptual`]).
+//! squared error on the same images, and two optional perceptual terms on
+//! them: FLIP itself ([`crate::flip`]) and an earlier stand-in for its color
+//! pipeline ([`crate::perceptual`]).
 
 use burn::prelude::*;
 use matmip::brdf::BrdfModel;
@@ -71,25 +71,17 @@ fn tile_losses(
         targets.intensity.clone(),
         &targets.view,
     );
-    let difference = |p: &Tensor<4>, g: &Tensor<4>| tone_map(p.clone()) - tone_map(g.clone());
-    let channels = [
-        (&r.x, &targets.truth.x),
-        (&r.y, &targets.truth.y),
-        (&r.z, &targets.truth.z),
-    ];
-    let mut loss = channels
-        .iter()
-        .map(|(p, g)| per_tile(difference(p, g).abs()))
-        .reduce(|a, b| a + b)
-        .expect("three channels")
-        * (objective.l1 / 3.0);
+    // The mean over the three channels of `error` of the tone-mapped difference.
+    let channel_mean = |error: fn(Tensor<4>) -> Tensor<4>| {
+        let term = |p: &Tensor<4>, g: &Tensor<4>| {
+            per_tile(error(tone_map(p.clone()) - tone_map(g.clone())))
+        };
+        (term(&r.x, &targets.truth.x) + term(&r.y, &targets.truth.y) + term(&r.z, &targets.truth.z))
+            / 3.0
+    };
+    let mut loss = channel_mean(|d| d.abs()) * objective.l1;
     if objective.mse > 0.0 {
-        let squared = channels
-            .iter()
-            .map(|(p, g)| per_tile(difference(p, g).powi_scalar(2)))
-            .reduce(|a, b| a + b)
-            .expect("three channels");
-        loss = loss + squared * (objective.mse / 3.0);
+        loss = loss + channel_mean(|d| d.powi_scalar(2)) * objective.mse;
     }
     let linear = |c: &V3<4>| V3 {
         x: reinhard(c.x.clone()),

@@ -10,15 +10,14 @@ use burn::module::Param;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use matmip::eval::protocol::evaluation_configs;
-use matmip::mip::{pyramid_cpu, Filter};
+use matmip::mip::Filter;
 use matmip::Material;
 
 use crate::cascade::{project, Level};
-use crate::data::{batch, batch_under, material_tiles, Batch, Rng, LEVELS};
-use crate::infer::stitch;
+use crate::data::{batch, batch_under, material_tiles, Batch, Rng};
+use crate::infer::{box_levels, stitch};
 use crate::loss::{levels_loss, Objective};
 use crate::model::OUTPUTS;
-use crate::tiles::TILE;
 use crate::train::scalar;
 
 /// How the oracle fits.
@@ -69,23 +68,12 @@ pub fn oracle_levels(
     let tiles = material_tiles(m);
     let mut rng = Rng(options.seed);
     let brdf = options.objective.brdf;
-    let protocol = evaluation_configs();
-    let pairs = if options.protocol_configs {
-        protocol.len()
+    let (pairs, batches): (usize, Vec<Batch>) = if options.protocol_configs {
+        let configs = vec![evaluation_configs(); tiles.len()];
+        let b = batch_under(brdf, &[options.start], &tiles, &configs, &device);
+        (configs[0].len(), vec![b])
     } else {
-        options.pairs
-    };
-    let batches: Vec<Batch> = if options.protocol_configs {
-        let configs = vec![protocol; tiles.len()];
-        vec![batch_under(
-            brdf,
-            &[options.start],
-            &tiles,
-            &configs,
-            &device,
-        )]
-    } else {
-        (0..options.batches.max(1))
+        let batches = (0..options.batches.max(1))
             .map(|_| {
                 batch(
                     brdf,
@@ -96,7 +84,8 @@ pub fn oracle_levels(
                     &device,
                 )
             })
-            .collect()
+            .collect();
+        (options.pairs, batches)
     };
     let start = &batches[0].bases;
     let heights: Vec<Level> = start
@@ -121,11 +110,7 @@ pub fn oracle_levels(
         let grads = GradientsParams::from_grads(loss.backward(), &fitted);
         fitted = optim.step(options.learning_rate, fitted, grads);
     }
-    let mut levels: Vec<Material> = pyramid_cpu(Filter::Box, m)
-        .into_iter()
-        .take(LEVELS + 1)
-        .collect();
-    let cols = (m.width / TILE) as usize;
-    stitch(&mut levels, cols, 0, fitted.levels(&heights));
+    let mut levels = box_levels(m);
+    stitch(&mut levels, 0, fitted.levels(&heights));
     levels
 }
