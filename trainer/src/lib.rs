@@ -6,6 +6,7 @@ pub mod augment;
 pub mod cascade;
 pub mod data;
 pub mod dataset;
+pub mod distill;
 pub mod export;
 pub mod flip;
 pub mod infer;

@@ -14,11 +14,16 @@ use matmip::mip::Filter;
 use matmip::Material;
 
 use crate::cascade::{project, Level};
-use crate::data::{batch, batch_under, material_tiles, Batch, Rng};
+use crate::data::{batch, batch_under, material_tiles, Batch, Rng, Tile};
 use crate::infer::{box_levels, stitch};
 use crate::loss::{levels_loss, Objective};
 use crate::model::OUTPUTS;
 use crate::train::scalar;
+
+/// Adam's learning rate on the texels, unless told otherwise.
+pub const LEARNING_RATE: f64 = 3e-3;
+/// Batches of ground truth a fit cycles through, unless told otherwise.
+pub const BATCHES: usize = 4;
 
 /// How the oracle fits.
 #[derive(Clone, Copy, Debug)]
@@ -64,13 +69,29 @@ pub fn oracle_levels(
     m: &Material,
     on_step: &mut dyn FnMut(usize, f32),
 ) -> Vec<Material> {
+    let mut levels = box_levels(m);
+    stitch(
+        &mut levels,
+        0,
+        fit_tiles(options, &material_tiles(m), on_step),
+    );
+    levels
+}
+
+/// Levels 1..=5 of `tiles` (fitted together, as one batch) with their
+/// normals and tensors fitted to the objective: [tiles, side, side, (nx,
+/// ny, a, b, c, h')] per level, the heights box filtered.
+pub fn fit_tiles(
+    options: &OracleOptions,
+    tiles: &[Tile],
+    on_step: &mut dyn FnMut(usize, f32),
+) -> Vec<Level> {
     let device = crate::cpu_device().autodiff();
-    let tiles = material_tiles(m);
     let mut rng = Rng(options.seed);
     let brdf = options.objective.brdf;
     let (pairs, batches): (usize, Vec<Batch>) = if options.protocol_configs {
         let configs = vec![evaluation_configs(); tiles.len()];
-        let b = batch_under(brdf, &[options.start], &tiles, &configs, &device);
+        let b = batch_under(brdf, &[options.start], tiles, &configs, &device);
         (configs[0].len(), vec![b])
     } else {
         let batches = (0..options.batches.max(1))
@@ -78,7 +99,7 @@ pub fn oracle_levels(
                 batch(
                     brdf,
                     &[options.start],
-                    &tiles,
+                    tiles,
                     options.pairs,
                     &mut rng,
                     &device,
@@ -110,7 +131,9 @@ pub fn oracle_levels(
         let grads = GradientsParams::from_grads(loss.backward(), &fitted);
         fitted = optim.step(options.learning_rate, fitted, grads);
     }
-    let mut levels = box_levels(m);
-    stitch(&mut levels, 0, fitted.levels(&heights));
-    levels
+    fitted
+        .levels(&heights)
+        .into_iter()
+        .map(|l| l.detach())
+        .collect()
 }

@@ -12,8 +12,10 @@ use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::mip::Filter;
 
+use crate::cascade::cascade;
 use crate::data::{batch, draw, Rng, Tile};
-use crate::loss::{box_loss, mipnet_loss, Objective};
+use crate::distill::{draw_taught, target_loss, Taught};
+use crate::loss::{box_loss, levels_loss, mipnet_loss, Objective};
 use crate::model::{MipNet, Preset};
 
 /// How to train.
@@ -31,6 +33,9 @@ pub struct TrainOptions {
     pub flip: f32,
     /// Weight of the loss's squared error term.
     pub mse: f32,
+    /// Weight of the distillation term ([`crate::distill::target_loss`]) on
+    /// the taught tiles that [`train`] draws from when it is given any.
+    pub distill: f32,
     /// The floor of the loss relative to box (0: the plain loss), [`Objective::relative_to_box`].
     pub relative_to_box: f32,
     pub steps: usize,
@@ -340,13 +345,16 @@ fn plot_curve(csv: &Path, png: &Path) -> Result<(), String> {
 }
 
 /// Trains, resuming from a checkpoint in `options.out` if one is there, and
-/// exports the model at the end. `on_step(step, loss, steps_per_second)`
-/// reports progress; `data` describes the training set for the metadata;
+/// exports the model at the end. Batches are drawn from `taught` (with the
+/// distillation term) when it has tiles, else from `train_tiles`.
+/// `on_step(step, loss, steps_per_second)` reports progress; `data`
+/// describes the training set for the metadata;
 /// each group of `val_groups` (name, whole materials) gets the evaluation
 /// protocol at the last step.
 pub fn train(
     options: &TrainOptions,
     train_tiles: &[Tile],
+    taught: &[Taught],
     val_tiles: &[Tile],
     val_groups: &[(String, Vec<matmip::Material>)],
     data: serde_json::Value,
@@ -382,7 +390,12 @@ pub fn train(
     let mut validations = vec![];
     let clock = Instant::now();
     for step in start + 1..=options.steps {
-        let tiles = draw(train_tiles, options.batch, &mut rng);
+        let (tiles, targets) = if taught.is_empty() {
+            (draw(train_tiles, options.batch, &mut rng), None)
+        } else {
+            let (tiles, targets) = draw_taught(taught, options.batch, &mut rng, &device);
+            (tiles, Some(targets))
+        };
         let b = batch(
             options.model,
             &options.bases,
@@ -391,7 +404,11 @@ pub fn train(
             &mut rng,
             &device,
         );
-        let loss = mipnet_loss(options.objective(), &net, &b, options.pairs);
+        let levels = cascade(&net, &b.level0, &b.bases);
+        let mut loss = levels_loss(options.objective(), &levels, &b, options.pairs);
+        if let Some(targets) = &targets {
+            loss = loss + target_loss(&levels, targets) * options.distill;
+        }
         let value = scalar(loss.clone());
         if !value.is_finite() {
             // Stop before a NaN reaches the weights (and so the checkpoint and the export).

@@ -81,6 +81,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         perceptual: 0.0,
         flip: 0.0,
         mse: 0.0,
+        distill: 0.0,
         relative_to_box: 0.0,
         steps: 3,
         batch: 2,
@@ -95,6 +96,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     train(
         &options,
         &tiles,
+        &[],
         &tiles[..2],
         &[],
         serde_json::json!({"test": true}),

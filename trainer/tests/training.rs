@@ -184,6 +184,7 @@ fn training_checkpoints_resumes_and_exports() {
         perceptual: 0.5,
         flip: 0.5,
         mse: 0.0,
+        distill: 0.0,
         relative_to_box: 0.0,
         steps: 3,
         batch: 2,
@@ -198,6 +199,7 @@ fn training_checkpoints_resumes_and_exports() {
     let v = train(
         &options,
         &tiles,
+        &[],
         &tiles[..2],
         &[],
         serde_json::json!({"test": true}),
@@ -215,6 +217,7 @@ fn training_checkpoints_resumes_and_exports() {
     train(
         &options,
         &tiles,
+        &[],
         &tiles[..2],
         &[],
         serde_json::json!({"test": true}),

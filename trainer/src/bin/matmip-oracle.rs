@@ -14,7 +14,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::loss::Objective;
-use matmip_trainer::oracle::{oracle_levels, OracleOptions};
+use matmip_trainer::oracle::{oracle_levels, OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::validation_groups;
 use matmip_trainer::tiles::TILE;
 use matmip_trainer::train::compare_on_protocol;
@@ -47,9 +47,9 @@ struct Args {
     #[arg(long, default_value_t = 16)]
     pairs: usize,
     /// Batches of ground truth the steps cycle through.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = BATCHES)]
     batches: usize,
-    #[arg(long, default_value_t = 3e-3)]
+    #[arg(long, default_value_t = LEARNING_RATE)]
     lr: f64,
     /// Fit under the protocol's own 65 configurations instead of random
     /// training pairs (--pairs and --batches then do not apply).

@@ -12,7 +12,9 @@ use matmip::material::procedural::Pattern;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
+use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
+use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{training_materials, validation_groups};
 use matmip_trainer::train::{train, TrainOptions};
 
@@ -95,6 +97,18 @@ struct Args {
     /// Validation materials of each data set evaluated with the protocol (sides cut to multiples of 32).
     #[arg(long, default_value_t = 16)]
     protocol_materials: usize,
+    /// Training tiles, spread over the training set, whose levels the
+    /// oracle fits before training (0: no distillation). Batches are then
+    /// drawn from these tiles, and the loss adds --distill times the
+    /// squared difference of the cascade's texels from the oracle's.
+    #[arg(long, default_value_t = 0)]
+    distill_tiles: usize,
+    /// Weight of the distillation term.
+    #[arg(long, default_value_t = 1.0)]
+    distill: f32,
+    /// Oracle steps per batch of distilled tiles (fitted to this run's loss).
+    #[arg(long, default_value_t = 120)]
+    distill_steps: usize,
     #[arg(long, default_value_t = 200)]
     checkpoint_every: usize,
     #[arg(long, default_value_t = 1000)]
@@ -288,7 +302,55 @@ fn data_json(args: &Args, data: &Data) -> serde_json::Value {
         "train_tiles": data.train.len(),
         "validation_tiles": data.validation.len(),
         "augmentation": "the 8 symmetries of the square",
+        "distillation": {"tiles": args.distill_tiles, "oracle_steps": args.distill_steps, "oracle_start": "sggx-weighted", "oracle_batches": BATCHES, "oracle_learning_rate": LEARNING_RATE},
     })
+}
+
+/// The `--distill-tiles` tiles, spread over `train`, with the oracle's
+/// levels under the run's loss: read from the run folder when an earlier
+/// start of the run fitted them, else fitted and written there.
+fn taught_tiles(args: &Args, options: &TrainOptions, train: &[Tile]) -> Result<Vec<Taught>, Stop> {
+    if args.distill_tiles == 0 {
+        return Ok(vec![]);
+    }
+    let step = (train.len() / args.distill_tiles).max(1);
+    let tiles: Vec<Tile> = train
+        .iter()
+        .step_by(step)
+        .take(args.distill_tiles)
+        .cloned()
+        .collect();
+    std::fs::create_dir_all(&args.out).map_err(|e| (1, format!("{}: {e}", args.out.display())))?;
+    let path = args.out.join("taught.bin");
+    if let Some(taught) = distill::load(&tiles, &path) {
+        eprintln!(
+            "{}: the oracle's levels of {} tiles",
+            path.display(),
+            taught.len()
+        );
+        return Ok(taught);
+    }
+    let oracle = OracleOptions {
+        objective: options.objective(),
+        start: Filter::SggxWeighted,
+        steps: args.distill_steps,
+        pairs: args.pairs,
+        batches: BATCHES,
+        protocol_configs: false,
+        learning_rate: LEARNING_RATE,
+        seed: args.seed,
+    };
+    let started = std::time::Instant::now();
+    let taught = distill::teach(&oracle, &tiles, &mut |done, total| {
+        if done % 256 < 16 || done == total {
+            eprintln!(
+                "oracle: {done}/{total} tiles fitted, {:.0} s",
+                started.elapsed().as_secs_f64()
+            );
+        }
+    });
+    distill::save(&taught, &path).map_err(|e| (1, e))?;
+    Ok(taught)
 }
 
 fn run(args: &Args) -> Result<(), Stop> {
@@ -311,6 +373,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         perceptual: args.perceptual,
         flip: args.flip,
         mse: args.mse,
+        distill: args.distill,
         relative_to_box: args.relative_to_box,
         steps: args.steps,
         batch: args.batch,
@@ -322,6 +385,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         checkpoint_every: args.checkpoint_every,
         validate_every: args.validate_every,
     };
+    let taught = taught_tiles(args, &options, &data.train)?;
     // A bar on a terminal; a log line every 100 steps otherwise (background runs).
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let started = std::time::Instant::now();
@@ -337,6 +401,7 @@ fn run(args: &Args) -> Result<(), Stop> {
     let validations = train(
         &options,
         &data.train,
+        &taught,
         &data.validation,
         &data.groups,
         data_json(args, &data),
