@@ -120,7 +120,7 @@ pub fn build_banded(
     let mut kept: [Option<Material>; 2] = [None, None];
     for i in 0..plan.bands {
         let band = reader.read_rows(plan.rows(i, height))?;
-        let pyramid = backend.pyramid(method, &band, &mut |_, _| {})?;
+        let pyramid = backend.pyramid(method, band, &mut |_, _| {})?;
         for (k, rows) in pyramid.levels.iter().enumerate().take(b + 1) {
             streams.write_rows(k, rows)?;
         }
@@ -132,7 +132,7 @@ pub fn build_banded(
             }
         }
         for (f, bands) in filters.iter().zip(&mut encoded) {
-            bands.push(EncodedLevel::at_level(*f, &band, b));
+            bands.push(EncodedLevel::at_level(*f, &pyramid.levels[0], b));
         }
         progress(i as usize + 1, plan.bands as usize);
     }

@@ -36,7 +36,7 @@ fn material_folder(dir: &Path) {
 
 fn whole(input: &Path, out: &Path, backend: &Backend, method: &Method) -> Vec<WrittenFile> {
     let (m, _) = load_folder(input, &LoadOptions::default()).unwrap();
-    let pyramid = backend.pyramid(method, &m, &mut |_, _| {}).unwrap();
+    let pyramid = backend.pyramid(method, m, &mut |_, _| {}).unwrap();
     let mut set = OutputSet::begin(out).unwrap();
     let files = write_levels(&pyramid.levels, &mut set, &write_options(), &mut |_, _| {}).unwrap();
     set.commit().unwrap();

@@ -125,7 +125,7 @@ fn the_cpu_backend_matches_the_gpu_and_the_reference() {
         (Pattern::Weave, 9, 1),
     ] {
         let m = generate(pattern, w, h, 4);
-        let backend = pyramid_batched(&model, &m, &mut |_, _| {});
+        let backend = pyramid_batched(&model, m.clone(), &mut |_, _| {});
         assert_close(
             &backend,
             &pyramid_cpu(&model, &m),
@@ -157,7 +157,7 @@ fn gated_models_of_two_and_four_bases_agree_on_every_path() {
             let what = format!("{} bases, {w}x{h}", bases.len());
             let reference = pyramid_cpu(&model, &m);
             assert_close(
-                &pyramid_batched(&model, &m, &mut |_, _| {}),
+                &pyramid_batched(&model, m.clone(), &mut |_, _| {}),
                 &reference,
                 TOLERANCE,
                 &format!("{what}: CPU backend vs the reference"),

@@ -34,7 +34,7 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
     let device = matmip_trainer::cpu_device();
     let trainer = mipnet_levels(net, &model.bases, m, &device);
     let reference = pyramid_cpu(model, m);
-    let backend = pyramid_batched(model, m, &mut |_, _| {});
+    let backend = pyramid_batched(model, m.clone(), &mut |_, _| {});
     for (what, sdk) in [("reference", reference), ("CPU backend", backend)] {
         for k in 1..=5 {
             let d = worst(&trainer[k], &sdk[k]);

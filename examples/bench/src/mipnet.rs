@@ -230,13 +230,17 @@ fn size_row(
         None
     };
     let cpu_box_ms = best_ms(runs, || {
+        let level0 = material.clone();
         let t = Instant::now();
-        black_box(matmip::mip::pyramid_cpu(Filter::Box, &material));
+        black_box(matmip::mip::chain_cpu(Filter::Box, level0));
         t.elapsed().as_secs_f64() * 1e3
     });
     let backend_ms = best_ms(runs, || {
+        // The backend keeps the material it is given as level 0: a copy
+        // per run, made before the clock starts.
+        let level0 = material.clone();
         let t = Instant::now();
-        black_box(pyramid_batched(model, &material, &mut |_, _| {}));
+        black_box(pyramid_batched(model, level0, &mut |_, _| {}));
         t.elapsed().as_secs_f64() * 1e3
     });
     let onnx_s = args.onnx_python.as_ref().and_then(|python| {

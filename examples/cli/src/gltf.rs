@@ -252,7 +252,7 @@ fn run_plane(args: &GltfArgs, folders: &[PathBuf]) -> Result<()> {
         load += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let levels = match &backend {
-            Some(backend) => backend.pyramid(&method, &material, &mut |_, _| {})?.levels,
+            Some(backend) => backend.pyramid(&method, material, &mut |_, _| {})?.levels,
             None => vec![material],
         };
         filter += t.elapsed().as_secs_f64();

@@ -394,11 +394,10 @@ pub fn build_material(
             }
             let material = reader.read_rows(reader.size().1)?;
             let filtering = bar(visible, 1, "filtering");
-            let pyramid = backend.pyramid(method, &material, &mut |done, total| {
+            let pyramid = backend.pyramid(method, material, &mut |done, total| {
                 filtering.set_length(total as u64);
                 filtering.set_position(done as u64);
             })?;
-            drop(material);
             filtering.finish_and_clear();
             let t = Instant::now();
             let file_count = match args.format {

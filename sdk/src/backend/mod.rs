@@ -94,20 +94,21 @@ impl Backend {
         }
     }
 
-    /// The chain of `level0` by `method` down to 1x1; `progress(done, total)`
+    /// The chain of `level0` by `method` down to 1x1, `level0` its level 0
+    /// (the CPU backend keeps it without a copy); `progress(done, total)`
     /// reports tiles (Vulkan) or levels (CPU) of long runs.
     pub fn pyramid(
         &self,
         method: &Method,
-        level0: &Material,
+        level0: Material,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<Pyramid> {
         if let Backend::Vulkan(ctx) = self {
-            return method.pyramid(ctx, level0, progress);
+            return method.pyramid(ctx, &level0, progress);
         }
         let clock = Instant::now();
         let mut levels = match method {
-            Method::Filter(f) => mip::pyramid_cpu(*f, level0),
+            Method::Filter(f) => mip::chain_cpu(*f, level0),
             Method::MipNet(model) => mipnet::pyramid_batched(model, level0, progress),
         };
         mip::box_occlusion(&mut levels);

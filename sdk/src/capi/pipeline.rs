@@ -359,7 +359,8 @@ pub unsafe extern "C" fn matmip_pyramid_generate(
         let m = super::material(id(material))?;
         let brdf = BrdfModel::from(MatmipBrdf::from_u32(brdf)?);
         let method = method(filter, brdf, id(model))?;
-        let pyramid = backend.pyramid(&method, &m, &mut |done, total| {
+        // The handle is shared: the chain takes its own copy of level 0.
+        let pyramid = backend.pyramid(&method, (*m).clone(), &mut |done, total| {
             if let Some(cb) = progress {
                 cb(done as u32, total as u32, user);
             }

@@ -365,7 +365,7 @@ fn surface_chain(
             m.metallic = vec![mf.clamp(0.0, 1.0); m.texels()];
         }
     }
-    Ok(backend.pyramid(method, &m, &mut |_, _| {})?.levels)
+    Ok(backend.pyramid(method, m, &mut |_, _| {})?.levels)
 }
 
 /// The box chain of one RGBA image's channels, each a level's values.

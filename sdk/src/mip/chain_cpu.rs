@@ -272,9 +272,17 @@ impl EncodedLevel {
 
 /// The whole chain of `level0` by `filter`, down to 1x1, level 0 included.
 pub fn pyramid_cpu(filter: Filter, level0: &Material) -> Vec<Material> {
-    let mut levels = vec![level0.clone()];
-    if !is_last_level(level0.width, level0.height) {
-        levels.extend(EncodedLevel::level1(filter, level0).and_coarser());
-    }
-    levels
+    chain_cpu(filter, level0.clone())
+}
+
+/// The whole chain of `level0` by `filter`, down to 1x1, with `level0`
+/// itself as level 0: a caller done with its material saves a copy of the
+/// largest level.
+pub fn chain_cpu(filter: Filter, level0: Material) -> Vec<Material> {
+    let coarser = if is_last_level(level0.width, level0.height) {
+        vec![]
+    } else {
+        EncodedLevel::level1(filter, &level0).and_coarser()
+    };
+    std::iter::once(level0).chain(coarser).collect()
 }

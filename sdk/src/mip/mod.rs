@@ -14,7 +14,7 @@ mod method;
 mod occlusion;
 pub(crate) mod planes;
 
-pub use chain_cpu::{downsample_cpu, pyramid_cpu, to_planes, EncodedLevel, Planes};
+pub use chain_cpu::{chain_cpu, downsample_cpu, pyramid_cpu, to_planes, EncodedLevel, Planes};
 pub(crate) use chain_gpu::{kernel_requests, record_level};
 pub use chain_gpu::{pyramid_gpu, DOWNSAMPLE, FILTER_DECODE, FILTER_ENCODE};
 pub use method::Method;

@@ -152,17 +152,17 @@ fn mipnet_level(
         });
 }
 
-/// The MIPNet chain of `level0` down to 1x1, level 0 included, on the CPU
-/// backend; `progress(done, total)` counts levels. Agrees with
+/// The MIPNet chain of `level0` down to 1x1 on the CPU backend, with
+/// `level0` itself as level 0 (no copy of the largest level);
+/// `progress(done, total)` counts levels. Agrees with
 /// [`super::pyramid_cpu`] to float rounding.
 pub fn pyramid_batched(
     model: &Model,
-    level0: &Material,
+    level0: Material,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
-    let mut levels = vec![level0.clone()];
-    levels.extend(pyramid_levels(model, level0, mipnet_level, progress));
-    levels
+    let coarser = pyramid_levels(model, &level0, mipnet_level, progress);
+    std::iter::once(level0).chain(coarser).collect()
 }
 
 /// The MIPNet levels after `level` down to 1x1 on the CPU backend, from
