@@ -109,6 +109,9 @@ struct Args {
     /// Oracle steps per batch of distilled tiles (fitted to this run's loss).
     #[arg(long, default_value_t = 120)]
     distill_steps: usize,
+    /// The filter the oracle's fit of the distilled tiles starts from.
+    #[arg(long, default_value = "sggx-weighted")]
+    distill_start: String,
     #[arg(long, default_value_t = 200)]
     checkpoint_every: usize,
     #[arg(long, default_value_t = 1000)]
@@ -302,7 +305,7 @@ fn data_json(args: &Args, data: &Data) -> serde_json::Value {
         "train_tiles": data.train.len(),
         "validation_tiles": data.validation.len(),
         "augmentation": "the 8 symmetries of the square",
-        "distillation": {"tiles": args.distill_tiles, "oracle_steps": args.distill_steps, "oracle_start": "sggx-weighted", "oracle_batches": BATCHES, "oracle_learning_rate": LEARNING_RATE},
+        "distillation": {"tiles": args.distill_tiles, "oracle_steps": args.distill_steps, "oracle_start": args.distill_start, "oracle_batches": BATCHES, "oracle_learning_rate": LEARNING_RATE},
     })
 }
 
@@ -330,9 +333,15 @@ fn taught_tiles(args: &Args, options: &TrainOptions, train: &[Tile]) -> Result<V
         );
         return Ok(taught);
     }
+    let start = Filter::from_name(&args.distill_start).ok_or_else(|| {
+        (
+            2,
+            format!("unknown --distill-start filter {:?}", args.distill_start),
+        )
+    })?;
     let oracle = OracleOptions {
         objective: options.objective(),
-        start: Filter::SggxWeighted,
+        start,
         steps: args.distill_steps,
         pairs: args.pairs,
         batches: BATCHES,
