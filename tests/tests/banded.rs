@@ -11,7 +11,7 @@ use matmip::banded::{build_banded, BandPlan};
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{
     load_folder, read_map, write_levels, write_material, FolderReader, LevelMap, LoadOptions,
-    NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
+    NormalConvention, OutputFormat, OutputSet, PngCompression, PngDepth, WriteOptions, WrittenFile,
 };
 use matmip::mip::Method;
 use matmip::{Backend, BackendKind, Context};
@@ -21,6 +21,7 @@ fn write_options() -> WriteOptions {
     WriteOptions {
         format: OutputFormat::Png,
         png_depth: PngDepth::Auto,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Gl,
         pack_orm: false,
     }

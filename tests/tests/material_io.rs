@@ -7,7 +7,7 @@ use image::{ImageBuffer, Luma, Rgb};
 use matmip::material::procedural::bricks;
 use matmip::material::{
     load_folder, srgb_to_linear, write_levels, write_material, LoadOptions, MapKind,
-    NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
+    NormalConvention, OutputFormat, OutputSet, PngCompression, PngDepth, WriteOptions,
 };
 
 fn rgb8(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) {
@@ -113,6 +113,7 @@ fn convention_detected_from_height_and_overridden_by_flag() {
     let opts = WriteOptions {
         format: OutputFormat::Png,
         png_depth: PngDepth::Sixteen,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Dx,
         pack_orm: false,
     };
@@ -164,6 +165,7 @@ fn levels_round_trip_through_exr() {
     let opts = WriteOptions {
         format: OutputFormat::Exr,
         png_depth: PngDepth::Auto,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Gl,
         pack_orm: false,
     };
@@ -270,6 +272,7 @@ mod normal_rules {
         let opts = WriteOptions {
             format: OutputFormat::Exr,
             png_depth: PngDepth::Auto,
+            png_compression: PngCompression::Fast,
             normal_convention: NormalConvention::Gl,
             pack_orm: false,
         };

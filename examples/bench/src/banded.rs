@@ -12,7 +12,8 @@ use std::process::Command;
 use clap::Args;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{
-    write_material, NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
+    write_material, NormalConvention, OutputFormat, OutputSet, PngCompression, PngDepth,
+    WriteOptions,
 };
 
 #[derive(Args)]
@@ -48,6 +49,7 @@ pub fn run(args: &BandedArgs) -> Result<(), BoxError> {
             let options = WriteOptions {
                 format: OutputFormat::Png,
                 png_depth: PngDepth::Auto,
+                png_compression: PngCompression::Fast,
                 normal_convention: NormalConvention::Gl,
                 pack_orm: false,
             };

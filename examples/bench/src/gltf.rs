@@ -11,7 +11,8 @@ use std::process::Command;
 use clap::Args;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{
-    write_material, NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
+    write_material, NormalConvention, OutputFormat, OutputSet, PngCompression, PngDepth,
+    WriteOptions,
 };
 
 #[derive(Args)]
@@ -50,6 +51,7 @@ fn procedural_folders(work: &Path, size: u32) -> Result<Vec<PathBuf>, BoxError> 
     let options = WriteOptions {
         format: OutputFormat::Png,
         png_depth: PngDepth::Auto,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Gl,
         pack_orm: false,
     };

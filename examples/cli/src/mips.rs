@@ -10,7 +10,7 @@ use matmip::banded::{build_banded, BandPlan};
 use matmip::material::ktx2::UastcLevel;
 use matmip::material::{
     write_levels, written_maps, EdgeMode, FolderReader, LoadOptions, LoadReport, NormalConvention,
-    OutputFormat, OutputSet, PngDepth, WriteOptions, WrittenFile,
+    OutputFormat, OutputSet, PngCompression, PngDepth, WriteOptions, WrittenFile,
 };
 use matmip::mip::{Method, WallTimes};
 use matmip::{Backend, ContextOptions, Result};
@@ -62,6 +62,16 @@ enum DepthArg {
     Eight,
     #[value(name = "16")]
     Sixteen,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum CompressionArg {
+    /// PNG-tuned deflate: about 25x faster to write, files about 40 % larger.
+    Fast,
+    /// zlib's default level.
+    Balanced,
+    /// The smallest files, about twice balanced's time.
+    High,
 }
 
 /// Which chain is built and where: shared by `mips`, `batch` and `gltf`.
@@ -120,6 +130,9 @@ pub struct BuildArgs {
     /// Bit depth of PNG output.
     #[arg(long, value_enum, default_value = "auto")]
     png_depth: DepthArg,
+    /// Deflate effort of PNG output (the texels are the same at every setting).
+    #[arg(long, value_enum, default_value = "fast")]
+    png_compression: CompressionArg,
     /// Also write a packed texture per level: orm (`orm_mip<k>`, glTF's occlusionTexture and metallicRoughnessTexture in one).
     #[arg(long, value_enum)]
     pack: Option<PackArg>,
@@ -266,6 +279,11 @@ impl BuildArgs {
                 DepthArg::Eight => PngDepth::Eight,
                 DepthArg::Sixteen => PngDepth::Sixteen,
             },
+            png_compression: match self.png_compression {
+                CompressionArg::Fast => PngCompression::Fast,
+                CompressionArg::Balanced => PngCompression::Balanced,
+                CompressionArg::High => PngCompression::High,
+            },
             normal_convention: match self.out_normal_convention {
                 OutConventionArg::Same => input,
                 OutConventionArg::Gl => NormalConvention::Gl,
@@ -300,6 +318,9 @@ impl BuildArgs {
         // Only when given, so that the build keys of earlier outputs hold.
         if let Some(pack) = &self.pack {
             options["pack"] = serde_json::json!(value_name(pack));
+        }
+        if self.png_compression != CompressionArg::Fast {
+            options["png_compression"] = serde_json::json!(value_name(&self.png_compression));
         }
         options
     }

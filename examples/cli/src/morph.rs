@@ -16,7 +16,7 @@ use matmip::eval::protocol::Config;
 use matmip::eval::render_level_cpu;
 use matmip::material::{
     check_output_dir, load_folder, write_material, LoadOptions, NormalConvention, OutputFormat,
-    OutputSet, PngDepth, WriteOptions,
+    OutputSet, PngCompression, PngDepth, WriteOptions,
 };
 use matmip::mip::{pyramid_cpu, Filter};
 use matmip::morph::{
@@ -163,6 +163,7 @@ fn write_options() -> WriteOptions {
     WriteOptions {
         format: OutputFormat::Png,
         png_depth: PngDepth::Auto,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Gl,
         pack_orm: false,
     }

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use matmip::material::{
-    procedural, write_material, NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
+    procedural, write_material, NormalConvention, OutputFormat, OutputSet, PngCompression,
+    PngDepth, WriteOptions,
 };
 use matmip::{Error, Result};
 
@@ -59,6 +60,7 @@ pub fn run(args: &SampleArgs) -> Result<()> {
     let options = WriteOptions {
         format: OutputFormat::Png,
         png_depth: PngDepth::Auto,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Gl,
         pack_orm: false,
     };

@@ -35,7 +35,7 @@ pub(crate) use write::map_values;
 pub(crate) use write::occlusion_or_none;
 pub use write::{
     check_output_dir, write_atomically, write_levels, write_material, written_maps, OutputFormat,
-    OutputSet, PngDepth, StreamedLevels, WriteOptions, WrittenFile,
+    OutputSet, PngCompression, PngDepth, StreamedLevels, WriteOptions, WrittenFile,
 };
 
 /// Height of the material plane above its mean at height-map value `h`,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::level_map::LevelMap;
 use super::raster::quantise;
-use super::write::PngDepth;
+use super::write::{PngDepth, WriteOptions};
 use crate::error::{Error, Result};
 
 /// Bytes of compressed data buffered before each write to the file.
@@ -24,17 +24,18 @@ pub(crate) struct PngStream {
 }
 
 impl PngStream {
-    /// Creates `path` for a `width x height` image of `map` (`channels` values a texel).
+    /// Creates `path` for a `width x height` image of `map` (`channels`
+    /// values a texel), at the depth and compression of `options`.
     pub fn create(
         path: &Path,
         (width, height): (u32, u32),
         channels: usize,
         map: LevelMap,
-        depth: PngDepth,
+        options: &WriteOptions,
     ) -> Result<PngStream> {
         let fail = |e: &dyn std::fmt::Display| Error::output(path, e.to_string());
         let file = File::create(path).map_err(|e| fail(&e))?;
-        let sixteen = match depth {
+        let sixteen = match options.png_depth {
             PngDepth::Sixteen => true,
             PngDepth::Eight => false,
             PngDepth::Auto => !map.eight_bits_suffice(),
@@ -50,7 +51,7 @@ impl PngStream {
         } else {
             png::BitDepth::Eight
         });
-        encoder.set_compression(png::Compression::Balanced);
+        encoder.set_compression(options.png_compression.encoder_setting());
         encoder.set_filter(png::Filter::Adaptive);
         let stream = encoder
             .write_header()

@@ -44,11 +44,35 @@ pub enum PngDepth {
     Sixteen,
 }
 
+/// Deflate effort of PNG output; the texels are the same at every level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum PngCompression {
+    /// The png crate's PNG-tuned deflate (fdeflate): about 25 times faster
+    /// to encode than `Balanced`, files about 40 % larger (a 2048^2 chain's
+    /// largest two levels: 0.7 s and 55 MB against 18 s and 40 MB).
+    Fast,
+    /// zlib-style deflate at its default level.
+    Balanced,
+    /// The smallest files, at about twice `Balanced`'s time.
+    High,
+}
+
+impl PngCompression {
+    pub(crate) fn encoder_setting(self) -> png::Compression {
+        match self {
+            PngCompression::Fast => png::Compression::Fast,
+            PngCompression::Balanced => png::Compression::Balanced,
+            PngCompression::High => png::Compression::High,
+        }
+    }
+}
+
 /// How to write levels.
 #[derive(Clone, Debug)]
 pub struct WriteOptions {
     pub format: OutputFormat,
     pub png_depth: PngDepth,
+    pub png_compression: PngCompression,
     /// Convention of the written normal maps.
     pub normal_convention: NormalConvention,
     /// Also the packed occlusion-roughness-metallic map of glTF per level.
@@ -374,9 +398,8 @@ impl<'a> StreamedLevels<'a> {
             let mut level = vec![];
             for &map in &maps {
                 let target = out.reserve(&level_file_name(map, k, extension(options.format)))?;
-                let png =
-                    PngStream::create(&target.tmp, size, map.channels(), map, options.png_depth)
-                        .map_err(|e| target.name_errors(e))?;
+                let png = PngStream::create(&target.tmp, size, map.channels(), map, options)
+                    .map_err(|e| target.name_errors(e))?;
                 files.push(WrittenFile {
                     map,
                     level: k,
@@ -619,7 +642,7 @@ fn write_one(levels: &[Material], map: LevelMap, tmp: &Path, options: &WriteOpti
     match options.format {
         OutputFormat::Png => {
             let (nc, values) = channels(level, map, options);
-            let mut png = PngStream::create(tmp, (w, h), nc, map, options.png_depth)?;
+            let mut png = PngStream::create(tmp, (w, h), nc, map, options)?;
             png.write_rows(&values)?;
             png.finish()
         }

@@ -5,7 +5,8 @@ use std::path::Path;
 
 use matmip::material::procedural::{generate, Pattern};
 use matmip::material::{
-    write_material, NormalConvention, OutputFormat, OutputSet, PngDepth, WriteOptions,
+    write_material, NormalConvention, OutputFormat, OutputSet, PngCompression, PngDepth,
+    WriteOptions,
 };
 use matmip::mipnet::Model;
 use matmip::morph::Grid;
@@ -51,6 +52,7 @@ fn material_files(format: OutputFormat) -> Vec<(String, Vec<u8>)> {
     let options = WriteOptions {
         format,
         png_depth: PngDepth::Auto,
+        png_compression: PngCompression::Fast,
         normal_convention: NormalConvention::Gl,
         pack_orm: false,
     };
