@@ -66,11 +66,11 @@ enum DepthArg {
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
 enum CompressionArg {
-    /// PNG-tuned deflate: about 25x faster to write, files about 40 % larger.
+    /// PNG-tuned deflate: an order of magnitude faster to write, files about 40 % larger.
     Fast,
     /// zlib's default level.
     Balanced,
-    /// The smallest files, about twice balanced's time.
+    /// The smallest files, slower than balanced.
     High,
 }
 

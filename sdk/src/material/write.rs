@@ -47,13 +47,13 @@ pub enum PngDepth {
 /// Deflate effort of PNG output; the texels are the same at every level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum PngCompression {
-    /// The png crate's PNG-tuned deflate (fdeflate): about 25 times faster
-    /// to encode than `Balanced`, files about 40 % larger (a 2048^2 chain's
-    /// largest two levels: 0.7 s and 55 MB against 18 s and 40 MB).
+    /// The png crate's PNG-tuned deflate (fdeflate): an order of magnitude
+    /// faster to encode than `Balanced`, files about 40 % larger (measured
+    /// in the README's `matmip mips` section).
     Fast,
     /// zlib-style deflate at its default level.
     Balanced,
-    /// The smallest files, at about twice `Balanced`'s time.
+    /// The smallest files, slower than `Balanced`.
     High,
 }
 
