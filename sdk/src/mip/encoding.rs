@@ -15,7 +15,6 @@
 //! y = -ny/nz; a slope covariance C is the Beckmann/GGX Sigma / 2.
 
 use crate::brdf::tensor::{project, sigma_parts, sqrt_sigma};
-use crate::material::unit;
 use crate::material::RoughnessTensor;
 
 use super::{Filter, ToksvigVariant};
@@ -35,9 +34,24 @@ fn normal_weight(filter: Filter) -> f32 {
     }
 }
 
-/// An orthonormal tangent frame (t, b) of unit n, as the shading frame.
+/// `v / |v|`, or z where `v` is (nearly) zero, as shaders/filter_decode.comp's
+/// `unit_or_up`.
+#[inline(always)]
+fn unit_or_up(v: [f32; 3]) -> [f32; 3] {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if len > 1e-12 {
+        v.map(|c| c / len)
+    } else {
+        [0.0, 0.0, 1.0]
+    }
+}
+
+/// An orthonormal tangent frame (t, b) of unit n, as the shading frame:
+/// t is x made orthogonal to n, b = n x t (shaders/tensor.glsl's
+/// `tangent_frame`).
+#[inline(always)]
 fn tangent_frame(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
-    let t = unit([1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]]);
+    let t = unit_or_up([1.0 - n[0] * n[0], -n[0] * n[1], -n[0] * n[2]]);
     let b = [
         n[1] * t[2] - n[2] * t[1],
         n[2] * t[0] - n[0] * t[2],
@@ -264,15 +278,12 @@ fn sggx_matrix(t: &Texel) -> [[f32; 3]; 3] {
 fn sggx_decoded(t: Texel, n: [f32; 3]) -> Texel {
     let m = sggx_matrix(&t);
     let (tt, bb) = tangent_frame(n);
-    let quad = |u: [f32; 3], w: [f32; 3]| {
-        (0..3)
-            .map(|i| (0..3).map(|j| u[i] * m[i][j] * w[j]).sum::<f32>())
-            .sum::<f32>()
-    };
+    let dot = |u: [f32; 3], w: [f32; 3]| u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+    let (mt, mb) = (m.map(|row| dot(row, tt)), m.map(|row| dot(row, bb)));
     let s = project(sqrt_sigma(
-        quad(tt, tt).max(0.0),
-        quad(bb, bb).max(0.0),
-        quad(tt, bb),
+        dot(tt, mt).max(0.0),
+        dot(bb, mb).max(0.0),
+        dot(tt, mb),
     ));
     [t[0], [n[0], n[1], n[2], t[1][3]], [s.a, s.b, s.c, 0.0]]
 }
@@ -310,7 +321,7 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
         Filter::Toksvig(variant) => {
             let mean = [p1[0], p1[1], p1[2]];
             let r = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]).sqrt();
-            let n = unit(mean);
+            let n = unit_or_up(mean);
             let s = project(toksvig_widen(
                 variant,
                 RoughnessTensor {
@@ -324,7 +335,7 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
         }
         Filter::Lean => {
             let (x, y) = (p1[0], p1[1]);
-            let n = unit([-x, -y, 1.0]);
+            let n = unit_or_up([-x, -y, 1.0]);
             let (cxx, cyy, cxy) = (
                 (p1[2] - x * x).max(0.0),
                 (p1[3] - y * y).max(0.0),
@@ -345,6 +356,7 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
 mod tests {
     use super::*;
     use crate::brdf::tensor::{from_directional, Sigma};
+    use crate::material::unit;
 
     /// Sigma of a decoded texel.
     fn sigma_of(t: &Texel) -> Sigma {
