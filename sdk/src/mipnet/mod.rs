@@ -81,12 +81,17 @@ pub(crate) fn blend(bases: &[[f32; CHANNELS]], logits: &[f32]) -> [f32; OUTPUTS]
         return std::array::from_fn(|c| bases[0][c]);
     }
     let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let weights: Vec<f32> = logits.iter().map(|l| (l - top).exp()).collect();
+    let mut weights = [0.0f32; MAX_BASES];
+    let weights = &mut weights[..logits.len()];
+    weights
+        .iter_mut()
+        .zip(logits)
+        .for_each(|(w, l)| *w = (l - top).exp());
     let total: f32 = weights.iter().sum();
     std::array::from_fn(|c| {
         bases
             .iter()
-            .zip(&weights)
+            .zip(&*weights)
             .map(|(b, w)| b[c] * w)
             .sum::<f32>()
             / total
