@@ -274,6 +274,9 @@ fn size_row(
         "cpu_backend_fraction_of_peak": flops / (backend_ms * 1e-3) / 1e9 / cpu_peak,
         "onnx_runtime_ms": onnx_s.map(|s| s * 1e3),
         "onnx_over_cpu_backend": onnx_s.map(|s| s * 1e3 / backend_ms),
+        // What a backend doing nothing but the networks' GEMMs at the
+        // SGEMM ceiling would reach against ONNX Runtime.
+        "onnx_over_ceiling": onnx_s.map(|s| s / (flops / 1e9 / cpu_peak)),
         "cpu_reference_ms": cpu_ms,
         "mipnet_f16_kernels_ms": vulkan.as_ref().and_then(|t| t.f16_kernels),
     }))
@@ -282,7 +285,7 @@ fn size_row(
 /// The rows as the table `matmip-bench mipnet` prints, with its legend.
 fn print_table(rows: &[serde_json::Value]) {
     println!(
-        "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10} {:>9} {:>7} {:>10} {:>8} {:>10} {:>10}",
+        "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8} {:>8} {:>7} {:>10} {:>10} {:>9} {:>7} {:>10} {:>8} {:>8} {:>10} {:>10}",
         "size",
         "box ms",
         "box wall",
@@ -299,6 +302,7 @@ fn print_table(rows: &[serde_json::Value]) {
         "% CPU",
         "ONNX ms",
         "ONNX x",
+        "bound x",
         "CPU ref ms",
         "f16 ms"
     );
@@ -315,13 +319,14 @@ fn print_table(rows: &[serde_json::Value]) {
                 .unwrap_or_else(|| "-".into())
         };
         println!(
-            "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8.1} {:>8} {:>7} {:>10.1} {:>10.1} {:>9.1} {:>7.1} {:>10} {:>8} {:>10} {:>10}",
-            r["size"], opt1("box_kernels_ms"), opt1("box_wall_ms"), opt1("mipnet_kernels_ms"), opt1("mipnet_wall_ms"), opt1("kernel_ratio"), opt1("wall_ratio"), f("network_gflop"), opt1("mipnet_gflops"), r["fraction_of_peak"].as_f64().map(|v| format!("{:.1}", 100.0 * v)).unwrap_or_else(|| "-".into()), f("cpu_box_ms"), f("cpu_backend_ms"), f("cpu_backend_gflops"), 100.0 * f("cpu_backend_fraction_of_peak"), opt("onnx_runtime_ms"), r["onnx_over_cpu_backend"].as_f64().map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
+            "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8.1} {:>8} {:>7} {:>10.1} {:>10.1} {:>9.1} {:>7.1} {:>10} {:>8} {:>8} {:>10} {:>10}",
+            r["size"], opt1("box_kernels_ms"), opt1("box_wall_ms"), opt1("mipnet_kernels_ms"), opt1("mipnet_wall_ms"), opt1("kernel_ratio"), opt1("wall_ratio"), f("network_gflop"), opt1("mipnet_gflops"), r["fraction_of_peak"].as_f64().map(|v| format!("{:.1}", 100.0 * v)).unwrap_or_else(|| "-".into()), f("cpu_box_ms"), f("cpu_backend_ms"), f("cpu_backend_gflops"), 100.0 * f("cpu_backend_fraction_of_peak"), opt("onnx_runtime_ms"), r["onnx_over_cpu_backend"].as_f64().map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()), r["onnx_over_ceiling"].as_f64().map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
         );
     }
     println!("ms: GPU timestamps of all dispatches (f32 path); wall: upload + kernels + download into Materials; ratio = mipnet / box;");
     println!("CPU box / CPU bk: the {}'s box and MIPNet pyramids (base filter + batched GEMMs), wall; % CPU: of the SGEMM ceiling;", matmip::Backend::Cpu.description());
-    println!("ONNX: ONNX Runtime on the same weights (anchors/onnx-mipnet), whole pyramid, and its time over the CPU backend's; CPU ref: the per-texel reference;");
+    println!("ONNX: ONNX Runtime on the same weights (anchors/onnx-mipnet), whole pyramid, and its time over the CPU backend's;");
+    println!("bound x: ONNX's time over the networks' GEMMs alone at the SGEMM ceiling, the most any f32 CPU backend could reach; CPU ref: the per-texel reference;");
     println!(
         "GFLOP counts the networks' multiply-adds x 2; f16 ms: the 16-bit storage path's kernels."
     );
