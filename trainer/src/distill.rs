@@ -1,5 +1,5 @@
 //! Distillation: the oracle's fitted levels of training tiles
-//! ([`crate::oracle::fit_tiles`]) as per-texel targets for the network.
+//! ([`crate::oracle::fit_tiles_scored`]) as per-texel targets for the network.
 //! The oracle fits each texel to its own tile's ground truth under many
 //! light-view pairs at once; regressing the cascade onto those texels gives
 //! every step a direct signal of where each texel should go, beside the
@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use burn::prelude::*;
+use matmip::mip::Filter;
 use matmip::Material;
 
 use crate::augment::{transform, Symmetry};
@@ -15,7 +16,7 @@ use crate::cascade::Level;
 use crate::data::{level_tensor, Rng, Tile, LEVELS};
 use crate::infer::stitch;
 use crate::model::OUTPUTS;
-use crate::oracle::{fit_tiles, OracleOptions};
+use crate::oracle::{fit_tiles_scored, OracleOptions};
 use crate::tiles::TILE;
 
 /// A training tile and the oracle's levels 1..=5 of it.
@@ -31,20 +32,38 @@ const FIT_BATCH: usize = 16;
 
 /// The oracle's levels of `tiles`, [`FIT_BATCH`] tiles at a time, each
 /// batch under its own light-view pairs; `on_batch(done, total)` counts
-/// tiles.
+/// tiles. Every batch is fitted from each of `starts` (`options.start`
+/// when it is empty) under the same pairs, and each tile keeps the fit
+/// whose loss ended lowest.
 pub fn teach(
     options: &OracleOptions,
+    starts: &[Filter],
     tiles: &[Tile],
     on_batch: &mut dyn FnMut(usize, usize),
 ) -> Vec<Taught> {
+    let only = [options.start];
+    let starts = if starts.is_empty() { &only[..] } else { starts };
     let mut taught = Vec::with_capacity(tiles.len());
     for (i, chunk) in tiles.chunks(FIT_BATCH).enumerate() {
-        let options = OracleOptions {
-            seed: options.seed ^ (i as u64).wrapping_mul(0x9e37_79b9),
-            ..*options
-        };
-        let fitted = fit_tiles(&options, chunk, &mut |_, _| {});
+        let seed = options.seed ^ (i as u64).wrapping_mul(0x9e37_79b9);
+        let fits: Vec<(Vec<Level>, Vec<f32>)> = starts
+            .iter()
+            .map(|&start| {
+                let options = OracleOptions {
+                    start,
+                    seed,
+                    ..*options
+                };
+                fit_tiles_scored(&options, chunk, &mut |_, _| {})
+            })
+            .collect();
         for (t, tile) in chunk.iter().enumerate() {
+            let score = |(_, scores): &&(Vec<Level>, Vec<f32>)| {
+                scores.get(t).copied().unwrap_or(f32::INFINITY)
+            };
+            let Some((fitted, _)) = fits.iter().min_by(|a, b| score(a).total_cmp(&score(b))) else {
+                continue;
+            };
             let mut levels = tile.levels.clone();
             stitch(
                 &mut levels,

@@ -100,9 +100,9 @@ fn tile_losses(
     loss
 }
 
-/// The objective on `levels` (1..=5) against the batch's truth: the mean
-/// over levels and tiles, relative to box where the objective says so.
-pub fn levels_loss(
+/// The objective on `levels` (1..=5) against the batch's truth, per tile:
+/// the mean over levels, relative to box where the objective says so.
+pub fn levels_tile_loss(
     objective: Objective,
     levels: &[Level],
     batch: &Batch,
@@ -115,13 +115,25 @@ pub fn levels_loss(
             let boxed = tile_losses(objective, &batch.boxed[k], targets, pairs).detach();
             loss = loss / (boxed + objective.relative_to_box);
         }
-        let loss = loss.mean();
         total = Some(match total {
             Some(t) => t + loss,
             None => loss,
         });
     }
-    total.unwrap_or_else(|| Tensor::zeros([1], &batch.level0.device())) / levels.len().max(1) as f32
+    let tiles = batch.level0.dims()[0];
+    total.unwrap_or_else(|| Tensor::zeros([tiles], &batch.level0.device()))
+        / levels.len().max(1) as f32
+}
+
+/// The objective on `levels` (1..=5) against the batch's truth: the mean
+/// over levels and tiles, relative to box where the objective says so.
+pub fn levels_loss(
+    objective: Objective,
+    levels: &[Level],
+    batch: &Batch,
+    pairs: usize,
+) -> Tensor<1> {
+    levels_tile_loss(objective, levels, batch, pairs).mean()
 }
 
 /// The loss of MIPNet's cascade on a batch.

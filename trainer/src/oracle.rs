@@ -16,7 +16,7 @@ use matmip::Material;
 use crate::cascade::{project, Level};
 use crate::data::{batch, batch_under, material_tiles, Batch, Rng, Tile};
 use crate::infer::{box_levels, stitch};
-use crate::loss::{levels_loss, Objective};
+use crate::loss::{levels_loss, levels_tile_loss, Objective};
 use crate::model::OUTPUTS;
 use crate::train::scalar;
 
@@ -86,6 +86,17 @@ pub fn fit_tiles(
     tiles: &[Tile],
     on_step: &mut dyn FnMut(usize, f32),
 ) -> Vec<Level> {
+    fit_tiles_scored(options, tiles, on_step).0
+}
+
+/// [`fit_tiles`], and each tile's loss under the fitted levels on the
+/// first batch of ground truth, which depends only on the seed: fits of
+/// the same tiles from other start filters are scored on the same pairs.
+pub fn fit_tiles_scored(
+    options: &OracleOptions,
+    tiles: &[Tile],
+    on_step: &mut dyn FnMut(usize, f32),
+) -> (Vec<Level>, Vec<f32>) {
     let device = crate::cpu_device().autodiff();
     let mut rng = Rng(options.seed);
     let brdf = options.objective.brdf;
@@ -131,9 +142,14 @@ pub fn fit_tiles(
         let grads = GradientsParams::from_grads(loss.backward(), &fitted);
         fitted = optim.step(options.learning_rate, fitted, grads);
     }
-    fitted
+    let levels: Vec<Level> = fitted
         .levels(&heights)
         .into_iter()
         .map(|l| l.detach())
-        .collect()
+        .collect();
+    let scores = levels_tile_loss(options.objective, &levels, &batches[0], pairs)
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap_or_default();
+    (levels, scores)
 }

@@ -1,6 +1,7 @@
 //! The oracle: without steps it is its start filter, and fitting lowers
 //! the loss it fits. Distillation: the oracle's levels of a tile survive
-//! the round trip through the run folder, and training on the
+//! the round trip through the run folder, a teacher of two start filters
+//! keeps each tile's better fit, and training on the
 //! distillation term alone pulls the cascade towards them.
 
 use matmip::brdf::BrdfModel;
@@ -10,7 +11,7 @@ use matmip_trainer::data::material_tiles;
 use matmip_trainer::distill::{load, save, teach};
 use matmip_trainer::loss::Objective;
 use matmip_trainer::model::FAST;
-use matmip_trainer::oracle::{oracle_levels, OracleOptions};
+use matmip_trainer::oracle::{fit_tiles_scored, oracle_levels, OracleOptions};
 use matmip_trainer::train::{train, TrainOptions};
 
 fn options(steps: usize) -> OracleOptions {
@@ -85,6 +86,51 @@ fn fitting_under_the_protocol_configurations_lowers_the_loss() {
     assert!(losses[5] < losses[0], "{losses:?}");
 }
 
+#[test]
+fn a_teacher_of_two_starts_keeps_each_tiles_better_fit() {
+    // Rough and smoother tiles: without steps each fit is its start filter,
+    // scored on the same pairs.
+    let mut tiles = material_tiles(&generate(Pattern::Rock, 32, 32, 3));
+    for (pattern, seed) in [(Pattern::Noise, 4), (Pattern::BrushedMetal, 6)] {
+        tiles.extend(material_tiles(&generate(pattern, 32, 32, seed)));
+    }
+    let starts = [Filter::Box, Filter::SggxWeighted];
+    let scored = starts.map(|start| {
+        fit_tiles_scored(
+            &OracleOptions {
+                start,
+                ..options(0)
+            },
+            &tiles,
+            &mut |_, _| {},
+        )
+    });
+    let box_wins = |t: usize| scored[0].1[t] <= scored[1].1[t];
+    assert!(
+        (0..tiles.len()).any(box_wins) && !(0..tiles.len()).all(box_wins),
+        "each start is the better one on some tile"
+    );
+    let taught = teach(&options(0), &starts, &tiles, &mut |_, _| {});
+    assert_eq!(taught.len(), tiles.len());
+    for (t, taught) in taught.iter().enumerate() {
+        let better = if box_wins(t) {
+            Filter::Box
+        } else {
+            Filter::SggxWeighted
+        };
+        let start = pyramid_cpu(better, &tiles[t].levels[0]);
+        for (k, (fitted, start)) in taught.levels.iter().zip(&start[1..]).enumerate() {
+            for (f, s) in fitted.normal.iter().zip(&start.normal) {
+                assert!(
+                    (0..3).all(|c| (f[c] - s[c]).abs() < 2e-3),
+                    "tile {t} level {}, from {better:?}: {f:?} {s:?}",
+                    k + 1
+                );
+            }
+        }
+    }
+}
+
 /// A fresh folder of this test process.
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("matmip-distill-{name}-{}", std::process::id()));
@@ -96,7 +142,7 @@ fn scratch(name: &str) -> std::path::PathBuf {
 #[test]
 fn taught_levels_round_trip_through_the_run_folder() {
     let tiles = material_tiles(&generate(Pattern::Gravel, 64, 32, 2));
-    let taught = teach(&options(3), &tiles, &mut |_, _| {});
+    let taught = teach(&options(3), &[], &tiles, &mut |_, _| {});
     assert_eq!(taught.len(), 2);
     assert_eq!(taught[0].levels.len(), 5);
     let path = scratch("round-trip").join("taught.bin");
@@ -121,7 +167,7 @@ fn the_distillation_term_alone_pulls_the_cascade_to_the_oracle() {
     // Without steps the oracle's levels are its start filter's,
     // sggx-weighted: the second base, which the gate starts at 12 % of, so
     // the network can reach the targets.
-    let taught = teach(&options(0), &tiles, &mut |_, _| {});
+    let taught = teach(&options(0), &[], &tiles, &mut |_, _| {});
     let options = TrainOptions {
         preset: FAST,
         model: BrdfModel::Ggx,

@@ -109,9 +109,11 @@ struct Args {
     /// Oracle steps per batch of distilled tiles (fitted to this run's loss).
     #[arg(long, default_value_t = 120)]
     distill_steps: usize,
-    /// The filter the oracle's fit of the distilled tiles starts from.
-    #[arg(long, default_value = "sggx-weighted")]
-    distill_start: String,
+    /// The filters the oracle's fit of the distilled tiles starts from:
+    /// with several, each tile is fitted from each and keeps the fit whose
+    /// loss ends lowest (the oracle's time grows with their number).
+    #[arg(long, value_delimiter = ',', default_value = "sggx-weighted")]
+    distill_start: Vec<String>,
     #[arg(long, default_value_t = 200)]
     checkpoint_every: usize,
     #[arg(long, default_value_t = 1000)]
@@ -333,15 +335,20 @@ fn taught_tiles(args: &Args, options: &TrainOptions, train: &[Tile]) -> Result<V
         );
         return Ok(taught);
     }
-    let start = Filter::from_name(&args.distill_start).ok_or_else(|| {
-        (
-            2,
-            format!("unknown --distill-start filter {:?}", args.distill_start),
-        )
-    })?;
+    let starts = args
+        .distill_start
+        .iter()
+        .map(|name| {
+            Filter::from_name(name)
+                .ok_or_else(|| (2, format!("unknown --distill-start filter {name:?}")))
+        })
+        .collect::<Result<Vec<Filter>, Stop>>()?;
+    let Some(&first) = starts.first() else {
+        return Err((2, "--distill-start names no filter".into()));
+    };
     let oracle = OracleOptions {
         objective: options.objective(),
-        start,
+        start: first,
         steps: args.distill_steps,
         pairs: args.pairs,
         batches: BATCHES,
@@ -350,7 +357,7 @@ fn taught_tiles(args: &Args, options: &TrainOptions, train: &[Tile]) -> Result<V
         seed: args.seed,
     };
     let started = std::time::Instant::now();
-    let taught = distill::teach(&oracle, &tiles, &mut |done, total| {
+    let taught = distill::teach(&oracle, &starts, &tiles, &mut |done, total| {
         if done % 256 < 16 || done == total {
             eprintln!(
                 "oracle: {done}/{total} tiles fitted, {:.0} s",
