@@ -320,7 +320,7 @@ fn print_table(rows: &[serde_json::Value]) {
         };
         println!(
             "{:>6} {:>10} {:>10} {:>12} {:>12} {:>8} {:>8} {:>8.1} {:>8} {:>7} {:>10.1} {:>10.1} {:>9.1} {:>7.1} {:>10} {:>8} {:>8} {:>10} {:>10}",
-            r["size"], opt1("box_kernels_ms"), opt1("box_wall_ms"), opt1("mipnet_kernels_ms"), opt1("mipnet_wall_ms"), opt1("kernel_ratio"), opt1("wall_ratio"), f("network_gflop"), opt1("mipnet_gflops"), r["fraction_of_peak"].as_f64().map(|v| format!("{:.1}", 100.0 * v)).unwrap_or_else(|| "-".into()), f("cpu_box_ms"), f("cpu_backend_ms"), f("cpu_backend_gflops"), 100.0 * f("cpu_backend_fraction_of_peak"), opt("onnx_runtime_ms"), r["onnx_over_cpu_backend"].as_f64().map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()), r["onnx_over_ceiling"].as_f64().map(|v| format!("{v:.1}")).unwrap_or_else(|| "-".into()), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
+            r["size"], opt1("box_kernels_ms"), opt1("box_wall_ms"), opt1("mipnet_kernels_ms"), opt1("mipnet_wall_ms"), opt1("kernel_ratio"), opt1("wall_ratio"), f("network_gflop"), opt1("mipnet_gflops"), r["fraction_of_peak"].as_f64().map(|v| format!("{:.1}", 100.0 * v)).unwrap_or_else(|| "-".into()), f("cpu_box_ms"), f("cpu_backend_ms"), f("cpu_backend_gflops"), 100.0 * f("cpu_backend_fraction_of_peak"), opt("onnx_runtime_ms"), opt1("onnx_over_cpu_backend"), opt1("onnx_over_ceiling"), opt("cpu_reference_ms"), opt("mipnet_f16_kernels_ms")
         );
     }
     println!("ms: GPU timestamps of all dispatches (f32 path); wall: upload + kernels + download into Materials; ratio = mipnet / box;");
