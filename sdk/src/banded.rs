@@ -71,7 +71,7 @@ impl BandPlan {
     }
 
     /// Rows of band `i`.
-    fn rows(&self, i: u32, height: u32) -> u32 {
+    pub(crate) fn rows(&self, i: u32, height: u32) -> u32 {
         if i + 1 == self.bands {
             height - i * self.band_rows
         } else {

@@ -12,7 +12,8 @@ use rayon::prelude::*;
 use super::cpu::{a_input, b_input, cascade, pyramid_levels, store, NetworkLevel};
 use super::model::leaky_relu;
 use super::{network_texel, residual, Mlp, Model, CHANNELS, OUTPUTS};
-use crate::material::{is_last_level, Material};
+use crate::banded::BandPlan;
+use crate::material::{is_last_level, level_sizes, Material};
 use crate::mip::encoding::Texel;
 use crate::mip::{EncodedLevel, Planes};
 
@@ -152,17 +153,89 @@ fn mipnet_level(
         });
 }
 
+/// Levels each band of level 0 goes through before the next band starts:
+/// bands of 2^5 rows, whose levels 1..=5, base chains and network inputs
+/// stay in cache, instead of every level streaming whole maps through
+/// memory several times.
+const BAND_LEVELS: usize = 5;
+
 /// The MIPNet chain of `level0` down to 1x1 on the CPU backend, with
 /// `level0` itself as level 0 (no copy of the largest level);
-/// `progress(done, total)` counts levels. Agrees with
-/// [`super::pyramid_cpu`] to float rounding.
+/// `progress(done, total)` counts levels. Levels 1..=[`BAND_LEVELS`] are
+/// built band by band (bands spread over rayon's threads), as a banded
+/// build does ([`crate::banded`]: a level-k texel depends only on its
+/// aligned 2^k block of level 0), the coarser ones whole from the stacked
+/// bands. Agrees with [`super::pyramid_cpu`] to float rounding.
 pub fn pyramid_batched(
     model: &Model,
     level0: Material,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Vec<Material> {
-    let coarser = pyramid_levels(model, &level0, mipnet_level, progress);
+    let plan = BandPlan::new(level0.height, BAND_LEVELS);
+    let total = level_sizes(level0.width, level0.height).len() - 1;
+    let coarser = if plan.bands < 2 || total <= plan.band_levels {
+        pyramid_levels(model, &level0, mipnet_level, progress)
+    } else {
+        banded_levels(model, &level0, &plan, total, progress)
+    };
     std::iter::once(level0).chain(coarser).collect()
+}
+
+/// The MIPNet levels after `level0` (`total` of them), levels 1..=B band by
+/// band in `plan`'s bands, the rest from their stacked level B.
+fn banded_levels(
+    model: &Model,
+    level0: &Material,
+    plan: &BandPlan,
+    total: usize,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Vec<Material> {
+    let b = plan.band_levels;
+    let bands: Vec<(Vec<Material>, Vec<EncodedLevel>)> = (0..plan.bands)
+        .into_par_iter()
+        .map(|i| {
+            let rows = plan.rows(i, level0.height);
+            let band = level0.crop(0, i * plan.band_rows, level0.width, rows);
+            let bases = model
+                .bases
+                .iter()
+                .map(|&f| EncodedLevel::level1(f, &band))
+                .collect();
+            cascade(model, None, &band, bases, mipnet_level, b, &mut |_, _| {})
+        })
+        .collect();
+    let mut levels: Vec<Material> = vec![];
+    let mut bases: Vec<Vec<EncodedLevel>> = vec![vec![]; model.bases.len()];
+    for (band_levels, band_bases) in bands {
+        if levels.is_empty() {
+            levels = band_levels;
+        } else {
+            for (whole, rows) in levels.iter_mut().zip(band_levels) {
+                whole.append_rows(rows);
+            }
+        }
+        for (filter, band) in bases.iter_mut().zip(band_bases) {
+            filter.push(band);
+        }
+    }
+    progress(b, total);
+    let bases = bases
+        .into_iter()
+        .filter_map(EncodedLevel::stack)
+        .map(|level_b| level_b.next())
+        .collect();
+    let previous = if b >= 2 { &levels[b - 2] } else { level0 };
+    let (coarse, _) = cascade(
+        model,
+        Some(previous),
+        &levels[b - 1],
+        bases,
+        mipnet_level,
+        usize::MAX,
+        &mut |done, _| progress(b + done, total),
+    );
+    levels.extend(coarse);
+    levels
 }
 
 /// The MIPNet levels after `level` down to 1x1 on the CPU backend, from
@@ -179,5 +252,52 @@ pub fn coarser_levels_batched(
         return vec![];
     }
     let bases = bases.iter().map(EncodedLevel::next).collect();
-    cascade(model, previous, level, bases, mipnet_level, &mut |_, _| {})
+    cascade(
+        model,
+        previous,
+        level,
+        bases,
+        mipnet_level,
+        usize::MAX,
+        &mut |_, _| {},
+    )
+    .0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brdf::BrdfModel;
+    use crate::material::procedural::{generate, Pattern};
+
+    #[test]
+    fn bands_give_the_whole_maps_levels_exactly() {
+        let model = Model::builtin(BrdfModel::Ggx).unwrap();
+        // 200 rows: six bands, the last of 40; 171: five, the last of 43.
+        for (w, h) in [(96, 200), (333, 171)] {
+            let m = generate(Pattern::Cellular, w, h, 4);
+            let plan = BandPlan::new(h, BAND_LEVELS);
+            assert!(plan.bands > 1);
+            let total = level_sizes(w, h).len() - 1;
+            let banded = banded_levels(&model, &m, &plan, total, &mut |_, _| {});
+            let whole = pyramid_levels(&model, &m, mipnet_level, &mut |_, _| {});
+            assert_eq!(banded.len(), whole.len());
+            for (k, (b, a)) in banded.iter().zip(&whole).enumerate() {
+                assert_eq!(
+                    (b.width, b.height),
+                    (a.width, a.height),
+                    "{w}x{h} level {}",
+                    k + 1
+                );
+                assert!(
+                    b.normal == a.normal
+                        && b.roughness == a.roughness
+                        && b.base_color == a.base_color
+                        && b.height_map == a.height_map,
+                    "{w}x{h} level {}",
+                    k + 1
+                );
+            }
+        }
+    }
 }

@@ -187,32 +187,34 @@ fn mipnet_level(
 pub(super) type LevelStep =
     fn(&Model, Option<&NetworkLevel>, &NetworkLevel, &[EncodedLevel], &mut Planes);
 
-/// The MIPNet levels after `level` down to 1x1, each level's networks run
-/// by `step`: `previous` is the MIPNet level before `level` (none at level
-/// 0) and `bases` the model's base filters at the level after `level`.
-/// `progress(done, total)` counts levels. From level 0 this is the whole
-/// chain; from the stacked bands of a coarse level it is how a banded
-/// build goes on.
+/// At most `count` MIPNet levels after `level` (down to 1x1 at most), each
+/// level's networks run by `step`: `previous` is the MIPNet level before
+/// `level` (none at level 0) and `bases` the model's base filters at the
+/// level after `level`. Returns the levels and the base filters at the
+/// last of them. `progress(done, total)` counts levels. From level 0 this
+/// is the whole chain, or a band's levels; from the stacked bands of a
+/// coarse level it is how a banded build goes on.
 pub(super) fn cascade(
     model: &Model,
     previous: Option<&Material>,
     level: &Material,
     mut bases: Vec<EncodedLevel>,
     step: LevelStep,
+    count: usize,
     progress: &mut dyn FnMut(usize, usize),
-) -> Vec<Material> {
+) -> (Vec<Material>, Vec<EncodedLevel>) {
     let mut k2 = previous.map(NetworkLevel::of_material);
     let mut k1 = NetworkLevel::of_material(level);
     // The box level after k1, which the networks rewrite.
     let mut next = EncodedLevel::level1(Filter::Box, level);
-    let total = level_sizes(level.width, level.height).len() - 1;
+    let total = (level_sizes(level.width, level.height).len() - 1).min(count);
     let mut levels = vec![];
     loop {
         step(model, k2.as_ref(), &k1, &bases, &mut next.planes);
         levels.push(next.decode());
         progress(levels.len(), total);
-        if is_last_level(next.width, next.height) {
-            return levels;
+        if levels.len() == total {
+            return (levels, bases);
         }
         let coarser = next.next();
         k2 = Some(std::mem::replace(
@@ -240,7 +242,7 @@ pub(super) fn pyramid_levels(
         .iter()
         .map(|&f| EncodedLevel::level1(f, level0))
         .collect();
-    cascade(model, None, level0, bases, step, progress)
+    cascade(model, None, level0, bases, step, usize::MAX, progress).0
 }
 
 /// The MIPNet chain of `level0` down to 1x1, level 0 included: the
