@@ -9,7 +9,7 @@
 
 use rayon::prelude::*;
 
-use super::cpu::{a_input, b_input, cascade, pyramid_levels, store, NetworkLevel};
+use super::cpu::{a_input, b_input, base_levels1, cascade, pyramid_levels, store, NetworkLevel};
 use super::model::leaky_relu;
 use super::{network_texel, residual, Mlp, Model, CHANNELS, OUTPUTS};
 use crate::banded::BandPlan;
@@ -196,11 +196,7 @@ fn banded_levels(
         .map(|i| {
             let rows = plan.rows(i, level0.height);
             let band = level0.crop(0, i * plan.band_rows, level0.width, rows);
-            let bases = model
-                .bases
-                .iter()
-                .map(|&f| EncodedLevel::level1(f, &band))
-                .collect();
+            let bases = base_levels1(model, &band);
             cascade(model, None, &band, bases, mipnet_level, b, &mut |_, _| {})
         })
         .collect();

@@ -237,12 +237,18 @@ pub(super) fn pyramid_levels(
     if is_last_level(level0.width, level0.height) {
         return vec![];
     }
-    let bases = model
+    let bases = base_levels1(model, level0);
+    cascade(model, None, level0, bases, step, usize::MAX, progress).0
+}
+
+/// The model's base filters at level 1 of `level0`, in the model's order:
+/// what [`cascade`] starts from at level 0.
+pub(super) fn base_levels1(model: &Model, level0: &Material) -> Vec<EncodedLevel> {
+    model
         .bases
         .iter()
         .map(|&f| EncodedLevel::level1(f, level0))
-        .collect();
-    cascade(model, None, level0, bases, step, usize::MAX, progress).0
+        .collect()
 }
 
 /// The MIPNet chain of `level0` down to 1x1, level 0 included: the
