@@ -2,6 +2,7 @@
 // sdk/src/brdf/{models,shading}.rs: keep the two in step (tests compare them).
 #include "tensor.glsl"
 #include "ids.glsl"
+#include "reflectance.glsl"
 
 const float PI = 3.14159265358979;
 
@@ -46,9 +47,9 @@ vec3 brdf_eval(uint model, vec3 base, float metallic, vec3 s, vec3 l, vec3 v) {
     }
     vec3 h = normalize(l + v);
     float lh = dot(l, h);
-    vec3 f0 = vec3(0.04 * (1.0 - metallic)) + base * metallic;
+    vec3 f0 = specular_f0(base, metallic);
     vec3 fresnel = schlick(f0, lh);
-    vec3 rho = base * (1.0 - metallic);
+    vec3 rho = diffuse_albedo(base, metallic);
     if (model == BRDF_ASHIKHMIN_SHIRLEY) {
         float d = tensor_det(s);
         float norm = sqrt(1.0 / (d * d) + sigma_inv_trace(s) + 1.0) / (8.0 * PI);

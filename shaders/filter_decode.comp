@@ -91,6 +91,8 @@ void main() {
         float r = min(length(p1.xyz), 1.0);
         normal[i] = vec4(unit_or_up(p1.xyz), p1.w);
         tensor[i] = vec4(project_tensor(toksvig_widen(p2.xyz, r)), 0.0);
+    } else if (pc.filter_id == FILTER_ALBEDO) {
+        normal[i] = vec4(unit_or_up(p1.xyz), p1.w);
     } else if (pc.filter_id == FILTER_LEAN) {
         float x = p1.x;
         float y = p1.y;

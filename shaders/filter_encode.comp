@@ -4,6 +4,13 @@
 // (CPU reference: sdk/src/mip/encoding.rs, `encode`).
 #include "filter_planes.glsl"
 
+// The albedo-weighted filter's weight of a texel's normal: what it reflects,
+// diffuse plus F0, in luminance, floored so that a black footprint keeps its
+// box normal (CPU: `albedo_weight` in sdk/src/mip/encoding.rs).
+float albedo_weight(vec3 base, float metallic) {
+    return max(luminance(diffuse_albedo(base, metallic) + specular_f0(base, metallic)), ALBEDO_WEIGHT_FLOOR);
+}
+
 void main() {
     uint i = gl_GlobalInvocationID.x;
     if (i >= pc.count) {
@@ -13,7 +20,10 @@ void main() {
     vec4 nh = normal[i];
     vec3 s = tensor[i].xyz;
     vec3 sig = sigma_parts(s);
-    if (pc.filter_id == FILTER_LEAN) {
+    if (pc.filter_id == FILTER_ALBEDO) {
+        vec4 c = surface[i];
+        normal[i] = vec4(albedo_weight(c.rgb, c.a) * nh.xyz, nh.w);
+    } else if (pc.filter_id == FILTER_LEAN) {
         float nz = max(nh.z, 1e-3);
         float x = -nh.x / nz;
         float y = -nh.y / nz;

@@ -2,6 +2,7 @@
 // planes of a band of texels, rewritten in place.
 #include "tensor.glsl"
 #include "ids.glsl"
+#include "reflectance.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 

@@ -10,6 +10,7 @@
 
 #extension GL_GOOGLE_include_directive : require
 #include "morph.glsl"
+#include "reflectance.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
@@ -126,7 +127,7 @@ float blend_channel(uint c, uint channels, float x1, float x2, float t) {
 }
 
 vec3 to_ycbcr(vec3 c) {
-    float y = 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
+    float y = luminance(c);
     return vec3(y, (c.b - y) / 1.8556 + 0.5, (c.r - y) / 1.5748 + 0.5);
 }
 

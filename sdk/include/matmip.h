@@ -86,6 +86,7 @@ typedef enum MatmipFilter {
   MATMIP_FILTER_LEAN = 5,
   MATMIP_FILTER_SGGX_LINEAR = 6,
   MATMIP_FILTER_SGGX_WEIGHTED = 7,
+  MATMIP_FILTER_ALBEDO_WEIGHTED = 8,
 } MatmipFilter;
 
 // BRDFs (they pick the built-in MIPNet model).

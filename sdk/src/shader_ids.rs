@@ -20,6 +20,8 @@ shader_constants! { u32, ALL_SHADER_IDS {
     FILTER_LEAN = 2;
     /// SGGX, linear averaging (variant below).
     FILTER_SGGX = 3;
+    /// Box with each normal weighted by the texel's albedo.
+    FILTER_ALBEDO = 4;
     /// SGGX variants: the matrices as Heitz et al. define them.
     SGGX_LINEAR = 0;
     /// The normal's outer product weighted twice.
@@ -40,4 +42,7 @@ shader_constants! { f32, ALL_SHADER_FLOATS {
     /// Height of the material plane per unit of height-map value around 0.5
     /// (`material::displacement`): the renderers' geometry and MIPNet's h' input.
     HEIGHT_SCALE = 0.01;
+    /// The albedo-weighted filter's least weight of a normal, so that a
+    /// footprint of black texels keeps its box normal.
+    ALBEDO_WEIGHT_FLOOR = 1e-4;
 }}

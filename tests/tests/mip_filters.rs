@@ -54,6 +54,7 @@ fn encoded_filters_handle_odd_sizes_and_bands() {
         Filter::Lean,
         Filter::SggxLinear,
         Filter::SggxWeighted,
+        Filter::AlbedoWeighted,
     ] {
         compare_filter(
             options.clone(),

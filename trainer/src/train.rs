@@ -122,7 +122,14 @@ pub struct MethodValidation {
 
 /// The analytic filters the protocol compares MIPNet with (Toksvig in its
 /// Filament form, as `matmip eval` names it).
-const COMPARED: [&str; 5] = ["box", "toksvig", "lean", "sggx-linear", "sggx-weighted"];
+pub const COMPARED: [&str; 6] = [
+    "box",
+    "toksvig",
+    "lean",
+    "sggx-linear",
+    "sggx-weighted",
+    "albedo-weighted",
+];
 
 /// A method the protocol compares besides the analytic filters: its name
 /// and how it builds a material's levels 0..=5.

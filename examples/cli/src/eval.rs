@@ -39,7 +39,7 @@ pub struct EvalArgs {
     /// Material folders.
     #[arg(required = true)]
     materials: Vec<PathBuf>,
-    /// Comma-separated filters to compare: mipnet, box, toksvig, toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted.
+    /// Comma-separated filters to compare: mipnet, box, toksvig, toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted, albedo-weighted.
     #[arg(long, default_value = "box,toksvig,lean,sggx-linear,mipnet", value_delimiter = ',', value_parser = parse_method_name)]
     filters: Vec<String>,
     /// BRDF of the renderer (and of the built-in MIPNet model).

@@ -77,7 +77,7 @@ enum CompressionArg {
 /// Which chain is built and where: shared by `mips`, `batch` and `gltf`.
 #[derive(Args, Clone)]
 pub struct MethodArgs {
-    /// Mip filter: mipnet (MIPNet, the default), box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted.
+    /// Mip filter: mipnet (MIPNet, the default), box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted, albedo-weighted.
     #[arg(long, default_value = "mipnet", value_parser = parse_method_name)]
     filter: String,
     /// BRDF the mips are made for (picks the built-in MIPNet model).

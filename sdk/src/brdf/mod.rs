@@ -6,8 +6,8 @@ mod shading;
 pub mod tensor;
 
 pub use models::{
-    beckmann_d, beckmann_lambda, eval, frame, ggx_d, ggx_lambda, schlick, to_local, BrdfModel,
-    Surface, BECKMANN_MIN_H2,
+    beckmann_d, beckmann_lambda, diffuse_albedo, eval, frame, ggx_d, ggx_lambda, schlick,
+    specular_f0, to_local, BrdfModel, Surface, BECKMANN_MIN_H2,
 };
 pub use shading::{radiance, tone_map, PointLight};
 

@@ -61,15 +61,26 @@ pub struct Surface {
 }
 
 impl Surface {
-    /// Diffuse albedo rho_d = (1 - m) base.
+    /// Diffuse albedo, [`diffuse_albedo`].
     pub fn diffuse(&self) -> Vec3 {
-        Vec3::from(self.base_color) * (1.0 - self.metallic)
+        diffuse_albedo(self.base_color, self.metallic)
     }
 
-    /// Specular reflectance at normal incidence F0 = 0.04 (1 - m) + m base.
+    /// Specular reflectance at normal incidence, [`specular_f0`].
     pub fn f0(&self) -> Vec3 {
-        Vec3::splat(0.04 * (1.0 - self.metallic)) + Vec3::from(self.base_color) * self.metallic
+        specular_f0(self.base_color, self.metallic)
     }
+}
+
+/// Diffuse albedo rho_d = (1 - m) base (shaders/reflectance.glsl).
+pub fn diffuse_albedo(base_color: [f32; 3], metallic: f32) -> Vec3 {
+    Vec3::from(base_color) * (1.0 - metallic)
+}
+
+/// Specular reflectance at normal incidence F0 = 0.04 (1 - m) + m base
+/// (shaders/reflectance.glsl).
+pub fn specular_f0(base_color: [f32; 3], metallic: f32) -> Vec3 {
+    Vec3::splat(0.04 * (1.0 - metallic)) + Vec3::from(base_color) * metallic
 }
 
 /// Schlick's Fresnel at cos = l.h.

@@ -59,6 +59,7 @@ pub enum MatmipFilter {
     Lean = 5,
     SggxLinear = 6,
     SggxWeighted = 7,
+    AlbedoWeighted = 8,
 }
 
 /// BRDFs (they pick the built-in MIPNet model).
@@ -95,7 +96,8 @@ c_enum_from_u32!(
         ToksvigEa,
         Lean,
         SggxLinear,
-        SggxWeighted
+        SggxWeighted,
+        AlbedoWeighted
     ]
 );
 c_enum_from_u32!(MatmipBrdf, "BRDF", [Ggx, Beckmann, AshikhminShirley]);
@@ -127,6 +129,7 @@ impl MatmipFilter {
             MatmipFilter::Lean => Some(Filter::Lean),
             MatmipFilter::SggxLinear => Some(Filter::SggxLinear),
             MatmipFilter::SggxWeighted => Some(Filter::SggxWeighted),
+            MatmipFilter::AlbedoWeighted => Some(Filter::AlbedoWeighted),
         }
     }
 }
@@ -602,12 +605,13 @@ mod tests {
             "lean",
             "sggx-linear",
             "sggx-weighted",
+            "albedo-weighted",
         ];
         for (v, name) in names.iter().enumerate() {
             let f = MatmipFilter::from_u32(v as u32).ok().unwrap();
             assert_eq!(f.analytic().map_or("mipnet", |f| f.name()), *name);
         }
-        assert!(MatmipFilter::from_u32(8).is_err());
+        assert!(MatmipFilter::from_u32(9).is_err());
         for (v, b) in BrdfModel::ALL.iter().enumerate() {
             assert_eq!(
                 BrdfModel::from(MatmipBrdf::from_u32(v as u32).ok().unwrap()),

@@ -1,4 +1,5 @@
-//! The exact sRGB transfer curve (IEC 61966-2-1), not a 2.2 power.
+//! The exact sRGB transfer curve (IEC 61966-2-1), not a 2.2 power, and
+//! luminance.
 
 /// sRGB-encoded value in [0, 1] to linear.
 pub fn srgb_to_linear(v: f32) -> f32 {
@@ -7,6 +8,11 @@ pub fn srgb_to_linear(v: f32) -> f32 {
     } else {
         ((v + 0.055) / 1.055).powf(2.4)
     }
+}
+
+/// Luminance of linear RGB (BT.709 weights, shaders/reflectance.glsl).
+pub fn luminance(c: [f32; 3]) -> f32 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
 }
 
 /// Linear value in [0, 1] to sRGB-encoded.

@@ -10,12 +10,15 @@
 //! | lean | E1 = x, E2 = y, E3 = x^2 + Sxx/2, E4 = y^2 + Syy/2 | E5 = x y + Sxy/2, height | mean slope, covariance |
 //! | sggx-linear | Sxx, Syy, Szz, height | Sxy, Sxz, Syz | top eigenvector, tangential part |
 //! | sggx-weighted | the same, with n n^T weighted twice | as sggx-linear |
+//! | albedo-weighted | w n, height (w: [`albedo_weight`]) | S | n = mean / abs(mean) |
 //!
 //! Plane 0 is always (linear color, metallic). Slopes are x = -nx/nz,
 //! y = -ny/nz; a slope covariance C is the Beckmann/GGX Sigma / 2.
 
 use crate::brdf::tensor::{project, sigma_parts, sqrt_sigma};
-use crate::material::RoughnessTensor;
+use crate::brdf::{diffuse_albedo, specular_f0};
+use crate::material::{luminance, RoughnessTensor};
+use crate::shader_ids::ALBEDO_WEIGHT_FLOOR;
 
 use super::{Filter, ToksvigVariant};
 
@@ -60,6 +63,15 @@ fn tangent_frame(n: [f32; 3]) -> ([f32; 3], [f32; 3]) {
     (t, b)
 }
 
+/// The albedo-weighted filter's weight of a texel's normal: what the texel
+/// reflects, diffuse albedo plus F0, in luminance, floored so that a black
+/// footprint keeps its box normal (shaders/filter_encode.comp).
+pub fn albedo_weight(surface: [f32; 4]) -> f32 {
+    let [r, g, b, metallic] = surface;
+    let reflected = diffuse_albedo([r, g, b], metallic) + specular_f0([r, g, b], metallic);
+    luminance(reflected.into()).max(ALBEDO_WEIGHT_FLOOR)
+}
+
 /// Encodes a texel of the standard layout (surface, normal+height, tensor).
 pub fn encode(filter: Filter, t: Texel) -> Texel {
     let [surface, nh, s] = t;
@@ -70,6 +82,10 @@ pub fn encode(filter: Filter, t: Texel) -> Texel {
     };
     match filter {
         Filter::Box | Filter::Toksvig(_) => t,
+        Filter::AlbedoWeighted => {
+            let w = albedo_weight(surface);
+            [surface, [w * nh[0], w * nh[1], w * nh[2], nh[3]], t[2]]
+        }
         Filter::Lean => {
             let nz = nh[2].max(MIN_NZ);
             let (x, y) = (-nh[0] / nz, -nh[1] / nz);
@@ -333,6 +349,10 @@ pub fn decode(filter: Filter, t: Texel) -> Texel {
             ));
             [surface, [n[0], n[1], n[2], p1[3]], [s.a, s.b, s.c, 0.0]]
         }
+        Filter::AlbedoWeighted => {
+            let n = unit_or_up([p1[0], p1[1], p1[2]]);
+            [surface, [n[0], n[1], n[2], p1[3]], p2]
+        }
         Filter::Lean => {
             let (x, y) = (p1[0], p1[1]);
             let n = unit_or_up([-x, -y, 1.0]);
@@ -473,6 +493,39 @@ mod tests {
             assert!(dot > 0.999, "normal {:?}, want {want:?}", d[1]);
             assert!(d[2][0] > 0.99 && d[2][1] > 0.99, "tensor {:?}", d[2]);
         }
+    }
+
+    #[test]
+    fn albedo_weighted_normals_lean_to_what_reflects_more() {
+        let s = RoughnessTensor::from_perceptual(0.4);
+        let lit = |grey: f32, n: [f32; 3]| {
+            let mut t = texel(n, s);
+            t[0] = [grey, grey, grey, 0.0];
+            t
+        };
+        let mean = |f: Filter, x: Texel, y: Texel| {
+            let (ex, ey) = (encode(f, x), encode(f, y));
+            decode(
+                f,
+                std::array::from_fn(|p| std::array::from_fn(|k| 0.5 * (ex[p][k] + ey[p][k]))),
+            )
+        };
+        let (ridge, crevice) = ([0.5, 0.0, 0.8], [-0.5, 0.0, 0.8]);
+        let f = Filter::AlbedoWeighted;
+        // A bright ridge beside a dark crevice: weights 0.8 + 0.04 and 0.02 + 0.04.
+        let d = mean(f, lit(0.8, ridge), lit(0.02, crevice));
+        let (r, c) = (unit(ridge), unit(crevice));
+        let want = unit(std::array::from_fn(|i| 0.84 * r[i] + 0.06 * c[i]));
+        let err = (0..3)
+            .map(|i| (d[1][i] - want[i]).abs())
+            .fold(0.0, f32::max);
+        assert!(err < 1e-5, "normal {:?}, want {want:?}", d[1]);
+        assert_eq!(d[2], texel(ridge, s)[2], "the tensor is box's");
+        // Equal albedos: box's normal.
+        let even = mean(f, lit(0.3, ridge), lit(0.3, crevice));
+        let boxed = mean(Filter::Box, lit(0.3, ridge), lit(0.3, crevice));
+        assert!((0..3)
+            .all(|i| (even[1][i] - unit([boxed[1][0], boxed[1][1], boxed[1][2]])[i]).abs() < 1e-6));
     }
 
     #[test]

@@ -43,6 +43,11 @@ pub enum Filter {
     /// (at alpha = 1 SGGX-linear's matrix is the identity, whatever the
     /// normal).
     SggxWeighted,
+    /// Box filtering with each normal weighted by what its texel reflects
+    /// (diffuse albedo plus F0, in luminance), so that the mean normal
+    /// shades the mean color as the texels do where color and relief are
+    /// correlated (dark crevices, bright ridges).
+    AlbedoWeighted,
 }
 
 /// The widening formula of [`Filter::Toksvig`], with kappa = (3r - r^3) / (1 - r^2)
@@ -59,7 +64,7 @@ pub enum ToksvigVariant {
 
 impl Filter {
     /// Every filter, in the order reports list them.
-    pub const ALL: [Filter; 7] = [
+    pub const ALL: [Filter; 8] = [
         Filter::Box,
         Filter::Toksvig(ToksvigVariant::Filament),
         Filter::Toksvig(ToksvigVariant::Godot),
@@ -67,6 +72,7 @@ impl Filter {
         Filter::Lean,
         Filter::SggxLinear,
         Filter::SggxWeighted,
+        Filter::AlbedoWeighted,
     ];
 
     /// The name the CLI takes.
@@ -79,6 +85,7 @@ impl Filter {
             Filter::Lean => "lean",
             Filter::SggxLinear => "sggx-linear",
             Filter::SggxWeighted => "sggx-weighted",
+            Filter::AlbedoWeighted => "albedo-weighted",
         }
     }
 
@@ -103,6 +110,7 @@ impl Filter {
             Filter::Lean => (FILTER_LEAN, 0),
             Filter::SggxLinear => (FILTER_SGGX, SGGX_LINEAR),
             Filter::SggxWeighted => (FILTER_SGGX, SGGX_WEIGHTED),
+            Filter::AlbedoWeighted => (FILTER_ALBEDO, 0),
         }
     }
 }

@@ -39,10 +39,7 @@ impl ColorSpace {
     }
 }
 
-/// Luminance of linear RGB (BT.709 weights).
-pub fn luminance(c: [f32; 3]) -> f32 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
-}
+use crate::material::luminance;
 
 /// Linear RGB to Y'CbCr (BT.709 weights, Cb and Cr offset by 0.5).
 pub fn to_ycbcr(c: [f32; 3]) -> [f32; 3] {

@@ -61,7 +61,7 @@ impl Channel {
             Channel::Color => m
                 .base_color
                 .iter()
-                .map(|c| super::color::luminance(*c))
+                .map(|c| crate::material::luminance(*c))
                 .collect(),
             Channel::Height => m.height_map.clone(),
             Channel::Metallic => m.metallic.clone(),

@@ -72,9 +72,12 @@ impl Prepared {
         let luts = (0..space.histogram_channels())
             .map(|c| match space {
                 ColorSpace::Rgb => ChannelLuts::of(material.base_color.iter().map(|v| v[c])),
-                ColorSpace::YCbCr => {
-                    ChannelLuts::of(material.base_color.iter().map(|v| color::luminance(*v)))
-                }
+                ColorSpace::YCbCr => ChannelLuts::of(
+                    material
+                        .base_color
+                        .iter()
+                        .map(|v| crate::material::luminance(*v)),
+                ),
             })
             .collect();
         let height_factor = detail::fit_height_factor(&material);

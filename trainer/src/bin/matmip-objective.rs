@@ -13,12 +13,11 @@ use matmip::mip::Filter;
 use matmip_trainer::data::{batch, material_tiles, Rng};
 use matmip_trainer::loss::{base_loss, Objective};
 use matmip_trainer::procedural::validation_groups;
-use matmip_trainer::train::scalar;
+use matmip_trainer::train::{scalar, COMPARED as FILTERS};
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
 const SIDE: u32 = 256;
 const PAIRS: usize = 16;
-const FILTERS: [&str; 5] = ["box", "toksvig", "lean", "sggx-linear", "sggx-weighted"];
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
