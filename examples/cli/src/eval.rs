@@ -40,7 +40,7 @@ pub struct EvalArgs {
     #[arg(required = true)]
     materials: Vec<PathBuf>,
     /// Comma-separated filters to compare: mipnet, box, toksvig, toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted, albedo-weighted.
-    #[arg(long, default_value = "box,toksvig,lean,sggx-linear,mipnet", value_delimiter = ',', value_parser = parse_method_name)]
+    #[arg(long, default_value = crate::methods::COMPARED_BY_DEFAULT, value_delimiter = ',', value_parser = parse_method_name)]
     filters: Vec<String>,
     /// BRDF of the renderer (and of the built-in MIPNet model).
     #[arg(long, value_enum, default_value = "ggx")]

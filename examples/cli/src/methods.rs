@@ -6,6 +6,10 @@ use matmip::brdf::BrdfModel;
 use matmip::mip::Method;
 use matmip::{Context, Material, Result};
 
+/// The methods `eval` and `render` compare unless told: box, the
+/// analytic filters engines ship, matmip's albedo-weighted filter and MIPNet.
+pub const COMPARED_BY_DEFAULT: &str = "box,toksvig,lean,sggx-linear,albedo-weighted,mipnet";
+
 /// Checks a method name for clap.
 pub fn parse_method_name(name: &str) -> Result<String, String> {
     let names = Method::names();

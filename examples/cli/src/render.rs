@@ -23,7 +23,7 @@ pub struct RenderArgs {
     /// Material folder.
     material: PathBuf,
     /// Comma-separated filters to compare: mipnet, box, toksvig, toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted, albedo-weighted.
-    #[arg(long, default_value = "box,toksvig,lean,sggx-linear,mipnet", value_delimiter = ',', value_parser = parse_method_name)]
+    #[arg(long, default_value = crate::methods::COMPARED_BY_DEFAULT, value_delimiter = ',', value_parser = parse_method_name)]
     filters: Vec<String>,
     /// MIPNet model (.safetensors with its .json beside it) instead of the built-in one.
     #[arg(long)]

@@ -451,13 +451,12 @@ mod tests {
         ] {
             let m = Model::builtin(brdf).unwrap();
             assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, brdf));
-            assert_eq!(
-                m.bases,
-                [
-                    Filter::Toksvig(ToksvigVariant::Filament),
-                    Filter::SggxWeighted
-                ]
-            );
+            let first = if brdf == BrdfModel::Ggx {
+                Filter::AlbedoWeighted
+            } else {
+                Filter::Toksvig(ToksvigVariant::Filament)
+            };
+            assert_eq!(m.bases, [first, Filter::SggxWeighted]);
             assert_eq!(m.a.layers.len(), 3);
             assert_eq!(m.b.layers.len(), 4);
             // Two bases: 12 more inputs per network and two gate logits.
