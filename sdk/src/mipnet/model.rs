@@ -426,7 +426,6 @@ fn read_mlp(tensors: &SafeTensors, at: &Path, net: &str, dims: &[usize]) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mip::ToksvigVariant;
 
     fn builtin_parts() -> (serde_json::Value, &'static [u8]) {
         (
@@ -451,12 +450,7 @@ mod tests {
         ] {
             let m = Model::builtin(brdf).unwrap();
             assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, brdf));
-            let first = if brdf == BrdfModel::Ggx {
-                Filter::AlbedoWeighted
-            } else {
-                Filter::Toksvig(ToksvigVariant::Filament)
-            };
-            assert_eq!(m.bases, [first, Filter::SggxWeighted]);
+            assert_eq!(m.bases, [Filter::AlbedoWeighted, Filter::SggxWeighted]);
             assert_eq!(m.a.layers.len(), 3);
             assert_eq!(m.b.layers.len(), 4);
             // Two bases: 12 more inputs per network and two gate logits.
