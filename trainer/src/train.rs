@@ -103,7 +103,7 @@ impl ProtocolValidation {
         let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
         for m in &self.methods {
             println!(
-                "    {:<12} {:.4} ({:+5.1} %)  {:.5} ({:+5.1} %)  {:.3e} ({:+5.1} %)  lowest FLIP on {}",
+                "    {:<15} {:.4} ({:+5.1} %)  {:.5} ({:+5.1} %)  {:.3e} ({:+5.1} %)  lowest FLIP on {}",
                 m.method, m.mean.flip, pct(m.mean.flip, boxed.mean.flip), m.mean.l1, pct(m.mean.l1, boxed.mean.l1), m.mean.mse, pct(m.mean.mse, boxed.mean.mse), m.best_flip
             );
         }

@@ -117,13 +117,13 @@ fn report_json(args: &EvalArgs, materials: &[MaterialReport]) -> serde_json::Val
 fn print_table(m: &MaterialReport) {
     let levels = m.filters.first().map_or(0, |f| f.levels.len());
     println!("{} (errors x 1e-3; FLIP / L1 / MSE)", m.name);
-    print!("{:<14} {:>24}", "filter", "mean");
+    print!("{:<15} {:>24}", "filter", "mean");
     for k in 1..=levels {
         print!(" {:>24}", format!("level {k}"));
     }
     println!();
     for f in &m.filters {
-        print!("{:<14} {:>24}", f.filter, cell(&f.mean));
+        print!("{:<15} {:>24}", f.filter, cell(&f.mean));
         for l in &f.levels {
             print!(" {:>24}", cell(&l.metrics));
         }
@@ -202,7 +202,7 @@ fn print_summary(materials: &[MaterialReport]) {
         materials.len()
     );
     print!(
-        "{:<14} {:>24} {:>26} {:>8}",
+        "{:<15} {:>24} {:>26} {:>8}",
         "filter", "mean", "vs box (FLIP / L1 / MSE)", "lowest"
     );
     for k in 1..=rows.first().map_or(0, |r| r.levels.len()) {
@@ -220,7 +220,7 @@ fn print_summary(materials: &[MaterialReport]) {
             )
         });
         print!(
-            "{:<14} {:>24} {:>26} {:>8}",
+            "{:<15} {:>24} {:>26} {:>8}",
             r.filter,
             cell(&r.mean),
             change,

@@ -12,6 +12,8 @@
 //! Both curves are tabulated as LUTs of [`LUT_SIZE`] uniform samples of
 //! [0, 1] and read with linear interpolation (CPU and GPU alike).
 
+use crate::material::luminance;
+
 /// Samples per LUT (16384 intervals: the round trip of a continuous
 /// channel stays well under one 8-bit sRGB code value).
 pub const LUT_SIZE: usize = 16385;
@@ -38,8 +40,6 @@ impl ColorSpace {
         }
     }
 }
-
-use crate::material::luminance;
 
 /// Linear RGB to Y'CbCr (BT.709 weights, Cb and Cr offset by 0.5).
 pub fn to_ycbcr(c: [f32; 3]) -> [f32; 3] {
