@@ -12,7 +12,7 @@
 
 use glam::Vec2;
 
-use crate::material::Material;
+use crate::material::{luminance, Material};
 
 /// Where contour points are taken from (docs/morph.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -58,11 +58,7 @@ impl Channel {
     /// The greyscale source of this channel, one value per texel.
     pub fn greyscale(self, m: &Material) -> Vec<f32> {
         match self {
-            Channel::Color => m
-                .base_color
-                .iter()
-                .map(|c| crate::material::luminance(*c))
-                .collect(),
+            Channel::Color => m.base_color.iter().map(|c| luminance(*c)).collect(),
             Channel::Height => m.height_map.clone(),
             Channel::Metallic => m.metallic.clone(),
             Channel::Normal => m.normal.iter().map(|n| n[2]).collect(),

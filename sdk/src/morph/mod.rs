@@ -28,7 +28,7 @@ pub use pass_gpu::{linear_blend_gpu, morph_gpu, MORPH_BLEND, MORPH_LINEAR, MORPH
 pub use transport::{TransportOptions, TransportReport};
 
 use crate::error::{Error, Result};
-use crate::material::Material;
+use crate::material::{luminance, Material};
 
 /// Most Newton iterations that invert f_S per texel (CPU and GPU alike).
 pub const INVERSE_ITERATIONS: usize = 12;
@@ -72,12 +72,9 @@ impl Prepared {
         let luts = (0..space.histogram_channels())
             .map(|c| match space {
                 ColorSpace::Rgb => ChannelLuts::of(material.base_color.iter().map(|v| v[c])),
-                ColorSpace::YCbCr => ChannelLuts::of(
-                    material
-                        .base_color
-                        .iter()
-                        .map(|v| crate::material::luminance(*v)),
-                ),
+                ColorSpace::YCbCr => {
+                    ChannelLuts::of(material.base_color.iter().map(|v| luminance(*v)))
+                }
             })
             .collect();
         let height_factor = detail::fit_height_factor(&material);
