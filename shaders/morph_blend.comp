@@ -126,16 +126,20 @@ float blend_channel(uint c, uint channels, float x1, float x2, float t) {
     return (1.0 - t) * lookup(a + 1u, g) + t * lookup(b + 1u, g);
 }
 
+// Y'CbCr as sdk/src/morph/color.rs: B - Y and R - Y over 2 (1 - weight).
+const float CB_SCALE = 2.0 * (1.0 - LUMA_B);
+const float CR_SCALE = 2.0 * (1.0 - LUMA_R);
+
 vec3 to_ycbcr(vec3 c) {
     float y = luminance(c);
-    return vec3(y, (c.b - y) / 1.8556 + 0.5, (c.r - y) / 1.5748 + 0.5);
+    return vec3(y, (c.b - y) / CB_SCALE + 0.5, (c.r - y) / CR_SCALE + 0.5);
 }
 
 vec3 from_ycbcr(vec3 v) {
     float y = v.x, cb = v.y - 0.5, cr = v.z - 0.5;
-    float r = y + 1.5748 * cr;
-    float b = y + 1.8556 * cb;
-    return vec3(r, (y - 0.2126 * r - 0.0722 * b) / 0.7152, b);
+    float r = y + CR_SCALE * cr;
+    float b = y + CB_SCALE * cb;
+    return vec3(r, (y - LUMA_R * r - LUMA_B * b) / LUMA_G, b);
 }
 
 vec3 slerp(vec3 a, vec3 b, float t) {

@@ -1,9 +1,11 @@
 // What a texel reflects (metallic workflow), shared by the BRDFs and the
 // albedo-weighted filter (CPU: sdk/src/brdf/models.rs).
 
+#include "ids.glsl"
+
 // Luminance of linear RGB (BT.709 weights).
 float luminance(vec3 c) {
-    return dot(c, vec3(0.2126, 0.7152, 0.0722));
+    return dot(c, vec3(LUMA_R, LUMA_G, LUMA_B));
 }
 
 // Diffuse albedo rho_d = (1 - m) base.

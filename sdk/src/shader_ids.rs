@@ -45,4 +45,8 @@ shader_constants! { f32, ALL_SHADER_FLOATS {
     /// The albedo-weighted filter's least weight of a normal, so that a
     /// footprint of black texels keeps its box normal.
     ALBEDO_WEIGHT_FLOOR = 1e-4;
+    /// The BT.709 luminance weights of linear R, G and B.
+    LUMA_R = 0.2126;
+    LUMA_G = 0.7152;
+    LUMA_B = 0.0722;
 }}

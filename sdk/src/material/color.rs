@@ -1,6 +1,8 @@
 //! The exact sRGB transfer curve (IEC 61966-2-1), not a 2.2 power, and
 //! luminance.
 
+use crate::shader_ids::{LUMA_B, LUMA_G, LUMA_R};
+
 /// sRGB-encoded value in [0, 1] to linear.
 pub fn srgb_to_linear(v: f32) -> f32 {
     if v <= 0.04045 {
@@ -10,9 +12,12 @@ pub fn srgb_to_linear(v: f32) -> f32 {
     }
 }
 
+/// The BT.709 luminance weights of linear R, G and B.
+pub const BT709: [f32; 3] = [LUMA_R, LUMA_G, LUMA_B];
+
 /// Luminance of linear RGB (BT.709 weights, shaders/reflectance.glsl).
 pub fn luminance(c: [f32; 3]) -> f32 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+    BT709[0] * c[0] + BT709[1] * c[1] + BT709[2] * c[2]
 }
 
 /// Linear value in [0, 1] to sRGB-encoded.

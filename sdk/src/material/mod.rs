@@ -16,7 +16,7 @@ mod rows;
 pub use rows::MapHeader;
 mod write;
 
-pub use color::{linear_to_srgb, luminance, srgb_to_linear};
+pub use color::{linear_to_srgb, luminance, srgb_to_linear, BT709};
 pub use convention::{detect_convention, ConventionEvidence, NormalConvention};
 pub use level_map::LevelMap;
 pub(crate) use load::unit;

@@ -12,7 +12,7 @@
 //! Both curves are tabulated as LUTs of [`LUT_SIZE`] uniform samples of
 //! [0, 1] and read with linear interpolation (CPU and GPU alike).
 
-use crate::material::luminance;
+use crate::material::{luminance, BT709};
 
 /// Samples per LUT (16384 intervals: the round trip of a continuous
 /// channel stays well under one 8-bit sRGB code value).
@@ -41,18 +41,23 @@ impl ColorSpace {
     }
 }
 
+/// B - Y and R - Y scale to Cb and Cr by these divisors, 2 (1 - weight),
+/// so that both span [-0.5, 0.5].
+const CB_SCALE: f32 = 2.0 * (1.0 - BT709[2]);
+const CR_SCALE: f32 = 2.0 * (1.0 - BT709[0]);
+
 /// Linear RGB to Y'CbCr (BT.709 weights, Cb and Cr offset by 0.5).
 pub fn to_ycbcr(c: [f32; 3]) -> [f32; 3] {
     let y = luminance(c);
-    [y, (c[2] - y) / 1.8556 + 0.5, (c[0] - y) / 1.5748 + 0.5]
+    [y, (c[2] - y) / CB_SCALE + 0.5, (c[0] - y) / CR_SCALE + 0.5]
 }
 
 /// The inverse of [`to_ycbcr`].
 pub fn from_ycbcr(v: [f32; 3]) -> [f32; 3] {
     let (y, cb, cr) = (v[0], v[1] - 0.5, v[2] - 0.5);
-    let r = y + 1.5748 * cr;
-    let b = y + 1.8556 * cb;
-    let g = (y - 0.2126 * r - 0.0722 * b) / 0.7152;
+    let r = y + CR_SCALE * cr;
+    let b = y + CB_SCALE * cb;
+    let g = (y - BT709[0] * r - BT709[2] * b) / BT709[1];
     [r, g, b]
 }
 
