@@ -32,6 +32,13 @@ pub struct Objective {
     /// the truth, weighs as much as a rough procedural one: the loss then
     /// measures what the evaluation reports, the change against box.
     pub relative_to_box: f32,
+    /// 0: off. Above 0: each term of a tile's loss at a level (L1, squared
+    /// error, FLIP, ...) is divided by box's same term on that tile plus this
+    /// fraction of the term's mean over the batch's box levels, so that every
+    /// term counts by its change against box, on every tile: the squared
+    /// error of a rough tile, 100 times a flat one's, then no longer sets
+    /// the scale for all of them. Takes the place of `relative_to_box`.
+    pub relative_terms: f32,
 }
 
 impl Objective {
@@ -46,6 +53,7 @@ impl Objective {
             flip: weight("flip", 0.0),
             mse: weight("mse", 0.0),
             relative_to_box: weight("relative_to_box", 0.0),
+            relative_terms: weight("relative_terms", 0.0),
         }
     }
 }
@@ -56,13 +64,13 @@ fn per_tile(t: Tensor<4>) -> Tensor<1> {
     t.reshape([n, pairs * h * w]).mean_dim(1).reshape([n])
 }
 
-/// The objective's terms for one level, per tile.
-fn tile_losses(
+/// The objective's terms for one level, per tile, each with its weight.
+fn tile_terms(
     objective: Objective,
     level: &Level,
     targets: &LevelTargets,
     pairs: usize,
-) -> Tensor<1> {
+) -> Vec<(f32, Tensor<1>)> {
     let t = texels(level, targets, pairs);
     let r = radiance(
         objective.brdf,
@@ -79,9 +87,9 @@ fn tile_losses(
         (term(&r.x, &targets.truth.x) + term(&r.y, &targets.truth.y) + term(&r.z, &targets.truth.z))
             / 3.0
     };
-    let mut loss = channel_mean(|d| d.abs()) * objective.l1;
+    let mut terms = vec![(objective.l1, channel_mean(|d| d.abs()))];
     if objective.mse > 0.0 {
-        loss = loss + channel_mean(|d| d.powi_scalar(2)) * objective.mse;
+        terms.push((objective.mse, channel_mean(|d| d.powi_scalar(2))));
     }
     let linear = |c: &V3<4>| V3 {
         x: reinhard(c.x.clone()),
@@ -90,14 +98,57 @@ fn tile_losses(
     };
     if objective.perceptual > 0.0 {
         let color = color_error(&linear(&r), &linear(&targets.truth));
-        loss = loss + per_tile(color) * objective.perceptual;
+        terms.push((objective.perceptual, per_tile(color)));
     }
     if objective.flip > 0.0 {
         let ppd = matmip::eval::metrics::FLIP_PIXELS_PER_DEGREE;
-        loss =
-            loss + per_tile(flip_map(&linear(&r), &linear(&targets.truth), ppd)) * objective.flip;
+        let flip = flip_map(&linear(&r), &linear(&targets.truth), ppd);
+        terms.push((objective.flip, per_tile(flip)));
     }
-    loss
+    terms
+}
+
+/// The weighted sum of the objective's terms for one level, per tile.
+fn tile_losses(
+    objective: Objective,
+    level: &Level,
+    targets: &LevelTargets,
+    pairs: usize,
+) -> Tensor<1> {
+    weighted_sum(tile_terms(objective, level, targets, pairs))
+}
+
+fn weighted_sum(terms: Vec<(f32, Tensor<1>)>) -> Tensor<1> {
+    terms
+        .into_iter()
+        .map(|(w, t)| t * w)
+        .reduce(|a, b| a + b)
+        .expect("the L1 term is always there")
+}
+
+/// [`Objective::relative_terms`]: each term of `level`'s loss over box's
+/// same term (`boxed`) plus `fraction` of that term's batch mean.
+fn relative_terms(
+    objective: Objective,
+    level: &Level,
+    boxed: &Level,
+    targets: &LevelTargets,
+    pairs: usize,
+) -> Tensor<1> {
+    let terms = tile_terms(objective, level, targets, pairs);
+    let box_terms = tile_terms(objective, boxed, targets, pairs);
+    let fraction = objective.relative_terms;
+    weighted_sum(
+        terms
+            .into_iter()
+            .zip(box_terms)
+            .map(|((w, t), (_, b))| {
+                let b = b.detach();
+                let floor = b.clone().mean().mul_scalar(fraction).clamp_min(1e-12);
+                (w, t / (b + floor.unsqueeze()))
+            })
+            .collect(),
+    )
 }
 
 /// The objective on `levels` (1..=5) against the batch's truth, per tile:
@@ -110,7 +161,11 @@ pub fn levels_tile_loss(
 ) -> Tensor<1> {
     let mut total: Option<Tensor<1>> = None;
     for (k, (level, targets)) in levels.iter().zip(&batch.levels).enumerate() {
-        let mut loss = tile_losses(objective, level, targets, pairs);
+        let mut loss = if objective.relative_terms > 0.0 {
+            relative_terms(objective, level, &batch.boxed[k], targets, pairs)
+        } else {
+            tile_losses(objective, level, targets, pairs)
+        };
         if objective.relative_to_box > 0.0 {
             let boxed = tile_losses(objective, &batch.boxed[k], targets, pairs).detach();
             loss = loss / (boxed + objective.relative_to_box);

@@ -38,6 +38,8 @@ pub struct TrainOptions {
     pub distill: f32,
     /// The floor of the loss relative to box (0: the plain loss), [`Objective::relative_to_box`].
     pub relative_to_box: f32,
+    /// [`Objective::relative_terms`] (0: off).
+    pub relative_terms: f32,
     pub steps: usize,
     /// Tiles per batch.
     pub batch: usize,
@@ -64,6 +66,7 @@ impl TrainOptions {
             flip: self.flip,
             mse: self.mse,
             relative_to_box: self.relative_to_box,
+            relative_terms: self.relative_terms,
         }
     }
 }

@@ -83,6 +83,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         mse: 0.0,
         distill: 0.0,
         relative_to_box: 0.0,
+        relative_terms: 0.0,
         steps: 3,
         batch: 2,
         pairs: 2,

@@ -19,6 +19,7 @@ const GGX: Objective = Objective {
     flip: 0.5,
     mse: 0.0,
     relative_to_box: 0.0,
+    relative_terms: 0.0,
 };
 use matmip_trainer::model::{MipNet, FAST};
 
@@ -83,6 +84,38 @@ fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
     let boxed = values(box_loss(relative(0.02), &b, 4))[0];
     let toksvig = values(base_loss(relative(0.02), &b, 4))[0];
     // Grooves are where Toksvig differs from box: the ratio moves.
+    assert!(
+        (toksvig - boxed).abs() > 1e-4,
+        "Toksvig {toksvig} against box {boxed}"
+    );
+}
+
+#[test]
+fn relative_terms_divide_each_term_by_boxs() {
+    let device = matmip_trainer::cpu_device();
+    let tiles = training_tiles(Pattern::Grooves);
+    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let relative = |fraction| Objective {
+        mse: 2.0,
+        relative_terms: fraction,
+        ..GGX
+    };
+    // Box against itself: each term is b / (b + fraction mean(b)), so the
+    // loss is the sum of the weights for a fraction near 0.
+    let weights = GGX.l1 + GGX.perceptual + GGX.flip + 2.0;
+    let near_zero = values(box_loss(relative(1e-7), &b, 4))[0];
+    assert!(
+        (near_zero - weights).abs() < 1e-3 * weights,
+        "box relative to itself: {near_zero} against {weights}"
+    );
+    // A large fraction: each term over fraction times its batch mean.
+    let large = values(box_loss(relative(1e4), &b, 4))[0] * 1e4;
+    assert!(
+        (large - weights).abs() < 1e-3 * weights,
+        "{large} against {weights}"
+    );
+    let boxed = values(box_loss(relative(0.1), &b, 4))[0];
+    let toksvig = values(base_loss(relative(0.1), &b, 4))[0];
     assert!(
         (toksvig - boxed).abs() > 1e-4,
         "Toksvig {toksvig} against box {boxed}"
@@ -186,6 +219,7 @@ fn training_checkpoints_resumes_and_exports() {
         mse: 0.0,
         distill: 0.0,
         relative_to_box: 0.0,
+        relative_terms: 0.0,
         steps: 3,
         batch: 2,
         pairs: 2,

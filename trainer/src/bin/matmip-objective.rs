@@ -55,6 +55,7 @@ fn main() -> ExitCode {
         flip,
         mse: 0.0,
         relative_to_box: 0.0,
+        relative_terms: 0.0,
     };
     println!("| group | filter | L1 | color | FLIP |\n|---|---|---|---|---|");
     for (name, materials) in &groups {

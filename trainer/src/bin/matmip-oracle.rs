@@ -129,6 +129,7 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
             flip: args.flip,
             mse: args.mse,
             relative_to_box: 0.0,
+            relative_terms: 0.0,
         },
         start,
         steps: args.steps,

@@ -88,6 +88,11 @@ struct Args {
     /// (0: the plain mean), so every tile counts by its change against box.
     #[arg(long, default_value_t = 0.0)]
     relative_to_box: f32,
+    /// Divide each term of a tile's loss at a level (L1, squared error,
+    /// FLIP) by box's same term on it plus this fraction of the term's batch
+    /// mean (0: off), so every term counts by its change against box.
+    #[arg(long, default_value_t = 0.0)]
+    relative_terms: f32,
     /// Side the protocol's validation materials are cut to (whole when larger than the map).
     #[arg(long, default_value_t = 1024)]
     protocol_size: u32,
@@ -210,6 +215,12 @@ type Stop = (u8, String);
 
 /// The preset, BRDF and base filters the arguments name.
 fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
+    if args.relative_to_box > 0.0 && args.relative_terms > 0.0 {
+        return Err((
+            2,
+            "--relative-to-box and --relative-terms are two ways to weigh tiles: give one".into(),
+        ));
+    }
     let preset = match args.preset.as_str() {
         "fast" => FAST,
         "wide" => WIDE,
@@ -391,6 +402,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         mse: args.mse,
         distill: args.distill,
         relative_to_box: args.relative_to_box,
+        relative_terms: args.relative_terms,
         steps: args.steps,
         batch: args.batch,
         pairs: args.pairs,
