@@ -18,7 +18,7 @@ use crate::data::{batch, batch_under, material_tiles, Batch, Rng, Tile};
 use crate::infer::{box_levels, stitch};
 use crate::loss::{levels_loss, levels_tile_loss, Objective};
 use crate::model::OUTPUTS;
-use crate::train::scalar;
+use crate::train::{floats, scalar};
 
 /// Adam's learning rate on the texels, unless told otherwise.
 pub const LEARNING_RATE: f64 = 3e-3;
@@ -147,9 +147,11 @@ pub fn fit_tiles_scored(
         .into_iter()
         .map(|l| l.detach())
         .collect();
-    let scores = levels_tile_loss(options.objective, &levels, &batches[0], pairs)
-        .into_data()
-        .try_to_vec::<f32>()
-        .unwrap_or_default();
+    let scores = floats(levels_tile_loss(
+        options.objective,
+        &levels,
+        &batches[0],
+        pairs,
+    ));
     (levels, scores)
 }

@@ -46,6 +46,9 @@ pub struct TrainOptions {
     /// Light-view pairs per tile and step (of the 32 x 32 training pairs).
     pub pairs: usize,
     pub learning_rate: f64,
+    /// The learning rate at the last step, reached from `learning_rate` by
+    /// a cosine (equal to it: constant).
+    pub final_learning_rate: f64,
     /// The gates' initial logit for the first base (0: an untrained
     /// network is the mean of its bases).
     pub gate_bias: f32,
@@ -57,6 +60,14 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
+    /// The learning rate of `step` (1..=steps): a cosine from
+    /// `learning_rate` at the first step to `final_learning_rate` at the last.
+    pub fn learning_rate_at(&self, step: usize) -> f64 {
+        let t = (step.saturating_sub(1)) as f64 / (self.steps.max(2) - 1) as f64;
+        let (first, last) = (self.learning_rate, self.final_learning_rate);
+        last + (first - last) * 0.5 * (1.0 + (std::f64::consts::PI * t.min(1.0)).cos())
+    }
+
     /// What the loss compares.
     pub fn objective(&self) -> Objective {
         Objective {
@@ -227,13 +238,14 @@ pub fn compare_on_protocol(
     }
 }
 
+/// A tensor's values as f32, whatever its element type.
+pub fn floats<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().iter::<f32>().collect()
+}
+
 /// The value of a one-element tensor (NaN if it has none).
 pub fn scalar(t: Tensor<1>) -> f32 {
-    t.into_data()
-        .try_to_vec::<f32>()
-        .ok()
-        .and_then(|v| v.first().copied())
-        .unwrap_or(f32::NAN)
+    floats(t).first().copied().unwrap_or(f32::NAN)
 }
 
 /// Validation on fixed batches of `tiles` (fixed seed, no augmentation).
@@ -428,7 +440,7 @@ pub fn train(
             ));
         }
         let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(options.learning_rate, net, grads);
+        net = optim.step(options.learning_rate_at(step), net, grads);
         let rate = (step - start) as f64 / clock.elapsed().as_secs_f64().max(1e-9);
         on_step(step, value, rate);
         let validated = step % options.validate_every == 0 || step == options.steps;

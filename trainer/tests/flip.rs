@@ -7,6 +7,7 @@ use matmip::material::srgb_to_linear;
 use matmip_trainer::data::Rng;
 use matmip_trainer::flip::flip;
 use matmip_trainer::render::V3;
+use matmip_trainer::train::scalar;
 
 /// A smooth random image with sharp features, as sRGB bytes.
 fn image(side: usize, rng: &mut Rng) -> Vec<u8> {
@@ -63,10 +64,8 @@ fn flip_matches_the_reference() {
             &linear(&test, side, &device),
             &linear(&reference, side, &device),
             FLIP_PIXELS_PER_DEGREE,
-        )
-        .into_data()
-        .try_to_vec::<f32>()
-        .expect("a scalar")[0];
+        );
+        let ours = scalar(ours);
         eprintln!("{side}x{side}: ours {ours}, reference {expected}");
         assert!(
             (ours - expected).abs() < 5e-4,

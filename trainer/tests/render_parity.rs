@@ -7,6 +7,7 @@ use matmip::brdf::tensor::from_directional;
 use matmip::brdf::{radiance, BrdfModel, PointLight, Surface};
 use matmip::eval::protocol::uniform_hemisphere;
 use matmip_trainer::render::{self, Texels, V3};
+use matmip_trainer::train::floats;
 
 struct Rng(u32);
 
@@ -28,10 +29,6 @@ fn v3(v: &[Vec3], device: &Device) -> V3<1> {
         y: tensor(v.iter().map(|p| p.y).collect(), device),
         z: tensor(v.iter().map(|p| p.z).collect(), device),
     }
-}
-
-fn values(t: Tensor<1>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().expect("f32 data")
 }
 
 #[test]
@@ -89,7 +86,7 @@ fn burn_renderer_matches_the_sdk_to_1e4() {
             tensor(intensities.clone(), &device),
             &v3(&views, &device),
         );
-        let (x, y, z) = (values(out.x), values(out.y), values(out.z));
+        let (x, y, z) = (floats(out.x), floats(out.y), floats(out.z));
         let mut worst = 0.0f32;
         for i in 0..n {
             let light = PointLight {
@@ -116,7 +113,7 @@ fn burn_renderer_matches_the_sdk_to_1e4() {
 fn tone_map_matches_the_sdk() {
     let device = matmip_trainer::cpu_device();
     let xs: Vec<f32> = (0..2000).map(|i| (i as f32 * 0.01).powi(2)).collect();
-    let ours = values(render::tone_map(tensor(xs.clone(), &device)));
+    let ours = floats(render::tone_map(tensor(xs.clone(), &device)));
     for (x, o) in xs.iter().zip(ours) {
         let sdk = matmip::brdf::tone_map(Vec3::splat(*x)).x;
         assert!((o - sdk).abs() < 1e-6, "{x}: {o} vs {sdk}");

@@ -88,6 +88,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         batch: 2,
         pairs: 2,
         learning_rate: 1e-2,
+        final_learning_rate: 1e-2,
         gate_bias: 1.0,
         seed: 3,
         out: out.clone(),

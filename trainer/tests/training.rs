@@ -22,13 +22,10 @@ const GGX: Objective = Objective {
     relative_terms: 0.0,
 };
 use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::train::floats;
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
     material_tiles(&generate(pattern, 64, 64, 4))
-}
-
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().expect("f32")
 }
 
 #[test]
@@ -45,7 +42,7 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     for (k, level) in levels.iter().enumerate() {
         let s = 32 >> (k + 1);
         assert_eq!(level.dims(), [4, s, s, 6]);
-        let v = values(level.clone());
+        let v = floats(level.clone());
         for t in v.chunks(6) {
             let (a, b, c) = (t[2], t[3], t[4]);
             assert!(
@@ -68,21 +65,21 @@ fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
         relative_to_box: floor,
         ..GGX
     };
-    let plain = values(box_loss(GGX, &b, 4))[0];
+    let plain = floats(box_loss(GGX, &b, 4))[0];
     // Box against itself: b / (b + floor) per tile and level, so 1 for a
     // floor near 0, and the plain mean / floor for a large one.
-    let near_zero = values(box_loss(relative(1e-9), &b, 4))[0];
+    let near_zero = floats(box_loss(relative(1e-9), &b, 4))[0];
     assert!(
         (near_zero - 1.0).abs() < 1e-4,
         "box relative to itself: {near_zero}"
     );
-    let large = values(box_loss(relative(1e4), &b, 4))[0] * 1e4;
+    let large = floats(box_loss(relative(1e4), &b, 4))[0] * 1e4;
     assert!(
         (large - plain).abs() < 1e-3 * plain,
         "{large} against {plain}"
     );
-    let boxed = values(box_loss(relative(0.02), &b, 4))[0];
-    let toksvig = values(base_loss(relative(0.02), &b, 4))[0];
+    let boxed = floats(box_loss(relative(0.02), &b, 4))[0];
+    let toksvig = floats(base_loss(relative(0.02), &b, 4))[0];
     // Grooves are where Toksvig differs from box: the ratio moves.
     assert!(
         (toksvig - boxed).abs() > 1e-4,
@@ -103,19 +100,19 @@ fn relative_terms_divide_each_term_by_boxs() {
     // Box against itself: each term is b / (b + fraction mean(b)), so the
     // loss is the sum of the weights for a fraction near 0.
     let weights = GGX.l1 + GGX.perceptual + GGX.flip + 2.0;
-    let near_zero = values(box_loss(relative(1e-7), &b, 4))[0];
+    let near_zero = floats(box_loss(relative(1e-7), &b, 4))[0];
     assert!(
         (near_zero - weights).abs() < 1e-3 * weights,
         "box relative to itself: {near_zero} against {weights}"
     );
     // A large fraction: each term over fraction times its batch mean.
-    let large = values(box_loss(relative(1e4), &b, 4))[0] * 1e4;
+    let large = floats(box_loss(relative(1e4), &b, 4))[0] * 1e4;
     assert!(
         (large - weights).abs() < 1e-3 * weights,
         "{large} against {weights}"
     );
-    let boxed = values(box_loss(relative(0.1), &b, 4))[0];
-    let toksvig = values(base_loss(relative(0.1), &b, 4))[0];
+    let boxed = floats(box_loss(relative(0.1), &b, 4))[0];
+    let toksvig = floats(base_loss(relative(0.1), &b, 4))[0];
     assert!(
         (toksvig - boxed).abs() > 1e-4,
         "Toksvig {toksvig} against box {boxed}"
@@ -134,9 +131,9 @@ fn the_squared_error_term_squares_the_l1_terms_differences() {
         mse,
         ..GGX
     };
-    let l1 = values(base_loss(only(1.0, 0.0), &b, 4))[0];
-    let mse = values(base_loss(only(0.0, 1.0), &b, 4))[0];
-    let both = values(base_loss(only(1.0, 1.0), &b, 4))[0];
+    let l1 = floats(base_loss(only(1.0, 0.0), &b, 4))[0];
+    let mse = floats(base_loss(only(0.0, 1.0), &b, 4))[0];
+    let both = floats(base_loss(only(1.0, 1.0), &b, 4))[0];
     // Tone-mapped differences lie in (-1, 1): their squares are smaller
     // but not zero where Toksvig differs from the truth.
     assert!(mse > 0.0 && mse < l1, "MSE term {mse} against L1 term {l1}");
@@ -153,14 +150,14 @@ fn a_tiny_run_lowers_the_loss() {
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
     let mut net = MipNet::new(FAST, 1, 1, &device);
     let mut optim = AdamConfig::new().init();
-    let first = values(mipnet_loss(GGX, &net, &b, 4))[0];
-    let baseline = values(base_loss(GGX, &b, 4))[0];
+    let first = floats(mipnet_loss(GGX, &net, &b, 4))[0];
+    let baseline = floats(base_loss(GGX, &b, 4))[0];
     for _ in 0..80 {
         let loss = mipnet_loss(GGX, &net, &b, 4);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(1e-3, net, grads);
     }
-    let last = values(mipnet_loss(GGX, &net, &b, 4))[0];
+    let last = floats(mipnet_loss(GGX, &net, &b, 4))[0];
     eprintln!("loss {first} -> {last} (Toksvig {baseline})");
     // The output layers start at zero: the untrained cascade is its base filter.
     assert!(
@@ -194,7 +191,7 @@ fn export_and_reload_give_the_same_outputs() {
         .load_from(&mut SafetensorsStore::from_file(&tmp))
         .expect("load");
     let _ = std::fs::remove_file(&tmp);
-    let out = |n: &MipNet| values(cascade(n, &b.level0, &b.bases)[2].clone());
+    let out = |n: &MipNet| floats(cascade(n, &b.level0, &b.bases)[2].clone());
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(
         out(&net),
@@ -224,6 +221,7 @@ fn training_checkpoints_resumes_and_exports() {
         batch: 2,
         pairs: 2,
         learning_rate: 1e-3,
+        final_learning_rate: 1e-4,
         gate_bias: 0.0,
         seed: 1,
         out: out.clone(),
@@ -270,6 +268,14 @@ fn training_checkpoints_resumes_and_exports() {
         serde_json::from_str(&std::fs::read_to_string(out.join("mipnet-ggx-fast.json")).unwrap())
             .unwrap();
     assert_eq!(meta["format_version"], matmip::mipnet::FORMAT_VERSION);
+    // The learning rate falls by a cosine from --lr at step 1 to --lr-final at the last.
+    let rates = [1, 3, 5].map(|s| options.learning_rate_at(s));
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+    assert!(
+        close(rates[0], 1e-3) && close(rates[1], 5.5e-4) && close(rates[2], 1e-4),
+        "{rates:?}"
+    );
+    assert_eq!(meta["training"]["final_learning_rate"], 1e-4);
     assert_eq!(meta["base_filters"], serde_json::json!(["toksvig"]));
     assert_eq!(
         (meta["width_a"].as_u64(), meta["width_b"].as_u64()),

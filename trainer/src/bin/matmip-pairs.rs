@@ -14,6 +14,7 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
 use matmip_trainer::loss::{mipnet_loss, Objective};
 use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::train::scalar;
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
@@ -45,13 +46,7 @@ fn main() {
         let t = Instant::now();
         let b = batch(model, &shipped.bases, &tiles, pairs, rng, &device);
         let loss = mipnet_loss(objective, &net, &b, pairs);
-        let value = loss
-            .clone()
-            .into_data()
-            .try_to_vec::<f32>()
-            .ok()
-            .and_then(|v| v.first().copied())
-            .unwrap_or(f32::NAN) as f64;
+        let value = scalar(loss.clone()) as f64;
         let _ = loss.backward();
         (value, t.elapsed().as_secs_f64())
     };

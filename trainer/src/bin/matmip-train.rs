@@ -44,6 +44,10 @@ struct Args {
     pairs: usize,
     #[arg(long, default_value_t = 1e-4)]
     lr: f64,
+    /// Learning rate at the last step, reached from --lr by a cosine
+    /// (default: --lr, constant).
+    #[arg(long)]
+    lr_final: Option<f64>,
     /// Initial gate logit of the first --base (0: an untrained network is
     /// the mean of its bases; 2 with two bases: 88 % the first).
     #[arg(long, default_value_t = 0.0)]
@@ -68,8 +72,8 @@ struct Args {
     #[arg(long)]
     dataset: Vec<String>,
     /// The analytic filters whose learned per-texel blend the networks'
-    /// residuals sit on, comma-separated (1 to 4 of box, toksvig, lean,
-    /// sggx-linear).
+    /// residuals sit on, comma-separated (1 to 4 analytic filters of
+    /// `matmip mips --filter`, e.g. albedo-weighted,sggx-weighted).
     #[arg(long, default_value = "toksvig", value_delimiter = ',')]
     base: Vec<String>,
     /// Weight of the loss's L1 term (tone-mapped radiance).
@@ -407,6 +411,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         batch: args.batch,
         pairs: args.pairs,
         learning_rate: args.lr,
+        final_learning_rate: args.lr_final.unwrap_or(args.lr),
         gate_bias: args.gate_bias,
         seed: args.seed,
         out: args.out.clone(),
