@@ -8,7 +8,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{Filter, ToksvigVariant};
 use matmip_trainer::cascade::{cascade, EPS};
-use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Rng, Tile};
+use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile};
 use matmip_trainer::loss::{base_loss, box_loss, mipnet_loss, Objective};
 
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
@@ -26,6 +26,22 @@ use matmip_trainer::train::floats;
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
     material_tiles(&generate(pattern, 64, 64, 4))
+}
+
+/// A batch of grooves tiles over Toksvig, 4 pairs each: grooves are where
+/// Toksvig differs from box.
+fn grooves_batch() -> Batch {
+    let tiles = training_tiles(Pattern::Grooves);
+    let device = matmip_trainer::cpu_device();
+    batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device)
+}
+
+/// Box's and Toksvig's loss under `objective` on `b`.
+fn box_and_toksvig(objective: Objective, b: &Batch) -> (f32, f32) {
+    (
+        floats(box_loss(objective, b, 4))[0],
+        floats(base_loss(objective, b, 4))[0],
+    )
 }
 
 #[test]
@@ -58,9 +74,7 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
 
 #[test]
 fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
-    let device = matmip_trainer::cpu_device();
-    let tiles = training_tiles(Pattern::Grooves);
-    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let b = grooves_batch();
     let relative = |floor| Objective {
         relative_to_box: floor,
         ..GGX
@@ -78,8 +92,7 @@ fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
         (large - plain).abs() < 1e-3 * plain,
         "{large} against {plain}"
     );
-    let boxed = floats(box_loss(relative(0.02), &b, 4))[0];
-    let toksvig = floats(base_loss(relative(0.02), &b, 4))[0];
+    let (boxed, toksvig) = box_and_toksvig(relative(0.02), &b);
     // Grooves are where Toksvig differs from box: the ratio moves.
     assert!(
         (toksvig - boxed).abs() > 1e-4,
@@ -89,9 +102,7 @@ fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
 
 #[test]
 fn relative_terms_divide_each_term_by_boxs() {
-    let device = matmip_trainer::cpu_device();
-    let tiles = training_tiles(Pattern::Grooves);
-    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let b = grooves_batch();
     let relative = |fraction| Objective {
         mse: 2.0,
         relative_terms: fraction,
@@ -111,8 +122,7 @@ fn relative_terms_divide_each_term_by_boxs() {
         (large - weights).abs() < 1e-3 * weights,
         "{large} against {weights}"
     );
-    let boxed = floats(box_loss(relative(0.1), &b, 4))[0];
-    let toksvig = floats(base_loss(relative(0.1), &b, 4))[0];
+    let (boxed, toksvig) = box_and_toksvig(relative(0.1), &b);
     assert!(
         (toksvig - boxed).abs() > 1e-4,
         "Toksvig {toksvig} against box {boxed}"
@@ -121,9 +131,7 @@ fn relative_terms_divide_each_term_by_boxs() {
 
 #[test]
 fn the_squared_error_term_squares_the_l1_terms_differences() {
-    let device = matmip_trainer::cpu_device();
-    let tiles = training_tiles(Pattern::Grooves);
-    let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
+    let b = grooves_batch();
     let only = |l1, mse| Objective {
         l1,
         perceptual: 0.0,
