@@ -63,7 +63,7 @@ impl TrainOptions {
     /// The learning rate of `step` (1..=steps): a cosine from
     /// `learning_rate` at the first step to `final_learning_rate` at the last.
     pub fn learning_rate_at(&self, step: usize) -> f64 {
-        let t = (step.saturating_sub(1)) as f64 / (self.steps.max(2) - 1) as f64;
+        let t = step.saturating_sub(1) as f64 / (self.steps.max(2) - 1) as f64;
         let (first, last) = (self.learning_rate, self.final_learning_rate);
         last + (first - last) * 0.5 * (1.0 + (std::f64::consts::PI * t.min(1.0)).cos())
     }

@@ -2,7 +2,6 @@
 //! lower the loss; export and reload give the same outputs.
 
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
