@@ -187,6 +187,7 @@ fn the_distillation_term_alone_pulls_the_cascade_to_the_oracle() {
         batch: 4,
         pairs: 2,
         learning_rate: 1e-2,
+        final_learning_rate: 1e-2,
         gate_bias: 2.0,
         seed: 2,
         out: scratch("train"),
