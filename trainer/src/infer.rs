@@ -50,7 +50,7 @@ pub fn stitch(levels: &mut [Material], first: usize, predicted: Vec<Level>) {
     let cols = (levels[0].width / TILE) as usize;
     for (k, level) in predicted.into_iter().enumerate() {
         let [n, s, _, _] = level.dims();
-        let values = crate::train::floats(level);
+        let values = crate::floats(level);
         let target = &mut levels[k + 1];
         for t in 0..n {
             let (tx, ty) = ((first + t) % cols, (first + t) / cols);

@@ -19,11 +19,21 @@ pub mod render;
 pub mod tiles;
 pub mod train;
 
-use burn::prelude::Device;
+use burn::prelude::{Device, Tensor};
 
 /// The CPU device of the ndarray backend, the project's chosen backend
 /// (burn 0.22 marks it deprecated in favour of `flex`; we keep ndarray).
 #[allow(deprecated)]
 pub fn cpu_device() -> Device {
     Device::ndarray()
+}
+
+/// A tensor's values as f32, whatever its element type.
+pub fn floats<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().iter::<f32>().collect()
+}
+
+/// The value of a one-element tensor (NaN if it has none).
+pub fn scalar(t: Tensor<1>) -> f32 {
+    floats(t).first().copied().unwrap_or(f32::NAN)
 }

@@ -118,6 +118,7 @@ fn tile_losses(
     weighted_sum(tile_terms(objective, level, targets, pairs))
 }
 
+/// Each term times its weight, summed.
 fn weighted_sum(terms: Vec<(f32, Tensor<1>)>) -> Tensor<1> {
     terms
         .into_iter()

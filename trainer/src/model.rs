@@ -117,7 +117,7 @@ impl MipNet {
             let mut values = last
                 .bias
                 .as_ref()
-                .map(|b| crate::train::floats(b.val()))
+                .map(|b| crate::floats(b.val()))
                 .unwrap_or_else(|| vec![0.0; outputs]);
             values.resize(outputs, 0.0);
             values[OUTPUTS] = logit;

@@ -18,7 +18,7 @@ use crate::data::{batch, batch_under, material_tiles, Batch, Rng, Tile};
 use crate::infer::{box_levels, stitch};
 use crate::loss::{levels_loss, levels_tile_loss, Objective};
 use crate::model::OUTPUTS;
-use crate::train::{floats, scalar};
+use crate::{floats, scalar};
 
 /// Adam's learning rate on the texels, unless told otherwise.
 pub const LEARNING_RATE: f64 = 3e-3;

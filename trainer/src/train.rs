@@ -17,6 +17,7 @@ use crate::data::{batch, draw, Rng, Tile};
 use crate::distill::{draw_taught, target_loss, Taught};
 use crate::loss::{box_loss, levels_loss, mipnet_loss, Objective};
 use crate::model::{MipNet, Preset};
+use crate::scalar;
 
 /// How to train.
 #[derive(Clone, Debug)]
@@ -236,16 +237,6 @@ pub fn compare_on_protocol(
         materials: per_method[0].len(),
         methods,
     }
-}
-
-/// A tensor's values as f32, whatever its element type.
-pub fn floats<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data().iter::<f32>().collect()
-}
-
-/// The value of a one-element tensor (NaN if it has none).
-pub fn scalar(t: Tensor<1>) -> f32 {
-    floats(t).first().copied().unwrap_or(f32::NAN)
 }
 
 /// Validation on fixed batches of `tiles` (fixed seed, no augmentation).

@@ -7,7 +7,7 @@ use matmip::material::srgb_to_linear;
 use matmip_trainer::data::Rng;
 use matmip_trainer::flip::flip;
 use matmip_trainer::render::V3;
-use matmip_trainer::train::scalar;
+use matmip_trainer::scalar;
 
 /// A smooth random image with sharp features, as sRGB bytes.
 fn image(side: usize, rng: &mut Rng) -> Vec<u8> {

@@ -6,8 +6,8 @@ use glam::Vec3;
 use matmip::brdf::tensor::from_directional;
 use matmip::brdf::{radiance, BrdfModel, PointLight, Surface};
 use matmip::eval::protocol::uniform_hemisphere;
+use matmip_trainer::floats;
 use matmip_trainer::render::{self, Texels, V3};
-use matmip_trainer::train::floats;
 
 struct Rng(u32);
 

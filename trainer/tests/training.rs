@@ -20,8 +20,8 @@ const GGX: Objective = Objective {
     relative_to_box: 0.0,
     relative_terms: 0.0,
 };
+use matmip_trainer::floats;
 use matmip_trainer::model::{MipNet, FAST};
-use matmip_trainer::train::floats;
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
     material_tiles(&generate(pattern, 64, 64, 4))

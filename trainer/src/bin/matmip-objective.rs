@@ -13,7 +13,8 @@ use matmip::mip::Filter;
 use matmip_trainer::data::{batch, material_tiles, Rng};
 use matmip_trainer::loss::{base_loss, Objective};
 use matmip_trainer::procedural::validation_groups;
-use matmip_trainer::train::{scalar, COMPARED as FILTERS};
+use matmip_trainer::scalar;
+use matmip_trainer::train::COMPARED as FILTERS;
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
 const SIDE: u32 = 256;

@@ -14,7 +14,7 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
 use matmip_trainer::loss::{mipnet_loss, Objective};
 use matmip_trainer::model::{MipNet, FAST};
-use matmip_trainer::train::scalar;
+use matmip_trainer::scalar;
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
