@@ -46,9 +46,10 @@ impl Tile {
     }
 }
 
-/// Every aligned tile of `m`, placed where it lies on `m`'s plane.
-pub fn material_tiles(m: &Material) -> Vec<Tile> {
-    placed_tiles(m)
+/// Every aligned `side x side` tile of `m`, placed where it lies on `m`'s
+/// plane ([`placed_tiles`]).
+pub fn material_tiles(m: &Material, side: u32) -> Vec<Tile> {
+    placed_tiles(m, side)
         .into_iter()
         .map(|(level0, placement)| Tile::new(level0, placement))
         .collect()

@@ -17,7 +17,6 @@ use crate::data::{level_tensor, Rng, Tile, LEVELS};
 use crate::infer::stitch;
 use crate::model::OUTPUTS;
 use crate::oracle::{fit_tiles_scored, OracleOptions};
-use crate::tiles::TILE;
 
 /// A training tile and the oracle's levels 1..=5 of it.
 #[derive(Clone, Debug)]
@@ -148,8 +147,12 @@ pub fn save(taught: &[Taught], path: &Path) -> Result<(), String> {
 /// the file is missing or does not hold exactly these tiles' levels.
 pub fn load(tiles: &[Tile], path: &Path) -> Option<Vec<Taught>> {
     let bytes = std::fs::read(path).ok()?;
-    let texels: usize = (1..=LEVELS).map(|k| (TILE as usize >> k).pow(2)).sum();
-    if bytes.len() != tiles.len() * texels * 6 * 4 {
+    let texels: usize = tiles
+        .iter()
+        .flat_map(|t| &t.levels[1..=LEVELS])
+        .map(|level| level.normal.len())
+        .sum();
+    if bytes.len() != texels * 6 * 4 {
         return None;
     }
     let mut values = bytes

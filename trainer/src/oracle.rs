@@ -18,6 +18,7 @@ use crate::data::{batch, batch_under, material_tiles, Batch, Rng, Tile};
 use crate::infer::{box_levels, stitch};
 use crate::loss::{levels_loss, levels_tile_loss, Objective};
 use crate::model::OUTPUTS;
+use crate::tiles::TILE;
 use crate::{floats, scalar};
 
 /// Adam's learning rate on the texels, unless told otherwise.
@@ -73,7 +74,7 @@ pub fn oracle_levels(
     stitch(
         &mut levels,
         0,
-        fit_tiles(options, &material_tiles(m), on_step),
+        fit_tiles(options, &material_tiles(m, TILE), on_step),
     );
     levels
 }

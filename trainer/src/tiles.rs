@@ -1,14 +1,16 @@
-//! Training tiles: `TILE x TILE` blocks aligned to the 32-texel grid of the
-//! full map, so a tile's mip levels are exactly the full map's levels there.
+//! Training tiles: square blocks (32x32, or a multiple of 32 on a side)
+//! aligned to the 32-texel grid of the full map, so a tile's mip levels are
+//! exactly the full map's levels there.
 
 use matmip::Material;
 
-/// Side of a training tile: five levels (32 -> 1) of the cascade.
+/// Side of the cascade's unit, and of a training tile unless a run asks
+/// for larger ones: five levels (32 -> 1).
 pub const TILE: u32 = 32;
 
-/// The tile whose top-left texel is `(tx * TILE, ty * TILE)`.
-pub fn tile(m: &Material, tx: u32, ty: u32) -> Material {
-    m.crop(tx * TILE, ty * TILE, TILE, TILE)
+/// The `side x side` tile whose top-left texel is `(tx * side, ty * side)`.
+pub fn tile(m: &Material, tx: u32, ty: u32, side: u32) -> Material {
+    m.crop(tx * side, ty * side, side, side)
 }
 
 /// Where a tile's level-0 texels sit on the plane of the material it was
@@ -53,23 +55,25 @@ impl Placement {
     }
 }
 
-/// Every whole aligned tile of `m` with its placement, row by row.
-pub fn placed_tiles(m: &Material) -> Vec<(Material, Placement)> {
-    let (cols, rows) = (m.width / TILE, m.height / TILE);
+/// Every whole aligned `side x side` tile of `m` with its placement, row by
+/// row (`side` a multiple of [`TILE`]). Larger tiles give the loss larger
+/// images at the coarse levels (a 64x64 tile's level 5 is 2x2), closer to
+/// what the evaluation renders of a whole material.
+pub fn placed_tiles(m: &Material, side: u32) -> Vec<(Material, Placement)> {
+    let (cols, rows) = (m.width / side, m.height / side);
     (0..rows)
         .flat_map(|ty| (0..cols).map(move |tx| (tx, ty)))
-        .map(|(tx, ty)| (tile(m, tx, ty), Placement::of_crop(m, tx * TILE, ty * TILE)))
+        .map(|(tx, ty)| {
+            let placement = Placement::of_crop(m, tx * side, ty * side);
+            (tile(m, tx, ty, side), placement)
+        })
         .collect()
 }
 
 /// Every whole aligned tile of `m`, row by row (a partial last row or
 /// column of tiles is left out).
 pub fn tiles(m: &Material) -> Vec<Material> {
-    let (cols, rows) = (m.width / TILE, m.height / TILE);
-    (0..rows)
-        .flat_map(|ty| (0..cols).map(move |tx| (tx, ty)))
-        .map(|(tx, ty)| tile(m, tx, ty))
-        .collect()
+    placed_tiles(m, TILE).into_iter().map(|(t, _)| t).collect()
 }
 
 #[cfg(test)]
@@ -83,18 +87,30 @@ mod tests {
         use matmip::eval::plane::{composed_footprints, Plane};
         let m = bricks(128, 64, 3);
         let plane = Plane::of(&m);
-        let placed = placed_tiles(&m);
-        assert_eq!(placed.len(), 8);
-        for k in 0..=5 {
-            let (xs, ys) = (
-                plane.xs(&composed_footprints(128, k)),
-                plane.ys(&composed_footprints(64, k)),
-            );
-            let s = (TILE >> k) as usize;
-            let (_, p) = placed[5]; // tx = 1, ty = 1
-            let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
-            assert!(close(&p.xs(k, s), &xs[s..2 * s]), "level {k} columns");
-            assert!(close(&p.ys(k, s), &ys[s..2 * s]), "level {k} rows");
+        // (side, tiles, the tile checked, its column and row)
+        for (side, count, index, tx, ty) in [(TILE, 8, 5, 1, 1), (2 * TILE, 2, 1, 1, 0)] {
+            let placed = placed_tiles(&m, side);
+            assert_eq!(placed.len(), count);
+            let (tile, p) = &placed[index];
+            assert_eq!((tile.width, tile.height), (side, side));
+            for k in 0..=5 {
+                let (xs, ys) = (
+                    plane.xs(&composed_footprints(128, k)),
+                    plane.ys(&composed_footprints(64, k)),
+                );
+                let s = (side >> k) as usize;
+                let close =
+                    |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+                let (x0, y0) = (tx * s, ty * s);
+                assert!(
+                    close(&p.xs(k, s), &xs[x0..x0 + s]),
+                    "side {side} level {k} columns"
+                );
+                assert!(
+                    close(&p.ys(k, s), &ys[y0..y0 + s]),
+                    "side {side} level {k} rows"
+                );
+            }
         }
     }
 

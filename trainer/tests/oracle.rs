@@ -12,6 +12,7 @@ use matmip_trainer::distill::{load, save, teach};
 use matmip_trainer::loss::Objective;
 use matmip_trainer::model::FAST;
 use matmip_trainer::oracle::{fit_tiles_scored, oracle_levels, OracleOptions};
+use matmip_trainer::tiles::TILE;
 use matmip_trainer::train::{train, TrainOptions};
 
 fn options(steps: usize) -> OracleOptions {
@@ -91,9 +92,9 @@ fn fitting_under_the_protocol_configurations_lowers_the_loss() {
 fn a_teacher_of_two_starts_keeps_each_tiles_better_fit() {
     // Rough and smoother tiles: without steps each fit is its start filter,
     // scored on the same pairs.
-    let mut tiles = material_tiles(&generate(Pattern::Rock, 32, 32, 3));
+    let mut tiles = material_tiles(&generate(Pattern::Rock, 32, 32, 3), TILE);
     for (pattern, seed) in [(Pattern::Noise, 4), (Pattern::BrushedMetal, 6)] {
-        tiles.extend(material_tiles(&generate(pattern, 32, 32, seed)));
+        tiles.extend(material_tiles(&generate(pattern, 32, 32, seed), TILE));
     }
     let starts = [Filter::Box, Filter::SggxWeighted];
     let scored = starts.map(|start| {
@@ -142,7 +143,7 @@ fn scratch(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn taught_levels_round_trip_through_the_run_folder() {
-    let tiles = material_tiles(&generate(Pattern::Gravel, 64, 32, 2));
+    let tiles = material_tiles(&generate(Pattern::Gravel, 64, 32, 2), TILE);
     let taught = teach(&options(3), &[], &tiles, &mut |_, _| {});
     assert_eq!(taught.len(), 2);
     assert_eq!(taught[0].levels.len(), 5);
@@ -164,7 +165,7 @@ fn taught_levels_round_trip_through_the_run_folder() {
 
 #[test]
 fn the_distillation_term_alone_pulls_the_cascade_to_the_oracle() {
-    let tiles = material_tiles(&generate(Pattern::Rock, 64, 64, 3));
+    let tiles = material_tiles(&generate(Pattern::Rock, 64, 64, 3), TILE);
     // Without steps the oracle's levels are its start filter's,
     // sggx-weighted: the second base, which the gate starts at 12 % of, so
     // the network can reach the targets.

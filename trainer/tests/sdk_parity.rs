@@ -10,6 +10,7 @@ use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model};
 use matmip::Material;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::tiles::TILE;
 
 /// Both run the same f32 maths with different summation orders (burn's
 /// matmul vs the SDK's loops), carried down five levels.
@@ -67,7 +68,8 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     use matmip_trainer::train::{train, TrainOptions};
     let out = std::env::temp_dir().join(format!("matmip-parity-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let tiles: Vec<_> = matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2));
+    let tiles: Vec<_> =
+        matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2), TILE);
     // Two bases: the gate's softmax runs in both, after three steps away from zero.
     let bases = vec![
         matmip::mip::Filter::from_name("toksvig").unwrap(),

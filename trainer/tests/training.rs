@@ -8,7 +8,11 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{Filter, ToksvigVariant};
 use matmip_trainer::cascade::{cascade, EPS};
 use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile};
+use matmip_trainer::floats;
+use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::loss::{base_loss, box_loss, mipnet_loss, Objective};
+use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::tiles::TILE;
 
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
 const GGX: Objective = Objective {
@@ -20,11 +24,9 @@ const GGX: Objective = Objective {
     relative_to_box: 0.0,
     relative_terms: 0.0,
 };
-use matmip_trainer::floats;
-use matmip_trainer::model::{MipNet, FAST};
 
 fn training_tiles(pattern: Pattern) -> Vec<Tile> {
-    material_tiles(&generate(pattern, 64, 64, 4))
+    material_tiles(&generate(pattern, 64, 64, 4), TILE)
 }
 
 /// A batch of grooves tiles over Toksvig, 4 pairs each: grooves are where
@@ -67,6 +69,41 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
                 "{t:?}"
             );
             assert!(t[0] * t[0] + t[1] * t[1] <= 0.999 * 0.999 + 1e-5);
+        }
+    }
+}
+
+/// The cascade is local to aligned 32x32 blocks, so a network trained on
+/// larger tiles (`matmip-train --tile-side 64`) computes on them what
+/// inference, tile by 32x32 tile, computes on the whole material.
+#[test]
+fn a_large_tiles_cascade_is_the_whole_materials_inference() {
+    let device = matmip_trainer::cpu_device();
+    let model = matmip::mipnet::Model::builtin(BrdfModel::Ggx).expect("built-in model");
+    let mut net = MipNet::new(FAST, model.bases.len(), 1, &device);
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../sdk/models/mipnet-ggx-fast.safetensors"
+    );
+    net.load_from(&mut SafetensorsStore::from_file(path))
+        .expect("the shipped model loads into the trainer");
+    let m = generate(Pattern::Rock, 64, 64, 7);
+    let tile = &material_tiles(&m, 2 * TILE)[0].levels[0];
+    let levels = cascade(
+        &net,
+        &level_tensor(&[tile], &device),
+        &base_levels(&model.bases, &[tile], &device),
+    );
+    let inferred = mipnet_levels(&net, &model.bases, &m, &device);
+    for (k, level) in levels.iter().enumerate() {
+        let texels = floats(level.clone());
+        let whole = &inferred[k + 1];
+        for (i, (n, s)) in whole.normal.iter().zip(&whole.roughness).enumerate() {
+            let expected = [n[0], n[1], s.a, s.b, s.c];
+            for (c, e) in expected.iter().enumerate() {
+                let d = (texels[6 * i + c] - e).abs();
+                assert!(d < 1e-5, "level {} texel {i} channel {c}: {d}", k + 1);
+            }
         }
     }
 }

@@ -1,19 +1,25 @@
 //! `matmip-objective`: each term of the training objective (L1, the color
-//! stand-in, FLIP) for each analytic filter, on the 32x32 tiles of the
-//! scan-like validation materials and of any material folders given: how
-//! the loss would rank the filters, to set beside the evaluation's FLIP.
+//! stand-in, FLIP, FLIP per level) for each analytic filter and the BRDF's
+//! built-in MIPNet, on the 32x32 tiles of the scan-like validation materials
+//! and of any material folders given: how the loss would rank the filters,
+//! to set beside the evaluation's FLIP.
 //!
-//!     matmip-objective [--brdf ggx|beckmann|as] [MATERIAL_DIR...]
+//!     matmip-objective [--brdf ggx|beckmann|as] [--tile-side N] [MATERIAL_DIR...]
 
 use std::process::ExitCode;
 
+use burn::prelude::Device;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
-use matmip_trainer::data::{batch, material_tiles, Rng};
-use matmip_trainer::loss::{base_loss, Objective};
+use matmip_trainer::cascade::{cascade, Level};
+use matmip_trainer::data::{batch, material_tiles, Batch, Rng, LEVELS};
+use matmip_trainer::loss::{levels_loss, Objective};
+use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::procedural::validation_groups;
 use matmip_trainer::scalar;
+use matmip_trainer::tiles::TILE;
 use matmip_trainer::train::COMPARED as FILTERS;
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
@@ -22,16 +28,18 @@ const PAIRS: usize = 16;
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let mut brdf = BrdfModel::Ggx;
-    if let Some(i) = args.iter().position(|a| a == "--brdf") {
-        let name = args.get(i + 1).cloned().unwrap_or_default();
-        let Some(b) = BrdfModel::from_name(&name) else {
-            eprintln!("matmip-objective: unknown BRDF {name:?}");
-            return ExitCode::from(2);
-        };
-        brdf = b;
+    let mut option = |flag: &str| -> Option<String> {
+        let i = args.iter().position(|a| a == flag)?;
+        let value = args.get(i + 1).cloned().unwrap_or_default();
         args.drain(i..(i + 2).min(args.len()));
-    }
+        Some(value)
+    };
+    let brdf = option("--brdf").map_or(Some(BrdfModel::Ggx), |n| BrdfModel::from_name(&n));
+    let side = option("--tile-side").map_or(Some(TILE), |s| s.parse().ok());
+    let (Some(brdf), Some(side)) = (brdf, side.filter(|s| *s >= TILE && s % TILE == 0)) else {
+        eprintln!("matmip-objective: expected --brdf ggx|beckmann|as and --tile-side a multiple of {TILE}");
+        return ExitCode::from(2);
+    };
     let mut groups: Vec<(String, Vec<matmip::Material>)> = validation_groups(SIDE)
         .into_iter()
         .filter(|(name, _)| name.starts_with("scan-like"))
@@ -49,7 +57,58 @@ fn main() -> ExitCode {
         }
     }
     let device = matmip_trainer::cpu_device();
-    let term = |l1, perceptual, flip| Objective {
+    let net = match builtin_net(brdf, &device) {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("matmip-objective: {e}");
+            return ExitCode::from(13);
+        }
+    };
+    let mut methods: Vec<(&str, Vec<Filter>)> = FILTERS
+        .iter()
+        .filter_map(|&f| Some((f, vec![Filter::from_name(f)?])))
+        .collect();
+    methods.push(("mipnet", net.1.clone()));
+    println!(
+        "| group | filter | L1 | color | FLIP | FLIP at levels 1-5 |\n|---|---|---|---|---|---|"
+    );
+    for (name, materials) in &groups {
+        let tiles: Vec<_> = materials
+            .iter()
+            .flat_map(|m| material_tiles(m, side))
+            .collect();
+        for (method, bases) in &methods {
+            let mut sums = [0.0f32; 3 + LEVELS];
+            let mut rng = Rng(0x5eed);
+            let chunks = tiles.chunks(16).count().max(1);
+            for chunk in tiles.chunks(16) {
+                let b = batch(brdf, bases, chunk, PAIRS, &mut rng, &device);
+                let levels = if *method == "mipnet" {
+                    cascade(&net.0, &b.level0, &b.bases)
+                } else {
+                    b.bases.clone()
+                };
+                for (s, t) in sums.iter_mut().zip(terms(brdf, &levels, &b)) {
+                    *s += t;
+                }
+            }
+            let sums = sums.map(|s| s / chunks as f32);
+            let per_level: Vec<String> = sums[3..].iter().map(|f| format!("{f:.4}")).collect();
+            println!(
+                "| {name} | {method} | {:.5} | {:.5} | {:.5} | {} |",
+                sums[0],
+                sums[1],
+                sums[2],
+                per_level.join(" / ")
+            );
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+/// The objective with one term's weight at 1, the others at 0.
+fn single_term(brdf: BrdfModel, l1: f32, perceptual: f32, flip: f32) -> Objective {
+    Objective {
         brdf,
         l1,
         perceptual,
@@ -57,30 +116,36 @@ fn main() -> ExitCode {
         mse: 0.0,
         relative_to_box: 0.0,
         relative_terms: 0.0,
-    };
-    println!("| group | filter | L1 | color | FLIP |\n|---|---|---|---|---|");
-    for (name, materials) in &groups {
-        let tiles: Vec<_> = materials.iter().flat_map(material_tiles).collect();
-        for f in FILTERS {
-            let Some(filter) = Filter::from_name(f) else {
-                continue;
-            };
-            let mut sums = [0.0f32; 3];
-            let mut rng = Rng(0x5eed);
-            let chunks = tiles.chunks(16).count().max(1);
-            for chunk in tiles.chunks(16) {
-                let b = batch(brdf, &[filter], chunk, PAIRS, &mut rng, &device);
-                for (s, o) in sums.iter_mut().zip([
-                    term(1.0, 0.0, 0.0),
-                    term(0.0, 1.0, 0.0),
-                    term(0.0, 0.0, 1.0),
-                ]) {
-                    *s += scalar(base_loss(o, &b, PAIRS));
-                }
-            }
-            let [l1, color, flip] = sums.map(|s| s / chunks as f32);
-            println!("| {name} | {f} | {l1:.5} | {color:.5} | {flip:.5} |");
-        }
     }
-    ExitCode::SUCCESS
+}
+
+/// L1, the color term and FLIP of `levels` (1..=5), means over levels, then
+/// FLIP at each level (the mean over the first k levels unrolled).
+fn terms(brdf: BrdfModel, levels: &[Level], b: &Batch) -> Vec<f32> {
+    let mean = |o: Objective, k: usize| scalar(levels_loss(o, &levels[..k], b, PAIRS));
+    let flip = single_term(brdf, 0.0, 0.0, 1.0);
+    let mut out = vec![
+        mean(single_term(brdf, 1.0, 0.0, 0.0), levels.len()),
+        mean(single_term(brdf, 0.0, 1.0, 0.0), levels.len()),
+        mean(flip, levels.len()),
+    ];
+    let prefix: Vec<f32> = (1..=levels.len())
+        .map(|k| mean(flip, k) * k as f32)
+        .collect();
+    out.extend((0..prefix.len()).map(|k| prefix[k] - if k == 0 { 0.0 } else { prefix[k - 1] }));
+    out
+}
+
+/// The BRDF's built-in MIPNet as a trainer network, with its base filters.
+fn builtin_net(brdf: BrdfModel, device: &Device) -> Result<(MipNet, Vec<Filter>), String> {
+    let shipped = matmip::mipnet::Model::builtin(brdf).map_err(|e| e.to_string())?;
+    let path = format!(
+        "{}/../sdk/models/mipnet-{}-fast.safetensors",
+        env!("CARGO_MANIFEST_DIR"),
+        brdf.name()
+    );
+    let mut net = MipNet::new(FAST, shipped.bases.len(), 1, device);
+    net.load_from(&mut SafetensorsStore::from_file(&path))
+        .map_err(|e| format!("{path}: {e:?}"))?;
+    Ok((net, shipped.bases))
 }

@@ -15,6 +15,7 @@ use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
 use matmip_trainer::loss::{mipnet_loss, Objective};
 use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::scalar;
+use matmip_trainer::tiles::TILE;
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
@@ -24,7 +25,7 @@ fn main() {
     );
     let pool: Vec<Tile> = Pattern::ALL
         .iter()
-        .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77)))
+        .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77), TILE))
         .collect();
     let mut rng = Rng(5);
     let tiles = draw(&pool, 16, &mut rng);

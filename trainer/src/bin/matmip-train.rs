@@ -16,6 +16,7 @@ use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{training_materials, validation_groups};
+use matmip_trainer::tiles::TILE;
 use matmip_trainer::train::{train, TrainOptions};
 
 #[derive(Parser)]
@@ -100,6 +101,11 @@ struct Args {
     /// Side the protocol's validation materials are cut to (whole when larger than the map).
     #[arg(long, default_value_t = 1024)]
     protocol_size: u32,
+    /// Side of the training and validation tiles (a multiple of 32): larger
+    /// tiles give the loss larger images at the coarse levels, as the
+    /// evaluation renders them; the cascade is the same.
+    #[arg(long, default_value_t = TILE)]
+    tile_side: u32,
     /// Most training tiles taken from one data-set material (spread over it).
     #[arg(long, default_value_t = 48)]
     tiles_per_material: usize,
@@ -142,8 +148,11 @@ fn dataset_spec(spec: &str, tiles: usize, protocol: usize) -> Option<(PathBuf, u
     }
 }
 
-fn pool(materials: &[matmip::Material]) -> Vec<Tile> {
-    materials.iter().flat_map(material_tiles).collect()
+fn pool(materials: &[matmip::Material], side: u32) -> Vec<Tile> {
+    materials
+        .iter()
+        .flat_map(|m| material_tiles(m, side))
+        .collect()
 }
 
 /// Tiles and protocol materials of a `matmip-dataset` folder.
@@ -156,8 +165,8 @@ struct DatasetTiles {
 }
 
 /// Up to `n` tiles spread evenly over all of `m`'s aligned tiles.
-fn spread(m: &matmip::Material, n: usize) -> Vec<Tile> {
-    let all = material_tiles(m);
+fn spread(m: &matmip::Material, n: usize, side: u32) -> Vec<Tile> {
+    let all = material_tiles(m, side);
     let step = all.len().div_ceil(n.max(1)).max(1);
     all.into_iter().step_by(step).take(n).collect()
 }
@@ -167,6 +176,7 @@ fn load_dataset(
     per_material: usize,
     protocol: usize,
     protocol_size: u32,
+    side: u32,
 ) -> Result<DatasetTiles, String> {
     let text = std::fs::read_to_string(dir.join("index.json")).map_err(|e| e.to_string())?;
     let index: matmip_trainer::dataset::Index =
@@ -187,10 +197,12 @@ fn load_dataset(
     let mut validation_seen = 0;
     for entry in &index.materials {
         let m = match load_folder(&entry.folder, &LoadOptions::default()) {
-            Ok((m, _)) if m.width >= 32 && m.height >= 32 => m,
+            Ok((m, _)) if m.width >= side && m.height >= side => m,
             Ok(_) => {
-                out.skipped
-                    .push((entry.folder.clone(), "smaller than one 32x32 tile".into()));
+                out.skipped.push((
+                    entry.folder.clone(),
+                    format!("smaller than one {side}x{side} tile"),
+                ));
                 continue;
             }
             Err(e) => {
@@ -200,7 +212,7 @@ fn load_dataset(
         };
         out.loaded += 1;
         if entry.split == "validation" {
-            out.validation.extend(spread(&m, per_material / 4));
+            out.validation.extend(spread(&m, per_material / 4, side));
             if validation_seen % protocol_every == 0 && out.protocol.len() < protocol {
                 let side = |s: u32| s.min(protocol_size) / 32 * 32;
                 out.protocol
@@ -208,7 +220,7 @@ fn load_dataset(
             }
             validation_seen += 1;
         } else {
-            out.train.extend(spread(&m, per_material));
+            out.train.extend(spread(&m, per_material, side));
         }
     }
     Ok(out)
@@ -266,13 +278,17 @@ struct Data {
 
 /// The procedural materials, the `--data` folders and the `--dataset` sets.
 fn gather(args: &Args) -> Result<Data, Stop> {
-    let mut train = pool(&training_materials(args.size, args.per_pattern));
+    let side = args.tile_side;
+    if side < TILE || !side.is_multiple_of(TILE) {
+        return Err((2, format!("--tile-side {side} is not a multiple of {TILE}")));
+    }
+    let mut train = pool(&training_materials(args.size, args.per_pattern), side);
     for dir in &args.data {
         let (m, _) = load_folder(dir, &LoadOptions::default()).map_err(|e| (1, e.to_string()))?;
-        train.extend(material_tiles(&m));
+        train.extend(material_tiles(&m, side));
     }
     let mut groups = validation_groups(args.size);
-    let mut validation: Vec<Tile> = groups.iter().flat_map(|(_, ms)| pool(ms)).collect();
+    let mut validation: Vec<Tile> = groups.iter().flat_map(|(_, ms)| pool(ms, side)).collect();
     for spec in &args.dataset {
         let (dir, per_material, protocol) = dataset_spec(
             spec,
@@ -285,7 +301,7 @@ fn gather(args: &Args) -> Result<Data, Stop> {
                 format!("--dataset {spec:?}: expected DIR, DIR:TILES or DIR:TILES:PROTOCOL"),
             )
         })?;
-        let set = load_dataset(&dir, per_material, protocol, args.protocol_size)
+        let set = load_dataset(&dir, per_material, protocol, args.protocol_size, side)
             .map_err(|e| (3, format!("{}: {e}", dir.display())))?;
         eprintln!(
             "{}: {} materials loaded ({} skipped), {} training and {} validation tiles",
@@ -316,6 +332,7 @@ fn data_json(args: &Args, data: &Data) -> serde_json::Value {
         "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
         "datasets": &args.dataset,
         "sources": "cube2-data 1.3, redeclipse-data 1.6.0 (Debian; roughness derived from specular; split by pack); threejs-materials 1.2.5 (PyPI; measured roughness; split by set)",
+        "tile_side": args.tile_side,
         "tiles_per_material": args.tiles_per_material,
         "protocol_materials": args.protocol_materials,
         "protocol_size": args.protocol_size,
