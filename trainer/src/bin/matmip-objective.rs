@@ -57,7 +57,7 @@ fn main() -> ExitCode {
         }
     }
     let device = matmip_trainer::cpu_device();
-    let net = match builtin_net(brdf, &device) {
+    let (net, net_bases) = match builtin_net(brdf, &device) {
         Ok(n) => n,
         Err(e) => {
             eprintln!("matmip-objective: {e}");
@@ -68,7 +68,7 @@ fn main() -> ExitCode {
         .iter()
         .filter_map(|&f| Some((f, vec![Filter::from_name(f)?])))
         .collect();
-    methods.push(("mipnet", net.1.clone()));
+    methods.push(("mipnet", net_bases));
     println!(
         "| group | filter | L1 | color | FLIP | FLIP at levels 1-5 |\n|---|---|---|---|---|---|"
     );
@@ -84,7 +84,7 @@ fn main() -> ExitCode {
             for chunk in tiles.chunks(16) {
                 let b = batch(brdf, bases, chunk, PAIRS, &mut rng, &device);
                 let levels = if *method == "mipnet" {
-                    cascade(&net.0, &b.level0, &b.bases)
+                    cascade(&net, &b.level0, &b.bases)
                 } else {
                     b.bases.clone()
                 };
