@@ -29,6 +29,14 @@ pub const FAST: Preset = Preset {
     width_a: 64,
     width_b: 128,
 };
+/// Chapter V's W_B with twice its W_A (128/128): H_A, which writes level 1
+/// and every level's estimate for H_B, gets the width; about 1.26x the
+/// multiply-adds of `fast`.
+pub const WIDE_A: Preset = Preset {
+    name: "wide-a",
+    width_a: 128,
+    width_b: 128,
+};
 /// Twice chapter V's widths: W_A 128, W_B 256 (about 4x the multiply-adds).
 pub const WIDE: Preset = Preset {
     name: "wide",

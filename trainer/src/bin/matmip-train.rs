@@ -13,7 +13,7 @@ use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile};
 use matmip_trainer::distill::{self, Taught};
-use matmip_trainer::model::{Preset, FAST, PAPER, WIDE};
+use matmip_trainer::model::{Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{training_materials, validation_groups};
 use matmip_trainer::tiles::TILE;
@@ -28,7 +28,7 @@ struct Args {
     /// Output folder: checkpoint, loss.csv.
     #[arg(long)]
     out: PathBuf,
-    /// Network widths: fast (64/128), wide (128/256) or paper (512/1024).
+    /// Network widths W_A/W_B: fast (64/128), wide-a (128/128), wide (128/256) or paper (512/1024).
     #[arg(long, default_value = "fast")]
     preset: String,
     /// BRDF of the loss: ggx, beckmann or as.
@@ -237,12 +237,18 @@ fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
             "--relative-to-box and --relative-terms are two ways to weigh tiles: give one".into(),
         ));
     }
-    let preset = match args.preset.as_str() {
-        "fast" => FAST,
-        "wide" => WIDE,
-        "paper" => PAPER,
-        other => return Err((2, format!("unknown preset {other:?} (fast, wide, paper)"))),
-    };
+    let preset = [FAST, WIDE_A, WIDE, PAPER]
+        .into_iter()
+        .find(|p| p.name == args.preset)
+        .ok_or_else(|| {
+            (
+                2,
+                format!(
+                    "unknown preset {:?} (fast, wide-a, wide, paper)",
+                    args.preset
+                ),
+            )
+        })?;
     let model = BrdfModel::from_name(&args.brdf).ok_or_else(|| {
         (
             2,
