@@ -137,6 +137,26 @@ impl MipNet {
         self
     }
 
+    /// The network the SDK ships for `brdf`, with the SDK's model (its base
+    /// filters and metadata).
+    pub fn builtin(
+        brdf: matmip::brdf::BrdfModel,
+        device: &Device,
+    ) -> Result<(MipNet, matmip::mipnet::Model), String> {
+        use burn::store::{ModuleSnapshot, SafetensorsStore};
+        let model = matmip::mipnet::Model::builtin(brdf).map_err(|e| e.to_string())?;
+        let preset = Preset {
+            name: "built-in",
+            width_a: model.width_a,
+            width_b: model.width_b,
+        };
+        let mut net = MipNet::new(preset, model.bases.len(), 1, device);
+        let weights = matmip::mipnet::Model::builtin_weights(brdf).to_vec();
+        net.load_from(&mut SafetensorsStore::from_bytes(Some(weights)))
+            .map_err(|e| format!("built-in {} model: {e:?}", brdf.name()))?;
+        Ok((net, model))
+    }
+
     /// A freshly initialised network of `preset`'s widths over `bases` base
     /// filters, the same for the same `seed`.
     pub fn new(preset: Preset, bases: usize, seed: u64, device: &Device) -> MipNet {

@@ -52,14 +52,7 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
 #[test]
 fn shipped_model_runs_the_same_in_trainer_and_sdk() {
     let device = matmip_trainer::cpu_device();
-    let model = Model::builtin(BrdfModel::Ggx).expect("built-in model");
-    let mut net = MipNet::new(FAST, model.bases.len(), 1, &device);
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../sdk/models/mipnet-ggx-fast.safetensors"
-    );
-    net.load_from(&mut SafetensorsStore::from_file(path))
-        .expect("the shipped model loads into the trainer");
+    let (net, model) = MipNet::builtin(BrdfModel::Ggx, &device).expect("the built-in model");
     assert_agree(&net, &model, &generate(Pattern::Grooves, 256, 256, 11));
 }
 

@@ -79,14 +79,7 @@ fn cascade_levels_have_the_right_shapes_and_stay_valid() {
 #[test]
 fn a_large_tiles_cascade_is_the_whole_materials_inference() {
     let device = matmip_trainer::cpu_device();
-    let model = matmip::mipnet::Model::builtin(BrdfModel::Ggx).expect("built-in model");
-    let mut net = MipNet::new(FAST, model.bases.len(), 1, &device);
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../sdk/models/mipnet-ggx-fast.safetensors"
-    );
-    net.load_from(&mut SafetensorsStore::from_file(path))
-        .expect("the shipped model loads into the trainer");
+    let (net, model) = MipNet::builtin(BrdfModel::Ggx, &device).expect("the built-in model");
     let m = generate(Pattern::Rock, 64, 64, 7);
     let tile = &material_tiles(&m, 2 * TILE)[0].levels[0];
     let levels = cascade(

@@ -41,6 +41,19 @@ const DEFAULT_BECKMANN_METADATA: &str = include_str!("../../models/mipnet-beckma
 const DEFAULT_AS_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-as-fast.safetensors");
 const DEFAULT_AS_METADATA: &str = include_str!("../../models/mipnet-as-fast.json");
 
+/// The weights, metadata and name of the model shipped for `brdf`.
+fn builtin_files(brdf: BrdfModel) -> (&'static [u8], &'static str, &'static str) {
+    match brdf {
+        BrdfModel::Ggx => (DEFAULT_GGX_WEIGHTS, DEFAULT_GGX_METADATA, "mipnet-ggx-fast"),
+        BrdfModel::Beckmann => (
+            DEFAULT_BECKMANN_WEIGHTS,
+            DEFAULT_BECKMANN_METADATA,
+            "mipnet-beckmann-fast",
+        ),
+        BrdfModel::AshikhminShirley => (DEFAULT_AS_WEIGHTS, DEFAULT_AS_METADATA, "mipnet-as-fast"),
+    }
+}
+
 /// One fully connected layer: `y = x W + bias`, `W` stored `[inputs][outputs]`
 /// row-major (as burn stores a Linear).
 #[derive(Clone, Debug, PartialEq)]
@@ -111,23 +124,14 @@ impl Model {
 
     /// The model shipped in the library for `brdf`.
     pub fn builtin(brdf: BrdfModel) -> Result<Model> {
-        match brdf {
-            BrdfModel::Ggx => Model::from_bytes(
-                DEFAULT_GGX_WEIGHTS,
-                DEFAULT_GGX_METADATA,
-                "built-in mipnet-ggx-fast",
-            ),
-            BrdfModel::Beckmann => Model::from_bytes(
-                DEFAULT_BECKMANN_WEIGHTS,
-                DEFAULT_BECKMANN_METADATA,
-                "built-in mipnet-beckmann-fast",
-            ),
-            BrdfModel::AshikhminShirley => Model::from_bytes(
-                DEFAULT_AS_WEIGHTS,
-                DEFAULT_AS_METADATA,
-                "built-in mipnet-as-fast",
-            ),
-        }
+        let (weights, metadata, name) = builtin_files(brdf);
+        Model::from_bytes(weights, metadata, &format!("built-in {name}"))
+    }
+
+    /// The `.safetensors` bytes of the model shipped for `brdf` (what the
+    /// trainer loads to evaluate or fine-tune it).
+    pub fn builtin_weights(brdf: BrdfModel) -> &'static [u8] {
+        builtin_files(brdf).0
     }
 
     /// Loads `weights` (`.safetensors`) and the metadata beside it

@@ -8,15 +8,13 @@
 
 use std::process::ExitCode;
 
-use burn::prelude::Device;
-use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::cascade::{cascade, Level};
 use matmip_trainer::data::{batch, material_tiles, Batch, Rng, LEVELS};
 use matmip_trainer::loss::{levels_loss, Objective};
-use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::model::MipNet;
 use matmip_trainer::procedural::validation_groups;
 use matmip_trainer::scalar;
 use matmip_trainer::tiles::TILE;
@@ -57,8 +55,8 @@ fn main() -> ExitCode {
         }
     }
     let device = matmip_trainer::cpu_device();
-    let (net, net_bases) = match builtin_net(brdf, &device) {
-        Ok(n) => n,
+    let (net, net_bases) = match MipNet::builtin(brdf, &device) {
+        Ok((net, model)) => (net, model.bases),
         Err(e) => {
             eprintln!("matmip-objective: {e}");
             return ExitCode::from(13);
@@ -134,18 +132,4 @@ fn terms(brdf: BrdfModel, levels: &[Level], b: &Batch) -> Vec<f32> {
         .collect();
     out.extend((0..prefix.len()).map(|k| prefix[k] - if k == 0 { 0.0 } else { prefix[k - 1] }));
     out
-}
-
-/// The BRDF's built-in MIPNet as a trainer network, with its base filters.
-fn builtin_net(brdf: BrdfModel, device: &Device) -> Result<(MipNet, Vec<Filter>), String> {
-    let shipped = matmip::mipnet::Model::builtin(brdf).map_err(|e| e.to_string())?;
-    let path = format!(
-        "{}/../sdk/models/mipnet-{}-fast.safetensors",
-        env!("CARGO_MANIFEST_DIR"),
-        brdf.name()
-    );
-    let mut net = MipNet::new(FAST, shipped.bases.len(), 1, device);
-    net.load_from(&mut SafetensorsStore::from_file(&path))
-        .map_err(|e| format!("{path}: {e:?}"))?;
-    Ok((net, shipped.bases))
 }

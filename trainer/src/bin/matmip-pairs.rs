@@ -8,21 +8,16 @@
 
 use std::time::Instant;
 
-use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
 use matmip_trainer::loss::{mipnet_loss, Objective};
-use matmip_trainer::model::{MipNet, FAST};
+use matmip_trainer::model::MipNet;
 use matmip_trainer::scalar;
 use matmip_trainer::tiles::TILE;
 
 fn main() {
     let device = matmip_trainer::cpu_device().autodiff();
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../sdk/models/mipnet-ggx-fast.safetensors"
-    );
     let pool: Vec<Tile> = Pattern::ALL
         .iter()
         .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77), TILE))
@@ -30,18 +25,13 @@ fn main() {
     let mut rng = Rng(5);
     let tiles = draw(&pool, 16, &mut rng);
     let model = BrdfModel::Ggx;
-    let shipped = match matmip::mipnet::Model::builtin(model) {
-        Ok(m) => m,
+    let (net, shipped) = match MipNet::builtin(model, &device) {
+        Ok(n) => n,
         Err(e) => {
             eprintln!("matmip-pairs: {e}");
             std::process::exit(13);
         }
     };
-    let mut net = MipNet::new(FAST, shipped.bases.len(), 1, &device);
-    if let Err(e) = net.load_from(&mut SafetensorsStore::from_file(path)) {
-        eprintln!("matmip-pairs: {path}: {e:?}");
-        std::process::exit(13);
-    }
     let objective = Objective::of_model(model, &shipped.metadata);
     let loss_of = |pairs: usize, rng: &mut Rng| -> (f64, f64) {
         let t = Instant::now();
