@@ -6,7 +6,7 @@ matmip-train keeps its end-of-run protocol in the exported JSON
 set, every filter's FLIP / L1 / MSE x 1e-3 (mean of levels 1-5), the change
 against box, on how many materials it has the lowest FLIP, and per level.
 
-    scripts/model-tables.py sdk/models/mipnet-ggx-fast.json
+    scripts/model-tables.py sdk/models/mipnet-ggx.json
 """
 import json
 import os

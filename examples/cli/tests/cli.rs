@@ -377,7 +377,7 @@ fn unusable_model_files() {
     // Metadata present, weights corrupt: a model error naming the file.
     let meta = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../sdk/models/mipnet-ggx-fast.json"
+        "/../../sdk/models/mipnet-ggx.json"
     ))
     .unwrap();
     std::fs::write(tmp.path().join("broken.json"), meta).unwrap();
@@ -392,7 +392,7 @@ fn unusable_model_files() {
     // A model for another BRDF than asked for.
     let ggx = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../sdk/models/mipnet-ggx-fast.safetensors"
+        "/../../sdk/models/mipnet-ggx.safetensors"
     );
     let o = sample_mips(&out, &["--model", ggx, "--brdf", "beckmann"], &[]);
     assert_eq!(o.status.code(), Some(13), "{}", stderr(&o));

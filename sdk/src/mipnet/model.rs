@@ -33,24 +33,23 @@ pub(crate) fn leaky_relu(values: &mut [f32]) {
         .for_each(|v| *v = if *v < 0.0 { *v * LEAKY_SLOPE } else { *v });
 }
 
-const DEFAULT_GGX_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-ggx-fast.safetensors");
-const DEFAULT_GGX_METADATA: &str = include_str!("../../models/mipnet-ggx-fast.json");
-const DEFAULT_BECKMANN_WEIGHTS: &[u8] =
-    include_bytes!("../../models/mipnet-beckmann-fast.safetensors");
-const DEFAULT_BECKMANN_METADATA: &str = include_str!("../../models/mipnet-beckmann-fast.json");
-const DEFAULT_AS_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-as-fast.safetensors");
-const DEFAULT_AS_METADATA: &str = include_str!("../../models/mipnet-as-fast.json");
+const DEFAULT_GGX_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-ggx.safetensors");
+const DEFAULT_GGX_METADATA: &str = include_str!("../../models/mipnet-ggx.json");
+const DEFAULT_BECKMANN_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-beckmann.safetensors");
+const DEFAULT_BECKMANN_METADATA: &str = include_str!("../../models/mipnet-beckmann.json");
+const DEFAULT_AS_WEIGHTS: &[u8] = include_bytes!("../../models/mipnet-as.safetensors");
+const DEFAULT_AS_METADATA: &str = include_str!("../../models/mipnet-as.json");
 
 /// The weights, metadata and name of the model shipped for `brdf`.
 fn builtin_files(brdf: BrdfModel) -> (&'static [u8], &'static str, &'static str) {
     match brdf {
-        BrdfModel::Ggx => (DEFAULT_GGX_WEIGHTS, DEFAULT_GGX_METADATA, "mipnet-ggx-fast"),
+        BrdfModel::Ggx => (DEFAULT_GGX_WEIGHTS, DEFAULT_GGX_METADATA, "mipnet-ggx"),
         BrdfModel::Beckmann => (
             DEFAULT_BECKMANN_WEIGHTS,
             DEFAULT_BECKMANN_METADATA,
-            "mipnet-beckmann-fast",
+            "mipnet-beckmann",
         ),
-        BrdfModel::AshikhminShirley => (DEFAULT_AS_WEIGHTS, DEFAULT_AS_METADATA, "mipnet-as-fast"),
+        BrdfModel::AshikhminShirley => (DEFAULT_AS_WEIGHTS, DEFAULT_AS_METADATA, "mipnet-as"),
     }
 }
 
