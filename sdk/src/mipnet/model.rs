@@ -446,20 +446,21 @@ mod tests {
 
     #[test]
     fn builtin_models_load_with_their_widths_and_bases() {
-        for brdf in [
-            BrdfModel::Ggx,
-            BrdfModel::Beckmann,
-            BrdfModel::AshikhminShirley,
+        // GGX and Beckmann are preset wide-a, Ashikhmin-Shirley fast (sdk/models/README.md).
+        for (brdf, wa, wb) in [
+            (BrdfModel::Ggx, 128, 128),
+            (BrdfModel::Beckmann, 128, 128),
+            (BrdfModel::AshikhminShirley, 64, 128),
         ] {
             let m = Model::builtin(brdf).unwrap();
-            assert_eq!((m.width_a, m.width_b, m.brdf), (64, 128, brdf));
+            assert_eq!((m.width_a, m.width_b, m.brdf), (wa, wb, brdf));
             assert_eq!(m.bases, [Filter::AlbedoWeighted, Filter::SggxWeighted]);
             assert_eq!(m.a.layers.len(), 3);
             assert_eq!(m.b.layers.len(), 4);
             // Two bases: 12 more inputs per network and two gate logits.
             assert_eq!(
-                m.macs_per_texel(),
-                (36 * 64 + 64 * 64 + 64 * 7) + (138 * 128 + 2 * 128 * 128 + 128 * 7)
+                m.macs_per_texel() as usize,
+                (36 * wa + wa * wa + wa * 7) + (138 * wb + 2 * wb * wb + wb * 7)
             );
         }
     }
