@@ -30,8 +30,8 @@ pub const FAST: Preset = Preset {
     width_b: 128,
 };
 /// Chapter V's W_B with twice its W_A (128/128): H_A, which writes level 1
-/// and every level's estimate for H_B, gets the width; about 1.26x the
-/// multiply-adds of `fast`.
+/// and every level's estimate for H_B, gets the width. 1.26x `fast`'s
+/// multiply-adds per texel of levels 2-5, 1.76x over a whole pyramid.
 pub const WIDE_A: Preset = Preset {
     name: "wide-a",
     width_a: 128,
