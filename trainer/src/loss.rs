@@ -108,6 +108,16 @@ fn tile_terms(
     terms
 }
 
+/// The objective on one level against its targets: the mean over tiles.
+pub fn level_loss(
+    objective: Objective,
+    level: &Level,
+    targets: &LevelTargets,
+    pairs: usize,
+) -> Tensor<1> {
+    tile_losses(objective, level, targets, pairs).mean()
+}
+
 /// The weighted sum of the objective's terms for one level, per tile.
 fn tile_losses(
     objective: Objective,

@@ -13,7 +13,7 @@ use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::cascade::{cascade, Level};
 use matmip_trainer::data::{batch, material_tiles, Batch, Rng, LEVELS};
-use matmip_trainer::loss::{levels_loss, Objective};
+use matmip_trainer::loss::{level_loss, levels_loss, Objective};
 use matmip_trainer::model::MipNet;
 use matmip_trainer::procedural::validation_groups;
 use matmip_trainer::scalar;
@@ -118,18 +118,20 @@ fn single_term(brdf: BrdfModel, l1: f32, perceptual: f32, flip: f32) -> Objectiv
 }
 
 /// L1, the color term and FLIP of `levels` (1..=5), means over levels, then
-/// FLIP at each level (the mean over the first k levels unrolled).
+/// FLIP at each level.
 fn terms(brdf: BrdfModel, levels: &[Level], b: &Batch) -> Vec<f32> {
-    let mean = |o: Objective, k: usize| scalar(levels_loss(o, &levels[..k], b, PAIRS));
     let flip = single_term(brdf, 0.0, 0.0, 1.0);
-    let mut out = vec![
-        mean(single_term(brdf, 1.0, 0.0, 0.0), levels.len()),
-        mean(single_term(brdf, 0.0, 1.0, 0.0), levels.len()),
-        mean(flip, levels.len()),
-    ];
-    let prefix: Vec<f32> = (1..=levels.len())
-        .map(|k| mean(flip, k) * k as f32)
+    let per_level: Vec<f32> = levels
+        .iter()
+        .zip(&b.levels)
+        .map(|(level, targets)| scalar(level_loss(flip, level, targets, PAIRS)))
         .collect();
-    out.extend((0..prefix.len()).map(|k| prefix[k] - if k == 0 { 0.0 } else { prefix[k - 1] }));
+    let mean = |o: Objective| scalar(levels_loss(o, levels, b, PAIRS));
+    let mut out = vec![
+        mean(single_term(brdf, 1.0, 0.0, 0.0)),
+        mean(single_term(brdf, 0.0, 1.0, 0.0)),
+        per_level.iter().sum::<f32>() / per_level.len().max(1) as f32,
+    ];
+    out.extend(per_level);
     out
 }
