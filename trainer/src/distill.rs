@@ -31,17 +31,15 @@ const FIT_BATCH: usize = 16;
 
 /// The oracle's levels of `tiles`, [`FIT_BATCH`] tiles at a time, each
 /// batch under its own light-view pairs; `on_batch(done, total)` counts
-/// tiles. Every batch is fitted from each of `starts` (`options.start`
-/// when it is empty) under the same pairs, and each tile keeps the fit
-/// whose loss ended lowest.
+/// tiles. Every batch is fitted from each of `starts` (in place of
+/// `options.start`) under the same pairs, and each tile keeps the fit whose
+/// loss ended lowest; with no start there is nothing to teach.
 pub fn teach(
     options: &OracleOptions,
     starts: &[Filter],
     tiles: &[Tile],
     on_batch: &mut dyn FnMut(usize, usize),
 ) -> Vec<Taught> {
-    let only = [options.start];
-    let starts = if starts.is_empty() { &only[..] } else { starts };
     let mut taught = Vec::with_capacity(tiles.len());
     for (i, chunk) in tiles.chunks(FIT_BATCH).enumerate() {
         let seed = options.seed ^ (i as u64).wrapping_mul(0x9e37_79b9);

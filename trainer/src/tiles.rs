@@ -8,6 +8,16 @@ use matmip::Material;
 /// for larger ones: five levels (32 -> 1).
 pub const TILE: u32 = 32;
 
+/// `side` when it is a whole number of [`TILE`]s, else the error a tool
+/// reports for its option `flag`.
+pub fn checked_side(flag: &str, side: u32) -> Result<u32, String> {
+    if side >= TILE && side.is_multiple_of(TILE) {
+        Ok(side)
+    } else {
+        Err(format!("{flag} {side} is not a multiple of {TILE}"))
+    }
+}
+
 /// The `side x side` tile whose top-left texel is `(tx * side, ty * side)`.
 pub fn tile(m: &Material, tx: u32, ty: u32, side: u32) -> Material {
     m.crop(tx * side, ty * side, side, side)
@@ -81,6 +91,15 @@ mod tests {
     use super::*;
     use matmip::material::procedural::bricks;
     use matmip::mip::{pyramid_cpu, Filter};
+
+    #[test]
+    fn a_tile_side_is_a_whole_number_of_cascade_units() {
+        assert_eq!(checked_side("--side", 64), Ok(64));
+        for bad in [0, 16, 48] {
+            let e = checked_side("--tile-side", bad).expect_err("refused");
+            assert_eq!(e, format!("--tile-side {bad} is not a multiple of 32"));
+        }
+    }
 
     #[test]
     fn placements_are_the_whole_planes_coordinates() {

@@ -144,7 +144,7 @@ fn scratch(name: &str) -> std::path::PathBuf {
 #[test]
 fn taught_levels_round_trip_through_the_run_folder() {
     let tiles = material_tiles(&generate(Pattern::Gravel, 64, 32, 2), TILE);
-    let taught = teach(&options(3), &[], &tiles, &mut |_, _| {});
+    let taught = teach(&options(3), &[Filter::SggxWeighted], &tiles, &mut |_, _| {});
     assert_eq!(taught.len(), 2);
     assert_eq!(taught[0].levels.len(), 5);
     let path = scratch("round-trip").join("taught.bin");
@@ -169,7 +169,7 @@ fn the_distillation_term_alone_pulls_the_cascade_to_the_oracle() {
     // Without steps the oracle's levels are its start filter's,
     // sggx-weighted: the second base, which the gate starts at 12 % of, so
     // the network can reach the targets.
-    let taught = teach(&options(0), &[], &tiles, &mut |_, _| {});
+    let taught = teach(&options(0), &[Filter::SggxWeighted], &tiles, &mut |_, _| {});
     let options = TrainOptions {
         preset: FAST,
         model: BrdfModel::Ggx,

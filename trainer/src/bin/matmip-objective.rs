@@ -17,7 +17,7 @@ use matmip_trainer::loss::{level_loss, levels_loss, Objective};
 use matmip_trainer::model::MipNet;
 use matmip_trainer::procedural::validation_groups;
 use matmip_trainer::scalar;
-use matmip_trainer::tiles::TILE;
+use matmip_trainer::tiles::{checked_side, TILE};
 use matmip_trainer::train::COMPARED as FILTERS;
 
 /// Tiles of each material folder (its top-left 256^2, as the validation protocol's scale).
@@ -33,10 +33,21 @@ fn main() -> ExitCode {
         Some(value)
     };
     let brdf = option("--brdf").map_or(Some(BrdfModel::Ggx), |n| BrdfModel::from_name(&n));
-    let side = option("--tile-side").map_or(Some(TILE), |s| s.parse().ok());
-    let (Some(brdf), Some(side)) = (brdf, side.filter(|s| *s >= TILE && s % TILE == 0)) else {
-        eprintln!("matmip-objective: expected --brdf ggx|beckmann|as and --tile-side a multiple of {TILE}");
+    let side = option("--tile-side").map_or(Ok(TILE), |s| {
+        s.parse()
+            .map_err(|e| format!("--tile-side {s:?}: {e}"))
+            .and_then(|side| checked_side("--tile-side", side))
+    });
+    let Some(brdf) = brdf else {
+        eprintln!("matmip-objective: expected --brdf ggx|beckmann|as");
         return ExitCode::from(2);
+    };
+    let side = match side {
+        Ok(side) => side,
+        Err(e) => {
+            eprintln!("matmip-objective: {e}");
+            return ExitCode::from(2);
+        }
     };
     let mut groups: Vec<(String, Vec<matmip::Material>)> = validation_groups(SIDE)
         .into_iter()

@@ -16,7 +16,7 @@ use matmip::mip::Filter;
 use matmip_trainer::loss::Objective;
 use matmip_trainer::oracle::{oracle_levels, OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::validation_groups;
-use matmip_trainer::tiles::TILE;
+use matmip_trainer::tiles::checked_side;
 use matmip_trainer::train::compare_on_protocol;
 
 #[derive(Parser)]
@@ -98,12 +98,7 @@ fn run(args: &Args) -> Result<(), (u8, String)> {
     })?;
     let start = Filter::from_name(&args.start)
         .ok_or_else(|| (2, format!("unknown --start filter {:?}", args.start)))?;
-    if args.side < TILE || !args.side.is_multiple_of(TILE) {
-        return Err((
-            2,
-            format!("--side {} is not a multiple of {TILE}", args.side),
-        ));
-    }
+    checked_side("--side", args.side).map_err(|e| (2, e))?;
     let (name, materials) = if args.folders.is_empty() {
         procedural_group(args)?
     } else {

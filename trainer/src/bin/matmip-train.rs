@@ -16,7 +16,7 @@ use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{training_materials, validation_groups};
-use matmip_trainer::tiles::TILE;
+use matmip_trainer::tiles::{checked_side, TILE};
 use matmip_trainer::train::{train, TrainOptions};
 
 #[derive(Parser)]
@@ -284,10 +284,7 @@ struct Data {
 
 /// The procedural materials, the `--data` folders and the `--dataset` sets.
 fn gather(args: &Args) -> Result<Data, Stop> {
-    let side = args.tile_side;
-    if side < TILE || !side.is_multiple_of(TILE) {
-        return Err((2, format!("--tile-side {side} is not a multiple of {TILE}")));
-    }
+    let side = checked_side("--tile-side", args.tile_side).map_err(|e| (2, e))?;
     let mut train = pool(&training_materials(args.size, args.per_pattern), side);
     for dir in &args.data {
         let (m, _) = load_folder(dir, &LoadOptions::default()).map_err(|e| (1, e.to_string()))?;
