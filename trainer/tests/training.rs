@@ -101,28 +101,28 @@ fn a_large_tiles_cascade_is_the_whole_materials_inference() {
     }
 }
 
-#[test]
-fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
+/// Box's loss against itself under `relative(f)`: `at_zero` for f near 0
+/// (`zero`), `at_large` times 1/f for a large f; and at f = `middle`
+/// Toksvig's loss on the grooves, where it differs from box, is not box's.
+fn check_relative_limits(
+    relative: impl Fn(f32) -> Objective,
+    zero: f32,
+    at_zero: f32,
+    at_large: f32,
+    middle: f32,
+) {
     let b = grooves_batch();
-    let relative = |floor| Objective {
-        relative_to_box: floor,
-        ..GGX
-    };
-    let plain = floats(box_loss(GGX, &b, 4))[0];
-    // Box against itself: b / (b + floor) per tile and level, so 1 for a
-    // floor near 0, and the plain mean / floor for a large one.
-    let near_zero = floats(box_loss(relative(1e-9), &b, 4))[0];
+    let near_zero = floats(box_loss(relative(zero), &b, 4))[0];
     assert!(
-        (near_zero - 1.0).abs() < 1e-4,
-        "box relative to itself: {near_zero}"
+        (near_zero - at_zero).abs() < 1e-4 * at_zero,
+        "box relative to itself: {near_zero} against {at_zero}"
     );
     let large = floats(box_loss(relative(1e4), &b, 4))[0] * 1e4;
     assert!(
-        (large - plain).abs() < 1e-3 * plain,
-        "{large} against {plain}"
+        (large - at_large).abs() < 1e-3 * at_large,
+        "{large} against {at_large}"
     );
-    let (boxed, toksvig) = box_and_toksvig(relative(0.02), &b);
-    // Grooves are where Toksvig differs from box: the ratio moves.
+    let (boxed, toksvig) = box_and_toksvig(relative(middle), &b);
     assert!(
         (toksvig - boxed).abs() > 1e-4,
         "Toksvig {toksvig} against box {boxed}"
@@ -130,32 +130,28 @@ fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
 }
 
 #[test]
+fn the_loss_relative_to_box_divides_each_tile_by_its_box_loss() {
+    let relative = |floor| Objective {
+        relative_to_box: floor,
+        ..GGX
+    };
+    // Each tile and level is b / (b + floor): 1 for a floor near 0, the
+    // plain mean over the floor for a large one.
+    let plain = floats(box_loss(GGX, &grooves_batch(), 4))[0];
+    check_relative_limits(relative, 1e-9, 1.0, plain, 0.02);
+}
+
+#[test]
 fn relative_terms_divide_each_term_by_boxs() {
-    let b = grooves_batch();
     let relative = |fraction| Objective {
         mse: 2.0,
         relative_terms: fraction,
         ..GGX
     };
-    // Box against itself: each term is b / (b + fraction mean(b)), so the
-    // loss is the sum of the weights for a fraction near 0.
+    // Each term is b / (b + fraction mean(b)): the loss is the sum of the
+    // weights for a fraction near 0, and over the fraction for a large one.
     let weights = GGX.l1 + GGX.perceptual + GGX.flip + 2.0;
-    let near_zero = floats(box_loss(relative(1e-7), &b, 4))[0];
-    assert!(
-        (near_zero - weights).abs() < 1e-3 * weights,
-        "box relative to itself: {near_zero} against {weights}"
-    );
-    // A large fraction: each term over fraction times its batch mean.
-    let large = floats(box_loss(relative(1e4), &b, 4))[0] * 1e4;
-    assert!(
-        (large - weights).abs() < 1e-3 * weights,
-        "{large} against {weights}"
-    );
-    let (boxed, toksvig) = box_and_toksvig(relative(0.1), &b);
-    assert!(
-        (toksvig - boxed).abs() > 1e-4,
-        "Toksvig {toksvig} against box {boxed}"
-    );
+    check_relative_limits(relative, 1e-7, weights, weights, 0.1);
 }
 
 #[test]
