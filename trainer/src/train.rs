@@ -53,6 +53,9 @@ pub struct TrainOptions {
     /// The gates' initial logit for the first base (0: an untrained
     /// network is the mean of its bases).
     pub gate_bias: f32,
+    /// Levels 1..=this that the loss trains (5 or more: all); the coarser
+    /// ones are left out of the step, so H_B learns nothing when it is 1.
+    pub loss_levels: usize,
     pub seed: u64,
     /// Folder of checkpoints, the loss curve and the exported model.
     pub out: PathBuf,
@@ -417,7 +420,8 @@ pub fn train(
             &mut rng,
             &device,
         );
-        let levels = cascade(&net, &b.level0, &b.bases);
+        let trained = &b.bases[..options.loss_levels.min(b.bases.len())];
+        let levels = cascade(&net, &b.level0, trained);
         let mut loss = levels_loss(options.objective(), &levels, &b, options.pairs);
         if let Some(targets) = &targets {
             loss = loss + target_loss(&levels, targets) * options.distill;

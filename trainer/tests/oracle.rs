@@ -7,7 +7,7 @@
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{pyramid_cpu, Filter, ToksvigVariant};
-use matmip_trainer::data::material_tiles;
+use matmip_trainer::data::{material_tiles, LEVELS};
 use matmip_trainer::distill::{load, save, teach};
 use matmip_trainer::loss::Objective;
 use matmip_trainer::model::FAST;
@@ -190,6 +190,7 @@ fn the_distillation_term_alone_pulls_the_cascade_to_the_oracle() {
         learning_rate: 1e-2,
         final_learning_rate: 1e-2,
         gate_bias: 2.0,
+        loss_levels: LEVELS,
         seed: 2,
         out: scratch("train"),
         checkpoint_every: 100,

@@ -8,6 +8,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model};
 use matmip::Material;
+use matmip_trainer::data::LEVELS;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::tiles::TILE;
@@ -85,6 +86,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         learning_rate: 1e-2,
         final_learning_rate: 1e-2,
         gate_bias: 1.0,
+        loss_levels: LEVELS,
         seed: 3,
         out: out.clone(),
         checkpoint_every: 10,

@@ -7,7 +7,9 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{Filter, ToksvigVariant};
 use matmip_trainer::cascade::{cascade, EPS};
-use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile};
+use matmip_trainer::data::{
+    base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile, LEVELS,
+};
 use matmip_trainer::floats;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::loss::{base_loss, box_loss, mipnet_loss, Objective};
@@ -256,6 +258,7 @@ fn training_checkpoints_resumes_and_exports() {
         learning_rate: 1e-3,
         final_learning_rate: 1e-4,
         gate_bias: 0.0,
+        loss_levels: LEVELS,
         seed: 1,
         out: out.clone(),
         checkpoint_every: 2,
@@ -329,6 +332,60 @@ fn training_checkpoints_resumes_and_exports() {
         .expect("H_A first layer")
         .1;
     assert_eq!(first["shape"], serde_json::json!([30, 64]));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `--loss-levels 1` trains H_A on level 1 alone: H_B, outside the step,
+/// keeps the zero output layer it starts with (its levels stay the gated
+/// bases), while H_A's moves.
+#[test]
+fn a_level_one_loss_leaves_h_b_untrained() {
+    use matmip_trainer::train::{train, TrainOptions};
+    let out = std::env::temp_dir().join(format!("matmip-level-one-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let tiles = training_tiles(Pattern::Rock);
+    let options = TrainOptions {
+        preset: FAST,
+        model: BrdfModel::Ggx,
+        bases: vec![TOKSVIG],
+        l1: 1.0,
+        perceptual: 0.0,
+        flip: 0.0,
+        mse: 0.0,
+        distill: 0.0,
+        relative_to_box: 0.0,
+        relative_terms: 0.0,
+        steps: 2,
+        batch: 2,
+        pairs: 2,
+        learning_rate: 1e-3,
+        final_learning_rate: 1e-3,
+        gate_bias: 0.0,
+        loss_levels: 1,
+        seed: 1,
+        out: out.clone(),
+        checkpoint_every: 2,
+        validate_every: 2,
+    };
+    let no_groups: &[(String, Vec<matmip::Material>)] = &[];
+    train(
+        &options,
+        &tiles,
+        &[],
+        &tiles[..2],
+        no_groups,
+        serde_json::json!({}),
+        &mut |_, _, _| {},
+    )
+    .expect("train");
+    let model =
+        matmip::mipnet::Model::load(&out.join("mipnet-ggx-fast.safetensors")).expect("load");
+    let output = |mlp: &matmip::mipnet::Mlp| mlp.layers.last().expect("layers").weight.clone();
+    assert!(output(&model.b).iter().all(|w| *w == 0.0), "H_B moved");
+    assert!(
+        output(&model.a).iter().any(|w| *w != 0.0),
+        "H_A did not move"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 

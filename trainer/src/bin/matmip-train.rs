@@ -11,7 +11,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::Pattern;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
-use matmip_trainer::data::{material_tiles, Tile};
+use matmip_trainer::data::{material_tiles, Tile, LEVELS};
 use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
@@ -53,6 +53,10 @@ struct Args {
     /// the mean of its bases; 2 with two bases: 88 % the first).
     #[arg(long, default_value_t = 0.0)]
     gate_bias: f32,
+    /// Levels 1..=N that the loss trains (a diagnostic: 1 trains H_A on
+    /// level 1 alone; the coarser levels stay their untrained gated bases).
+    #[arg(long, default_value_t = LEVELS)]
+    loss_levels: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Side of each procedural training material (a multiple of 32).
@@ -433,6 +437,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         learning_rate: args.lr,
         final_learning_rate: args.lr_final.unwrap_or(args.lr),
         gate_bias: args.gate_bias,
+        loss_levels: args.loss_levels,
         seed: args.seed,
         out: args.out.clone(),
         checkpoint_every: args.checkpoint_every,
