@@ -241,6 +241,9 @@ fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
             "--relative-to-box and --relative-terms are two ways to weigh tiles: give one".into(),
         ));
     }
+    if args.loss_levels == 0 {
+        return Err((2, "--loss-levels 0 leaves no level to train".into()));
+    }
     let preset = [FAST, WIDE_A, WIDE, PAPER]
         .into_iter()
         .find(|p| p.name == args.preset)
