@@ -235,6 +235,34 @@ fn export_and_reload_give_the_same_outputs() {
     );
 }
 
+/// A two-step GGX run on one Toksvig base, L1 alone, into `out`: what the
+/// tests that call `train` change a field or two of.
+fn tiny_run(out: &std::path::Path) -> matmip_trainer::train::TrainOptions {
+    matmip_trainer::train::TrainOptions {
+        preset: FAST,
+        model: BrdfModel::Ggx,
+        bases: vec![TOKSVIG],
+        l1: 1.0,
+        perceptual: 0.0,
+        flip: 0.0,
+        mse: 0.0,
+        distill: 0.0,
+        relative_to_box: 0.0,
+        relative_terms: 0.0,
+        steps: 2,
+        batch: 2,
+        pairs: 2,
+        learning_rate: 1e-3,
+        final_learning_rate: 1e-3,
+        gate_bias: 0.0,
+        loss_levels: LEVELS,
+        seed: 1,
+        out: out.to_path_buf(),
+        checkpoint_every: 2,
+        validate_every: 2,
+    }
+}
+
 #[test]
 fn training_checkpoints_resumes_and_exports() {
     use matmip_trainer::train::{train, TrainOptions};
@@ -242,27 +270,11 @@ fn training_checkpoints_resumes_and_exports() {
     let _ = std::fs::remove_dir_all(&out);
     let tiles = training_tiles(Pattern::Tiles);
     let mut options = TrainOptions {
-        preset: FAST,
-        model: BrdfModel::Ggx,
-        bases: vec![TOKSVIG],
-        l1: 1.0,
         perceptual: 0.5,
         flip: 0.5,
-        mse: 0.0,
-        distill: 0.0,
-        relative_to_box: 0.0,
-        relative_terms: 0.0,
         steps: 3,
-        batch: 2,
-        pairs: 2,
-        learning_rate: 1e-3,
         final_learning_rate: 1e-4,
-        gate_bias: 0.0,
-        loss_levels: LEVELS,
-        seed: 1,
-        out: out.clone(),
-        checkpoint_every: 2,
-        validate_every: 2,
+        ..tiny_run(&out)
     };
     let v = train(
         &options,
@@ -345,27 +357,8 @@ fn a_level_one_loss_leaves_h_b_untrained() {
     let _ = std::fs::remove_dir_all(&out);
     let tiles = training_tiles(Pattern::Rock);
     let options = TrainOptions {
-        preset: FAST,
-        model: BrdfModel::Ggx,
-        bases: vec![TOKSVIG],
-        l1: 1.0,
-        perceptual: 0.0,
-        flip: 0.0,
-        mse: 0.0,
-        distill: 0.0,
-        relative_to_box: 0.0,
-        relative_terms: 0.0,
-        steps: 2,
-        batch: 2,
-        pairs: 2,
-        learning_rate: 1e-3,
-        final_learning_rate: 1e-3,
-        gate_bias: 0.0,
         loss_levels: 1,
-        seed: 1,
-        out: out.clone(),
-        checkpoint_every: 2,
-        validate_every: 2,
+        ..tiny_run(&out)
     };
     let no_groups: &[(String, Vec<matmip::Material>)] = &[];
     train(
