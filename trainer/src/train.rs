@@ -19,6 +19,9 @@ use crate::loss::{box_loss, levels_loss, mipnet_loss, Objective};
 use crate::model::{MipNet, Preset};
 use crate::scalar;
 
+/// Adam's epsilon unless told otherwise (burn's default).
+pub const ADAM_EPSILON: f32 = 1e-5;
+
 /// How to train.
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
@@ -50,6 +53,9 @@ pub struct TrainOptions {
     /// The learning rate at the last step, reached from `learning_rate` by
     /// a cosine (equal to it: constant).
     pub final_learning_rate: f64,
+    /// Adam's epsilon: the root mean square gradient below which a
+    /// weight's steps shrink in proportion to its gradient.
+    pub adam_epsilon: f32,
     /// The gates' initial logit for the first base (0: an untrained
     /// network is the mean of its bases).
     pub gate_bias: f32,
@@ -388,7 +394,7 @@ pub fn train(
             .map_err(|e| format!("resuming: {e:?}"))?;
         start = step;
     }
-    let mut optim = AdamConfig::new().init();
+    let mut optim = AdamConfig::new().with_epsilon(options.adam_epsilon).init();
     let mut rng = Rng(options.seed ^ start as u64);
     let curve_path = options.out.join("loss.csv");
     let fresh = !curve_path.exists();

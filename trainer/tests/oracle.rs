@@ -15,6 +15,9 @@ use matmip_trainer::oracle::{fit_tiles_scored, oracle_levels, OracleOptions};
 use matmip_trainer::tiles::TILE;
 use matmip_trainer::train::{train, TrainOptions};
 
+mod common;
+use common::tiny_run;
+
 fn options(steps: usize) -> OracleOptions {
     OracleOptions {
         objective: Objective {
@@ -171,30 +174,21 @@ fn the_distillation_term_alone_pulls_the_cascade_to_the_oracle() {
     // the network can reach the targets.
     let taught = teach(&options(0), &[Filter::SggxWeighted], &tiles, &mut |_, _| {});
     let options = TrainOptions {
-        preset: FAST,
-        model: BrdfModel::Ggx,
         bases: vec![
             Filter::Toksvig(ToksvigVariant::Filament),
             Filter::SggxWeighted,
         ],
         l1: 0.0,
-        perceptual: 0.0,
-        flip: 0.0,
-        mse: 0.0,
         distill: 1.0,
-        relative_to_box: 0.0,
-        relative_terms: 0.0,
         steps: 40,
         batch: 4,
-        pairs: 2,
         learning_rate: 1e-2,
         final_learning_rate: 1e-2,
         gate_bias: 2.0,
-        loss_levels: LEVELS,
         seed: 2,
-        out: scratch("train"),
         checkpoint_every: 100,
         validate_every: 100,
+        ..tiny_run(&scratch("train"))
     };
     let mut losses = vec![];
     train(

@@ -13,6 +13,9 @@ use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::tiles::TILE;
 
+mod common;
+use common::tiny_run;
+
 /// Both run the same f32 maths with different summation orders (burn's
 /// matmul vs the SDK's loops), carried down five levels.
 const TOLERANCE: f32 = 1e-4;
@@ -70,27 +73,15 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         matmip::mip::Filter::SggxLinear,
     ];
     let options = TrainOptions {
-        preset: FAST,
-        model: BrdfModel::Ggx,
         bases: bases.clone(),
-        l1: 1.0,
-        perceptual: 0.0,
-        flip: 0.0,
-        mse: 0.0,
-        distill: 0.0,
-        relative_to_box: 0.0,
-        relative_terms: 0.0,
         steps: 3,
-        batch: 2,
-        pairs: 2,
         learning_rate: 1e-2,
         final_learning_rate: 1e-2,
         gate_bias: 1.0,
-        loss_levels: LEVELS,
         seed: 3,
-        out: out.clone(),
         checkpoint_every: 10,
         validate_every: 10,
+        ..tiny_run(&out)
     };
     train(
         &options,

@@ -16,6 +16,9 @@ use matmip_trainer::loss::{base_loss, box_loss, mipnet_loss, Objective};
 use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::tiles::TILE;
 
+mod common;
+use common::tiny_run;
+
 const TOKSVIG: Filter = Filter::Toksvig(ToksvigVariant::Filament);
 const GGX: Objective = Objective {
     brdf: BrdfModel::Ggx,
@@ -235,34 +238,6 @@ fn export_and_reload_give_the_same_outputs() {
     );
 }
 
-/// A two-step GGX run on one Toksvig base, L1 alone, into `out`: what the
-/// tests that call `train` change a field or two of.
-fn tiny_run(out: &std::path::Path) -> matmip_trainer::train::TrainOptions {
-    matmip_trainer::train::TrainOptions {
-        preset: FAST,
-        model: BrdfModel::Ggx,
-        bases: vec![TOKSVIG],
-        l1: 1.0,
-        perceptual: 0.0,
-        flip: 0.0,
-        mse: 0.0,
-        distill: 0.0,
-        relative_to_box: 0.0,
-        relative_terms: 0.0,
-        steps: 2,
-        batch: 2,
-        pairs: 2,
-        learning_rate: 1e-3,
-        final_learning_rate: 1e-3,
-        gate_bias: 0.0,
-        loss_levels: LEVELS,
-        seed: 1,
-        out: out.to_path_buf(),
-        checkpoint_every: 2,
-        validate_every: 2,
-    }
-}
-
 #[test]
 fn training_checkpoints_resumes_and_exports() {
     use matmip_trainer::train::{train, TrainOptions};
@@ -410,4 +385,46 @@ fn untrained_whole_material_inference_is_the_base_filter() {
             .fold(0.0, f32::max);
         assert!(rough < 1e-5, "level {k}: roughness {rough}");
     }
+}
+
+/// `--adam-epsilon` reaches the optimiser: with an epsilon far above every
+/// gradient, Adam's steps shrink to the gradient over it, and H_A's output
+/// layer (zero at the start) barely leaves zero, where the default moves it.
+#[test]
+fn a_large_adam_epsilon_shrinks_the_steps() {
+    use matmip_trainer::train::{train, TrainOptions};
+    let tiles = training_tiles(Pattern::Rock);
+    let largest_output_weight = |adam_epsilon: f32| {
+        let out = std::env::temp_dir().join(format!(
+            "matmip-epsilon-{adam_epsilon}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&out);
+        let options = TrainOptions {
+            adam_epsilon,
+            ..tiny_run(&out)
+        };
+        let no_groups: &[(String, Vec<matmip::Material>)] = &[];
+        train(
+            &options,
+            &tiles,
+            &[],
+            &tiles[..2],
+            no_groups,
+            serde_json::json!({}),
+            &mut |_, _, _| {},
+        )
+        .expect("train");
+        let model =
+            matmip::mipnet::Model::load(&out.join("mipnet-ggx-fast.safetensors")).expect("load");
+        let _ = std::fs::remove_dir_all(&out);
+        let layer = &model.a.layers.last().expect("layers").weight;
+        layer.iter().fold(0.0f32, |m, w| m.max(w.abs()))
+    };
+    let default = largest_output_weight(matmip_trainer::train::ADAM_EPSILON);
+    let large = largest_output_weight(1e6);
+    assert!(
+        default > 1e-5 && large < default * 1e-3,
+        "H_A's output layer after two steps: {default} (default epsilon), {large} (1e6)"
+    );
 }

@@ -17,7 +17,7 @@ use matmip_trainer::model::{Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{training_materials, validation_groups};
 use matmip_trainer::tiles::{checked_side, TILE};
-use matmip_trainer::train::{train, TrainOptions};
+use matmip_trainer::train::{train, TrainOptions, ADAM_EPSILON};
 
 #[derive(Parser)]
 #[command(
@@ -49,6 +49,10 @@ struct Args {
     /// (default: --lr, constant).
     #[arg(long)]
     lr_final: Option<f64>,
+    /// Adam's epsilon: steps of weights whose root mean square gradient is
+    /// below it shrink in proportion to the gradient.
+    #[arg(long, default_value_t = ADAM_EPSILON)]
+    adam_epsilon: f32,
     /// Initial gate logit of the first --base (0: an untrained network is
     /// the mean of its bases; 2 with two bases: 88 % the first).
     #[arg(long, default_value_t = 0.0)]
@@ -439,6 +443,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         pairs: args.pairs,
         learning_rate: args.lr,
         final_learning_rate: args.lr_final.unwrap_or(args.lr),
+        adam_epsilon: args.adam_epsilon,
         gate_bias: args.gate_bias,
         loss_levels: args.loss_levels,
         seed: args.seed,
