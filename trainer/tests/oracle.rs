@@ -7,10 +7,9 @@
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{pyramid_cpu, Filter, ToksvigVariant};
-use matmip_trainer::data::{material_tiles, LEVELS};
+use matmip_trainer::data::material_tiles;
 use matmip_trainer::distill::{load, save, teach};
 use matmip_trainer::loss::Objective;
-use matmip_trainer::model::FAST;
 use matmip_trainer::oracle::{fit_tiles_scored, oracle_levels, OracleOptions};
 use matmip_trainer::tiles::TILE;
 use matmip_trainer::train::{train, TrainOptions};

@@ -8,7 +8,6 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model};
 use matmip::Material;
-use matmip_trainer::data::LEVELS;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::tiles::TILE;

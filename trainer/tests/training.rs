@@ -7,9 +7,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{Filter, ToksvigVariant};
 use matmip_trainer::cascade::{cascade, EPS};
-use matmip_trainer::data::{
-    base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile, LEVELS,
-};
+use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile};
 use matmip_trainer::floats;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::loss::{base_loss, box_loss, mipnet_loss, Objective};
@@ -322,23 +320,17 @@ fn training_checkpoints_resumes_and_exports() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// `--loss-levels 1` trains H_A on level 1 alone: H_B, outside the step,
-/// keeps the zero output layer it starts with (its levels stay the gated
-/// bases), while H_A's moves.
-#[test]
-fn a_level_one_loss_leaves_h_b_untrained() {
-    use matmip_trainer::train::{train, TrainOptions};
-    let out = std::env::temp_dir().join(format!("matmip-level-one-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let tiles = training_tiles(Pattern::Rock);
-    let options = TrainOptions {
-        loss_levels: 1,
-        ..tiny_run(&out)
-    };
+/// The model a GGX fast run of `options` on `tiles` exports (the first two
+/// tiles also validate), its run folder removed.
+fn trained_model(
+    options: &matmip_trainer::train::TrainOptions,
+    tiles: &[Tile],
+) -> matmip::mipnet::Model {
+    let _ = std::fs::remove_dir_all(&options.out);
     let no_groups: &[(String, Vec<matmip::Material>)] = &[];
-    train(
-        &options,
-        &tiles,
+    matmip_trainer::train::train(
+        options,
+        tiles,
         &[],
         &tiles[..2],
         no_groups,
@@ -346,15 +338,29 @@ fn a_level_one_loss_leaves_h_b_untrained() {
         &mut |_, _, _| {},
     )
     .expect("train");
-    let model =
-        matmip::mipnet::Model::load(&out.join("mipnet-ggx-fast.safetensors")).expect("load");
+    let model = matmip::mipnet::Model::load(&options.out.join("mipnet-ggx-fast.safetensors"))
+        .expect("load");
+    let _ = std::fs::remove_dir_all(&options.out);
+    model
+}
+
+/// `--loss-levels 1` trains H_A on level 1 alone: H_B, outside the step,
+/// keeps the zero output layer it starts with (its levels stay the gated
+/// bases), while H_A's moves.
+#[test]
+fn a_level_one_loss_leaves_h_b_untrained() {
+    let out = std::env::temp_dir().join(format!("matmip-level-one-{}", std::process::id()));
+    let options = matmip_trainer::train::TrainOptions {
+        loss_levels: 1,
+        ..tiny_run(&out)
+    };
+    let model = trained_model(&options, &training_tiles(Pattern::Rock));
     let output = |mlp: &matmip::mipnet::Mlp| mlp.layers.last().expect("layers").weight.clone();
     assert!(output(&model.b).iter().all(|w| *w == 0.0), "H_B moved");
     assert!(
         output(&model.a).iter().any(|w| *w != 0.0),
         "H_A did not move"
     );
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -392,32 +398,17 @@ fn untrained_whole_material_inference_is_the_base_filter() {
 /// layer (zero at the start) barely leaves zero, where the default moves it.
 #[test]
 fn a_large_adam_epsilon_shrinks_the_steps() {
-    use matmip_trainer::train::{train, TrainOptions};
     let tiles = training_tiles(Pattern::Rock);
     let largest_output_weight = |adam_epsilon: f32| {
         let out = std::env::temp_dir().join(format!(
             "matmip-epsilon-{adam_epsilon}-{}",
             std::process::id()
         ));
-        let _ = std::fs::remove_dir_all(&out);
-        let options = TrainOptions {
+        let options = matmip_trainer::train::TrainOptions {
             adam_epsilon,
             ..tiny_run(&out)
         };
-        let no_groups: &[(String, Vec<matmip::Material>)] = &[];
-        train(
-            &options,
-            &tiles,
-            &[],
-            &tiles[..2],
-            no_groups,
-            serde_json::json!({}),
-            &mut |_, _, _| {},
-        )
-        .expect("train");
-        let model =
-            matmip::mipnet::Model::load(&out.join("mipnet-ggx-fast.safetensors")).expect("load");
-        let _ = std::fs::remove_dir_all(&out);
+        let model = trained_model(&options, &tiles);
         let layer = &model.a.layers.last().expect("layers").weight;
         layer.iter().fold(0.0f32, |m, w| m.max(w.abs()))
     };
