@@ -248,6 +248,15 @@ fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
     if args.loss_levels == 0 {
         return Err((2, "--loss-levels 0 leaves no level to train".into()));
     }
+    if !(args.adam_epsilon > 0.0 && args.adam_epsilon.is_finite()) {
+        return Err((
+            2,
+            format!(
+                "--adam-epsilon {}: Adam divides by it, so it must be a positive number",
+                args.adam_epsilon
+            ),
+        ));
+    }
     let preset = [FAST, WIDE_A, WIDE, PAPER]
         .into_iter()
         .find(|p| p.name == args.preset)

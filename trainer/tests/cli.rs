@@ -1,0 +1,31 @@
+//! `matmip-train` refuses arguments that cannot train, with exit 2 and a
+//! message naming the argument, before it loads any data.
+
+use std::process::Command;
+
+fn refused(args: &[&str], names: &str) {
+    let out = std::env::temp_dir().join(format!("matmip-train-cli-{}", std::process::id()));
+    let o = Command::new(env!("CARGO_BIN_EXE_matmip-train"))
+        .arg("--out")
+        .arg(&out)
+        // A short run, should a refusal go missing: the test then fails, fast.
+        .args(["--steps", "1", "--per-pattern", "1", "--size", "64"])
+        .args(args)
+        .output()
+        .expect("run matmip-train");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(stderr.contains(names), "{args:?}: {stderr}");
+    assert!(!out.exists(), "{args:?} wrote {}", out.display());
+}
+
+#[test]
+fn arguments_that_cannot_train_are_exit_2() {
+    refused(&["--loss-levels", "0"], "--loss-levels");
+    refused(&["--adam-epsilon", "0"], "--adam-epsilon");
+    refused(&["--adam-epsilon=-1e-8"], "--adam-epsilon");
+    refused(
+        &["--relative-to-box", "0.02", "--relative-terms", "0.1"],
+        "--relative-terms",
+    );
+}
