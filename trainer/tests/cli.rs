@@ -8,7 +8,8 @@ fn refused(args: &[&str], names: &str) {
     let o = Command::new(env!("CARGO_BIN_EXE_matmip-train"))
         .arg("--out")
         .arg(&out)
-        // A short run, should a refusal go missing: the test then fails, fast.
+        // One step, should a refusal go missing: the test then fails after that
+        // step and its validation instead of running a default 10 000-step job.
         .args(["--steps", "1", "--per-pattern", "1", "--size", "64"])
         .args(args)
         .output()
