@@ -30,6 +30,17 @@ uint child(uvec2 p, uint d, uint w, uint h) {
     return cy * w + cx;
 }
 
+// Coordinate x + d (d in -1..1) of a level `side` texels long, `level`
+// levels below level 0, kept in x's aligned NEIGHBOUR_TILE tile of level 0
+// and in the level (CPU twin: neighbour_coord in sdk/src/mipnet/mod.rs).
+const uint NEIGHBOUR_TILE = 32u;
+uint neighbour_coord(uint x, int d, uint side, uint level) {
+    uint tile = max(NEIGHBOUR_TILE >> min(level, 31u), 1u);
+    uint first = x / tile * tile;
+    uint last = min(first + tile, side) - 1u;
+    return uint(clamp(int(x) + d, int(first), int(last)));
+}
+
 uvec2 coords(uint i, uint w) {
     return uvec2(i % w, i / w);
 }

@@ -4,7 +4,9 @@
 // texel_step in sdk/src/mipnet/cpu.rs).
 // Stage 0: each base filter's texel of level k, (nx, ny, a, b, c), into
 // `base`, and H_A's input into `x`: the 2x2 block of level k-1 (24
-// features), the K base texels (6 each), zeros up to a_rows.
+// features), the K base texels (6 each), with neighbours the K base texels
+// of each of the 8 texels around (3x3 row-major without the centre, kept in
+// the texel's aligned 32x32 tile of level 0), zeros up to a_rows.
 // Stage 1: H_A's estimate project(gate(bases) + delta) from `delta`, then
 // H_B's input into `x`: the 4x4 block of level k-2 (96), the 2x2 block of
 // k-1 (24), the estimate (6), the K base texels (6 each), zeros up to b_rows.
@@ -37,6 +39,8 @@ layout(push_constant) uniform Push {
     uint bases;   // base filters K
     uint a_rows;  // H_A's input rows (24 + 6K rounded up to 4)
     uint b_rows;  // H_B's input rows (126 + 6K rounded up to 4)
+    uint level;   // k
+    uint neighbours;  // 1: H_A takes the base texels around its texel
 } pc;
 
 #include "mipnet_residual.glsl"
@@ -71,6 +75,23 @@ void put_bases(uint at, uint t, uint index) {
     }
 }
 
+// The K base texels of the 8 texels around p into x from feature `at`.
+void put_neighbours(uint at, uint t, uvec2 p) {
+    uint texels = pc.width * pc.height;
+    for (uint d = 0u; d < 9u; ++d) {
+        if (d == 4u) {
+            continue;
+        }
+        uint nx = neighbour_coord(p.x, int(d % 3u) - 1, pc.width, pc.level);
+        uint ny = neighbour_coord(p.y, int(d / 3u) - 1, pc.height, pc.level);
+        uint index = ny * pc.width + nx;
+        for (uint j = 0u; j < pc.bases; ++j) {
+            put_texel(at, t, base_normal[j * texels + index], base_tensor[j * texels + index]);
+            at += CHANNELS;
+        }
+    }
+}
+
 void main() {
     uint t = gl_GlobalInvocationID.x;
     if (t >= pc.count) {
@@ -92,7 +113,12 @@ void main() {
         }
         put_block2(0u, t, p);
         put_bases(4u * CHANNELS, t, index);
-        put_zeros((4u + pc.bases) * CHANNELS, pc.a_rows, t);
+        uint end = (4u + pc.bases) * CHANNELS;
+        if (pc.neighbours != 0u) {
+            put_neighbours(end, t, p);
+            end += 8u * pc.bases * CHANNELS;
+        }
+        put_zeros(end, pc.a_rows, t);
         return;
     }
     vec2 n;

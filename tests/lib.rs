@@ -56,39 +56,3 @@ pub fn max_difference(a: &Material, b: &Material) -> f32 {
     }
     d
 }
-
-/// A MIPNet over `bases` with every layer drawn uniform in +-1/sqrt(fan-in)
-/// from `seed`, the output layer included, so that its gates and deltas
-/// vary from texel to texel (what a trained blend of bases does).
-pub fn random_model(bases: &[matmip::mip::Filter], seed: u64) -> matmip::mipnet::Model {
-    use matmip::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp, Model};
-    let mut state = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    let mut uniform = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 40) as f32 / (1u64 << 24) as f32
-    };
-    let mut mlp = |dims: &[usize]| Mlp {
-        layers: dims
-            .windows(2)
-            .map(|d| {
-                let bound = 1.0 / (d[0] as f32).sqrt();
-                let mut draw = |n| (0..n).map(|_| bound * (2.0 * uniform() - 1.0)).collect();
-                Layer {
-                    inputs: d[0],
-                    outputs: d[1],
-                    weight: draw(d[0] * d[1]),
-                    bias: draw(d[1]),
-                }
-            })
-            .collect(),
-    };
-    let k = bases.len();
-    let a = mlp(&[a_inputs(k), 16, 16, net_outputs(k)]);
-    let b = mlp(&[b_inputs(k), 32, 32, 32, net_outputs(k)]);
-    Model::from_networks(matmip::brdf::BrdfModel::Ggx, bases.to_vec(), a, b, "random")
-        .expect("the shapes of the format")
-}

@@ -2,7 +2,8 @@
 //!
 //! A level-k texel depends only on its aligned 2^k block of level 0 (plus
 //! the odd remainder at the last row), for every filter and for MIPNet
-//! (see [`crate::mipnet`]). So bands of 2^B full rows, read from the folder
+//! (see [`crate::mipnet`]; a model that sees its neighbours, on its
+//! aligned 32-row tile, so its bands are 32 rows or more). So bands of 2^B full rows, read from the folder
 //! one after the other ([`FolderReader`]), give exactly the rows of levels
 //! 0..=B that the whole map gives; each band's rows go to the sink (the
 //! PNG streams of [`StreamedLevels`]) and are dropped. What the coarser
@@ -17,7 +18,7 @@ use crate::material::{
     level_sizes, FolderReader, Material, OutputSet, StreamedLevels, WriteOptions, WrittenFile,
 };
 use crate::mip::{box_occlusion, EncodedLevel, Filter, Method};
-use crate::mipnet::coarser_levels_batched;
+use crate::mipnet::{coarser_levels_batched, NEIGHBOUR_TILE};
 
 /// Peak bytes a texel of a whole-material build takes ([filter, MIPNet]),
 /// measured on the CPU backend at 2048^2 (`matmip-bench banded`): the
@@ -58,7 +59,8 @@ impl BandPlan {
     /// The plan that keeps a build of `method` on a `width x height`
     /// material within about `budget` bytes, or `None` when the whole
     /// material fits: the tallest bands whose texels (twice as many for the
-    /// last band) take at most half the budget.
+    /// last band) take at most half the budget, and never thinner than a
+    /// model that sees its neighbours needs ([`NEIGHBOUR_TILE`] rows).
     pub fn for_budget(width: u32, height: u32, method: &Method, budget: u64) -> Option<BandPlan> {
         let kind = matches!(method, Method::MipNet(_)) as usize;
         let texels = width as u64 * height as u64;
@@ -66,7 +68,11 @@ impl BandPlan {
             return None;
         }
         let band_texel = 2 * width as u64 * BAND_BYTES_PER_TEXEL[kind];
-        let rows = (budget / 2 / band_texel.max(1)).max(2);
+        let thinnest = match method {
+            Method::MipNet(model) if model.neighbours => NEIGHBOUR_TILE as u64,
+            _ => 2,
+        };
+        let rows = (budget / 2 / band_texel.max(1)).max(thinnest);
         Some(BandPlan::new(height, rows.ilog2() as usize))
     }
 
@@ -109,6 +115,15 @@ pub fn build_banded(
             "a {width}x{height} material has no level {b} to cut into bands at"
         )));
     }
+    if let Method::MipNet(model) = method {
+        if model.neighbours && plan.bands > 1 && plan.band_rows < NEIGHBOUR_TILE {
+            return Err(Error::InvalidArgument(format!(
+                "{} sees its neighbours within {NEIGHBOUR_TILE}-row tiles: bands of {} rows would cut them",
+                model.label(),
+                plan.band_rows
+            )));
+        }
+    }
     let has_occlusion = reader.has_occlusion();
     let mut streams = StreamedLevels::begin(out, options, &sizes[..=b], has_occlusion)?;
     let filters: Vec<Filter> = match method {
@@ -147,7 +162,7 @@ pub fn build_banded(
             .map(EncodedLevel::coarser_levels)
             .unwrap_or_default(),
         (Method::MipNet(model), [previous, Some(level)]) => {
-            coarser_levels_batched(model, previous.as_ref(), &level, stacked)
+            coarser_levels_batched(model, previous.as_ref(), &level, b, stacked)
         }
         (Method::MipNet(_), _) => vec![],
     };

@@ -6,7 +6,7 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::Filter;
 use matmip::mipnet::{pyramid_batched, pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
 use matmip::{ContextOptions, Material};
-use matmip_tests::{max_difference, random_model, test_options, with_context};
+use matmip_tests::{max_difference, test_options, with_context};
 
 /// GPU vs CPU: the same f32 operations in nearly the same order; differences
 /// come from FMA contraction and the GPU's sqrt/division, amplified through
@@ -151,7 +151,7 @@ fn gated_models_of_two_and_four_bases_agree_on_every_path() {
     let sggx = Filter::from_name("sggx-linear").unwrap();
     let lean = Filter::from_name("lean").unwrap();
     for bases in [vec![toksvig, sggx], vec![Filter::Box, toksvig, lean, sggx]] {
-        let model = random_model(&bases, bases.len() as u64);
+        let model = Model::random(bases.clone(), false, bases.len() as u64).unwrap();
         for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 67, 37)] {
             let m = generate(pattern, w, h, 5);
             let what = format!("{} bases, {w}x{h}", bases.len());
@@ -175,6 +175,55 @@ fn gated_models_of_two_and_four_bases_agree_on_every_path() {
             );
         }
     }
+}
+
+#[test]
+fn a_model_that_sees_its_neighbours_agrees_on_every_path_and_in_tiles() {
+    let bases = vec![Filter::AlbedoWeighted, Filter::SggxWeighted];
+    let model = Model::random(bases, true, 11).unwrap();
+    assert!(model.neighbours);
+    for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 101, 67)] {
+        let m = generate(pattern, w, h, 6);
+        let what = format!("neighbours, {w}x{h}");
+        let reference = pyramid_cpu(&model, &m);
+        assert_close(
+            &pyramid_batched(&model, m.clone(), &mut |_, _| {}),
+            &reference,
+            TOLERANCE,
+            &format!("{what}: CPU backend vs the reference"),
+        );
+        let whole = gpu(test_options(), &model, &m, F32);
+        assert_close(
+            &whole,
+            &reference,
+            TOLERANCE,
+            &format!("{what}: GPU vs the reference"),
+        );
+        // Neighbours stay in their 32x32 tile: 32-texel GPU tiles give the whole map's result.
+        let tiled = GpuOptions {
+            tile: Some(32),
+            chunk: Some(64),
+            ..F32
+        };
+        assert_close(
+            &gpu(test_options(), &model, &m, tiled),
+            &whole,
+            1e-6,
+            &format!("{what}: GPU in 32-texel tiles vs the whole map"),
+        );
+    }
+    // Tiles narrower than the neighbours' would cut them.
+    let m = generate(Pattern::Noise, 64, 64, 1);
+    with_context(test_options(), |ctx| {
+        let run = GpuOptions {
+            tile: Some(16),
+            ..F32
+        };
+        let Err(e) = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}) else {
+            panic!("16-texel tiles gave a pyramid, not an error");
+        };
+        assert!(e.to_string().contains("neighbours"), "{e}");
+    });
 }
 
 #[test]

@@ -17,6 +17,7 @@ use burn::prelude::*;
 use burn::tensor::activation::softmax;
 
 use crate::model::{MipNet, CHANNELS, OUTPUTS};
+use matmip::mipnet::{NEIGHBOURS, NEIGHBOUR_TILE};
 
 /// Smallest linear roughness, as in the SDK.
 pub const EPS: f32 = matmip::material::ALPHA_EPS;
@@ -107,10 +108,43 @@ fn texel_rows(level: &Level) -> Tensor<2> {
     level.clone().reshape([n * h * w, c])
 }
 
-/// H_A: level k from level k-1 and the base filters' level k.
-pub fn step_a(net: &MipNet, prev: &Level, base: &Level) -> Level {
-    let x = Tensor::cat(vec![blocks(prev.clone(), 2), texel_rows(base)], 1);
-    residual(base, net.a.forward(x))
+/// The base texels of the 8 texels around each texel of `base` (level
+/// `k`), row-major over the 3x3 neighbourhood with its centre left out, one
+/// texel per row. Neighbours come from the texel's own aligned
+/// [`NEIGHBOUR_TILE`]-wide tile of level 0 (`NEIGHBOUR_TILE >> k` texels at
+/// level k), the tile's edge texel repeated beyond it, as in the SDK.
+pub fn neighbour_rows(base: &Level, k: usize) -> Tensor<2> {
+    let [n, h, w, c] = base.dims();
+    let s = ((NEIGHBOUR_TILE as usize) >> k).clamp(1, h.min(w));
+    let (ty, tx) = (h / s, w / s);
+    let tiles = base
+        .clone()
+        .reshape([n, ty, s, tx, s, c])
+        .permute([0, 1, 3, 2, 4, 5])
+        .reshape([n * ty * tx, s, s, c]);
+    let pad = |t: Level, dim: usize| {
+        let last = t.clone().narrow(dim, s - 1, 1);
+        Tensor::cat(vec![t.clone().narrow(dim, 0, 1), t, last], dim)
+    };
+    let padded = pad(pad(tiles, 1), 2);
+    let around = (0..9)
+        .filter(|&i| i != 4)
+        .map(|i| padded.clone().narrow(1, i / 3, s).narrow(2, i % 3, s))
+        .collect();
+    Tensor::cat(around, 3)
+        .reshape([n, ty, tx, s, s, NEIGHBOURS * c])
+        .permute([0, 1, 3, 2, 4, 5])
+        .reshape([n * h * w, NEIGHBOURS * c])
+}
+
+/// H_A: level k from level k-1 and the base filters' level k (and their
+/// neighbours' when the network sees them).
+pub fn step_a(net: &MipNet, prev: &Level, base: &Level, k: usize) -> Level {
+    let mut rows = vec![blocks(prev.clone(), 2), texel_rows(base)];
+    if net.sees_neighbours() {
+        rows.push(neighbour_rows(base, k));
+    }
+    residual(base, net.a.forward(Tensor::cat(rows, 1)))
 }
 
 /// H_B: level k from levels k-2, k-1, H_A's estimate and the base filters' level k.
@@ -132,7 +166,7 @@ pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level, base: &Lev
 pub fn cascade(net: &MipNet, level0: &Level, bases: &[Level]) -> Vec<Level> {
     let mut levels = vec![level0.clone()];
     for (i, base) in bases.iter().enumerate() {
-        let estimate = step_a(net, &levels[i], base);
+        let estimate = step_a(net, &levels[i], base, i + 1);
         let next = if i == 0 {
             estimate
         } else {

@@ -110,6 +110,15 @@ pub struct MipNet {
 }
 
 impl MipNet {
+    /// Whether H_A takes its neighbours' base texels (its first layer is
+    /// as wide as [`a_inputs`] with neighbours says).
+    pub fn sees_neighbours(&self) -> bool {
+        let inputs = self.a.layers[0].weight.dims()[0];
+        let outputs = self.a.layers.last().map_or(0, |l| l.weight.dims()[1]);
+        let bases = outputs.saturating_sub(OUTPUTS).max(1);
+        inputs == a_inputs(bases, true)
+    }
+
     /// The network with both gates' first logit starting at `logit` instead
     /// of 0, so that an untrained network leans to its first base filter
     /// (weight e^logit / (e^logit + K - 1)). No change with one base.
@@ -150,7 +159,7 @@ impl MipNet {
             width_a: model.width_a,
             width_b: model.width_b,
         };
-        let mut net = MipNet::new(preset, model.bases.len(), 1, device);
+        let mut net = MipNet::new(preset, model.bases.len(), model.neighbours, 1, device);
         let weights = matmip::mipnet::Model::builtin_weights(brdf).to_vec();
         net.load_from(&mut SafetensorsStore::from_bytes(Some(weights)))
             .map_err(|e| format!("built-in {} model: {e:?}", brdf.name()))?;
@@ -158,13 +167,25 @@ impl MipNet {
     }
 
     /// A freshly initialised network of `preset`'s widths over `bases` base
-    /// filters, the same for the same `seed`.
-    pub fn new(preset: Preset, bases: usize, seed: u64, device: &Device) -> MipNet {
+    /// filters, H_A seeing its neighbours' base texels if `neighbours`, the
+    /// same for the same `seed`.
+    pub fn new(
+        preset: Preset,
+        bases: usize,
+        neighbours: bool,
+        seed: u64,
+        device: &Device,
+    ) -> MipNet {
         let mut rng = Rng(seed);
         let outputs = net_outputs(bases);
         MipNet {
             a: Mlp::new(
-                &[a_inputs(bases), preset.width_a, preset.width_a, outputs],
+                &[
+                    a_inputs(bases, neighbours),
+                    preset.width_a,
+                    preset.width_a,
+                    outputs,
+                ],
                 &mut rng,
                 device,
             ),

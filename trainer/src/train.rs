@@ -59,6 +59,8 @@ pub struct TrainOptions {
     /// The gates' initial logit for the first base (0: an untrained
     /// network is the mean of its bases).
     pub gate_bias: f32,
+    /// H_A sees its neighbours' base texels ([`crate::cascade::neighbour_rows`]).
+    pub neighbours: bool,
     /// Levels 1..=this that the loss trains (5 or more: all); the coarser
     /// ones are left out of the step, so H_B learns nothing when it is 1.
     pub loss_levels: usize,
@@ -385,8 +387,14 @@ pub fn train(
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let device = crate::cpu_device().autodiff();
     // The weights draw from their own stream of the run's seed, the data from another.
-    let mut net = MipNet::new(options.preset, options.bases.len(), !options.seed, &device)
-        .leaning_to_first_base(options.gate_bias, &device);
+    let mut net = MipNet::new(
+        options.preset,
+        options.bases.len(),
+        options.neighbours,
+        !options.seed,
+        &device,
+    )
+    .leaning_to_first_base(options.gate_bias, &device);
     let mut start = 0;
     if let Some(step) = checkpoint_step(&options.out) {
         let mut store = SafetensorsStore::from_file(checkpoint_path(&options.out));

@@ -1,7 +1,7 @@
 //! The trainer's forward pass and the SDK's MIPNet inference (the reference
-//! and the CPU backend) agree: on the shipped model (format version 2, one
-//! base), and after an export from the trainer (version 3, a gate over two
-//! bases) loaded by the SDK.
+//! and the CPU backend) agree: on the shipped model, and after an export
+//! from the trainer (a gate over two bases, H_A with and without its
+//! neighbours) loaded by the SDK.
 
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
@@ -61,8 +61,15 @@ fn shipped_model_runs_the_same_in_trainer_and_sdk() {
 
 #[test]
 fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
+    for neighbours in [false, true] {
+        export_and_compare(neighbours);
+    }
+}
+
+fn export_and_compare(neighbours: bool) {
     use matmip_trainer::train::{train, TrainOptions};
-    let out = std::env::temp_dir().join(format!("matmip-parity-{}", std::process::id()));
+    let out =
+        std::env::temp_dir().join(format!("matmip-parity-{}-{neighbours}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let tiles: Vec<_> =
         matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2), TILE);
@@ -77,6 +84,7 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
         learning_rate: 1e-2,
         final_learning_rate: 1e-2,
         gate_bias: 1.0,
+        neighbours,
         seed: 3,
         checkpoint_every: 10,
         validate_every: 10,
@@ -94,11 +102,12 @@ fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
     .expect("train");
     let weights = out.join("mipnet-ggx-fast.safetensors");
     let model = Model::load(&weights).expect("the SDK loads the trainer's export");
-    assert_eq!(model.bases, bases);
+    assert_eq!((&model.bases, model.neighbours), (&bases, neighbours));
     let device = matmip_trainer::cpu_device();
-    let mut net = MipNet::new(FAST, bases.len(), 1, &device);
+    let mut net = MipNet::new(FAST, bases.len(), neighbours, 1, &device);
     net.load_from(&mut SafetensorsStore::from_file(&weights))
         .expect("reload");
+    // Three 32x32 tiles by two: the neighbours' seams at the tiles' edges.
     assert_agree(&net, &model, &generate(Pattern::Cellular, 96, 64, 5));
     let _ = std::fs::remove_dir_all(&out);
 }

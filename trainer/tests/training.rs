@@ -52,7 +52,7 @@ fn box_and_toksvig(objective: Objective, b: &Batch) -> (f32, f32) {
 fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let device = matmip_trainer::cpu_device();
     let tiles = training_tiles(Pattern::Grooves);
-    let net = MipNet::new(FAST, 1, 1, &device);
+    let net = MipNet::new(FAST, 1, false, 1, &device);
     let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
     let levels = cascade(
         &net,
@@ -184,7 +184,7 @@ fn a_tiny_run_lowers_the_loss() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Grooves);
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
-    let mut net = MipNet::new(FAST, 1, 1, &device);
+    let mut net = MipNet::new(FAST, 1, false, 1, &device);
     let mut optim = AdamConfig::new().init();
     let first = floats(mipnet_loss(GGX, &net, &b, 4))[0];
     let baseline = floats(base_loss(GGX, &b, 4))[0];
@@ -212,7 +212,7 @@ fn export_and_reload_give_the_same_outputs() {
     let tiles = training_tiles(Pattern::Noise);
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 2, &mut Rng(9), &device);
     // A few steps, so the weights (and the output layer) are no longer their init.
-    let mut net = MipNet::new(FAST, 1, 1, &device);
+    let mut net = MipNet::new(FAST, 1, false, 1, &device);
     let mut optim = AdamConfig::new().init();
     for _ in 0..5 {
         let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
@@ -222,7 +222,7 @@ fn export_and_reload_give_the_same_outputs() {
         std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
     net.save_into(&mut store).expect("save");
-    let mut loaded = MipNet::new(FAST, 1, 1, &device);
+    let mut loaded = MipNet::new(FAST, 1, false, 1, &device);
     loaded
         .load_from(&mut SafetensorsStore::from_file(&tmp))
         .expect("load");
@@ -231,7 +231,7 @@ fn export_and_reload_give_the_same_outputs() {
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(
         out(&net),
-        out(&MipNet::new(FAST, 1, 1, &device)),
+        out(&MipNet::new(FAST, 1, false, 1, &device)),
         "trained weights change the output"
     );
 }
@@ -368,7 +368,12 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     use matmip_trainer::infer::mipnet_levels;
     let device = matmip_trainer::cpu_device();
     let m = generate(Pattern::Cellular, 96, 64, 2);
-    let levels = mipnet_levels(&MipNet::new(FAST, 1, 1, &device), &[TOKSVIG], &m, &device);
+    let levels = mipnet_levels(
+        &MipNet::new(FAST, 1, false, 1, &device),
+        &[TOKSVIG],
+        &m,
+        &device,
+    );
     let boxed = matmip::mip::pyramid_cpu(TOKSVIG, &m);
     for k in 1..=5 {
         let worst = levels[k]
@@ -418,4 +423,25 @@ fn a_large_adam_epsilon_shrinks_the_steps() {
         default > 1e-5 && large < default * 1e-3,
         "H_A's output layer after two steps: {default} (default epsilon), {large} (1e6)"
     );
+}
+
+#[test]
+fn neighbours_come_from_the_texels_own_tile() {
+    use matmip_trainer::cascade::neighbour_rows;
+    let device = matmip_trainer::cpu_device();
+    // Level 3 of two 32x32 tiles side by side: two 4x4 tiles, one channel
+    // holding the texel's index x + 8 y.
+    let values: Vec<f32> = (0..32).map(|i| i as f32).collect();
+    let level =
+        burn::tensor::Tensor::<1>::from_floats(values.as_slice(), &device).reshape([1, 4, 8, 1]);
+    let rows = floats(neighbour_rows(&level, 3));
+    let around = |x: usize, y: usize| rows[(y * 8 + x) * 8..(y * 8 + x + 1) * 8].to_vec();
+    // Inside a tile: the 3x3 neighbourhood without its centre, row-major.
+    assert_eq!(around(1, 1), [0., 1., 2., 8., 10., 16., 17., 18.]);
+    // At the tile's corner the edge texel repeats.
+    assert_eq!(around(0, 0), [0., 0., 1., 0., 1., 8., 8., 9.]);
+    // The last column of the first tile does not see the second tile.
+    assert_eq!(around(3, 1), [2., 3., 3., 10., 11., 18., 19., 19.]);
+    // The first column of the second tile does not see the first.
+    assert_eq!(around(4, 1), [4., 4., 5., 12., 13., 20., 20., 21.]);
 }

@@ -224,15 +224,6 @@ impl EncodedLevel {
         decoded
     }
 
-    /// `count` texels from texel `first` on, decoded into `out`.
-    pub fn decode_run(&self, first: usize, count: usize, out: &mut Vec<Texel>) {
-        out.clear();
-        out.extend(texel_run(&self.planes, first..first + count));
-        if self.filter != Filter::Box {
-            decode_in_place(self.filter, out);
-        }
-    }
-
     /// The levels after this one down to 1x1, decoded.
     pub fn coarser_levels(&self) -> Vec<Material> {
         self.next_if_any()

@@ -9,12 +9,13 @@
 
 use rayon::prelude::*;
 
-use super::cpu::{a_input, b_input, base_levels1, cascade, pyramid_levels, store, NetworkLevel};
+use super::cpu::{
+    a_input, b_input, base_levels1, cascade, pyramid_levels, store, BaseLevel, NetworkLevel, Start,
+};
 use super::model::leaky_relu;
-use super::{network_texel, residual, Mlp, Model, CHANNELS, OUTPUTS};
+use super::{residual, Mlp, Model, CHANNELS, OUTPUTS};
 use crate::banded::BandPlan;
 use crate::material::{is_last_level, level_sizes, Material};
-use crate::mip::encoding::Texel;
 use crate::mip::{EncodedLevel, Planes};
 
 /// Texels per batch: H_B's widest activations (128 x 128 f32, 64 KiB) and
@@ -26,8 +27,6 @@ const CHUNK: usize = 128;
 struct Scratch {
     input: Vec<f32>,
     activations: [Vec<f32>; 2],
-    /// One base filter's decoded texels.
-    decoded: Vec<Texel>,
     /// The base filters' network texels, one row of them per texel.
     bases: Vec<[f32; CHANNELS]>,
     estimate: Vec<[f32; OUTPUTS]>,
@@ -89,15 +88,17 @@ fn forward<'s>(
 }
 
 /// Rewrites the normal and tensor of `next` (the box level k) with MIPNet's,
-/// on top of `bases` (the base filters' encoded levels k, decoded a chunk at
-/// a time), a chunk of texels at a time.
+/// on top of `bases` (the base filters' encoded levels k), a chunk of
+/// texels at a time.
 fn mipnet_level(
     model: &Model,
     k2: Option<&NetworkLevel>,
     k1: &NetworkLevel,
     bases: &[EncodedLevel],
     next: &mut Planes,
+    level: usize,
 ) {
+    let decoded = BaseLevel::decode(bases, level);
     let [_, normal, tensor] = next;
     let w = bases[0].width as usize;
     let at = |i: usize| ((i % w) as u32, (i / w) as u32);
@@ -114,15 +115,19 @@ fn mipnet_level(
             let first = chunk * CHUNK;
             let rows = normals.len();
             s.bases.resize(rows * k, [0.0; CHANNELS]);
-            for (j, base) in bases.iter().enumerate() {
-                base.decode_run(first, rows, &mut s.decoded);
-                for (b, [_, normal, tensor]) in s.bases.chunks_exact_mut(k).zip(&s.decoded) {
-                    b[j] = network_texel(*normal, *tensor);
-                }
+            for (r, b) in s.bases.chunks_exact_mut(k).enumerate() {
+                decoded.texels(first + r, b);
             }
-            s.input.resize(rows * b_width, 0.0);
+            s.input.resize(rows * a_width.max(b_width), 0.0);
             for (r, b) in s.bases.chunks_exact(k).enumerate() {
-                a_input(k1, at(first + r), b, &mut s.input[r * a_width..]);
+                a_input(
+                    model,
+                    k1,
+                    at(first + r),
+                    b,
+                    &decoded,
+                    &mut s.input[r * a_width..],
+                );
             }
             let outputs = forward(&model.a, &s.input, rows, &mut s.activations);
             let per_row = outputs.len() / rows;
@@ -197,7 +202,12 @@ fn banded_levels(
             let rows = plan.rows(i, level0.height);
             let band = level0.crop(0, i * plan.band_rows, level0.width, rows);
             let bases = base_levels1(model, &band);
-            cascade(model, None, &band, bases, mipnet_level, b, &mut |_, _| {})
+            let start = Start {
+                previous: None,
+                level: &band,
+                at: 0,
+            };
+            cascade(model, start, bases, mipnet_level, b, &mut |_, _| {})
         })
         .collect();
     let mut levels: Vec<Material> = vec![];
@@ -221,10 +231,14 @@ fn banded_levels(
         .map(|level_b| level_b.next())
         .collect();
     let previous = if b >= 2 { &levels[b - 2] } else { level0 };
+    let start = Start {
+        previous: Some(previous),
+        level: &levels[b - 1],
+        at: b,
+    };
     let (coarse, _) = cascade(
         model,
-        Some(previous),
-        &levels[b - 1],
+        start,
         bases,
         mipnet_level,
         usize::MAX,
@@ -234,24 +248,29 @@ fn banded_levels(
     levels
 }
 
-/// The MIPNet levels after `level` down to 1x1 on the CPU backend, from
-/// the MIPNet level before it (`previous`, none at level 0) and the model's
-/// base filters at `level` (in the model's order): how a banded build goes
-/// on from the stacked bands of a coarse level.
+/// The MIPNet levels after `level` (level `at` of its chain) down to 1x1
+/// on the CPU backend, from the MIPNet level before it (`previous`, none at
+/// level 0) and the model's base filters at `level` (in the model's order):
+/// how a banded build goes on from the stacked bands of a coarse level.
 pub fn coarser_levels_batched(
     model: &Model,
     previous: Option<&Material>,
     level: &Material,
+    at: usize,
     bases: Vec<EncodedLevel>,
 ) -> Vec<Material> {
     if is_last_level(level.width, level.height) {
         return vec![];
     }
     let bases = bases.iter().map(EncodedLevel::next).collect();
-    cascade(
-        model,
+    let start = Start {
         previous,
         level,
+        at,
+    };
+    cascade(
+        model,
+        start,
         bases,
         mipnet_level,
         usize::MAX,
@@ -265,18 +284,25 @@ mod tests {
     use super::*;
     use crate::brdf::BrdfModel;
     use crate::material::procedural::{generate, Pattern};
+    use crate::mip::Filter;
 
     #[test]
     fn bands_give_the_whole_maps_levels_exactly() {
-        let model = Model::builtin(BrdfModel::Ggx).unwrap();
+        let builtin = Model::builtin(BrdfModel::Ggx).unwrap();
+        let bases = vec![Filter::AlbedoWeighted, Filter::SggxWeighted];
+        let neighbours = Model::random(bases, true, 3).unwrap();
         // 200 rows: six bands, the last of 40; 171: five, the last of 43.
-        for (w, h) in [(96, 200), (333, 171)] {
+        for (model, w, h) in [
+            (&builtin, 96, 200),
+            (&builtin, 333, 171),
+            (&neighbours, 101, 171),
+        ] {
             let m = generate(Pattern::Cellular, w, h, 4);
             let plan = BandPlan::new(h, BAND_LEVELS);
             assert!(plan.bands > 1);
             let total = level_sizes(w, h).len() - 1;
-            let banded = banded_levels(&model, &m, &plan, total, &mut |_, _| {});
-            let whole = pyramid_levels(&model, &m, mipnet_level, &mut |_, _| {});
+            let banded = banded_levels(model, &m, &plan, total, &mut |_, _| {});
+            let whole = pyramid_levels(model, &m, mipnet_level, &mut |_, _| {});
             assert_eq!(banded.len(), whole.len());
             for (k, (b, a)) in banded.iter().zip(&whole).enumerate() {
                 assert_eq!(

@@ -4,7 +4,8 @@
 use rayon::prelude::*;
 
 use super::{
-    b_inputs, network_texel, residual, stored_normal, Model, CHANNELS, MAX_BASES, OUTPUTS,
+    a_inputs, b_inputs, neighbour_coord, network_texel, residual, stored_normal, Model, CHANNELS,
+    MAX_BASES, OUTPUTS,
 };
 use crate::material::{is_last_level, level_sizes, Material};
 use crate::mip::planes::texels;
@@ -90,16 +91,66 @@ fn put_bases(bases: &[[f32; CHANNELS]], at: usize, out: &mut [f32]) {
     }
 }
 
-/// H_A's input for output texel (x, y): the 2x2 block of `k1`, then the base
-/// filters' texels (`a_inputs(bases.len())` values into `out`).
+/// The base filters' decoded level k, as the networks read it.
+pub(super) struct BaseLevel {
+    pub planes: Vec<Planes>,
+    pub width: u32,
+    pub height: u32,
+    /// k: how many levels below level 0.
+    pub level: usize,
+}
+
+impl BaseLevel {
+    pub fn decode(bases: &[EncodedLevel], level: usize) -> Self {
+        BaseLevel {
+            planes: bases.iter().map(EncodedLevel::decoded_planes).collect(),
+            width: bases[0].width,
+            height: bases[0].height,
+            level,
+        }
+    }
+
+    /// The network texels of texel `i`, one per base, into `out`.
+    pub fn texels(&self, i: usize, out: &mut [[f32; CHANNELS]]) {
+        for (o, [_, normal, tensor]) in out.iter_mut().zip(&self.planes) {
+            *o = network_texel(normal[i], tensor[i]);
+        }
+    }
+
+    /// The bases' network texels of the texels around (x, y), row-major
+    /// over the 3x3 neighbourhood without its centre, each kept in the
+    /// texel's aligned tile ([`neighbour_coord`]): the neighbour after the
+    /// other, the bases in order, into `out`.
+    fn around(&self, (x, y): (u32, u32), out: &mut [f32]) {
+        let mut at = 0;
+        for d in (0..9).filter(|&d| d != 4) {
+            let nx = neighbour_coord(x, d % 3 - 1, self.width, self.level);
+            let ny = neighbour_coord(y, d / 3 - 1, self.height, self.level);
+            let i = (ny * self.width + nx) as usize;
+            for [_, normal, tensor] in &self.planes {
+                out[at..at + CHANNELS].copy_from_slice(&network_texel(normal[i], tensor[i]));
+                at += CHANNELS;
+            }
+        }
+    }
+}
+
+/// H_A's input for output texel (x, y): the 2x2 block of `k1`, the base
+/// filters' texels `bases` and, if `model` sees its neighbours, theirs
+/// around (x, y) in `level` (`a_inputs` values into `out`).
 pub(super) fn a_input(
+    model: &Model,
     k1: &NetworkLevel,
     (x, y): (u32, u32),
     bases: &[[f32; CHANNELS]],
+    level: &BaseLevel,
     out: &mut [f32],
 ) {
     block2(k1, x, y, &mut out[..4 * CHANNELS]);
     put_bases(bases, 4 * CHANNELS, out);
+    if model.neighbours {
+        level.around((x, y), &mut out[a_inputs(bases.len(), false)..]);
+    }
 }
 
 /// H_B's input for output texel (x, y): the 4x4 block of `k2`, the 2x2 block
@@ -131,22 +182,22 @@ fn texel_step(
     x: u32,
     y: u32,
     bases: &[[f32; CHANNELS]],
+    level: &BaseLevel,
 ) -> [f32; OUTPUTS] {
-    let mut input = [0.0f32; b_inputs(MAX_BASES)];
-    a_input(k1, (x, y), bases, &mut input);
+    let mut input = [0.0f32; INPUT_ROOM];
+    a_input(model, k1, (x, y), bases, level, &mut input);
     let estimate = residual(bases, &model.a.forward(&input[..model.a.layers[0].inputs]));
     let Some(k2) = k2 else { return estimate };
     b_input(k2, k1, (x, y), &estimate, bases, &mut input);
     residual(bases, &model.b.forward(&input[..model.b.layers[0].inputs]))
 }
 
-/// The network texels of texel `i` of the base filters' decoded levels,
-/// into `out` (one per base).
-fn base_texels(bases: &[Planes], i: usize, out: &mut [[f32; CHANNELS]]) {
-    for (o, [_, normal, tensor]) in out.iter_mut().zip(bases) {
-        *o = network_texel(normal[i], tensor[i]);
-    }
-}
+/// The most inputs either network takes.
+const INPUT_ROOM: usize = if a_inputs(MAX_BASES, true) > b_inputs(MAX_BASES) {
+    a_inputs(MAX_BASES, true)
+} else {
+    b_inputs(MAX_BASES)
+};
 
 /// Writes a network result (nx, ny, a, b, c) into a level's normal texel
 /// (keeping its height) and tensor texel.
@@ -164,8 +215,9 @@ fn mipnet_level(
     k1: &NetworkLevel,
     bases: &[EncodedLevel],
     next: &mut Planes,
+    k: usize,
 ) {
-    let decoded: Vec<Planes> = bases.iter().map(EncodedLevel::decoded_planes).collect();
+    let decoded = BaseLevel::decode(bases, k);
     let [_, normal, tensor] = next;
     let w = bases[0].width as usize;
     normal
@@ -176,33 +228,48 @@ fn mipnet_level(
             let mut b = [[0.0; CHANNELS]; MAX_BASES];
             let b = &mut b[..bases.len()];
             for (x, (n, t)) in nrow.iter_mut().zip(trow.iter_mut()).enumerate() {
-                base_texels(&decoded, y * w + x, b);
-                store(texel_step(model, k2, k1, x as u32, y as u32, b), n, t);
+                decoded.texels(y * w + x, b);
+                store(
+                    texel_step(model, k2, k1, x as u32, y as u32, b, &decoded),
+                    n,
+                    t,
+                );
             }
         });
 }
 
 /// Rewrites level k's normal and tensor (box level `next`) from levels k-1,
-/// k-2 and the base filters' encoded levels k.
+/// k-2 and the base filters' encoded levels k; the last argument is k.
 pub(super) type LevelStep =
-    fn(&Model, Option<&NetworkLevel>, &NetworkLevel, &[EncodedLevel], &mut Planes);
+    fn(&Model, Option<&NetworkLevel>, &NetworkLevel, &[EncodedLevel], &mut Planes, usize);
 
-/// At most `count` MIPNet levels after `level` (down to 1x1 at most), each
-/// level's networks run by `step`: `previous` is the MIPNet level before
-/// `level` (none at level 0) and `bases` the model's base filters at the
-/// level after `level`. Returns the levels and the base filters at the
+/// Where a cascade starts: level `at` of a chain and the MIPNet level
+/// before it (none at level 0).
+pub(super) struct Start<'a> {
+    pub previous: Option<&'a Material>,
+    pub level: &'a Material,
+    pub at: usize,
+}
+
+/// At most `count` MIPNet levels after `start` (down to 1x1 at most), each
+/// level's networks run by `step`, `bases` being the model's base filters
+/// at the level after it. Returns the levels and the base filters at the
 /// last of them. `progress(done, total)` counts levels. From level 0 this
 /// is the whole chain, or a band's levels; from the stacked bands of a
 /// coarse level it is how a banded build goes on.
 pub(super) fn cascade(
     model: &Model,
-    previous: Option<&Material>,
-    level: &Material,
+    start: Start,
     mut bases: Vec<EncodedLevel>,
     step: LevelStep,
     count: usize,
     progress: &mut dyn FnMut(usize, usize),
 ) -> (Vec<Material>, Vec<EncodedLevel>) {
+    let Start {
+        previous,
+        level,
+        at,
+    } = start;
     let mut k2 = previous.map(NetworkLevel::of_material);
     let mut k1 = NetworkLevel::of_material(level);
     // The box level after k1, which the networks rewrite.
@@ -210,7 +277,14 @@ pub(super) fn cascade(
     let total = (level_sizes(level.width, level.height).len() - 1).min(count);
     let mut levels = vec![];
     loop {
-        step(model, k2.as_ref(), &k1, &bases, &mut next.planes);
+        step(
+            model,
+            k2.as_ref(),
+            &k1,
+            &bases,
+            &mut next.planes,
+            at + levels.len() + 1,
+        );
         levels.push(next.decode());
         progress(levels.len(), total);
         if levels.len() == total {
@@ -238,7 +312,12 @@ pub(super) fn pyramid_levels(
         return vec![];
     }
     let bases = base_levels1(model, level0);
-    cascade(model, None, level0, bases, step, usize::MAX, progress).0
+    let start = Start {
+        previous: None,
+        level: level0,
+        at: 0,
+    };
+    cascade(model, start, bases, step, usize::MAX, progress).0
 }
 
 /// The model's base filters at level 1 of `level0`, in the model's order:
@@ -267,8 +346,9 @@ mod tests {
     use crate::mip::{pyramid_cpu as filter_pyramid, Filter};
     use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp};
 
-    /// A model over `bases` whose every weight is 0: deltas and gate logits of 0.
-    fn untrained(bases: &[Filter]) -> Model {
+    /// A model over `bases` whose every weight is 0: deltas and gate logits
+    /// of 0 (H_A seeing its neighbours if `neighbours`).
+    fn untrained(bases: &[Filter], neighbours: bool) -> Model {
         let zeros = |dims: &[usize]| Mlp {
             layers: dims
                 .windows(2)
@@ -284,7 +364,7 @@ mod tests {
         Model::from_networks(
             BrdfModel::Ggx,
             bases.to_vec(),
-            zeros(&[a_inputs(k), 8, 8, net_outputs(k)]),
+            zeros(&[a_inputs(k, neighbours), 8, 8, net_outputs(k)]),
             zeros(&[b_inputs(k), 8, 8, 8, net_outputs(k)]),
             "zeros",
         )
@@ -293,9 +373,14 @@ mod tests {
 
     #[test]
     fn zero_deltas_give_the_base_filter_at_any_size() {
-        for (w, h) in [(64, 64), (37, 21), (9, 1)] {
+        for (w, h, neighbours) in [
+            (64, 64, false),
+            (37, 21, false),
+            (9, 1, false),
+            (70, 40, true),
+        ] {
             let m = generate(Pattern::Bricks, w, h, 3);
-            let model = untrained(&[Filter::from_name("toksvig").unwrap()]);
+            let model = untrained(&[Filter::from_name("toksvig").unwrap()], neighbours);
             let mipnet = pyramid_cpu(&model, &m);
             let base = filter_pyramid(model.bases[0], &m);
             assert_eq!(mipnet.len(), base.len());
@@ -323,7 +408,7 @@ mod tests {
     #[test]
     fn an_untrained_gate_over_two_bases_is_their_mean() {
         let bases = [Filter::from_name("toksvig").unwrap(), Filter::SggxLinear];
-        let model = untrained(&bases);
+        let model = untrained(&bases, false);
         let m = generate(Pattern::Cellular, 48, 40, 2);
         let mipnet = pyramid_cpu(&model, &m);
         let [p, q] = [0, 1].map(|j| filter_pyramid(bases[j], &m));

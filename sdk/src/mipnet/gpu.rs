@@ -26,7 +26,7 @@ use crate::mip::{record_level, Pyramid, WallTimes};
 
 /// `shaders/mipnet_inputs.comp`: base term and network inputs of a chunk.
 pub static MIPNET_INPUTS: KernelSpec =
-    KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 52);
+    KernelSpec::linear("mipnet_inputs", spirv::MIPNET_INPUTS, 9, 60);
 /// `shaders/mipnet_dense.comp`: [`BLOCK`] outputs of a dense layer, specialised on its input count.
 pub static MIPNET_DENSE: KernelSpec =
     KernelSpec::linear("mipnet_dense", spirv::MIPNET_DENSE, 3, 24);
@@ -35,7 +35,7 @@ pub static MIPNET_FINISH: KernelSpec =
     KernelSpec::linear("mipnet_finish", spirv::MIPNET_FINISH, 4, 16);
 /// The 16-bit-storage twins of the three kernels above.
 pub static MIPNET_INPUTS_F16: KernelSpec =
-    KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 52);
+    KernelSpec::linear("mipnet_inputs_f16", spirv::MIPNET_INPUTS_F16, 9, 60);
 pub static MIPNET_DENSE_F16: KernelSpec =
     KernelSpec::linear("mipnet_dense_f16", spirv::MIPNET_DENSE_F16, 3, 24);
 pub static MIPNET_FINISH_F16: KernelSpec =
@@ -160,6 +160,8 @@ struct Network {
     rows: u32,
     /// Base filters, and H_A's and H_B's input rows.
     bases: u32,
+    /// 1 if H_A takes the base texels around its texel.
+    neighbours: u32,
     a_rows: u32,
     b_rows: u32,
     inputs: Arc<Kernel>,
@@ -230,6 +232,7 @@ impl Network {
             b,
             rows,
             bases: model.bases.len() as u32,
+            neighbours: model.neighbours as u32,
             a_rows: a_rows as u32,
             b_rows: b_rows as u32,
             inputs: built[0].clone(),
@@ -271,6 +274,13 @@ pub fn pyramid_gpu(
     if tile < 4 || !tile.is_power_of_two() {
         return Err(Error::InvalidArgument(format!(
             "tile side {tile} is not a power of two >= 4"
+        )));
+    }
+    if model.neighbours && tile < super::NEIGHBOUR_TILE {
+        return Err(Error::InvalidArgument(format!(
+            "tile side {tile}: {} sees its neighbours within {n}x{n} tiles, so tiles must be at least that",
+            model.label(),
+            n = super::NEIGHBOUR_TILE
         )));
     }
     let clock = Instant::now();
@@ -451,6 +461,7 @@ fn run_chain(
             k2: if k >= 2 { sizes[k - 2] } else { sizes[k - 1] },
             k1: sizes[k - 1],
             dst: sizes[k],
+            level: k as u32,
         };
         let planes = LevelPlanes {
             k2: k2.unwrap_or(src),
@@ -524,11 +535,12 @@ impl Scratch {
     }
 }
 
-/// Level sizes of one MIPNet step.
+/// Level sizes of one MIPNet step, and its level k.
 struct Sizes {
     k2: (u32, u32),
     k1: (u32, u32),
     dst: (u32, u32),
+    level: u32,
 }
 
 /// Planes of one MIPNet step (k2 = k1 at level 1, where H_B does not run);
@@ -630,6 +642,8 @@ fn record_mipnet_level<'a>(
                 net.bases,
                 net.a_rows,
                 net.b_rows,
+                size.level,
+                net.neighbours,
             ])
         };
         batch.dispatch(&net.inputs, &input_bindings, &inputs(0), groups)?;

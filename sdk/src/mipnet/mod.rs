@@ -25,8 +25,10 @@
 //! of level k-2, indices clamped to the level where a side is 1. So the
 //! odd last column reaches the result through the base term only, and a
 //! level-k texel depends on its aligned 2^k block of level 0 (plus the odd
-//! remainder at the last row/column): aligned tiles give the same result
-//! as the whole map, which is how maps larger than the device's buffers run.
+//! remainder at the last row/column), or with [`Model::neighbours`] on its
+//! aligned [`NEIGHBOUR_TILE`] tile: aligned tiles (of at least that side)
+//! give the same result as the whole map, which is how maps larger than
+//! the device's buffers run.
 
 mod batched;
 mod cpu;
@@ -48,9 +50,32 @@ pub const OUTPUTS: usize = 5;
 /// Most base filters a model can blend.
 pub const MAX_BASES: usize = 4;
 
-/// H_A's inputs: a 2x2 block and the texel of each of `bases` base filters.
-pub const fn a_inputs(bases: usize) -> usize {
-    4 * CHANNELS + bases * CHANNELS
+/// Texels around the one H_A writes whose base texels it also takes when
+/// the model sees its neighbours: the 3x3 neighbourhood without its centre.
+pub const NEIGHBOURS: usize = 8;
+/// Side in level-0 texels of the aligned tiles that neighbours stay in: a
+/// neighbour outside the texel's tile is the tile's edge texel instead. A
+/// level-k texel then still depends on its aligned tile of level 0 alone,
+/// so tiles and bands of this side or multiples of it give the whole map's
+/// result.
+pub const NEIGHBOUR_TILE: u32 = 32;
+
+/// H_A's inputs: a 2x2 block, the texel of each of `bases` base filters
+/// and, if it sees its `neighbours`, theirs of the [`NEIGHBOURS`] around it.
+pub const fn a_inputs(bases: usize, neighbours: bool) -> usize {
+    let around = if neighbours { NEIGHBOURS * bases } else { 0 };
+    (4 + bases + around) * CHANNELS
+}
+
+/// Coordinate `x + d` (d in -1..=1) of a level `side` texels long,
+/// `level` levels below level 0, kept in x's aligned [`NEIGHBOUR_TILE`]
+/// tile of level 0 and in the level (GPU twin: `neighbour_coord` in
+/// `shaders/mipnet.glsl`).
+pub(crate) fn neighbour_coord(x: u32, d: i32, side: u32, level: usize) -> u32 {
+    let tile = (NEIGHBOUR_TILE >> level.min(31)).max(1);
+    let first = x / tile * tile;
+    let last = (first + tile).min(side) - 1;
+    x.saturating_add_signed(d).clamp(first, last)
 }
 
 /// H_B's inputs: a 4x4 block, a 2x2 block, H_A's estimate and the texel of
@@ -108,7 +133,7 @@ pub(crate) fn residual(bases: &[[f32; CHANNELS]], out: &[f32]) -> [f32; OUTPUTS]
 /// The flattening order of the networks' inputs and outputs; part of the
 /// weights format, written by the trainer into the metadata and checked on
 /// load.
-pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several";
+pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order, then with neighbours the base filters' texels of the 8 texels around it (3x3 row-major without the centre; per texel the base filters in order), each kept within the texel's aligned 32x32 tile of level 0; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several";
 
 /// The network texel of a normal plane texel (xyz, height) and a tensor texel.
 pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {

@@ -13,9 +13,14 @@ use crate::mip::Filter;
 
 /// Version of the weights format the trainer writes. Version 3: residuals
 /// on top of a learned blend of one to four base filters (`base_filters`),
-/// whose texels both networks take as input. Version 2 files (one
-/// `base_filter`) are read as version 3 with that one base.
-pub const FORMAT_VERSION: u64 = 3;
+/// whose texels both networks take as input. Version 4 adds `neighbours`:
+/// whether H_A also takes the base texels of the texels around it. Version
+/// 3 files are read as version 4 without neighbours, version 2 files (one
+/// `base_filter`) as version 3 with that one base.
+pub const FORMAT_VERSION: u64 = 4;
+
+/// The input order version 3 files recorded: version 4's without neighbours.
+const INPUT_ORDER_V3: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several";
 
 /// The input order version 2 files recorded: version 3's for one base.
 const INPUT_ORDER_V2: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then the base filter's texel of level k; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then the base filter's texel of level k";
@@ -109,6 +114,9 @@ pub struct Model {
     pub width_b: usize,
     /// The analytic filters whose gated blend the networks' residuals sit on.
     pub bases: Vec<Filter>,
+    /// Whether H_A also takes the base texels of the texels around the one
+    /// it writes ([`super::NEIGHBOURS`]).
+    pub neighbours: bool,
     pub a: Mlp,
     pub b: Mlp,
     /// The metadata file as written by the trainer.
@@ -160,14 +168,19 @@ impl Model {
             at: meta_at,
         };
         let version = meta.number("format_version")?;
-        if version != 2.0 && version != FORMAT_VERSION as f64 {
-            return Err(meta.error(format!(
-                "format version {version}, this library reads versions 2 and {FORMAT_VERSION}"
-            )));
-        }
+        let input_order = [INPUT_ORDER_V2, INPUT_ORDER_V3, INPUT_ORDER]
+            .into_iter()
+            .zip(2..=FORMAT_VERSION)
+            .find(|&(_, v)| v as f64 == version)
+            .map(|(order, _)| order)
+            .ok_or_else(|| {
+                meta.error(format!(
+                    "format version {version}, this library reads versions 2 to {FORMAT_VERSION}"
+                ))
+            })?;
         let v2 = version == 2.0;
         meta.require("model", "mipnet")?;
-        meta.require("input_order", if v2 { INPUT_ORDER_V2 } else { INPUT_ORDER })?;
+        meta.require("input_order", input_order)?;
         meta.require("activation", &format!("leaky_relu {LEAKY_SLOPE}"))?;
         meta.require("normal_convention", "gl")?;
         meta.require_number("eps", ALPHA_EPS)?;
@@ -177,11 +190,12 @@ impl Model {
             .ok_or_else(|| meta.error(format!("unknown BRDF {brdf_name:?}")))?;
         let (width_a, width_b) = (meta.width("width_a")?, meta.width("width_b")?);
         let bases = meta.bases(v2)?;
+        let neighbours = version == FORMAT_VERSION as f64 && meta.flag("neighbours")?;
         let outputs = net_outputs(bases.len());
 
         let tensors = SafeTensors::deserialize(weights)
             .map_err(|e| model_error(at, format!("not a safetensors file: {e}")))?;
-        let a_shape = [a_inputs(bases.len()), width_a, width_a, outputs];
+        let a_shape = [a_inputs(bases.len(), neighbours), width_a, width_a, outputs];
         let a = read_mlp(&tensors, at, "a", &a_shape)?;
         let b_shape = [b_inputs(bases.len()), width_b, width_b, width_b, outputs];
         let b = read_mlp(&tensors, at, "b", &b_shape)?;
@@ -204,6 +218,7 @@ impl Model {
             width_a,
             width_b,
             bases,
+            neighbours,
             a,
             b,
             metadata: value,
@@ -212,7 +227,8 @@ impl Model {
 
     /// A model from networks made elsewhere (a converter, a test), checked
     /// against the shapes the format gives `bases`: H_A three layers, H_B
-    /// four, hidden widths constant.
+    /// four, hidden widths constant. H_A's input width says whether it sees
+    /// its neighbours.
     pub fn from_networks(
         brdf: BrdfModel,
         bases: Vec<Filter>,
@@ -248,7 +264,9 @@ impl Model {
                 ))
             }
         };
-        let width_a = shape(&a, "H_A", a_inputs(bases.len()), 3)?;
+        let k = bases.len();
+        let neighbours = a.layers.first().map(|l| l.inputs) == Some(a_inputs(k, true));
+        let width_a = shape(&a, "H_A", a_inputs(k, neighbours), 3)?;
         let width_b = shape(&b, "H_B", b_inputs(bases.len()), 4)?;
         Ok(Model {
             source: source.to_owned(),
@@ -257,10 +275,47 @@ impl Model {
             width_a,
             width_b,
             bases,
+            neighbours,
             a,
             b,
             metadata: serde_json::Value::Null,
         })
+    }
+
+    /// A GGX model over `bases` (hidden widths 16 for H_A, 32 for H_B),
+    /// H_A seeing its neighbours if `neighbours`, with every layer drawn
+    /// uniform in +-1/sqrt(fan-in) from `seed`, the output layer included,
+    /// so that its gates and deltas vary from texel to texel as a trained
+    /// model's do: what tests compare the inference paths on.
+    pub fn random(bases: Vec<Filter>, neighbours: bool, seed: u64) -> Result<Model> {
+        let step = |s: u64| {
+            s.wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407)
+        };
+        let mut state = step(seed);
+        let mut uniform = move || {
+            state = step(state);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut mlp = |dims: &[usize]| Mlp {
+            layers: dims
+                .windows(2)
+                .map(|d| {
+                    let bound = 1.0 / (d[0] as f32).sqrt();
+                    let mut draw = |n| (0..n).map(|_| bound * (2.0 * uniform() - 1.0)).collect();
+                    Layer {
+                        inputs: d[0],
+                        outputs: d[1],
+                        weight: draw(d[0] * d[1]),
+                        bias: draw(d[1]),
+                    }
+                })
+                .collect(),
+        };
+        let k = bases.len();
+        let a = mlp(&[a_inputs(k, neighbours), 16, 16, net_outputs(k)]);
+        let b = mlp(&[b_inputs(k), 32, 32, 32, net_outputs(k)]);
+        Model::from_networks(BrdfModel::Ggx, bases, a, b, "random")
     }
 
     /// The names of the base filters, joined by '+'.
@@ -313,6 +368,12 @@ impl Metadata<'_> {
         let v = self.field(name)?;
         v.as_f64()
             .ok_or_else(|| self.error(format!("metadata \"{name}\" is not a number")))
+    }
+
+    fn flag(&self, name: &str) -> Result<bool> {
+        let v = self.field(name)?;
+        v.as_bool()
+            .ok_or_else(|| self.error(format!("metadata \"{name}\" is not true or false")))
     }
 
     /// Text field `name` must be `want`.
@@ -457,10 +518,12 @@ mod tests {
             assert_eq!(m.bases, [Filter::AlbedoWeighted, Filter::SggxWeighted]);
             assert_eq!(m.a.layers.len(), 3);
             assert_eq!(m.b.layers.len(), 4);
-            // Two bases: 12 more inputs per network and two gate logits.
+            // Two bases: 12 more inputs per network (H_A 96 more with its
+            // neighbours) and two gate logits.
+            let a_in = if m.neighbours { 132 } else { 36 };
             assert_eq!(
                 m.macs_per_texel() as usize,
-                (36 * wa + wa * wa + wa * 7) + (138 * wb + 2 * wb * wb + wb * 7)
+                (a_in * wa + wa * wa + wa * 7) + (138 * wb + 2 * wb * wb + wb * 7)
             );
         }
     }

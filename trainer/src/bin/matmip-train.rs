@@ -57,6 +57,10 @@ struct Args {
     /// the mean of its bases; 2 with two bases: 88 % the first).
     #[arg(long, default_value_t = 0.0)]
     gate_bias: f32,
+    /// H_A also sees the base texels of the 8 texels around the one it
+    /// writes (within its 32x32 tile of level 0).
+    #[arg(long)]
+    neighbours: bool,
     /// Levels 1..=N that the loss trains (a diagnostic: 1 trains H_A on
     /// level 1 alone; the coarser levels stay their untrained gated bases).
     #[arg(long, default_value_t = LEVELS)]
@@ -454,6 +458,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         final_learning_rate: args.lr_final.unwrap_or(args.lr),
         adam_epsilon: args.adam_epsilon,
         gate_bias: args.gate_bias,
+        neighbours: args.neighbours,
         loss_levels: args.loss_levels,
         seed: args.seed,
         out: args.out.clone(),
