@@ -145,6 +145,29 @@ fn the_cpu_backend_matches_the_gpu_and_the_reference() {
     }
 }
 
+/// The CPU backend and the GPU (32-texel tiles, 64-texel chunks) against
+/// the CPU reference on `m`.
+fn assert_every_path_agrees(model: &Model, m: &Material, what: &str) {
+    let reference = pyramid_cpu(model, m);
+    assert_close(
+        &pyramid_batched(model, m.clone(), &mut |_, _| {}),
+        &reference,
+        TOLERANCE,
+        &format!("{what}: CPU backend vs the reference"),
+    );
+    let tiled = GpuOptions {
+        tile: Some(32),
+        chunk: Some(64),
+        ..F32
+    };
+    assert_close(
+        &gpu(test_options(), model, m, tiled),
+        &reference,
+        TOLERANCE,
+        &format!("{what}: GPU in 32-texel tiles vs the reference"),
+    );
+}
+
 #[test]
 fn gated_models_of_two_and_four_bases_agree_on_every_path() {
     let toksvig = Filter::from_name("toksvig").unwrap();
@@ -153,26 +176,8 @@ fn gated_models_of_two_and_four_bases_agree_on_every_path() {
     for bases in [vec![toksvig, sggx], vec![Filter::Box, toksvig, lean, sggx]] {
         let model = Model::random(bases.clone(), false, bases.len() as u64).unwrap();
         for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 67, 37)] {
-            let m = generate(pattern, w, h, 5);
             let what = format!("{} bases, {w}x{h}", bases.len());
-            let reference = pyramid_cpu(&model, &m);
-            assert_close(
-                &pyramid_batched(&model, m.clone(), &mut |_, _| {}),
-                &reference,
-                TOLERANCE,
-                &format!("{what}: CPU backend vs the reference"),
-            );
-            let tiled = GpuOptions {
-                tile: Some(32),
-                chunk: Some(64),
-                ..F32
-            };
-            assert_close(
-                &gpu(test_options(), &model, &m, tiled),
-                &reference,
-                TOLERANCE,
-                &format!("{what}: GPU in 32-texel tiles vs the reference"),
-            );
+            assert_every_path_agrees(&model, &generate(pattern, w, h, 5), &what);
         }
     }
 }
@@ -184,32 +189,22 @@ fn a_model_that_sees_its_neighbours_agrees_on_every_path_and_in_tiles() {
     assert!(model.neighbours);
     for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 101, 67)] {
         let m = generate(pattern, w, h, 6);
-        let what = format!("neighbours, {w}x{h}");
-        let reference = pyramid_cpu(&model, &m);
+        assert_every_path_agrees(&model, &m, &format!("neighbours, {w}x{h}"));
+        // Neighbours stay in their 32x32 tile: 32-texel tiles give the
+        // whole map's result on the same kernels.
         assert_close(
-            &pyramid_batched(&model, m.clone(), &mut |_, _| {}),
-            &reference,
-            TOLERANCE,
-            &format!("{what}: CPU backend vs the reference"),
-        );
-        let whole = gpu(test_options(), &model, &m, F32);
-        assert_close(
-            &whole,
-            &reference,
-            TOLERANCE,
-            &format!("{what}: GPU vs the reference"),
-        );
-        // Neighbours stay in their 32x32 tile: 32-texel GPU tiles give the whole map's result.
-        let tiled = GpuOptions {
-            tile: Some(32),
-            chunk: Some(64),
-            ..F32
-        };
-        assert_close(
-            &gpu(test_options(), &model, &m, tiled),
-            &whole,
+            &gpu(test_options(), &model, &m, F32),
+            &gpu(
+                test_options(),
+                &model,
+                &m,
+                GpuOptions {
+                    tile: Some(32),
+                    ..F32
+                },
+            ),
             1e-6,
-            &format!("{what}: GPU in 32-texel tiles vs the whole map"),
+            &format!("neighbours, {w}x{h}: the whole map vs 32-texel tiles"),
         );
     }
     // Tiles narrower than the neighbours' would cut them.
