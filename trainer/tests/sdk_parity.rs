@@ -1,5 +1,5 @@
 //! The trainer's forward pass and the SDK's MIPNet inference (the reference
-//! and the CPU backend) agree: on the shipped model, and after an export
+//! and the CPU backend) agree: on the shipped models, and after an export
 //! from the trainer (a gate over two bases, H_A with and without its
 //! neighbours) loaded by the SDK.
 
@@ -53,10 +53,16 @@ fn assert_agree(net: &MipNet, model: &Model, m: &Material) {
 }
 
 #[test]
-fn shipped_model_runs_the_same_in_trainer_and_sdk() {
+fn shipped_models_run_the_same_in_trainer_and_sdk() {
     let device = matmip_trainer::cpu_device();
-    let (net, model) = MipNet::builtin(BrdfModel::Ggx, &device).expect("the built-in model");
-    assert_agree(&net, &model, &generate(Pattern::Grooves, 256, 256, 11));
+    for brdf in [
+        BrdfModel::Ggx,
+        BrdfModel::Beckmann,
+        BrdfModel::AshikhminShirley,
+    ] {
+        let (net, model) = MipNet::builtin(brdf, &device).expect("the built-in model");
+        assert_agree(&net, &model, &generate(Pattern::Grooves, 128, 128, 11));
+    }
 }
 
 #[test]
