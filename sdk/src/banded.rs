@@ -3,8 +3,8 @@
 //! A level-k texel depends only on its aligned 2^k block of level 0 (plus
 //! the odd remainder at the last row), for every filter and for MIPNet
 //! (see [`crate::mipnet`]; a model that sees its neighbours, on its
-//! aligned 32-row tile, so its bands are 32 rows or more). So bands of 2^B full rows, read from the folder
-//! one after the other ([`FolderReader`]), give exactly the rows of levels
+//! aligned 32-row tile, so its bands are 32 rows or more). So bands of 2^B
+//! full rows, read from the folder one after the other ([`FolderReader`]), give exactly the rows of levels
 //! 0..=B that the whole map gives; each band's rows go to the sink (the
 //! PNG streams of [`StreamedLevels`]) and are dropped. What the coarser
 //! levels need is kept: level B of the chain's planes ([`EncodedLevel`],

@@ -93,11 +93,11 @@ fn put_bases(bases: &[[f32; CHANNELS]], at: usize, out: &mut [f32]) {
 
 /// The base filters' decoded level k, as the networks read it.
 pub(super) struct BaseLevel {
-    pub planes: Vec<Planes>,
-    pub width: u32,
-    pub height: u32,
+    planes: Vec<Planes>,
+    width: u32,
+    height: u32,
     /// k: how many levels below level 0.
-    pub level: usize,
+    level: usize,
 }
 
 impl BaseLevel {

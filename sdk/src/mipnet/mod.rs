@@ -130,10 +130,22 @@ pub(crate) fn residual(bases: &[[f32; CHANNELS]], out: &[f32]) -> [f32; OUTPUTS]
     project(std::array::from_fn(|i| gated[i] + out[i]))
 }
 
+/// The input order's text, with `$h_a_tail` after H_A's base texels.
+macro_rules! input_order {
+    ($h_a_tail:literal) => {
+        concat!(
+            "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order",
+            $h_a_tail,
+            "; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several"
+        )
+    };
+}
 /// The flattening order of the networks' inputs and outputs; part of the
 /// weights format, written by the trainer into the metadata and checked on
 /// load.
-pub const INPUT_ORDER: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order, then with neighbours the base filters' texels of the 8 texels around it (3x3 row-major without the centre; per texel the base filters in order), each kept within the texel's aligned 32x32 tile of level 0; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several";
+pub const INPUT_ORDER: &str = input_order!(", then with neighbours the base filters' texels of the 8 texels around it (3x3 row-major without the centre; per texel the base filters in order), each kept within the texel's aligned 32x32 tile of level 0");
+/// The input order version 3 files recorded: version 4's without neighbours.
+pub(crate) const INPUT_ORDER_V3: &str = input_order!("");
 
 /// The network texel of a normal plane texel (xyz, height) and a tensor texel.
 pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use safetensors::{Dtype, SafeTensors};
 
-use super::{a_inputs, b_inputs, net_outputs, INPUT_ORDER, MAX_BASES};
+use super::{a_inputs, b_inputs, net_outputs, INPUT_ORDER, INPUT_ORDER_V3, MAX_BASES};
 use crate::brdf::BrdfModel;
 use crate::error::{Error, Result};
 use crate::material::ALPHA_EPS;
@@ -18,9 +18,6 @@ use crate::mip::Filter;
 /// 3 files are read as version 4 without neighbours, version 2 files (one
 /// `base_filter`) as version 3 with that one base.
 pub const FORMAT_VERSION: u64 = 4;
-
-/// The input order version 3 files recorded: version 4's without neighbours.
-const INPUT_ORDER_V3: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several";
 
 /// The input order version 2 files recorded: version 3's for one base.
 const INPUT_ORDER_V2: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then the base filter's texel of level k; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then the base filter's texel of level k";
