@@ -9,7 +9,8 @@
 // the texel's aligned 32x32 tile of level 0), zeros up to a_rows.
 // Stage 1: H_A's estimate project(gate(bases) + delta) from `delta`, then
 // H_B's input into `x`: the 4x4 block of level k-2 (96), the 2x2 block of
-// k-1 (24), the estimate (6), the K base texels (6 each), zeros up to b_rows.
+// k-1 (24), the estimate (6), the K base texels (6 each), with neighbours
+// theirs of the 8 texels around as in stage 0, zeros up to b_rows.
 #include "mipnet.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
@@ -40,7 +41,7 @@ layout(push_constant) uniform Push {
     uint a_rows;  // H_A's input rows (24 + 6K rounded up to 4)
     uint b_rows;  // H_B's input rows (126 + 6K rounded up to 4)
     uint level;   // k
-    uint neighbours;  // 1: H_A takes the base texels around its texel
+    uint neighbours;  // bit 0: H_A takes the base texels around its texel, bit 1: H_B
 } pc;
 
 #include "mipnet_residual.glsl"
@@ -114,7 +115,7 @@ void main() {
         put_block2(0u, t, p);
         put_bases(4u * CHANNELS, t, index);
         uint end = (4u + pc.bases) * CHANNELS;
-        if (pc.neighbours != 0u) {
+        if ((pc.neighbours & 1u) != 0u) {
             put_neighbours(end, t, p);
             end += 8u * pc.bases * CHANNELS;
         }
@@ -136,5 +137,10 @@ void main() {
     put_block2(96u, t, p);
     put_texel(120u, t, vec4(n, 0.0, base_normal[index].w), vec4(s, 0.0));
     put_bases(126u, t, index);
-    put_zeros(126u + pc.bases * CHANNELS, pc.b_rows, t);
+    uint end = 126u + pc.bases * CHANNELS;
+    if ((pc.neighbours & 2u) != 0u) {
+        put_neighbours(end, t, p);
+        end += 8u * pc.bases * CHANNELS;
+    }
+    put_zeros(end, pc.b_rows, t);
 }

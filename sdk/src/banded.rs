@@ -69,7 +69,7 @@ impl BandPlan {
         }
         let band_texel = 2 * width as u64 * BAND_BYTES_PER_TEXEL[kind];
         let thinnest = match method {
-            Method::MipNet(model) if model.neighbours => NEIGHBOUR_TILE as u64,
+            Method::MipNet(model) if model.neighbours.any() => NEIGHBOUR_TILE as u64,
             _ => 2,
         };
         let rows = (budget / 2 / band_texel.max(1)).max(thinnest);
@@ -116,7 +116,7 @@ pub fn build_banded(
         )));
     }
     if let Method::MipNet(model) = method {
-        if model.neighbours && plan.bands > 1 && plan.band_rows < NEIGHBOUR_TILE {
+        if model.neighbours.any() && plan.bands > 1 && plan.band_rows < NEIGHBOUR_TILE {
             return Err(Error::InvalidArgument(format!(
                 "{} sees its neighbours within {NEIGHBOUR_TILE}-row tiles: bands of {} rows would cut them",
                 model.label(),

@@ -4,7 +4,9 @@
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::Filter;
-use matmip::mipnet::{pyramid_batched, pyramid_cpu, pyramid_gpu, GpuOptions, Model, Precision};
+use matmip::mipnet::{
+    pyramid_batched, pyramid_cpu, pyramid_gpu, GpuOptions, Model, Neighbours, Precision,
+};
 use matmip::{ContextOptions, Material};
 use matmip_tests::{max_difference, test_options, with_context};
 
@@ -174,7 +176,7 @@ fn gated_models_of_two_and_four_bases_agree_on_every_path() {
     let sggx = Filter::from_name("sggx-linear").unwrap();
     let lean = Filter::from_name("lean").unwrap();
     for bases in [vec![toksvig, sggx], vec![Filter::Box, toksvig, lean, sggx]] {
-        let model = Model::random(bases.clone(), false, bases.len() as u64).unwrap();
+        let model = Model::random(bases.clone(), Neighbours::NONE, bases.len() as u64).unwrap();
         for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 67, 37)] {
             let what = format!("{} bases, {w}x{h}", bases.len());
             assert_every_path_agrees(&model, &generate(pattern, w, h, 5), &what);
@@ -183,42 +185,45 @@ fn gated_models_of_two_and_four_bases_agree_on_every_path() {
 }
 
 #[test]
-fn a_model_that_sees_its_neighbours_agrees_on_every_path_and_in_tiles() {
+fn models_that_see_their_neighbours_agree_on_every_path_and_in_tiles() {
     let bases = vec![Filter::AlbedoWeighted, Filter::SggxWeighted];
-    let model = Model::random(bases, true, 11).unwrap();
-    assert!(model.neighbours);
-    for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 101, 67)] {
-        let m = generate(pattern, w, h, 6);
-        assert_every_path_agrees(&model, &m, &format!("neighbours, {w}x{h}"));
-        // Neighbours stay in their 32x32 tile: 32-texel tiles give the
-        // whole map's result on the same kernels.
-        assert_close(
-            &gpu(test_options(), &model, &m, F32),
-            &gpu(
-                test_options(),
-                &model,
-                &m,
-                GpuOptions {
-                    tile: Some(32),
-                    ..F32
-                },
-            ),
-            1e-6,
-            &format!("neighbours, {w}x{h}: the whole map vs 32-texel tiles"),
-        );
+    for (neighbours, seed) in [(Neighbours::A, 11), (Neighbours::BOTH, 12)] {
+        let model = Model::random(bases.clone(), neighbours, seed).unwrap();
+        assert_eq!(model.neighbours, neighbours);
+        for (pattern, w, h) in [(Pattern::Grooves, 256, 128), (Pattern::Bricks, 101, 67)] {
+            let m = generate(pattern, w, h, 6);
+            let what = format!("{neighbours:?}, {w}x{h}");
+            assert_every_path_agrees(&model, &m, &what);
+            // Neighbours stay in their 32x32 tile: 32-texel tiles give the
+            // whole map's result on the same kernels.
+            assert_close(
+                &gpu(test_options(), &model, &m, F32),
+                &gpu(
+                    test_options(),
+                    &model,
+                    &m,
+                    GpuOptions {
+                        tile: Some(32),
+                        ..F32
+                    },
+                ),
+                1e-6,
+                &format!("{what}: the whole map vs 32-texel tiles"),
+            );
+        }
+        // Tiles narrower than the neighbours' would cut them.
+        let m = generate(Pattern::Noise, 64, 64, 1);
+        with_context(test_options(), |ctx| {
+            let run = GpuOptions {
+                tile: Some(16),
+                ..F32
+            };
+            let Err(e) = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}) else {
+                panic!("{neighbours:?}: 16-texel tiles gave a pyramid, not an error");
+            };
+            assert!(e.to_string().contains("neighbours"), "{e}");
+        });
     }
-    // Tiles narrower than the neighbours' would cut them.
-    let m = generate(Pattern::Noise, 64, 64, 1);
-    with_context(test_options(), |ctx| {
-        let run = GpuOptions {
-            tile: Some(16),
-            ..F32
-        };
-        let Err(e) = pyramid_gpu(ctx, &model, &m, &run, &mut |_, _| {}) else {
-            panic!("16-texel tiles gave a pyramid, not an error");
-        };
-        assert!(e.to_string().contains("neighbours"), "{e}");
-    });
 }
 
 #[test]

@@ -141,24 +141,31 @@ pub fn neighbour_rows(base: &Level, k: usize) -> Tensor<2> {
 /// neighbours' when the network sees them).
 pub fn step_a(net: &MipNet, prev: &Level, base: &Level, k: usize) -> Level {
     let mut rows = vec![blocks(prev.clone(), 2), texel_rows(base)];
-    if net.sees_neighbours() {
+    if net.neighbours().a {
         rows.push(neighbour_rows(base, k));
     }
     residual(base, net.a.forward(Tensor::cat(rows, 1)))
 }
 
-/// H_B: level k from levels k-2, k-1, H_A's estimate and the base filters' level k.
-pub fn step_b(net: &MipNet, k2: &Level, k1: &Level, estimate: &Level, base: &Level) -> Level {
-    let x = Tensor::cat(
-        vec![
-            blocks(k2.clone(), 4),
-            blocks(k1.clone(), 2),
-            texel_rows(estimate),
-            texel_rows(base),
-        ],
-        1,
-    );
-    residual(base, net.b.forward(x))
+/// H_B: level k from levels k-2, k-1, H_A's estimate and the base filters'
+/// level k (and their neighbours' when the network sees them).
+pub fn step_b(
+    net: &MipNet,
+    (k2, k1): (&Level, &Level),
+    estimate: &Level,
+    base: &Level,
+    k: usize,
+) -> Level {
+    let mut rows = vec![
+        blocks(k2.clone(), 4),
+        blocks(k1.clone(), 2),
+        texel_rows(estimate),
+        texel_rows(base),
+    ];
+    if net.neighbours().b {
+        rows.push(neighbour_rows(base, k));
+    }
+    residual(base, net.b.forward(Tensor::cat(rows, 1)))
 }
 
 /// Levels 1..=`bases.len()` of the cascade from level 0 on top of the base
@@ -170,7 +177,7 @@ pub fn cascade(net: &MipNet, level0: &Level, bases: &[Level]) -> Vec<Level> {
         let next = if i == 0 {
             estimate
         } else {
-            step_b(net, &levels[i - 1], &levels[i], &estimate, base)
+            step_b(net, (&levels[i - 1], &levels[i]), &estimate, base, i + 1)
         };
         levels.push(next);
     }

@@ -46,7 +46,7 @@ pub fn export(
         "width_b": options.preset.width_b,
         "brdf": options.model.name(),
         "base_filters": options.bases.iter().map(|f| f.name()).collect::<Vec<_>>(),
-        "neighbours": options.neighbours,
+        "neighbours": {"a": options.neighbours.a, "b": options.neighbours.b},
         "loss": {"l1": options.l1, "flip_color": options.perceptual, "flip": options.flip, "mse": options.mse, "relative_to_box": options.relative_to_box, "relative_terms": options.relative_terms, "distill": options.distill},
         "input_order": INPUT_ORDER,
         "activation": format!("leaky_relu {}", matmip::mipnet::LEAKY_SLOPE),

@@ -13,7 +13,9 @@ use burn::tensor::activation::leaky_relu;
 use crate::data::Rng;
 
 // The network's shape is the SDK's: it checks the weights against it on load.
-pub use matmip::mipnet::{a_inputs, b_inputs, net_outputs, CHANNELS, LEAKY_SLOPE, OUTPUTS};
+pub use matmip::mipnet::{
+    a_inputs, b_inputs, net_outputs, Neighbours, CHANNELS, LEAKY_SLOPE, OUTPUTS,
+};
 
 /// Widths of the hidden layers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -110,13 +112,17 @@ pub struct MipNet {
 }
 
 impl MipNet {
-    /// Whether H_A takes its neighbours' base texels (its first layer is
-    /// as wide as [`a_inputs`] with neighbours says).
-    pub fn sees_neighbours(&self) -> bool {
-        let inputs = self.a.layers[0].weight.dims()[0];
+    /// Which networks take their neighbours' base texels: those whose
+    /// first layer is as wide as [`a_inputs`] or [`b_inputs`] with
+    /// neighbours says.
+    pub fn neighbours(&self) -> Neighbours {
         let outputs = self.a.layers.last().map_or(0, |l| l.weight.dims()[1]);
         let bases = outputs.saturating_sub(OUTPUTS).max(1);
-        inputs == a_inputs(bases, true)
+        let inputs = |mlp: &Mlp| mlp.layers[0].weight.dims()[0];
+        Neighbours {
+            a: inputs(&self.a) == a_inputs(bases, true),
+            b: inputs(&self.b) == b_inputs(bases, true),
+        }
     }
 
     /// The network with both gates' first logit starting at `logit` instead
@@ -167,12 +173,12 @@ impl MipNet {
     }
 
     /// A freshly initialised network of `preset`'s widths over `bases` base
-    /// filters, H_A seeing its neighbours' base texels if `neighbours`, the
-    /// same for the same `seed`.
+    /// filters, the networks `neighbours` names seeing their neighbours'
+    /// base texels, the same for the same `seed`.
     pub fn new(
         preset: Preset,
         bases: usize,
-        neighbours: bool,
+        neighbours: Neighbours,
         seed: u64,
         device: &Device,
     ) -> MipNet {
@@ -181,7 +187,7 @@ impl MipNet {
         MipNet {
             a: Mlp::new(
                 &[
-                    a_inputs(bases, neighbours),
+                    a_inputs(bases, neighbours.a),
                     preset.width_a,
                     preset.width_a,
                     outputs,
@@ -191,7 +197,7 @@ impl MipNet {
             ),
             b: Mlp::new(
                 &[
-                    b_inputs(bases),
+                    b_inputs(bases, neighbours.b),
                     preset.width_b,
                     preset.width_b,
                     preset.width_b,

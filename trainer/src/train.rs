@@ -59,8 +59,9 @@ pub struct TrainOptions {
     /// The gates' initial logit for the first base (0: an untrained
     /// network is the mean of its bases).
     pub gate_bias: f32,
-    /// H_A sees its neighbours' base texels ([`crate::cascade::neighbour_rows`]).
-    pub neighbours: bool,
+    /// Which networks see their neighbours' base texels
+    /// ([`crate::cascade::neighbour_rows`]).
+    pub neighbours: matmip::mipnet::Neighbours,
     /// Levels 1..=this that the loss trains (5 or more: all); the coarser
     /// ones are left out of the step, so H_B learns nothing when it is 1.
     pub loss_levels: usize,

@@ -6,7 +6,7 @@
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model};
+use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model, Neighbours};
 use matmip::Material;
 use matmip_trainer::infer::mipnet_levels;
 use matmip_trainer::model::{MipNet, FAST};
@@ -67,15 +67,19 @@ fn shipped_models_run_the_same_in_trainer_and_sdk() {
 
 #[test]
 fn a_trainer_export_loads_in_the_sdk_with_the_same_outputs() {
-    for neighbours in [false, true] {
+    for neighbours in [Neighbours::NONE, Neighbours::A, Neighbours::BOTH] {
         export_and_compare(neighbours);
     }
 }
 
-fn export_and_compare(neighbours: bool) {
+fn export_and_compare(neighbours: Neighbours) {
     use matmip_trainer::train::{train, TrainOptions};
-    let out =
-        std::env::temp_dir().join(format!("matmip-parity-{}-{neighbours}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "matmip-parity-{}-{}{}",
+        std::process::id(),
+        neighbours.a as u8,
+        neighbours.b as u8
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let tiles: Vec<_> =
         matmip_trainer::data::material_tiles(&generate(Pattern::Weave, 64, 64, 2), TILE);

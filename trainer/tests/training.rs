@@ -6,6 +6,7 @@ use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
 use matmip::mip::{Filter, ToksvigVariant};
+use matmip::mipnet::Neighbours;
 use matmip_trainer::cascade::{cascade, EPS};
 use matmip_trainer::data::{base_levels, batch, level_tensor, material_tiles, Batch, Rng, Tile};
 use matmip_trainer::floats;
@@ -52,7 +53,7 @@ fn box_and_toksvig(objective: Objective, b: &Batch) -> (f32, f32) {
 fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let device = matmip_trainer::cpu_device();
     let tiles = training_tiles(Pattern::Grooves);
-    let net = MipNet::new(FAST, 1, false, 1, &device);
+    let net = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
     let levels = cascade(
         &net,
@@ -184,7 +185,7 @@ fn a_tiny_run_lowers_the_loss() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Grooves);
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
-    let mut net = MipNet::new(FAST, 1, false, 1, &device);
+    let mut net = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     let mut optim = AdamConfig::new().init();
     let first = floats(mipnet_loss(GGX, &net, &b, 4))[0];
     let baseline = floats(base_loss(GGX, &b, 4))[0];
@@ -212,7 +213,7 @@ fn export_and_reload_give_the_same_outputs() {
     let tiles = training_tiles(Pattern::Noise);
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 2, &mut Rng(9), &device);
     // A few steps, so the weights (and the output layer) are no longer their init.
-    let mut net = MipNet::new(FAST, 1, false, 1, &device);
+    let mut net = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     let mut optim = AdamConfig::new().init();
     for _ in 0..5 {
         let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
@@ -222,7 +223,7 @@ fn export_and_reload_give_the_same_outputs() {
         std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
     net.save_into(&mut store).expect("save");
-    let mut loaded = MipNet::new(FAST, 1, false, 1, &device);
+    let mut loaded = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     loaded
         .load_from(&mut SafetensorsStore::from_file(&tmp))
         .expect("load");
@@ -231,7 +232,7 @@ fn export_and_reload_give_the_same_outputs() {
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(
         out(&net),
-        out(&MipNet::new(FAST, 1, false, 1, &device)),
+        out(&MipNet::new(FAST, 1, Neighbours::NONE, 1, &device)),
         "trained weights change the output"
     );
 }
@@ -369,7 +370,7 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     let device = matmip_trainer::cpu_device();
     let m = generate(Pattern::Cellular, 96, 64, 2);
     let levels = mipnet_levels(
-        &MipNet::new(FAST, 1, false, 1, &device),
+        &MipNet::new(FAST, 1, Neighbours::NONE, 1, &device),
         &[TOKSVIG],
         &m,
         &device,

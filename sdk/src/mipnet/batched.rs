@@ -140,7 +140,8 @@ fn mipnet_level(
             );
             if let Some(k2) = k2 {
                 for (r, (b, e)) in s.bases.chunks_exact(k).zip(&s.estimate).enumerate() {
-                    b_input(k2, k1, at(first + r), e, b, &mut s.input[r * b_width..]);
+                    let input = &mut s.input[r * b_width..];
+                    b_input(model, (k2, k1), at(first + r), e, b, &decoded, input);
                 }
                 let outputs = forward(&model.b, &s.input, rows, &mut s.activations);
                 for ((e, b), o) in s
@@ -285,12 +286,13 @@ mod tests {
     use crate::brdf::BrdfModel;
     use crate::material::procedural::{generate, Pattern};
     use crate::mip::Filter;
+    use crate::mipnet::Neighbours;
 
     #[test]
     fn bands_give_the_whole_maps_levels_exactly() {
         let builtin = Model::builtin(BrdfModel::Ggx).unwrap();
         let bases = vec![Filter::AlbedoWeighted, Filter::SggxWeighted];
-        let neighbours = Model::random(bases, true, 3).unwrap();
+        let neighbours = Model::random(bases, Neighbours::BOTH, 3).unwrap();
         // 200 rows: six bands, the last of 40; 171: five, the last of 43.
         for (model, w, h) in [
             (&builtin, 96, 200),

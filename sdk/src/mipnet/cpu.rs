@@ -148,20 +148,22 @@ pub(super) fn a_input(
 ) {
     block2(k1, x, y, &mut out[..4 * CHANNELS]);
     put_bases(bases, 4 * CHANNELS, out);
-    if model.neighbours {
+    if model.neighbours.a {
         level.around((x, y), &mut out[a_inputs(bases.len(), false)..]);
     }
 }
 
 /// H_B's input for output texel (x, y): the 4x4 block of `k2`, the 2x2 block
 /// of `k1`, H_A's estimate with the bases' h', then the base filters' texels
-/// (`b_inputs(bases.len())` values into `out`).
+/// `bases` and, if `model`'s H_B sees its neighbours, theirs around (x, y)
+/// in `level` (`b_inputs` values into `out`).
 pub(super) fn b_input(
-    k2: &NetworkLevel,
-    k1: &NetworkLevel,
+    model: &Model,
+    (k2, k1): (&NetworkLevel, &NetworkLevel),
     (x, y): (u32, u32),
     estimate: &[f32; OUTPUTS],
     bases: &[[f32; CHANNELS]],
+    level: &BaseLevel,
     out: &mut [f32],
 ) {
     let (blocks, rest) = out.split_at_mut(16 * CHANNELS);
@@ -170,6 +172,9 @@ pub(super) fn b_input(
     rest[4 * CHANNELS..5 * CHANNELS - 1].copy_from_slice(estimate);
     rest[5 * CHANNELS - 1] = bases[0][CHANNELS - 1];
     put_bases(bases, 5 * CHANNELS, rest);
+    if model.neighbours.b {
+        level.around((x, y), &mut out[b_inputs(bases.len(), false)..]);
+    }
 }
 
 /// Output texel (x, y) of level k from level k-1 (`k1`), past level 1
@@ -188,15 +193,15 @@ fn texel_step(
     a_input(model, k1, (x, y), bases, level, &mut input);
     let estimate = residual(bases, &model.a.forward(&input[..model.a.layers[0].inputs]));
     let Some(k2) = k2 else { return estimate };
-    b_input(k2, k1, (x, y), &estimate, bases, &mut input);
+    b_input(model, (k2, k1), (x, y), &estimate, bases, level, &mut input);
     residual(bases, &model.b.forward(&input[..model.b.layers[0].inputs]))
 }
 
 /// The most inputs either network takes.
-const INPUT_ROOM: usize = if a_inputs(MAX_BASES, true) > b_inputs(MAX_BASES) {
+const INPUT_ROOM: usize = if a_inputs(MAX_BASES, true) > b_inputs(MAX_BASES, true) {
     a_inputs(MAX_BASES, true)
 } else {
-    b_inputs(MAX_BASES)
+    b_inputs(MAX_BASES, true)
 };
 
 /// Writes a network result (nx, ny, a, b, c) into a level's normal texel
@@ -344,11 +349,11 @@ mod tests {
     use crate::brdf::BrdfModel;
     use crate::material::procedural::{generate, Pattern};
     use crate::mip::{pyramid_cpu as filter_pyramid, Filter};
-    use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp};
+    use crate::mipnet::{a_inputs, b_inputs, net_outputs, Layer, Mlp, Neighbours};
 
     /// A model over `bases` whose every weight is 0: deltas and gate logits
-    /// of 0 (H_A seeing its neighbours if `neighbours`).
-    fn untrained(bases: &[Filter], neighbours: bool) -> Model {
+    /// of 0 (its networks seeing their `neighbours`).
+    fn untrained(bases: &[Filter], neighbours: Neighbours) -> Model {
         let zeros = |dims: &[usize]| Mlp {
             layers: dims
                 .windows(2)
@@ -364,8 +369,8 @@ mod tests {
         Model::from_networks(
             BrdfModel::Ggx,
             bases.to_vec(),
-            zeros(&[a_inputs(k, neighbours), 8, 8, net_outputs(k)]),
-            zeros(&[b_inputs(k), 8, 8, 8, net_outputs(k)]),
+            zeros(&[a_inputs(k, neighbours.a), 8, 8, net_outputs(k)]),
+            zeros(&[b_inputs(k, neighbours.b), 8, 8, 8, net_outputs(k)]),
             "zeros",
         )
         .unwrap()
@@ -374,10 +379,11 @@ mod tests {
     #[test]
     fn zero_deltas_give_the_base_filter_at_any_size() {
         for (w, h, neighbours) in [
-            (64, 64, false),
-            (37, 21, false),
-            (9, 1, false),
-            (70, 40, true),
+            (64, 64, Neighbours::NONE),
+            (37, 21, Neighbours::NONE),
+            (9, 1, Neighbours::NONE),
+            (70, 40, Neighbours::A),
+            (70, 40, Neighbours::BOTH),
         ] {
             let m = generate(Pattern::Bricks, w, h, 3);
             let model = untrained(&[Filter::from_name("toksvig").unwrap()], neighbours);
@@ -408,7 +414,7 @@ mod tests {
     #[test]
     fn an_untrained_gate_over_two_bases_is_their_mean() {
         let bases = [Filter::from_name("toksvig").unwrap(), Filter::SggxLinear];
-        let model = untrained(&bases, false);
+        let model = untrained(&bases, Neighbours::NONE);
         let m = generate(Pattern::Cellular, 48, 40, 2);
         let mipnet = pyramid_cpu(&model, &m);
         let [p, q] = [0, 1].map(|j| filter_pyramid(bases[j], &m));

@@ -160,7 +160,7 @@ struct Network {
     rows: u32,
     /// Base filters, and H_A's and H_B's input rows.
     bases: u32,
-    /// 1 if H_A takes the base texels around its texel.
+    /// Bit 0: H_A takes the base texels around its texel; bit 1: H_B does.
     neighbours: u32,
     a_rows: u32,
     b_rows: u32,
@@ -232,7 +232,7 @@ impl Network {
             b,
             rows,
             bases: model.bases.len() as u32,
-            neighbours: model.neighbours as u32,
+            neighbours: model.neighbours.a as u32 | (model.neighbours.b as u32) << 1,
             a_rows: a_rows as u32,
             b_rows: b_rows as u32,
             inputs: built[0].clone(),
@@ -276,7 +276,7 @@ pub fn pyramid_gpu(
             "tile side {tile} is not a power of two >= 4"
         )));
     }
-    if model.neighbours && tile < super::NEIGHBOUR_TILE {
+    if model.neighbours.any() && tile < super::NEIGHBOUR_TILE {
         return Err(Error::InvalidArgument(format!(
             "tile side {tile}: {} sees its neighbours within {n}x{n} tiles, so tiles must be at least that",
             model.label(),

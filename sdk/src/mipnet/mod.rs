@@ -50,8 +50,8 @@ pub const OUTPUTS: usize = 5;
 /// Most base filters a model can blend.
 pub const MAX_BASES: usize = 4;
 
-/// Texels around the one H_A writes whose base texels it also takes when
-/// the model sees its neighbours: the 3x3 neighbourhood without its centre.
+/// Texels around the one a network writes whose base texels it also takes
+/// when it sees its neighbours: the 3x3 neighbourhood without its centre.
 pub const NEIGHBOURS: usize = 8;
 /// Side in level-0 texels of the aligned tiles that neighbours stay in: a
 /// neighbour outside the texel's tile is the tile's edge texel instead. A
@@ -60,11 +60,20 @@ pub const NEIGHBOURS: usize = 8;
 /// result.
 pub const NEIGHBOUR_TILE: u32 = 32;
 
+/// Inputs a network that sees its `neighbours` adds for `bases` base
+/// filters: their texels of the [`NEIGHBOURS`] around the one it writes.
+const fn around_inputs(bases: usize, neighbours: bool) -> usize {
+    if neighbours {
+        NEIGHBOURS * bases * CHANNELS
+    } else {
+        0
+    }
+}
+
 /// H_A's inputs: a 2x2 block, the texel of each of `bases` base filters
 /// and, if it sees its `neighbours`, theirs of the [`NEIGHBOURS`] around it.
 pub const fn a_inputs(bases: usize, neighbours: bool) -> usize {
-    let around = if neighbours { NEIGHBOURS * bases } else { 0 };
-    (4 + bases + around) * CHANNELS
+    (4 + bases) * CHANNELS + around_inputs(bases, neighbours)
 }
 
 /// Coordinate `x + d` (d in -1..=1) of a level `side` texels long,
@@ -78,10 +87,35 @@ pub(crate) fn neighbour_coord(x: u32, d: i32, side: u32, level: usize) -> u32 {
     x.saturating_add_signed(d).clamp(first, last)
 }
 
-/// H_B's inputs: a 4x4 block, a 2x2 block, H_A's estimate and the texel of
-/// each of `bases` base filters.
-pub const fn b_inputs(bases: usize) -> usize {
-    16 * CHANNELS + 4 * CHANNELS + CHANNELS + bases * CHANNELS
+/// H_B's inputs: a 4x4 block, a 2x2 block, H_A's estimate, the texel of
+/// each of `bases` base filters and, if it sees its `neighbours`, theirs of
+/// the [`NEIGHBOURS`] around it.
+pub const fn b_inputs(bases: usize, neighbours: bool) -> usize {
+    (16 + 4 + 1 + bases) * CHANNELS + around_inputs(bases, neighbours)
+}
+
+/// Which networks of a model also take the base texels of the
+/// [`NEIGHBOURS`] around the texel they write (kept in its aligned
+/// [`NEIGHBOUR_TILE`] tile).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Neighbours {
+    pub a: bool,
+    pub b: bool,
+}
+
+impl Neighbours {
+    /// Neither network.
+    pub const NONE: Neighbours = Neighbours { a: false, b: false };
+    /// H_A alone (model format version 4).
+    pub const A: Neighbours = Neighbours { a: true, b: false };
+    /// Both networks.
+    pub const BOTH: Neighbours = Neighbours { a: true, b: true };
+
+    /// Whether either network does: a level-k texel then depends on its
+    /// aligned [`NEIGHBOUR_TILE`] tile, not only its 2^k block.
+    pub fn any(self) -> bool {
+        self.a || self.b
+    }
 }
 
 /// Gate logits after the [`OUTPUTS`] deltas: one per base when there are
@@ -130,22 +164,33 @@ pub(crate) fn residual(bases: &[[f32; CHANNELS]], out: &[f32]) -> [f32; OUTPUTS]
     project(std::array::from_fn(|i| gated[i] + out[i]))
 }
 
-/// The input order's text, with `$h_a_tail` after H_A's base texels.
+/// The input order's text, with `$h_a_tail` after H_A's base texels and
+/// `$h_b_tail` after H_B's.
 macro_rules! input_order {
-    ($h_a_tail:literal) => {
+    ($h_a_tail:expr, $h_b_tail:expr) => {
         concat!(
             "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then each base filter's texel of level k in base_filters order",
             $h_a_tail,
-            "; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several"
+            "; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then each base filter's texel of level k",
+            $h_b_tail,
+            "; outputs (nx, ny, a, b, c) deltas, then one gate logit per base filter when there are several"
         )
+    };
+}
+/// What a network that sees its neighbours takes after its base texels.
+macro_rules! neighbours_tail {
+    () => {
+        ", then with neighbours the base filters' texels of the 8 texels around it (3x3 row-major without the centre; per texel the base filters in order), each kept within the texel's aligned 32x32 tile of level 0"
     };
 }
 /// The flattening order of the networks' inputs and outputs; part of the
 /// weights format, written by the trainer into the metadata and checked on
 /// load.
-pub const INPUT_ORDER: &str = input_order!(", then with neighbours the base filters' texels of the 8 texels around it (3x3 row-major without the centre; per texel the base filters in order), each kept within the texel's aligned 32x32 tile of level 0");
-/// The input order version 3 files recorded: version 4's without neighbours.
-pub(crate) const INPUT_ORDER_V3: &str = input_order!("");
+pub const INPUT_ORDER: &str = input_order!(neighbours_tail!(), neighbours_tail!());
+/// The input order version 4 files recorded: neighbours for H_A alone.
+pub(crate) const INPUT_ORDER_V4: &str = input_order!(neighbours_tail!(), "");
+/// The input order version 3 files recorded: no neighbours.
+pub(crate) const INPUT_ORDER_V3: &str = input_order!("", "");
 
 /// The network texel of a normal plane texel (xyz, height) and a tensor texel.
 pub(crate) fn network_texel(normal: [f32; 4], tensor: [f32; 4]) -> [f32; CHANNELS] {

@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 
 use safetensors::{Dtype, SafeTensors};
 
-use super::{a_inputs, b_inputs, net_outputs, INPUT_ORDER, INPUT_ORDER_V3, MAX_BASES};
+use super::{
+    a_inputs, b_inputs, net_outputs, Neighbours, INPUT_ORDER, INPUT_ORDER_V3, INPUT_ORDER_V4,
+    MAX_BASES,
+};
 use crate::brdf::BrdfModel;
 use crate::error::{Error, Result};
 use crate::material::ALPHA_EPS;
@@ -13,11 +16,13 @@ use crate::mip::Filter;
 
 /// Version of the weights format the trainer writes. Version 3: residuals
 /// on top of a learned blend of one to four base filters (`base_filters`),
-/// whose texels both networks take as input. Version 4 adds `neighbours`:
-/// whether H_A also takes the base texels of the texels around it. Version
-/// 3 files are read as version 4 without neighbours, version 2 files (one
+/// whose texels both networks take as input. Version 4 adds `neighbours`
+/// (true or false): whether H_A also takes the base texels of the texels
+/// around it. Version 5 makes it an object, `{"a": .., "b": ..}`, one flag
+/// per network. Older files are read as version 5: version 4 with H_B
+/// seeing no neighbours, version 3 with neither network, version 2 (one
 /// `base_filter`) as version 3 with that one base.
-pub const FORMAT_VERSION: u64 = 4;
+pub const FORMAT_VERSION: u64 = 5;
 
 /// The input order version 2 files recorded: version 3's for one base.
 const INPUT_ORDER_V2: &str = "block texels row-major (top row first, left to right); per texel (nx, ny, a, b, c, h' = 0.01 (h - 0.5)); H_A input = 2x2 block of level k-1, then the base filter's texel of level k; H_B input = 4x4 block of level k-2, then 2x2 block of level k-1, then H_A's estimate of level k, then the base filter's texel of level k";
@@ -111,9 +116,9 @@ pub struct Model {
     pub width_b: usize,
     /// The analytic filters whose gated blend the networks' residuals sit on.
     pub bases: Vec<Filter>,
-    /// Whether H_A also takes the base texels of the texels around the one
-    /// it writes ([`super::NEIGHBOURS`]).
-    pub neighbours: bool,
+    /// Which networks also take the base texels of the texels around the
+    /// one they write ([`super::NEIGHBOURS`]).
+    pub neighbours: Neighbours,
     pub a: Mlp,
     pub b: Mlp,
     /// The metadata file as written by the trainer.
@@ -165,7 +170,7 @@ impl Model {
             at: meta_at,
         };
         let version = meta.number("format_version")?;
-        let input_order = [INPUT_ORDER_V2, INPUT_ORDER_V3, INPUT_ORDER]
+        let input_order = [INPUT_ORDER_V2, INPUT_ORDER_V3, INPUT_ORDER_V4, INPUT_ORDER]
             .into_iter()
             .zip(2..=FORMAT_VERSION)
             .find(|&(_, v)| v as f64 == version)
@@ -187,14 +192,21 @@ impl Model {
             .ok_or_else(|| meta.error(format!("unknown BRDF {brdf_name:?}")))?;
         let (width_a, width_b) = (meta.width("width_a")?, meta.width("width_b")?);
         let bases = meta.bases(v2)?;
-        let neighbours = version == FORMAT_VERSION as f64 && meta.flag("neighbours")?;
+        let neighbours = meta.neighbours(version)?;
         let outputs = net_outputs(bases.len());
 
         let tensors = SafeTensors::deserialize(weights)
             .map_err(|e| model_error(at, format!("not a safetensors file: {e}")))?;
-        let a_shape = [a_inputs(bases.len(), neighbours), width_a, width_a, outputs];
+        let k = bases.len();
+        let a_shape = [a_inputs(k, neighbours.a), width_a, width_a, outputs];
         let a = read_mlp(&tensors, at, "a", &a_shape)?;
-        let b_shape = [b_inputs(bases.len()), width_b, width_b, width_b, outputs];
+        let b_shape = [
+            b_inputs(k, neighbours.b),
+            width_b,
+            width_b,
+            width_b,
+            outputs,
+        ];
         let b = read_mlp(&tensors, at, "b", &b_shape)?;
         let expected = a.layers.len() * 2 + b.layers.len() * 2;
         if tensors.len() != expected {
@@ -224,8 +236,8 @@ impl Model {
 
     /// A model from networks made elsewhere (a converter, a test), checked
     /// against the shapes the format gives `bases`: H_A three layers, H_B
-    /// four, hidden widths constant. H_A's input width says whether it sees
-    /// its neighbours.
+    /// four, hidden widths constant. Each network's input width says whether
+    /// it sees its neighbours.
     pub fn from_networks(
         brdf: BrdfModel,
         bases: Vec<Filter>,
@@ -262,9 +274,13 @@ impl Model {
             }
         };
         let k = bases.len();
-        let neighbours = a.layers.first().map(|l| l.inputs) == Some(a_inputs(k, true));
-        let width_a = shape(&a, "H_A", a_inputs(k, neighbours), 3)?;
-        let width_b = shape(&b, "H_B", b_inputs(bases.len()), 4)?;
+        let inputs = |net: &Mlp| net.layers.first().map(|l| l.inputs);
+        let neighbours = Neighbours {
+            a: inputs(&a) == Some(a_inputs(k, true)),
+            b: inputs(&b) == Some(b_inputs(k, true)),
+        };
+        let width_a = shape(&a, "H_A", a_inputs(k, neighbours.a), 3)?;
+        let width_b = shape(&b, "H_B", b_inputs(k, neighbours.b), 4)?;
         Ok(Model {
             source: source.to_owned(),
             brdf,
@@ -280,11 +296,11 @@ impl Model {
     }
 
     /// A GGX model over `bases` (hidden widths 16 for H_A, 32 for H_B),
-    /// H_A seeing its neighbours if `neighbours`, with every layer drawn
+    /// its networks seeing their `neighbours`, with every layer drawn
     /// uniform in +-1/sqrt(fan-in) from `seed`, the output layer included,
     /// so that its gates and deltas vary from texel to texel as a trained
     /// model's do: what tests compare the inference paths on.
-    pub fn random(bases: Vec<Filter>, neighbours: bool, seed: u64) -> Result<Model> {
+    pub fn random(bases: Vec<Filter>, neighbours: Neighbours, seed: u64) -> Result<Model> {
         let step = |s: u64| {
             s.wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407)
@@ -310,8 +326,8 @@ impl Model {
                 .collect(),
         };
         let k = bases.len();
-        let a = mlp(&[a_inputs(k, neighbours), 16, 16, net_outputs(k)]);
-        let b = mlp(&[b_inputs(k), 32, 32, 32, net_outputs(k)]);
+        let a = mlp(&[a_inputs(k, neighbours.a), 16, 16, net_outputs(k)]);
+        let b = mlp(&[b_inputs(k, neighbours.b), 32, 32, 32, net_outputs(k)]);
         Model::from_networks(BrdfModel::Ggx, bases, a, b, "random")
     }
 
@@ -371,6 +387,33 @@ impl Metadata<'_> {
         let v = self.field(name)?;
         v.as_bool()
             .ok_or_else(|| self.error(format!("metadata \"{name}\" is not true or false")))
+    }
+
+    /// Which networks see their neighbours in a file of format `version`:
+    /// none before version 4, H_A alone by the flag `neighbours` in version
+    /// 4, each network by its flag of the object `neighbours` from version 5.
+    fn neighbours(&self, version: f64) -> Result<Neighbours> {
+        if version < 4.0 {
+            return Ok(Neighbours::NONE);
+        }
+        if version == 4.0 {
+            return Ok(Neighbours {
+                a: self.flag("neighbours")?,
+                b: false,
+            });
+        }
+        let field = self.field("neighbours")?;
+        let network = |name: &str| {
+            field[name].as_bool().ok_or_else(|| {
+                self.error(format!(
+                    "metadata \"neighbours\" has no \"{name}\": true or false"
+                ))
+            })
+        };
+        Ok(Neighbours {
+            a: network("a")?,
+            b: network("b")?,
+        })
     }
 
     /// Text field `name` must be `want`.
@@ -515,12 +558,13 @@ mod tests {
             assert_eq!(m.bases, [Filter::AlbedoWeighted, Filter::SggxWeighted]);
             assert_eq!(m.a.layers.len(), 3);
             assert_eq!(m.b.layers.len(), 4);
-            // Two bases: 12 more inputs per network (H_A 96 more with its
+            // Two bases: 12 more inputs per network (96 more with its
             // neighbours) and two gate logits.
-            let a_in = if m.neighbours { 132 } else { 36 };
+            let a_in = if m.neighbours.a { 132 } else { 36 };
+            let b_in = if m.neighbours.b { 234 } else { 138 };
             assert_eq!(
                 m.macs_per_texel() as usize,
-                (a_in * wa + wa * wa + wa * 7) + (138 * wb + 2 * wb * wb + wb * 7)
+                (a_in * wa + wa * wa + wa * 7) + (b_in * wb + 2 * wb * wb + wb * 7)
             );
         }
     }
@@ -550,6 +594,35 @@ mod tests {
             "x"
         ))
         .contains("not a safetensors file"));
+    }
+
+    #[test]
+    fn each_format_version_reads_its_own_neighbours_field() {
+        // The built-in GGX file is version 3: neither network sees its neighbours.
+        let (meta, weights) = builtin_parts();
+        let load = |version: u64, order: &str, neighbours: serde_json::Value| {
+            let mut m = meta.clone();
+            m["format_version"] = version.into();
+            m["input_order"] = order.into();
+            m["neighbours"] = neighbours;
+            Model::from_bytes(weights, &m.to_string(), "test.safetensors")
+        };
+        assert_eq!(
+            Model::builtin(BrdfModel::Ggx).unwrap().neighbours,
+            Neighbours::NONE
+        );
+        let v4 = load(4, INPUT_ORDER_V4, false.into()).unwrap();
+        assert_eq!(v4.neighbours, Neighbours::NONE);
+        let none = serde_json::json!({"a": false, "b": false});
+        assert_eq!(
+            load(5, INPUT_ORDER, none).unwrap().neighbours,
+            Neighbours::NONE
+        );
+        // Version 5 wants the object, and a flag the weights do not fit is refused.
+        assert!(reason(load(5, INPUT_ORDER, true.into())).contains("has no \"a\""));
+        let b = serde_json::json!({"a": false, "b": true});
+        assert!(reason(load(5, INPUT_ORDER, b)).contains("expected [234, 128]"));
+        assert!(reason(load(4, INPUT_ORDER, false.into())).contains("input_order"));
     }
 
     #[test]

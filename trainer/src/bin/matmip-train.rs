@@ -61,6 +61,9 @@ struct Args {
     /// writes (within its 32x32 tile of level 0).
     #[arg(long)]
     neighbours: bool,
+    /// H_B also sees them (as --neighbours does for H_A).
+    #[arg(long)]
+    neighbours_b: bool,
     /// Levels 1..=N that the loss trains (a diagnostic: 1 trains H_A on
     /// level 1 alone; the coarser levels stay their untrained gated bases).
     #[arg(long, default_value_t = LEVELS)]
@@ -458,7 +461,10 @@ fn run(args: &Args) -> Result<(), Stop> {
         final_learning_rate: args.lr_final.unwrap_or(args.lr),
         adam_epsilon: args.adam_epsilon,
         gate_bias: args.gate_bias,
-        neighbours: args.neighbours,
+        neighbours: matmip::mipnet::Neighbours {
+            a: args.neighbours,
+            b: args.neighbours_b,
+        },
         loss_levels: args.loss_levels,
         seed: args.seed,
         out: args.out.clone(),

@@ -27,7 +27,7 @@ pub fn tiny_run(out: &std::path::Path) -> TrainOptions {
         final_learning_rate: 1e-3,
         adam_epsilon: ADAM_EPSILON,
         gate_bias: 0.0,
-        neighbours: false,
+        neighbours: matmip::mipnet::Neighbours::NONE,
         loss_levels: LEVELS,
         seed: 1,
         out: out.to_path_buf(),
