@@ -119,10 +119,7 @@ impl MipNet {
         let outputs = self.a.layers.last().map_or(0, |l| l.weight.dims()[1]);
         let bases = outputs.saturating_sub(OUTPUTS).max(1);
         let inputs = |mlp: &Mlp| mlp.layers[0].weight.dims()[0];
-        Neighbours {
-            a: inputs(&self.a) == a_inputs(bases, true),
-            b: inputs(&self.b) == b_inputs(bases, true),
-        }
+        Neighbours::of_input_widths(bases, inputs(&self.a), inputs(&self.b))
     }
 
     /// The network with both gates' first logit starting at `logit` instead

@@ -116,6 +116,15 @@ impl Neighbours {
     pub fn any(self) -> bool {
         self.a || self.b
     }
+
+    /// Which networks over `bases` base filters see their neighbours, read
+    /// from their input widths (`a_width` for H_A, `b_width` for H_B).
+    pub fn of_input_widths(bases: usize, a_width: usize, b_width: usize) -> Neighbours {
+        Neighbours {
+            a: a_width == a_inputs(bases, true),
+            b: b_width == b_inputs(bases, true),
+        }
+    }
 }
 
 /// Gate logits after the [`OUTPUTS`] deltas: one per base when there are

@@ -274,11 +274,8 @@ impl Model {
             }
         };
         let k = bases.len();
-        let inputs = |net: &Mlp| net.layers.first().map(|l| l.inputs);
-        let neighbours = Neighbours {
-            a: inputs(&a) == Some(a_inputs(k, true)),
-            b: inputs(&b) == Some(b_inputs(k, true)),
-        };
+        let inputs = |net: &Mlp| net.layers.first().map_or(0, |l| l.inputs);
+        let neighbours = Neighbours::of_input_widths(k, inputs(&a), inputs(&b));
         let width_a = shape(&a, "H_A", a_inputs(k, neighbours.a), 3)?;
         let width_b = shape(&b, "H_B", b_inputs(k, neighbours.b), 4)?;
         Ok(Model {
