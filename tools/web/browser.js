@@ -12,11 +12,12 @@ const path = require('path');
 const WebSocket = require('ws');
 
 const [url, screenshot] = process.argv.slice(2);
-const port = 9300 + Math.floor(Math.random() * 500);
 const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'matmip-chromium-'));
 const chrome = spawn('chromium', [
   '--headless=new', '--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-  `--remote-debugging-port=${port}`, `--user-data-dir=${profile}`, '--window-size=256,256', 'about:blank',
+  // Port 0: Chromium binds a free port and writes it to DevToolsActivePort in
+  // its profile, so browsers running side by side never drive each other's page.
+  '--remote-debugging-port=0', `--user-data-dir=${profile}`, '--window-size=256,256', 'about:blank',
 ], { stdio: 'ignore' });
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -31,7 +32,10 @@ const getJson = (u) => new Promise((resolve, reject) => {
 async function main() {
   let targets = null;
   for (let i = 0; i < 100 && !targets; i++) {
-    try { targets = await getJson(`http://127.0.0.1:${port}/json`); } catch { await sleep(100); }
+    try {
+      const port = fs.readFileSync(path.join(profile, 'DevToolsActivePort'), 'utf8').split('\n')[0];
+      targets = await getJson(`http://127.0.0.1:${port}/json`);
+    } catch { await sleep(100); }
   }
   const page = targets.find((t) => t.type === 'page');
   const socket = new WebSocket(page.webSocketDebuggerUrl);
