@@ -64,24 +64,30 @@ impl Mlp {
     /// Kaiming-uniform, but from the run's own seed, so a run is
     /// reproducible), except the output layer, which starts at zero so that
     /// an untrained cascade is exactly its base filter (the mean of its bases).
-    pub fn new(dims: &[usize], rng: &mut Rng, device: &Device) -> Mlp {
+    /// The weights of the first layer's last `silent` inputs start at zero
+    /// too, and the rest are drawn as for `dims[0] - silent` inputs: the
+    /// network starts as the same seed's network without those inputs.
+    pub fn new(dims: &[usize], silent: usize, rng: &mut Rng, device: &Device) -> Mlp {
         let last = dims.len().saturating_sub(2);
         let layers = dims
             .windows(2)
             .enumerate()
             .map(|(i, d)| {
+                let drawn_inputs = if i == 0 { d[0] - silent } else { d[0] };
                 let bound = if i == last {
                     0.0
                 } else {
-                    1.0 / (d[0] as f32).sqrt()
+                    1.0 / (drawn_inputs as f32).sqrt()
                 };
                 let mut draw = |n: usize| -> Vec<f32> {
                     (0..n)
                         .map(|_| bound * (2.0 * rng.uniform() - 1.0))
                         .collect()
                 };
-                let weight = Tensor::<1>::from_floats(draw(d[0] * d[1]).as_slice(), device)
-                    .reshape([d[0], d[1]]);
+                let mut weights = draw(drawn_inputs * d[1]);
+                weights.resize(d[0] * d[1], 0.0);
+                let weight =
+                    Tensor::<1>::from_floats(weights.as_slice(), device).reshape([d[0], d[1]]);
                 let bias = Tensor::<1>::from_floats(draw(d[1]).as_slice(), device);
                 Linear {
                     weight: Param::from_tensor(weight),
@@ -102,6 +108,16 @@ impl Mlp {
         }
         x
     }
+}
+
+/// How the first-layer weights of the neighbour inputs start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum NeighbourStart {
+    /// Drawn with the others (the fan-in counts them).
+    Drawn,
+    /// At zero, the others drawn as without neighbours: an untrained
+    /// network is the same seed's network that does not see them.
+    Zero,
 }
 
 /// H_A and H_B.
@@ -162,7 +178,14 @@ impl MipNet {
             width_a: model.width_a,
             width_b: model.width_b,
         };
-        let mut net = MipNet::new(preset, model.bases.len(), model.neighbours, 1, device);
+        let mut net = MipNet::new(
+            preset,
+            model.bases.len(),
+            model.neighbours,
+            NeighbourStart::Drawn,
+            1,
+            device,
+        );
         let weights = matmip::mipnet::Model::builtin_weights(brdf).to_vec();
         net.load_from(&mut SafetensorsStore::from_bytes(Some(weights)))
             .map_err(|e| format!("built-in {} model: {e:?}", brdf.name()))?;
@@ -176,11 +199,16 @@ impl MipNet {
         preset: Preset,
         bases: usize,
         neighbours: Neighbours,
+        start: NeighbourStart,
         seed: u64,
         device: &Device,
     ) -> MipNet {
         let mut rng = Rng(seed);
         let outputs = net_outputs(bases);
+        let silent = |inputs: fn(usize, bool) -> usize, sees: bool| match start {
+            NeighbourStart::Zero if sees => inputs(bases, true) - inputs(bases, false),
+            _ => 0,
+        };
         MipNet {
             a: Mlp::new(
                 &[
@@ -189,6 +217,7 @@ impl MipNet {
                     preset.width_a,
                     outputs,
                 ],
+                silent(a_inputs, neighbours.a),
                 &mut rng,
                 device,
             ),
@@ -200,6 +229,7 @@ impl MipNet {
                     preset.width_b,
                     outputs,
                 ],
+                silent(b_inputs, neighbours.b),
                 &mut rng,
                 device,
             ),

@@ -16,7 +16,7 @@ use crate::cascade::cascade;
 use crate::data::{batch, draw, Rng, Tile};
 use crate::distill::{draw_taught, target_loss, Taught};
 use crate::loss::{box_loss, levels_loss, mipnet_loss, Objective};
-use crate::model::{MipNet, Preset};
+use crate::model::{MipNet, NeighbourStart, Preset};
 use crate::scalar;
 
 /// Adam's epsilon unless told otherwise (burn's default).
@@ -62,6 +62,8 @@ pub struct TrainOptions {
     /// Which networks see their neighbours' base texels
     /// ([`crate::cascade::neighbour_rows`]).
     pub neighbours: matmip::mipnet::Neighbours,
+    /// How the weights of those inputs start.
+    pub neighbour_start: NeighbourStart,
     /// Levels 1..=this that the loss trains (5 or more: all); the coarser
     /// ones are left out of the step, so H_B learns nothing when it is 1.
     pub loss_levels: usize,
@@ -392,6 +394,7 @@ pub fn train(
         options.preset,
         options.bases.len(),
         options.neighbours,
+        options.neighbour_start,
         !options.seed,
         &device,
     )

@@ -13,6 +13,7 @@ use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
 use matmip_trainer::data::{material_tiles, Tile, LEVELS};
 use matmip_trainer::distill::{self, Taught};
+use matmip_trainer::model::NeighbourStart;
 use matmip_trainer::model::{Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{training_materials, validation_groups};
@@ -64,6 +65,10 @@ struct Args {
     /// H_B also sees them (as --neighbours does for H_A).
     #[arg(long)]
     neighbours_b: bool,
+    /// The weights of the neighbour inputs start at zero and the others as
+    /// without them, so the untrained network is the one without neighbours.
+    #[arg(long)]
+    neighbours_from_zero: bool,
     /// Levels 1..=N that the loss trains (a diagnostic: 1 trains H_A on
     /// level 1 alone; the coarser levels stay their untrained gated bases).
     #[arg(long, default_value_t = LEVELS)]
@@ -464,6 +469,11 @@ fn run(args: &Args) -> Result<(), Stop> {
         neighbours: matmip::mipnet::Neighbours {
             a: args.neighbours,
             b: args.neighbours_b,
+        },
+        neighbour_start: if args.neighbours_from_zero {
+            NeighbourStart::Zero
+        } else {
+            NeighbourStart::Drawn
         },
         loss_levels: args.loss_levels,
         seed: args.seed,

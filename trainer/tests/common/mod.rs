@@ -3,7 +3,7 @@
 use matmip::brdf::BrdfModel;
 use matmip::mip::{Filter, ToksvigVariant};
 use matmip_trainer::data::LEVELS;
-use matmip_trainer::model::FAST;
+use matmip_trainer::model::{NeighbourStart, FAST};
 use matmip_trainer::train::{TrainOptions, ADAM_EPSILON};
 
 /// A two-step GGX run on one Toksvig base, L1 alone, into `out`: what the
@@ -28,6 +28,7 @@ pub fn tiny_run(out: &std::path::Path) -> TrainOptions {
         adam_epsilon: ADAM_EPSILON,
         gate_bias: 0.0,
         neighbours: matmip::mipnet::Neighbours::NONE,
+        neighbour_start: NeighbourStart::Drawn,
         loss_levels: LEVELS,
         seed: 1,
         out: out.to_path_buf(),
