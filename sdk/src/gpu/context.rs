@@ -14,6 +14,7 @@ use rayon::prelude::*;
 
 use super::device::{self, DeviceInfo};
 use super::kernel::{Kernel, KernelSpec};
+use super::pipeline_cache;
 use super::validation::{self, Validation, ValidationLog};
 use crate::error::{Error, Result, VkContext};
 
@@ -101,10 +102,7 @@ impl Drop for Device {
             let _ = self.raw.device_wait_idle();
             if let Some(path) = &self.pipeline_cache_file {
                 if let Ok(data) = self.raw.get_pipeline_cache_data(self.pipeline_cache) {
-                    let tmp = path.with_extension("tmp");
-                    if std::fs::write(&tmp, data).is_ok() {
-                        let _ = std::fs::rename(&tmp, path);
-                    }
+                    pipeline_cache::write(path, &data);
                 }
             }
             self.raw.destroy_pipeline_cache(self.pipeline_cache, None);
@@ -354,8 +352,8 @@ impl Context {
             ))
         });
         let initial = cache_file
-            .as_ref()
-            .and_then(|f| std::fs::read(f).ok())
+            .as_deref()
+            .map(pipeline_cache::read)
             .unwrap_or_default();
         let max_binding_bytes = options
             .max_binding_bytes

@@ -7,6 +7,7 @@ mod device;
 mod image_upload;
 mod kernel;
 mod peak;
+mod pipeline_cache;
 mod recorder;
 mod validation;
 
