@@ -1,11 +1,12 @@
 //! The pipeline cache on disk: the driver's blob behind a header of our own
-//! (magic, length, CRC-32), so that a file torn or damaged by any writer is
-//! dropped before the driver sees it, and writes through a temporary name
-//! that is unique to the writer, so that processes and contexts saving the
+//! (magic, length, CRC-32), so that a damaged file is dropped before the
+//! driver sees it, saved with [`write_atomically`], whose temporary names
+//! are unique to each writer, so that processes and contexts saving the
 //! same cache side by side never write into one file.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::material::write_atomically;
 
 const MAGIC: &[u8; 8] = b"MMPCACHE";
 const HEADER: usize = MAGIC.len() + 8 + 4;
@@ -22,12 +23,7 @@ pub(crate) fn read(path: &Path) -> Vec<u8> {
 /// Saves `blob` to `path` (best effort: a cache that cannot be written is
 /// rebuilt next time).
 pub(crate) fn write(path: &Path, blob: &[u8]) {
-    static WRITES: AtomicU64 = AtomicU64::new(0);
-    let n = WRITES.fetch_add(1, Ordering::Relaxed);
-    let tmp = path.with_extension(format!("{}-{n}.tmp", std::process::id()));
-    if std::fs::write(&tmp, wrap(blob)).is_err() || std::fs::rename(&tmp, path).is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
+    let _ = write_atomically(path, &wrap(blob));
 }
 
 fn wrap(blob: &[u8]) -> Vec<u8> {
@@ -50,6 +46,8 @@ fn unwrap(bytes: &[u8]) -> Option<&[u8]> {
 
 #[cfg(test)]
 mod tests {
+    use std::sync::atomic::{AtomicBool, Ordering};
+
     use super::*;
 
     #[test]
@@ -83,7 +81,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("pipelines.bin");
         let blobs: Vec<Vec<u8>> = (1..=8u8).map(|k| vec![k; 100_000 * k as usize]).collect();
-        let done = std::sync::atomic::AtomicBool::new(false);
+        let done = AtomicBool::new(false);
         let (mut reads, mut torn) = (0, 0);
         std::thread::scope(|s| {
             let writers: Vec<_> = blobs

@@ -7,6 +7,7 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
 
@@ -103,18 +104,23 @@ pub struct WrittenFile {
     pub path: PathBuf,
 }
 
-/// The temporary name a file `name` is staged under by this process.
+/// A temporary name for a file `name`, unique to this writer: the process
+/// and a count of the names it has handed out, so that threads writing the
+/// same file side by side never share one (`.<name>.matmip-<pid>.<n>.tmp`).
 fn temp_name(name: &str) -> String {
-    format!(".{name}.matmip-{}.tmp", std::process::id())
+    static NAMES: AtomicU64 = AtomicU64::new(0);
+    let n = NAMES.fetch_add(1, Ordering::Relaxed);
+    format!(".{name}.matmip-{}.{n}.tmp", std::process::id())
 }
 
 /// The process that staged `file_name`, if it is one of matmip's temporaries
-/// (also the `.<name>.tmp<pid>` names of matmip before 0.3).
+/// (also the `.<name>.matmip-<pid>.tmp` and `.<name>.tmp<pid>` names of
+/// earlier versions).
 fn temp_owner(file_name: &str) -> Option<u32> {
     let rest = file_name.strip_prefix('.')?;
     if let Some(stem) = rest.strip_suffix(".tmp") {
-        let (_, pid) = stem.rsplit_once(".matmip-")?;
-        return pid.parse().ok();
+        let (_, writer) = stem.rsplit_once(".matmip-")?;
+        return writer.split('.').next()?.parse().ok();
     }
     let (_, pid) = rest.rsplit_once(".tmp")?;
     pid.parse().ok()
@@ -145,7 +151,7 @@ fn remove_stale_temporaries(dir: &Path) {
 }
 
 /// An output folder whose files are replaced as one set: each file is first
-/// written under a temporary name (`.<name>.matmip-<pid>.tmp`) and only
+/// written under a temporary name (`.<name>.matmip-<pid>.<n>.tmp`) and only
 /// [`OutputSet::commit`] renames them into place, in the order they were
 /// staged. The last file staged is the set's record (the manifest): its old
 /// version is removed before the first rename and the new one goes in last,
@@ -702,4 +708,20 @@ fn write_exr(
         AnyChannels::sort(list),
     );
     Image::from_layer(layer).write().to_buffered(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temporaries_are_unique_to_each_writer_and_name_their_process() {
+        let (a, b) = (temp_name("x.png"), temp_name("x.png"));
+        assert_ne!(a, b);
+        assert_eq!(temp_owner(&a), Some(std::process::id()));
+        // The names of earlier versions still name their process.
+        assert_eq!(temp_owner(".x.png.matmip-42.tmp"), Some(42));
+        assert_eq!(temp_owner(".x.png.tmp42"), Some(42));
+        assert_eq!(temp_owner("x.png"), None);
+    }
 }
