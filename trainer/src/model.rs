@@ -178,14 +178,7 @@ impl MipNet {
             width_a: model.width_a,
             width_b: model.width_b,
         };
-        let mut net = MipNet::new(
-            preset,
-            model.bases.len(),
-            model.neighbours,
-            NeighbourStart::Drawn,
-            1,
-            device,
-        );
+        let mut net = MipNet::new(preset, model.bases.len(), model.neighbours, 1, device);
         let weights = matmip::mipnet::Model::builtin_weights(brdf).to_vec();
         net.load_from(&mut SafetensorsStore::from_bytes(Some(weights)))
             .map_err(|e| format!("built-in {} model: {e:?}", brdf.name()))?;
@@ -196,6 +189,24 @@ impl MipNet {
     /// filters, the networks `neighbours` names seeing their neighbours'
     /// base texels, the same for the same `seed`.
     pub fn new(
+        preset: Preset,
+        bases: usize,
+        neighbours: Neighbours,
+        seed: u64,
+        device: &Device,
+    ) -> MipNet {
+        Self::starting(
+            preset,
+            bases,
+            neighbours,
+            NeighbourStart::Drawn,
+            seed,
+            device,
+        )
+    }
+
+    /// [`MipNet::new`] with the neighbour inputs' weights starting as `start` says.
+    pub fn starting(
         preset: Preset,
         bases: usize,
         neighbours: Neighbours,

@@ -390,7 +390,7 @@ pub fn train(
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let device = crate::cpu_device().autodiff();
     // The weights draw from their own stream of the run's seed, the data from another.
-    let mut net = MipNet::new(
+    let mut net = MipNet::starting(
         options.preset,
         options.bases.len(),
         options.neighbours,

@@ -9,7 +9,7 @@ use matmip::material::procedural::{generate, Pattern};
 use matmip::mipnet::{pyramid_batched, pyramid_cpu, Model, Neighbours};
 use matmip::Material;
 use matmip_trainer::infer::mipnet_levels;
-use matmip_trainer::model::{MipNet, NeighbourStart, FAST};
+use matmip_trainer::model::{MipNet, FAST};
 use matmip_trainer::tiles::TILE;
 
 mod common;
@@ -95,7 +95,6 @@ fn export_and_compare(neighbours: Neighbours) {
         final_learning_rate: 1e-2,
         gate_bias: 1.0,
         neighbours,
-        neighbour_start: NeighbourStart::Drawn,
         seed: 3,
         checkpoint_every: 10,
         validate_every: 10,
@@ -115,14 +114,7 @@ fn export_and_compare(neighbours: Neighbours) {
     let model = Model::load(&weights).expect("the SDK loads the trainer's export");
     assert_eq!((&model.bases, model.neighbours), (&bases, neighbours));
     let device = matmip_trainer::cpu_device();
-    let mut net = MipNet::new(
-        FAST,
-        bases.len(),
-        neighbours,
-        NeighbourStart::Drawn,
-        1,
-        &device,
-    );
+    let mut net = MipNet::new(FAST, bases.len(), neighbours, 1, &device);
     net.load_from(&mut SafetensorsStore::from_file(&weights))
         .expect("reload");
     // Three 32x32 tiles by two: the neighbours' seams at the tiles' edges.

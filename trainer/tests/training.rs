@@ -53,7 +53,7 @@ fn box_and_toksvig(objective: Objective, b: &Batch) -> (f32, f32) {
 fn cascade_levels_have_the_right_shapes_and_stay_valid() {
     let device = matmip_trainer::cpu_device();
     let tiles = training_tiles(Pattern::Grooves);
-    let net = MipNet::new(FAST, 1, Neighbours::NONE, NeighbourStart::Drawn, 1, &device);
+    let net = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     let inputs: Vec<_> = tiles.iter().map(|t| &t.levels[0]).collect();
     let levels = cascade(
         &net,
@@ -185,7 +185,7 @@ fn a_tiny_run_lowers_the_loss() {
     let device = matmip_trainer::cpu_device().autodiff();
     let tiles = training_tiles(Pattern::Grooves);
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 4, &mut Rng(3), &device);
-    let mut net = MipNet::new(FAST, 1, Neighbours::NONE, NeighbourStart::Drawn, 1, &device);
+    let mut net = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     let mut optim = AdamConfig::new().init();
     let first = floats(mipnet_loss(GGX, &net, &b, 4))[0];
     let baseline = floats(base_loss(GGX, &b, 4))[0];
@@ -213,7 +213,7 @@ fn export_and_reload_give_the_same_outputs() {
     let tiles = training_tiles(Pattern::Noise);
     let b = batch(BrdfModel::Ggx, &[TOKSVIG], &tiles, 2, &mut Rng(9), &device);
     // A few steps, so the weights (and the output layer) are no longer their init.
-    let mut net = MipNet::new(FAST, 1, Neighbours::NONE, NeighbourStart::Drawn, 1, &device);
+    let mut net = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     let mut optim = AdamConfig::new().init();
     for _ in 0..5 {
         let grads = GradientsParams::from_grads(mipnet_loss(GGX, &net, &b, 2).backward(), &net);
@@ -223,7 +223,7 @@ fn export_and_reload_give_the_same_outputs() {
         std::env::temp_dir().join(format!("matmip-export-{}.safetensors", std::process::id()));
     let mut store = SafetensorsStore::from_file(&tmp).overwrite(true);
     net.save_into(&mut store).expect("save");
-    let mut loaded = MipNet::new(FAST, 1, Neighbours::NONE, NeighbourStart::Drawn, 1, &device);
+    let mut loaded = MipNet::new(FAST, 1, Neighbours::NONE, 1, &device);
     loaded
         .load_from(&mut SafetensorsStore::from_file(&tmp))
         .expect("load");
@@ -232,14 +232,7 @@ fn export_and_reload_give_the_same_outputs() {
     assert_eq!(out(&net), out(&loaded));
     assert_ne!(
         out(&net),
-        out(&MipNet::new(
-            FAST,
-            1,
-            Neighbours::NONE,
-            NeighbourStart::Drawn,
-            1,
-            &device
-        )),
+        out(&MipNet::new(FAST, 1, Neighbours::NONE, 1, &device)),
         "trained weights change the output"
     );
 }
@@ -377,7 +370,7 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     let device = matmip_trainer::cpu_device();
     let m = generate(Pattern::Cellular, 96, 64, 2);
     let levels = mipnet_levels(
-        &MipNet::new(FAST, 1, Neighbours::NONE, NeighbourStart::Drawn, 1, &device),
+        &MipNet::new(FAST, 1, Neighbours::NONE, 1, &device),
         &[TOKSVIG],
         &m,
         &device,
@@ -460,9 +453,9 @@ fn neighbours_come_from_the_texels_own_tile() {
 #[test]
 fn a_zero_neighbour_start_is_the_network_without_neighbours() {
     let device = matmip_trainer::cpu_device();
-    let plain = MipNet::new(FAST, 2, Neighbours::NONE, NeighbourStart::Drawn, 4, &device);
-    let zero = MipNet::new(FAST, 2, Neighbours::BOTH, NeighbourStart::Zero, 4, &device);
-    let drawn = MipNet::new(FAST, 2, Neighbours::BOTH, NeighbourStart::Drawn, 4, &device);
+    let plain = MipNet::new(FAST, 2, Neighbours::NONE, 4, &device);
+    let zero = MipNet::starting(FAST, 2, Neighbours::BOTH, NeighbourStart::Zero, 4, &device);
+    let drawn = MipNet::new(FAST, 2, Neighbours::BOTH, 4, &device);
     for (p, z, d) in [(&plain.a, &zero.a, &drawn.a), (&plain.b, &zero.b, &drawn.b)] {
         for (i, (lp, lz)) in p.layers.iter().zip(&z.layers).enumerate() {
             let (wp, wz) = (floats(lp.weight.val()), floats(lz.weight.val()));
