@@ -3,7 +3,10 @@
 //! along: positions and tangent vectors by the 2x2 matrix M, the tensor as
 //! S' = M S M^T (a mirror flips the sign of c; a quarter turn swaps a and b
 //! and flips c). Coordinates are tangent space: X right, Y up the image.
+//! And a relief strength: the normals' slopes scaled, which makes a tile of
+//! the same layout with stronger or weaker relief.
 
+use glam::Vec3;
 use matmip::{Material, RoughnessTensor};
 
 /// One symmetry of the square: `quarter_turns` counter-clockwise rotations
@@ -101,6 +104,17 @@ pub fn transform(tile: &Material, sym: Symmetry) -> Material {
     out
 }
 
+/// `tile` with each normal's slopes (nx / nz, ny / nz) multiplied by
+/// `strength`; color, roughness, metallic and height stay.
+pub fn scale_relief(tile: &Material, strength: f32) -> Material {
+    let mut out = tile.clone();
+    for n in &mut out.normal {
+        let v = Vec3::new(n[0] * strength, n[1] * strength, n[2]).normalize();
+        *n = v.to_array();
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,6 +200,34 @@ mod tests {
             assert!(
                 (t.a + t.b - (s.a + s.b)).abs() < 1e-7
                     && ((t.a * t.b - t.c * t.c) - (s.a * s.b - s.c * s.c)).abs() < 1e-7
+            );
+        }
+    }
+
+    /// Each texel's slope length |(nx, ny)| / nz, which the symmetries keep.
+    fn slopes(m: &Material) -> Vec<f32> {
+        m.normal
+            .iter()
+            .map(|n| (n[0] * n[0] + n[1] * n[1]).sqrt() / n[2])
+            .collect()
+    }
+
+    #[test]
+    fn relief_scales_every_slope_and_keeps_the_rest() {
+        let t = bricks(32, 32, 1);
+        for strength in [0.5, 1.0, 2.0] {
+            let r = scale_relief(&t, strength);
+            for (i, (a, b)) in slopes(&t).iter().zip(slopes(&r)).enumerate() {
+                assert!(
+                    (b - strength * a).abs() <= 1e-4 * (1.0 + a),
+                    "texel {i}: slope {a} x {strength} gave {b}"
+                );
+                let n = r.normal[i];
+                assert!(((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5);
+            }
+            assert_eq!(
+                (&r.base_color, &r.roughness, &r.metallic, &r.height_map),
+                (&t.base_color, &t.roughness, &t.metallic, &t.height_map)
             );
         }
     }

@@ -22,7 +22,7 @@ use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
 use rayon::prelude::*;
 
-use crate::augment::{transform, Symmetry};
+use crate::augment::{scale_relief, transform, Symmetry};
 use crate::cascade::Level;
 use crate::render::{Texels, V3};
 use crate::tiles::{placed_tiles, Placement};
@@ -330,14 +330,23 @@ fn level_targets(
     }
 }
 
-/// `count` tiles drawn from `pool`, each under a random symmetry.
-pub fn draw(pool: &[Tile], count: usize, rng: &mut Rng) -> Vec<Tile> {
+/// `count` tiles drawn from `pool`, each under a random symmetry and, when
+/// `relief` is above 1, with its relief scaled by a strength drawn
+/// log-uniformly from [1 / relief, relief] ([`scale_relief`]). At 1 the
+/// draws are those of a run without it.
+pub fn draw(pool: &[Tile], count: usize, relief: f32, rng: &mut Rng) -> Vec<Tile> {
     let symmetries = Symmetry::all();
     (0..count)
         .map(|_| {
             let tile = &pool[rng.below(pool.len())];
             let sym = symmetries[rng.below(8)];
-            Tile::new(transform(&tile.levels[0], sym), tile.placement)
+            let level0 = transform(&tile.levels[0], sym);
+            let level0 = if relief > 1.0 {
+                scale_relief(&level0, relief.powf(2.0 * rng.uniform() - 1.0))
+            } else {
+                level0
+            };
+            Tile::new(level0, tile.placement)
         })
         .collect()
 }
@@ -373,5 +382,36 @@ pub fn texels(level: &Level, targets: &LevelTargets, pairs: usize) -> Texels<4> 
             y: targets.y.clone(),
             z: expand(5),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use matmip::material::procedural::bricks;
+
+    /// The sum of a tile's slope lengths |(nx, ny)| / nz, which the
+    /// symmetries keep and a relief strength multiplies.
+    fn relief(m: &Material) -> f32 {
+        m.normal
+            .iter()
+            .map(|n| (n[0] * n[0] + n[1] * n[1]).sqrt() / n[2])
+            .sum()
+    }
+
+    #[test]
+    fn drawn_tiles_take_strengths_within_the_relief_range() {
+        let pool = material_tiles(&bricks(32, 32, 1), 32);
+        let source = relief(&pool[0].levels[0]);
+        let ratios = |r: f32| -> Vec<f32> {
+            draw(&pool, 32, r, &mut Rng(9))
+                .iter()
+                .map(|t| relief(&t.levels[0]) / source)
+                .collect()
+        };
+        assert!(ratios(1.0).iter().all(|q| (q - 1.0).abs() < 1e-5));
+        let scaled = ratios(2.0);
+        assert!(scaled.iter().all(|q| (0.5 - 1e-4..=2.0 + 1e-4).contains(q)));
+        assert!(scaled.iter().any(|&q| q < 0.8) && scaled.iter().any(|&q| q > 1.25));
     }
 }

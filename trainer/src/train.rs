@@ -67,6 +67,8 @@ pub struct TrainOptions {
     /// Levels 1..=this that the loss trains (5 or more: all); the coarser
     /// ones are left out of the step, so H_B learns nothing when it is 1.
     pub loss_levels: usize,
+    /// The largest relief strength of a drawn tile (1: none; [`crate::data::draw`]).
+    pub relief: f32,
     pub seed: u64,
     /// Folder of checkpoints, the loss curve and the exported model.
     pub out: PathBuf,
@@ -425,7 +427,10 @@ pub fn train(
     let clock = Instant::now();
     for step in start + 1..=options.steps {
         let (tiles, targets) = if taught.is_empty() {
-            (draw(train_tiles, options.batch, &mut rng), None)
+            (
+                draw(train_tiles, options.batch, options.relief, &mut rng),
+                None,
+            )
         } else {
             let (tiles, targets) = draw_taught(taught, options.batch, &mut rng, &device);
             (tiles, Some(targets))

@@ -23,7 +23,7 @@ fn main() {
         .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77), TILE))
         .collect();
     let mut rng = Rng(5);
-    let tiles = draw(&pool, 16, &mut rng);
+    let tiles = draw(&pool, 16, 1.0, &mut rng);
     let model = BrdfModel::Ggx;
     let (net, shipped) = match MipNet::builtin(model, &device) {
         Ok(n) => n,

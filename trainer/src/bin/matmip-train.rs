@@ -72,6 +72,11 @@ struct Args {
     /// level 1 alone; the coarser levels stay their untrained gated bases).
     #[arg(long, default_value_t = LEVELS)]
     loss_levels: usize,
+    /// Each drawn tile's normal slopes are scaled by a strength drawn
+    /// log-uniformly from [1/R, R], making tiles of stronger and weaker
+    /// relief than the data's (1: off).
+    #[arg(long, default_value_t = 1.0)]
+    relief: f32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Side of each procedural training material (a multiple of 32).
@@ -259,6 +264,19 @@ fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
     if args.loss_levels == 0 {
         return Err((2, "--loss-levels 0 leaves no level to train".into()));
     }
+    if !(args.relief >= 1.0 && args.relief.is_finite()) {
+        return Err((
+            2,
+            format!("--relief {}: the largest strength, 1 or more", args.relief),
+        ));
+    }
+    if args.relief > 1.0 && args.distill_tiles > 0 {
+        return Err((
+            2,
+            "--relief with --distill-tiles: the oracle's levels are fitted to the tiles as they are"
+                .into(),
+        ));
+    }
     if !(args.adam_epsilon > 0.0 && args.adam_epsilon.is_finite()) {
         return Err((
             2,
@@ -373,6 +391,7 @@ fn data_json(args: &Args, data: &Data) -> serde_json::Value {
         "train_tiles": data.train.len(),
         "validation_tiles": data.validation.len(),
         "augmentation": "the 8 symmetries of the square",
+        "relief": args.relief,
         "distillation": {"tiles": args.distill_tiles, "oracle_steps": args.distill_steps, "oracle_start": args.distill_start, "oracle_batches": BATCHES, "oracle_learning_rate": LEARNING_RATE},
     })
 }
@@ -475,6 +494,7 @@ fn run(args: &Args) -> Result<(), Stop> {
             NeighbourStart::Drawn
         },
         loss_levels: args.loss_levels,
+        relief: args.relief,
         seed: args.seed,
         out: args.out.clone(),
         checkpoint_every: args.checkpoint_every,

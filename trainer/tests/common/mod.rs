@@ -30,6 +30,7 @@ pub fn tiny_run(out: &std::path::Path) -> TrainOptions {
         neighbours: matmip::mipnet::Neighbours::NONE,
         neighbour_start: NeighbourStart::Drawn,
         loss_levels: LEVELS,
+        relief: 1.0,
         seed: 1,
         out: out.to_path_buf(),
         checkpoint_every: 2,
