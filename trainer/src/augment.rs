@@ -115,6 +115,16 @@ pub fn scale_relief(tile: &Material, strength: f32) -> Material {
     out
 }
 
+/// Each texel's slope length |(nx, ny)| / nz, which the symmetries keep and
+/// [`scale_relief`] multiplies.
+#[cfg(test)]
+pub(crate) fn slopes(m: &Material) -> Vec<f32> {
+    m.normal
+        .iter()
+        .map(|n| (n[0] * n[0] + n[1] * n[1]).sqrt() / n[2])
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,14 +212,6 @@ mod tests {
                     && ((t.a * t.b - t.c * t.c) - (s.a * s.b - s.c * s.c)).abs() < 1e-7
             );
         }
-    }
-
-    /// Each texel's slope length |(nx, ny)| / nz, which the symmetries keep.
-    fn slopes(m: &Material) -> Vec<f32> {
-        m.normal
-            .iter()
-            .map(|n| (n[0] * n[0] + n[1] * n[1]).sqrt() / n[2])
-            .collect()
     }
 
     #[test]

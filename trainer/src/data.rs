@@ -388,15 +388,11 @@ pub fn texels(level: &Level, targets: &LevelTargets, pairs: usize) -> Texels<4> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::augment::slopes;
     use matmip::material::procedural::bricks;
 
-    /// The sum of a tile's slope lengths |(nx, ny)| / nz, which the
-    /// symmetries keep and a relief strength multiplies.
     fn relief(m: &Material) -> f32 {
-        m.normal
-            .iter()
-            .map(|n| (n[0] * n[0] + n[1] * n[1]).sqrt() / n[2])
-            .sum()
+        slopes(m).iter().sum()
     }
 
     #[test]
