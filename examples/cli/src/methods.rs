@@ -4,7 +4,7 @@ use std::path::Path;
 
 use matmip::brdf::BrdfModel;
 use matmip::mip::Method;
-use matmip::{Context, Material, Result};
+use matmip::{Context, Error, Material, Result};
 
 /// The methods `eval` and `render` compare unless told: box, the
 /// analytic filters engines ship, matmip's albedo-weighted filter and MIPNet.
@@ -23,11 +23,19 @@ pub fn parse_method_name(name: &str) -> Result<String, String> {
     }
 }
 
-/// The methods called `names`; "mipnet" runs `model` or the built-in model for `brdf`.
+/// The methods called `names`; "mipnet" runs `model` or the built-in model
+/// for `brdf`. A model with no "mipnet" among the names is an error (it
+/// would be ignored).
 pub fn methods(names: &[String], model: Option<&Path>, brdf: BrdfModel) -> Result<Vec<Method>> {
+    if let (Some(path), false) = (model, names.iter().any(|n| n == "mipnet")) {
+        return Err(Error::InvalidArgument(format!(
+            "a model ({}) applies to the mipnet method, which --filters does not name",
+            path.display()
+        )));
+    }
     names
         .iter()
-        .map(|n| Method::from_name(n, model, brdf))
+        .map(|n| Method::from_name(n, model.filter(|_| n == "mipnet"), brdf))
         .collect()
 }
 

@@ -423,6 +423,38 @@ fn eval_rejects_unknown_filters() {
 }
 
 #[test]
+fn eval_runs_a_model_file_beside_the_analytic_filters() {
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../sdk/models/mipnet-ggx.safetensors"
+    );
+    let eval = |filters: &str| {
+        matmip(
+            &[
+                "eval",
+                sample_dir().to_str().unwrap(),
+                "--filters",
+                filters,
+                "--model",
+                model,
+                "--quiet",
+            ],
+            &[],
+        )
+    };
+    let o = eval("box,mipnet");
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A model that no named method would run is refused, not ignored.
+    let o = eval("box,toksvig");
+    assert_eq!(o.status.code(), Some(12), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mipnet-ggx.safetensors") && stderr(&o).contains("--filters"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn render_writes_images_and_a_report() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let out = tmp.path().join("render");
