@@ -27,7 +27,7 @@ pub fn parse_method_name(name: &str) -> Result<String, String> {
 /// for `brdf`. A model with no "mipnet" among the names is an error (it
 /// would be ignored).
 pub fn methods(names: &[String], model: Option<&Path>, brdf: BrdfModel) -> Result<Vec<Method>> {
-    if let (Some(path), false) = (model, names.iter().any(|n| n == "mipnet")) {
+    if let (Some(path), false) = (model, names.iter().any(|n| n == Method::MIPNET)) {
         return Err(Error::InvalidArgument(format!(
             "a model ({}) applies to the mipnet method, which --filters does not name",
             path.display()
@@ -35,7 +35,7 @@ pub fn methods(names: &[String], model: Option<&Path>, brdf: BrdfModel) -> Resul
     }
     names
         .iter()
-        .map(|n| Method::from_name(n, model.filter(|_| n == "mipnet"), brdf))
+        .map(|n| Method::from_name(n, model.filter(|_| n == Method::MIPNET), brdf))
         .collect()
 }
 

@@ -78,7 +78,7 @@ enum CompressionArg {
 #[derive(Args, Clone)]
 pub struct MethodArgs {
     /// Mip filter: mipnet (MIPNet, the default), box, toksvig (Filament), toksvig-godot, toksvig-ea, lean, sggx-linear, sggx-weighted, albedo-weighted.
-    #[arg(long, default_value = "mipnet", value_parser = parse_method_name)]
+    #[arg(long, default_value = Method::MIPNET, value_parser = parse_method_name)]
     filter: String,
     /// BRDF the mips are made for (picks the built-in MIPNet model).
     #[arg(long, value_enum, default_value = "ggx")]

@@ -20,9 +20,12 @@ pub enum Method {
 }
 
 impl Method {
+    /// MIPNet's method name.
+    pub const MIPNET: &'static str = "mipnet";
+
     /// Every method name the CLI takes, MIPNet first (the default).
     pub fn names() -> Vec<&'static str> {
-        std::iter::once("mipnet")
+        std::iter::once(Method::MIPNET)
             .chain(Filter::ALL.map(|f| f.name()))
             .collect()
     }
@@ -30,7 +33,7 @@ impl Method {
     /// The method called `name`; for "mipnet", the model in `model` (a
     /// .safetensors file with its .json beside it) or the built-in one for `brdf`.
     pub fn from_name(name: &str, model: Option<&Path>, brdf: BrdfModel) -> Result<Method> {
-        if name == "mipnet" {
+        if name == Method::MIPNET {
             let model = match model {
                 Some(path) => Model::load(path)?,
                 None => Model::builtin(brdf)?,
@@ -71,7 +74,7 @@ impl Method {
     pub fn name(&self) -> &'static str {
         match self {
             Method::Filter(f) => f.name(),
-            Method::MipNet(_) => "mipnet",
+            Method::MipNet(_) => Method::MIPNET,
         }
     }
 
