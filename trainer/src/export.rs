@@ -54,7 +54,7 @@ pub fn export(
         "eps": EPS,
         "disk_radius": DISK,
         "data": data,
-        "training": {"steps": options.steps, "batch": options.batch, "pairs": options.pairs, "learning_rate": options.learning_rate, "final_learning_rate": options.final_learning_rate, "adam_epsilon": options.adam_epsilon, "gate_bias": options.gate_bias, "neighbour_start": options.neighbour_start, "loss_levels": options.loss_levels, "seed": options.seed},
+        "training": {"steps": options.steps, "batch": options.batch, "pairs": options.pairs, "learning_rate": options.learning_rate, "final_learning_rate": options.final_learning_rate, "adam_epsilon": options.adam_epsilon, "weight_decay": options.weight_decay, "gate_bias": options.gate_bias, "neighbour_start": options.neighbour_start, "loss_levels": options.loss_levels, "seed": options.seed},
         "validation": validations,
         "git_commit": git_commit(),
     });

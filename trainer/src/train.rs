@@ -1,12 +1,13 @@
-//! The training loop: Adam on batches of augmented tiles, a validation pass
-//! of MIPNet against box, a loss curve (CSV), checkpoints that a later run
-//! resumes from, and the export of the weights with their metadata.
+//! The training loop: Adam (AdamW with a weight decay) on batches of
+//! augmented tiles, a validation pass of MIPNet against box, a loss curve
+//! (CSV), checkpoints that a later run resumes from, and the export of the
+//! weights with their metadata.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::{AdamConfig, AdamWConfig, GradientsParams};
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
 use matmip::brdf::BrdfModel;
@@ -56,6 +57,9 @@ pub struct TrainOptions {
     /// Adam's epsilon: the root mean square gradient below which a
     /// weight's steps shrink in proportion to its gradient.
     pub adam_epsilon: f32,
+    /// AdamW's decoupled weight decay: each step also shrinks every weight
+    /// and bias by the learning rate times this (0: plain Adam).
+    pub weight_decay: f32,
     /// The gates' initial logit for the first base (0: an untrained
     /// network is the mean of its bases).
     pub gate_bias: f32,
@@ -408,7 +412,14 @@ pub fn train(
             .map_err(|e| format!("resuming: {e:?}"))?;
         start = step;
     }
-    let mut optim = AdamConfig::new().with_epsilon(options.adam_epsilon).init();
+    let mut optim = if options.weight_decay > 0.0 {
+        AdamWConfig::new()
+            .with_epsilon(options.adam_epsilon)
+            .with_weight_decay(options.weight_decay)
+            .init()
+    } else {
+        AdamConfig::new().with_epsilon(options.adam_epsilon).init()
+    };
     let mut rng = Rng(options.seed ^ start as u64);
     let curve_path = options.out.join("loss.csv");
     let fresh = !curve_path.exists();

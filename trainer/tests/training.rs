@@ -426,6 +426,33 @@ fn a_large_adam_epsilon_shrinks_the_steps() {
     );
 }
 
+/// `--weight-decay` reaches the optimiser: at learning rate 1e-3, a decay
+/// of 500 halves every weight at each step, so after two steps H_A's first
+/// layer is about a quarter of the plain run's (Adam's own steps are 1e-3).
+#[test]
+fn a_weight_decay_shrinks_the_weights() {
+    let tiles = training_tiles(Pattern::Rock);
+    let largest_first_weight = |weight_decay: f32| {
+        let out = std::env::temp_dir().join(format!(
+            "matmip-decay-{weight_decay}-{}",
+            std::process::id()
+        ));
+        let options = matmip_trainer::train::TrainOptions {
+            weight_decay,
+            ..tiny_run(&out)
+        };
+        let model = trained_model(&options, &tiles);
+        let layer = &model.a.layers.first().expect("layers").weight;
+        layer.iter().fold(0.0f32, |m, w| m.max(w.abs()))
+    };
+    let plain = largest_first_weight(0.0);
+    let decayed = largest_first_weight(500.0);
+    assert!(
+        plain > 0.05 && (decayed / plain - 0.25).abs() < 0.05,
+        "H_A's first layer after two steps: {plain} (Adam), {decayed} (decay 500)"
+    );
+}
+
 #[test]
 fn neighbours_come_from_the_texels_own_tile() {
     use matmip_trainer::cascade::neighbour_rows;

@@ -53,6 +53,10 @@ struct Args {
     /// below it shrink in proportion to the gradient.
     #[arg(long, default_value_t = ADAM_EPSILON)]
     adam_epsilon: f32,
+    /// AdamW's decoupled weight decay: every step also shrinks each weight
+    /// by the learning rate times this (0: plain Adam).
+    #[arg(long, default_value_t = 0.0)]
+    weight_decay: f32,
     /// Initial gate logit of the first --base (0: an untrained network is
     /// the mean of its bases; 2 with two bases: 88 % the first).
     #[arg(long, default_value_t = 0.0)]
@@ -286,6 +290,15 @@ fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
             ),
         ));
     }
+    if !(args.weight_decay >= 0.0 && args.weight_decay.is_finite()) {
+        return Err((
+            2,
+            format!(
+                "--weight-decay {}: it shrinks the weights, so it must be zero or a positive number",
+                args.weight_decay
+            ),
+        ));
+    }
     let preset = [FAST, WIDE_A, WIDE, PAPER]
         .into_iter()
         .find(|p| p.name == args.preset)
@@ -483,6 +496,7 @@ fn run(args: &Args) -> Result<(), Stop> {
         learning_rate: args.lr,
         final_learning_rate: args.lr_final.unwrap_or(args.lr),
         adam_epsilon: args.adam_epsilon,
+        weight_decay: args.weight_decay,
         gate_bias: args.gate_bias,
         neighbours: matmip::mipnet::Neighbours {
             a: args.neighbours,

@@ -26,6 +26,7 @@ pub fn tiny_run(out: &std::path::Path) -> TrainOptions {
         learning_rate: 1e-3,
         final_learning_rate: 1e-3,
         adam_epsilon: ADAM_EPSILON,
+        weight_decay: 0.0,
         gate_bias: 0.0,
         neighbours: matmip::mipnet::Neighbours::NONE,
         neighbour_start: NeighbourStart::Drawn,
