@@ -399,27 +399,40 @@ fn untrained_whole_material_inference_is_the_base_filter() {
     }
 }
 
+/// The largest |weight| of H_A's first or last layer after `tiny_run`'s
+/// two steps on rock, with `change` applied to its options; `run` names the
+/// run folder.
+fn largest_h_a_weight(
+    run: &str,
+    last_layer: bool,
+    change: impl FnOnce(&mut matmip_trainer::train::TrainOptions),
+) -> f32 {
+    let out = std::env::temp_dir().join(format!("matmip-{run}-{}", std::process::id()));
+    let mut options = tiny_run(&out);
+    change(&mut options);
+    let model = trained_model(&options, &training_tiles(Pattern::Rock));
+    let layers = &model.a.layers;
+    let layer = if last_layer {
+        layers.last()
+    } else {
+        layers.first()
+    };
+    let weights = &layer.expect("layers").weight;
+    weights.iter().fold(0.0f32, |m, w| m.max(w.abs()))
+}
+
 /// `--adam-epsilon` reaches the optimiser: with an epsilon far above every
 /// gradient, Adam's steps shrink to the gradient over it, and H_A's output
 /// layer (zero at the start) barely leaves zero, where the default moves it.
 #[test]
 fn a_large_adam_epsilon_shrinks_the_steps() {
-    let tiles = training_tiles(Pattern::Rock);
-    let largest_output_weight = |adam_epsilon: f32| {
-        let out = std::env::temp_dir().join(format!(
-            "matmip-epsilon-{adam_epsilon}-{}",
-            std::process::id()
-        ));
-        let options = matmip_trainer::train::TrainOptions {
-            adam_epsilon,
-            ..tiny_run(&out)
-        };
-        let model = trained_model(&options, &tiles);
-        let layer = &model.a.layers.last().expect("layers").weight;
-        layer.iter().fold(0.0f32, |m, w| m.max(w.abs()))
+    let output_weight = |epsilon: f32| {
+        largest_h_a_weight(&format!("epsilon-{epsilon}"), true, |o| {
+            o.adam_epsilon = epsilon
+        })
     };
-    let default = largest_output_weight(matmip_trainer::train::ADAM_EPSILON);
-    let large = largest_output_weight(1e6);
+    let default = output_weight(matmip_trainer::train::ADAM_EPSILON);
+    let large = output_weight(1e6);
     assert!(
         default > 1e-5 && large < default * 1e-3,
         "H_A's output layer after two steps: {default} (default epsilon), {large} (1e6)"
@@ -431,22 +444,11 @@ fn a_large_adam_epsilon_shrinks_the_steps() {
 /// layer is about a quarter of the plain run's (Adam's own steps are 1e-3).
 #[test]
 fn a_weight_decay_shrinks_the_weights() {
-    let tiles = training_tiles(Pattern::Rock);
-    let largest_first_weight = |weight_decay: f32| {
-        let out = std::env::temp_dir().join(format!(
-            "matmip-decay-{weight_decay}-{}",
-            std::process::id()
-        ));
-        let options = matmip_trainer::train::TrainOptions {
-            weight_decay,
-            ..tiny_run(&out)
-        };
-        let model = trained_model(&options, &tiles);
-        let layer = &model.a.layers.first().expect("layers").weight;
-        layer.iter().fold(0.0f32, |m, w| m.max(w.abs()))
+    let first_weight = |decay: f32| {
+        largest_h_a_weight(&format!("decay-{decay}"), false, |o| o.weight_decay = decay)
     };
-    let plain = largest_first_weight(0.0);
-    let decayed = largest_first_weight(500.0);
+    let plain = first_weight(0.0);
+    let decayed = first_weight(500.0);
     assert!(
         plain > 0.05 && (decayed / plain - 0.25).abs() < 0.05,
         "H_A's first layer after two steps: {plain} (Adam), {decayed} (decay 500)"
