@@ -25,6 +25,8 @@ fn arguments_that_cannot_train_are_exit_2() {
     refused(&["--loss-levels", "0"], "--loss-levels");
     refused(&["--adam-epsilon", "0"], "--adam-epsilon");
     refused(&["--adam-epsilon=-1e-8"], "--adam-epsilon");
+    refused(&["--weight-decay=-0.1"], "--weight-decay");
+    refused(&["--weight-decay", "inf"], "--weight-decay");
     refused(
         &["--relative-to-box", "0.02", "--relative-terms", "0.1"],
         "--relative-terms",
