@@ -412,6 +412,10 @@ pub fn train(
             .map_err(|e| format!("resuming: {e:?}"))?;
         start = step;
     }
+    // burn's AdamW at decay 0 takes Adam's step in another rounding order
+    // (it divides by the bias corrections before the square root, Adam
+    // folds them into one factor), so plain Adam keeps the shipped runs'
+    // weights bit for bit.
     let mut optim = if options.weight_decay > 0.0 {
         AdamWConfig::new()
             .with_epsilon(options.adam_epsilon)
