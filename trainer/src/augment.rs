@@ -3,10 +3,12 @@
 //! along: positions and tangent vectors by the 2x2 matrix M, the tensor as
 //! S' = M S M^T (a mirror flips the sign of c; a quarter turn swaps a and b
 //! and flips c). Coordinates are tangent space: X right, Y up the image.
-//! And a relief strength: the normals' slopes scaled, which makes a tile of
-//! the same layout with stronger or weaker relief.
+//! And two scalings that make a tile of the same layout with other
+//! statistics: its normals' slopes (stronger or weaker relief) and its
+//! roughness (a rougher or glossier finish).
 
 use glam::Vec3;
+use matmip::material::ALPHA_EPS;
 use matmip::{Material, RoughnessTensor};
 
 /// One symmetry of the square: `quarter_turns` counter-clockwise rotations
@@ -111,6 +113,25 @@ pub fn scale_relief(tile: &Material, strength: f32) -> Material {
     for n in &mut out.normal {
         let v = Vec3::new(n[0] * strength, n[1] * strength, n[2]).normalize();
         *n = v.to_array();
+    }
+    out
+}
+
+/// `tile` with each roughness tensor multiplied by `strength`, so that every
+/// eigen-roughness (alpha) is; a and b stay within [ALPHA_EPS, 1] and c
+/// within what keeps the tensor positive semidefinite. Color, normals,
+/// metallic and height stay.
+pub fn scale_roughness(tile: &Material, strength: f32) -> Material {
+    let mut out = tile.clone();
+    for s in &mut out.roughness {
+        let a = (s.a * strength).clamp(ALPHA_EPS, 1.0);
+        let b = (s.b * strength).clamp(ALPHA_EPS, 1.0);
+        let bound = (a * b).sqrt();
+        *s = RoughnessTensor {
+            a,
+            b,
+            c: (s.c * strength).clamp(-bound, bound),
+        };
     }
     out
 }
@@ -232,5 +253,43 @@ mod tests {
                 (&t.base_color, &t.roughness, &t.metallic, &t.height_map)
             );
         }
+    }
+
+    #[test]
+    fn roughness_scales_every_alpha_within_its_range_and_keeps_the_rest() {
+        let t = bricks(32, 32, 1);
+        for strength in [0.5, 1.0, 2.0] {
+            let r = scale_roughness(&t, strength);
+            for (i, (a, b)) in t.roughness.iter().zip(&r.roughness).enumerate() {
+                let want = (a.a * strength).clamp(ALPHA_EPS, 1.0);
+                assert!(
+                    (b.a - want).abs() <= 1e-6,
+                    "texel {i}: alpha {} x {strength} gave {}",
+                    a.a,
+                    b.a
+                );
+                assert!(b.a * b.b >= b.c * b.c);
+            }
+            assert_eq!(
+                (&r.base_color, &r.normal, &r.metallic, &r.height_map),
+                (&t.base_color, &t.normal, &t.metallic, &t.height_map)
+            );
+        }
+        let anisotropic = Material {
+            roughness: vec![
+                RoughnessTensor {
+                    a: 0.6,
+                    b: 0.4,
+                    c: 0.45
+                };
+                32 * 32
+            ],
+            ..t
+        };
+        let r = scale_roughness(&anisotropic, 2.0);
+        assert!(r
+            .roughness
+            .iter()
+            .all(|s| s.a == 1.0 && s.b == 0.8 && s.c * s.c <= s.a * s.b * (1.0 + 1e-6)));
     }
 }

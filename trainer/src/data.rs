@@ -22,7 +22,7 @@ use matmip::mip::{pyramid_cpu, Filter};
 use matmip::Material;
 use rayon::prelude::*;
 
-use crate::augment::{scale_relief, transform, Symmetry};
+use crate::augment::{scale_relief, scale_roughness, transform, Symmetry};
 use crate::cascade::Level;
 use crate::render::{Texels, V3};
 use crate::tiles::{placed_tiles, Placement};
@@ -330,22 +330,45 @@ fn level_targets(
     }
 }
 
-/// `count` tiles drawn from `pool`, each under a random symmetry and, when
-/// `relief` is above 1, with its relief scaled by a strength drawn
-/// log-uniformly from [1 / relief, relief] ([`scale_relief`]). At 1 the
-/// draws are those of a run without it.
-pub fn draw(pool: &[Tile], count: usize, relief: f32, rng: &mut Rng) -> Vec<Tile> {
+/// The largest strengths by which [`draw`] scales a tile's relief
+/// ([`scale_relief`]) and roughness ([`scale_roughness`]); each strength is
+/// drawn log-uniformly from [1 / max, max], and a max of 1 turns it off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scaling {
+    pub relief: f32,
+    pub roughness: f32,
+}
+
+impl Scaling {
+    /// Tiles as the data has them.
+    pub const NONE: Scaling = Scaling {
+        relief: 1.0,
+        roughness: 1.0,
+    };
+}
+
+/// A strength drawn log-uniformly from [1 / max, max], or None at 1
+/// (drawing nothing, so that the rest of the run's draws stay those of a
+/// run without it).
+fn strength(max: f32, rng: &mut Rng) -> Option<f32> {
+    (max > 1.0).then(|| max.powf(2.0 * rng.uniform() - 1.0))
+}
+
+/// `count` tiles drawn from `pool`, each under a random symmetry and with
+/// the `scaling` of its relief and roughness.
+pub fn draw(pool: &[Tile], count: usize, scaling: Scaling, rng: &mut Rng) -> Vec<Tile> {
     let symmetries = Symmetry::all();
     (0..count)
         .map(|_| {
             let tile = &pool[rng.below(pool.len())];
             let sym = symmetries[rng.below(8)];
-            let level0 = transform(&tile.levels[0], sym);
-            let level0 = if relief > 1.0 {
-                scale_relief(&level0, relief.powf(2.0 * rng.uniform() - 1.0))
-            } else {
-                level0
-            };
+            let mut level0 = transform(&tile.levels[0], sym);
+            if let Some(s) = strength(scaling.relief, rng) {
+                level0 = scale_relief(&level0, s);
+            }
+            if let Some(s) = strength(scaling.roughness, rng) {
+                level0 = scale_roughness(&level0, s);
+            }
             Tile::new(level0, tile.placement)
         })
         .collect()
@@ -390,24 +413,61 @@ mod tests {
     use super::*;
     use crate::augment::slopes;
     use matmip::material::procedural::bricks;
+    use matmip::RoughnessTensor;
 
     fn relief(m: &Material) -> f32 {
         slopes(m).iter().sum()
     }
 
+    fn roughness(m: &Material) -> f32 {
+        m.roughness.iter().map(|s| s.a + s.b).sum()
+    }
+
+    /// Each drawn tile's relief and roughness against its source's.
+    fn ratios(scaling: Scaling) -> Vec<(f32, f32)> {
+        // Bricks made glossy enough that no alpha reaches 1 at twice its value.
+        let mut bricks = bricks(32, 32, 1);
+        for s in &mut bricks.roughness {
+            *s = RoughnessTensor::isotropic(0.2 * s.a);
+        }
+        let pool = material_tiles(&bricks, 32);
+        let source = &pool[0].levels[0];
+        draw(&pool, 32, scaling, &mut Rng(9))
+            .iter()
+            .map(|t| {
+                let m = &t.levels[0];
+                (relief(m) / relief(source), roughness(m) / roughness(source))
+            })
+            .collect()
+    }
+
+    fn spread_over_the_range(q: &[f32]) -> bool {
+        q.iter().all(|q| (0.5 - 1e-4..=2.0 + 1e-4).contains(q))
+            && q.iter().any(|&q| q < 0.8)
+            && q.iter().any(|&q| q > 1.25)
+    }
+
     #[test]
-    fn drawn_tiles_take_strengths_within_the_relief_range() {
-        let pool = material_tiles(&bricks(32, 32, 1), 32);
-        let source = relief(&pool[0].levels[0]);
-        let ratios = |r: f32| -> Vec<f32> {
-            draw(&pool, 32, r, &mut Rng(9))
-                .iter()
-                .map(|t| relief(&t.levels[0]) / source)
-                .collect()
-        };
-        assert!(ratios(1.0).iter().all(|q| (q - 1.0).abs() < 1e-5));
-        let scaled = ratios(2.0);
-        assert!(scaled.iter().all(|q| (0.5 - 1e-4..=2.0 + 1e-4).contains(q)));
-        assert!(scaled.iter().any(|&q| q < 0.8) && scaled.iter().any(|&q| q > 1.25));
+    fn drawn_tiles_take_strengths_within_each_scalings_range() {
+        let unchanged = |q: f32| (q - 1.0).abs() < 1e-5;
+        assert!(ratios(Scaling::NONE)
+            .iter()
+            .all(|&(r, s)| unchanged(r) && unchanged(s)));
+        let relief = ratios(Scaling {
+            relief: 2.0,
+            ..Scaling::NONE
+        });
+        assert!(relief.iter().all(|&(_, s)| unchanged(s)));
+        assert!(spread_over_the_range(
+            &relief.iter().map(|q| q.0).collect::<Vec<_>>()
+        ));
+        let rough = ratios(Scaling {
+            roughness: 2.0,
+            ..Scaling::NONE
+        });
+        assert!(rough.iter().all(|&(r, _)| unchanged(r)));
+        assert!(spread_over_the_range(
+            &rough.iter().map(|q| q.1).collect::<Vec<_>>()
+        ));
     }
 }

@@ -14,7 +14,7 @@ use matmip::brdf::BrdfModel;
 use matmip::mip::Filter;
 
 use crate::cascade::cascade;
-use crate::data::{batch, draw, Rng, Tile};
+use crate::data::{batch, draw, Rng, Scaling, Tile};
 use crate::distill::{draw_taught, target_loss, Taught};
 use crate::loss::{box_loss, levels_loss, mipnet_loss, Objective};
 use crate::model::{MipNet, NeighbourStart, Preset};
@@ -71,8 +71,8 @@ pub struct TrainOptions {
     /// Levels 1..=this that the loss trains (5 or more: all); the coarser
     /// ones are left out of the step, so H_B learns nothing when it is 1.
     pub loss_levels: usize,
-    /// The largest relief strength of a drawn tile (1: none; [`crate::data::draw`]).
-    pub relief: f32,
+    /// How far a drawn tile's relief and roughness may be scaled.
+    pub scaling: Scaling,
     pub seed: u64,
     /// Folder of checkpoints, the loss curve and the exported model.
     pub out: PathBuf,
@@ -443,7 +443,7 @@ pub fn train(
     for step in start + 1..=options.steps {
         let (tiles, targets) = if taught.is_empty() {
             (
-                draw(train_tiles, options.batch, options.relief, &mut rng),
+                draw(train_tiles, options.batch, options.scaling, &mut rng),
                 None,
             )
         } else {

@@ -27,6 +27,12 @@ fn arguments_that_cannot_train_are_exit_2() {
     refused(&["--adam-epsilon=-1e-8"], "--adam-epsilon");
     refused(&["--weight-decay=-0.1"], "--weight-decay");
     refused(&["--weight-decay", "inf"], "--weight-decay");
+    refused(&["--relief", "0.5"], "--relief");
+    refused(&["--roughness-scale", "0.5"], "--roughness-scale");
+    refused(
+        &["--roughness-scale", "2", "--distill-tiles", "4"],
+        "--distill-tiles",
+    );
     refused(
         &["--relative-to-box", "0.02", "--relative-terms", "0.1"],
         "--relative-terms",

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use matmip::brdf::BrdfModel;
 use matmip::material::procedural::{generate, Pattern};
-use matmip_trainer::data::{batch, draw, material_tiles, Rng, Tile};
+use matmip_trainer::data::{batch, draw, material_tiles, Rng, Scaling, Tile};
 use matmip_trainer::loss::{mipnet_loss, Objective};
 use matmip_trainer::model::MipNet;
 use matmip_trainer::scalar;
@@ -23,7 +23,7 @@ fn main() {
         .flat_map(|&p| material_tiles(&generate(p, 128, 128, 77), TILE))
         .collect();
     let mut rng = Rng(5);
-    let tiles = draw(&pool, 16, 1.0, &mut rng);
+    let tiles = draw(&pool, 16, Scaling::NONE, &mut rng);
     let model = BrdfModel::Ggx;
     let (net, shipped) = match MipNet::builtin(model, &device) {
         Ok(n) => n,

@@ -11,7 +11,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::procedural::Pattern;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mip::Filter;
-use matmip_trainer::data::{material_tiles, Tile, LEVELS};
+use matmip_trainer::data::{material_tiles, Scaling, Tile, LEVELS};
 use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{NeighbourStart, Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
@@ -81,6 +81,11 @@ struct Args {
     /// relief than the data's (1: off).
     #[arg(long, default_value_t = 1.0)]
     relief: f32,
+    /// Each drawn tile's roughness (alpha) is scaled by a strength drawn
+    /// log-uniformly from [1/R, R], making rougher and glossier finishes
+    /// of the same layout (1: off).
+    #[arg(long, default_value_t = 1.0)]
+    roughness_scale: f32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Side of each procedural training material (a multiple of 32).
@@ -268,18 +273,19 @@ fn choices(args: &Args) -> Result<(Preset, BrdfModel, Vec<Filter>), Stop> {
     if args.loss_levels == 0 {
         return Err((2, "--loss-levels 0 leaves no level to train".into()));
     }
-    if !(args.relief >= 1.0 && args.relief.is_finite()) {
-        return Err((
-            2,
-            format!("--relief {}: the largest strength, 1 or more", args.relief),
-        ));
-    }
-    if args.relief > 1.0 && args.distill_tiles > 0 {
-        return Err((
-            2,
-            "--relief with --distill-tiles: the oracle's levels are fitted to the tiles as they are"
-                .into(),
-        ));
+    for (flag, max) in [
+        ("--relief", args.relief),
+        ("--roughness-scale", args.roughness_scale),
+    ] {
+        if !(max >= 1.0 && max.is_finite()) {
+            return Err((2, format!("{flag} {max}: the largest strength, 1 or more")));
+        }
+        if max > 1.0 && args.distill_tiles > 0 {
+            return Err((
+                2,
+                format!("{flag} with --distill-tiles: the oracle's levels are fitted to the tiles as they are"),
+            ));
+        }
     }
     if !(args.adam_epsilon > 0.0 && args.adam_epsilon.is_finite()) {
         return Err((
@@ -405,6 +411,7 @@ fn data_json(args: &Args, data: &Data) -> serde_json::Value {
         "validation_tiles": data.validation.len(),
         "augmentation": "the 8 symmetries of the square",
         "relief": args.relief,
+        "roughness_scale": args.roughness_scale,
         "distillation": {"tiles": args.distill_tiles, "oracle_steps": args.distill_steps, "oracle_start": args.distill_start, "oracle_batches": BATCHES, "oracle_learning_rate": LEARNING_RATE},
     })
 }
@@ -508,7 +515,10 @@ fn run(args: &Args) -> Result<(), Stop> {
             NeighbourStart::Drawn
         },
         loss_levels: args.loss_levels,
-        relief: args.relief,
+        scaling: Scaling {
+            relief: args.relief,
+            roughness: args.roughness_scale,
+        },
         seed: args.seed,
         out: args.out.clone(),
         checkpoint_every: args.checkpoint_every,

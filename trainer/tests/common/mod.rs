@@ -2,7 +2,7 @@
 
 use matmip::brdf::BrdfModel;
 use matmip::mip::{Filter, ToksvigVariant};
-use matmip_trainer::data::LEVELS;
+use matmip_trainer::data::{Scaling, LEVELS};
 use matmip_trainer::model::{NeighbourStart, FAST};
 use matmip_trainer::train::{TrainOptions, ADAM_EPSILON};
 
@@ -31,7 +31,7 @@ pub fn tiny_run(out: &std::path::Path) -> TrainOptions {
         neighbours: matmip::mipnet::Neighbours::NONE,
         neighbour_start: NeighbourStart::Drawn,
         loss_levels: LEVELS,
-        relief: 1.0,
+        scaling: Scaling::NONE,
         seed: 1,
         out: out.to_path_buf(),
         checkpoint_every: 2,
