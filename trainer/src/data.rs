@@ -424,7 +424,7 @@ mod tests {
     }
 
     /// Each drawn tile's relief and roughness against its source's.
-    fn ratios(scaling: Scaling) -> Vec<(f32, f32)> {
+    fn ratios(scaling: Scaling) -> Vec<[f32; 2]> {
         // Bricks made glossy enough that no alpha reaches 1 at twice its value.
         let mut bricks = bricks(32, 32, 1);
         for s in &mut bricks.roughness {
@@ -436,15 +436,9 @@ mod tests {
             .iter()
             .map(|t| {
                 let m = &t.levels[0];
-                (relief(m) / relief(source), roughness(m) / roughness(source))
+                [relief(m) / relief(source), roughness(m) / roughness(source)]
             })
             .collect()
-    }
-
-    fn spread_over_the_range(q: &[f32]) -> bool {
-        q.iter().all(|q| (0.5 - 1e-4..=2.0 + 1e-4).contains(q))
-            && q.iter().any(|&q| q < 0.8)
-            && q.iter().any(|&q| q > 1.25)
     }
 
     #[test]
@@ -452,22 +446,26 @@ mod tests {
         let unchanged = |q: f32| (q - 1.0).abs() < 1e-5;
         assert!(ratios(Scaling::NONE)
             .iter()
-            .all(|&(r, s)| unchanged(r) && unchanged(s)));
-        let relief = ratios(Scaling {
+            .flatten()
+            .all(|&q| unchanged(q)));
+        let relief = Scaling {
             relief: 2.0,
             ..Scaling::NONE
-        });
-        assert!(relief.iter().all(|&(_, s)| unchanged(s)));
-        assert!(spread_over_the_range(
-            &relief.iter().map(|q| q.0).collect::<Vec<_>>()
-        ));
-        let rough = ratios(Scaling {
+        };
+        let rough = Scaling {
             roughness: 2.0,
             ..Scaling::NONE
-        });
-        assert!(rough.iter().all(|&(r, _)| unchanged(r)));
-        assert!(spread_over_the_range(
-            &rough.iter().map(|q| q.1).collect::<Vec<_>>()
-        ));
+        };
+        for (scaling, scaled) in [(relief, 0), (rough, 1)] {
+            let q = ratios(scaling);
+            assert!(q.iter().all(|r| unchanged(r[1 - scaled])), "{scaling:?}");
+            let moved: Vec<f32> = q.iter().map(|r| r[scaled]).collect();
+            assert!(
+                moved.iter().all(|q| (0.5 - 1e-4..=2.0 + 1e-4).contains(q))
+                    && moved.iter().any(|&q| q < 0.8)
+                    && moved.iter().any(|&q| q > 1.25),
+                "{scaling:?}: {moved:?}"
+            );
+        }
     }
 }
