@@ -8,7 +8,7 @@
 //! roughness (a rougher or glossier finish).
 
 use glam::Vec3;
-use matmip::material::ALPHA_EPS;
+use matmip::brdf::tensor::project;
 use matmip::{Material, RoughnessTensor};
 
 /// One symmetry of the square: `quarter_turns` counter-clockwise rotations
@@ -118,20 +118,17 @@ pub fn scale_relief(tile: &Material, strength: f32) -> Material {
 }
 
 /// `tile` with each roughness tensor multiplied by `strength`, so that every
-/// eigen-roughness (alpha) is; a and b stay within [ALPHA_EPS, 1] and c
-/// within what keeps the tensor positive semidefinite. Color, normals,
-/// metallic and height stay.
+/// eigen-roughness (alpha) is, then projected back onto the valid tensors
+/// ([`project`]: eigenvalues in [ALPHA_EPS, 1]). Color, normals, metallic
+/// and height stay.
 pub fn scale_roughness(tile: &Material, strength: f32) -> Material {
     let mut out = tile.clone();
     for s in &mut out.roughness {
-        let a = (s.a * strength).clamp(ALPHA_EPS, 1.0);
-        let b = (s.b * strength).clamp(ALPHA_EPS, 1.0);
-        let bound = (a * b).sqrt();
-        *s = RoughnessTensor {
-            a,
-            b,
-            c: (s.c * strength).clamp(-bound, bound),
-        };
+        *s = project(RoughnessTensor {
+            a: s.a * strength,
+            b: s.b * strength,
+            c: s.c * strength,
+        });
     }
     out
 }
@@ -150,7 +147,7 @@ pub(crate) fn slopes(m: &Material) -> Vec<f32> {
 mod tests {
     use super::*;
     use matmip::material::procedural::{bricks, normals_from_height};
-    use matmip::material::EdgeMode;
+    use matmip::material::{EdgeMode, ALPHA_EPS};
 
     #[test]
     fn the_eight_are_distinct_and_close_under_composition() {
