@@ -28,9 +28,10 @@ pub fn training_materials(size: u32, per_pattern: u32) -> Vec<Material> {
 /// The validation groups by name: "procedural" (the classic patterns) and
 /// "scan-like procedural".
 pub fn validation_groups(size: u32) -> Vec<(String, Vec<Material>)> {
-    let (scan_like, classic): (Vec<Pattern>, Vec<Pattern>) = Pattern::ALL
+    let classic: Vec<Pattern> = Pattern::ALL
         .into_iter()
-        .partition(|p| Pattern::SCAN_LIKE.contains(p));
+        .filter(|p| !Pattern::SCAN_LIKE.contains(p))
+        .collect();
     vec![
         (
             "procedural".to_string(),
@@ -38,7 +39,18 @@ pub fn validation_groups(size: u32) -> Vec<(String, Vec<Material>)> {
         ),
         (
             "scan-like procedural".to_string(),
-            generated(&scan_like, size, SCAN_LIKE_VALIDATION_SEEDS),
+            scan_like_validation(size),
         ),
     ]
+}
+
+/// The scan-like validation materials at `size` texels square (the
+/// generator samples the same surface at any side, so a larger side has
+/// less normal variation within each texel).
+pub fn scan_like_validation(size: u32) -> Vec<Material> {
+    let scan_like: Vec<Pattern> = Pattern::ALL
+        .into_iter()
+        .filter(|p| Pattern::SCAN_LIKE.contains(p))
+        .collect();
+    generated(&scan_like, size, SCAN_LIKE_VALIDATION_SEEDS)
 }

@@ -23,6 +23,8 @@ fn refused(args: &[&str], names: &str) {
 #[test]
 fn arguments_that_cannot_train_are_exit_2() {
     refused(&["--loss-levels", "0"], "--loss-levels");
+    // A second side, appended to the first: not a multiple of 32.
+    refused(&["--size", "48"], "--size 48");
     refused(&["--adam-epsilon", "0"], "--adam-epsilon");
     refused(&["--adam-epsilon=-1e-8"], "--adam-epsilon");
     refused(&["--weight-decay=-0.1"], "--weight-decay");

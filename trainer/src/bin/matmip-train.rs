@@ -15,7 +15,7 @@ use matmip_trainer::data::{material_tiles, Scaling, Tile, LEVELS};
 use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{NeighbourStart, Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
-use matmip_trainer::procedural::{training_materials, validation_groups};
+use matmip_trainer::procedural::{scan_like_validation, training_materials, validation_groups};
 use matmip_trainer::tiles::{checked_side, TILE};
 use matmip_trainer::train::{train, TrainOptions, ADAM_EPSILON};
 
@@ -88,9 +88,13 @@ struct Args {
     roughness_scale: f32,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Side of each procedural training material (a multiple of 32).
-    #[arg(long, default_value_t = 256)]
-    size: u32,
+    /// Sides of the procedural materials (multiples of 32): --per-pattern
+    /// materials of every pattern at the first, and at each further side as
+    /// many as give the same texels (at least one). The validation groups are
+    /// at the first side; each further side adds a scan-like group to the
+    /// protocol ("scan-like procedural SIDE").
+    #[arg(long, value_delimiter = ',', default_value = "256")]
+    size: Vec<u32>,
     /// Procedural training materials per pattern (seeds 1..=N; validation uses seeds 1001..).
     #[arg(long, default_value_t = 2)]
     per_pattern: u32,
@@ -353,13 +357,34 @@ struct Data {
 /// The procedural materials, the `--data` folders and the `--dataset` sets.
 fn gather(args: &Args) -> Result<Data, Stop> {
     let side = checked_side("--tile-side", args.tile_side).map_err(|e| (2, e))?;
-    let mut train = pool(&training_materials(args.size, args.per_pattern), side);
+    let sizes = args
+        .size
+        .iter()
+        .map(|&s| checked_side("--size", s))
+        .collect::<Result<Vec<u32>, String>>()
+        .map_err(|e| (2, e))?;
+    let Some(&first) = sizes.first() else {
+        return Err((2, "--size names no side".into()));
+    };
+    let mut train = vec![];
+    for &size in &sizes {
+        let same_texels =
+            u64::from(args.per_pattern) * u64::from(first).pow(2) / u64::from(size).pow(2);
+        let count = u32::try_from(same_texels).unwrap_or(u32::MAX).max(1);
+        train.extend(pool(&training_materials(size, count), side));
+    }
     for dir in &args.data {
         let (m, _) = load_folder(dir, &LoadOptions::default()).map_err(|e| (1, e.to_string()))?;
         train.extend(material_tiles(&m, side));
     }
-    let mut groups = validation_groups(args.size);
+    let mut groups = validation_groups(first);
     let mut validation: Vec<Tile> = groups.iter().flat_map(|(_, ms)| pool(ms, side)).collect();
+    for &size in &sizes[1..] {
+        groups.push((
+            format!("scan-like procedural {size}"),
+            scan_like_validation(size),
+        ));
+    }
     for spec in &args.dataset {
         let (dir, per_material, protocol) = dataset_spec(
             spec,
