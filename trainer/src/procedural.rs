@@ -28,14 +28,10 @@ pub fn training_materials(size: u32, per_pattern: u32) -> Vec<Material> {
 /// The validation groups by name: "procedural" (the classic patterns) and
 /// "scan-like procedural".
 pub fn validation_groups(size: u32) -> Vec<(String, Vec<Material>)> {
-    let classic: Vec<Pattern> = Pattern::ALL
-        .into_iter()
-        .filter(|p| !Pattern::SCAN_LIKE.contains(p))
-        .collect();
     vec![
         (
             "procedural".to_string(),
-            generated(&classic, size, CLASSIC_VALIDATION_SEEDS),
+            generated(&family(false), size, CLASSIC_VALIDATION_SEEDS),
         ),
         (
             "scan-like procedural".to_string(),
@@ -48,9 +44,13 @@ pub fn validation_groups(size: u32) -> Vec<(String, Vec<Material>)> {
 /// generator samples the same surface at any side, so a larger side has
 /// less normal variation within each texel).
 pub fn scan_like_validation(size: u32) -> Vec<Material> {
-    let scan_like: Vec<Pattern> = Pattern::ALL
+    generated(&family(true), size, SCAN_LIKE_VALIDATION_SEEDS)
+}
+
+/// The scan-like patterns, or the classic ones, in [`Pattern::ALL`]'s order.
+fn family(scan_like: bool) -> Vec<Pattern> {
+    Pattern::ALL
         .into_iter()
-        .filter(|p| Pattern::SCAN_LIKE.contains(p))
-        .collect();
-    generated(&scan_like, size, SCAN_LIKE_VALIDATION_SEEDS)
+        .filter(|p| Pattern::SCAN_LIKE.contains(p) == scan_like)
+        .collect()
 }
