@@ -18,6 +18,13 @@ pub fn checked_side(flag: &str, side: u32) -> Result<u32, String> {
     }
 }
 
+/// A protocol material: `m`'s top-left corner, at most `largest` texels on a
+/// side, each side cut down to whole [`TILE`]s.
+pub fn protocol_crop(m: &Material, largest: u32) -> Material {
+    let side = |s: u32| s.min(largest) / TILE * TILE;
+    m.crop(0, 0, side(m.width), side(m.height))
+}
+
 /// The `side x side` tile whose top-left texel is `(tx * side, ty * side)`.
 pub fn tile(m: &Material, tx: u32, ty: u32, side: u32) -> Material {
     m.crop(tx * side, ty * side, side, side)

@@ -16,7 +16,7 @@ use matmip_trainer::distill::{self, Taught};
 use matmip_trainer::model::{NeighbourStart, Preset, FAST, PAPER, WIDE, WIDE_A};
 use matmip_trainer::oracle::{OracleOptions, BATCHES, LEARNING_RATE};
 use matmip_trainer::procedural::{scan_like_validation, training_materials, validation_groups};
-use matmip_trainer::tiles::{checked_side, TILE};
+use matmip_trainer::tiles::{checked_side, protocol_crop, TILE};
 use matmip_trainer::train::{train, TrainOptions, ADAM_EPSILON};
 
 #[derive(Parser)]
@@ -251,9 +251,7 @@ fn load_dataset(
         if entry.split == "validation" {
             out.validation.extend(spread(&m, per_material / 4, side));
             if validation_seen % protocol_every == 0 && out.protocol.len() < protocol {
-                let side = |s: u32| s.min(protocol_size) / 32 * 32;
-                out.protocol
-                    .push(m.crop(0, 0, side(m.width), side(m.height)));
+                out.protocol.push(protocol_crop(&m, protocol_size));
             }
             validation_seen += 1;
         } else {
