@@ -9,12 +9,17 @@ is worse than box; then the per-material choice: the rough model on every
 material whose level-1 footprint spread exceeds each threshold, the flat
 model elsewhere.
 
-    scripts/switch-table.py OUT.json [OUT2.json ...] [--material-spread 0.005,0.01]
+    scripts/switch-table.py OUT.json [OUT2.json ...] [--material-spread=0.005,0.01]
 """
 import json
 import sys
 
-ANALYTIC = ["box", "toksvig", "lean", "sggx-linear", "sggx-weighted", "albedo-weighted"]
+PROBED = ("flat", "rough", "chosen")
+
+
+def analytic(rows):
+    """The analytic filters of the protocol: every method but the probe's own pyramids."""
+    return [k for k in rows[0]["methods"] if k not in PROBED and not k.startswith("switch")]
 
 
 def change(rows, method, key):
@@ -27,7 +32,7 @@ def lowest(rows, method):
     """Materials on which `method` has the lowest FLIP of the analytic filters and itself."""
     return sum(
         1 for r in rows
-        if min(ANALYTIC + [method], key=lambda k: r["methods"][k]["flip"]) == method
+        if min(analytic(rows) + [method], key=lambda k: r["methods"][k]["flip"]) == method
     )
 
 
