@@ -18,6 +18,7 @@ use matmip::brdf::BrdfModel;
 use matmip::material::{load_folder, LoadOptions};
 use matmip::mipnet::{pyramid_batched, Model};
 use matmip::Material;
+use matmip_trainer::dataset::read_index;
 use matmip_trainer::procedural::scan_like_validation;
 use matmip_trainer::tiles::protocol_crop;
 use matmip_trainer::train::{compare_on_protocol, ProtocolMethod};
@@ -97,11 +98,7 @@ fn materials(args: &Args) -> Result<Vec<Material>, String> {
     if args.group == "scan-like" {
         return Ok(scan_like_validation(args.size));
     }
-    let path = Path::new(&args.group).join("index.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let index: matmip_trainer::dataset::Index =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    index
+    read_index(Path::new(&args.group))?
         .materials
         .iter()
         .filter(|e| e.split == args.split)
@@ -125,13 +122,12 @@ fn score(
     let r = pyramid_batched(rough, m.clone(), &mut |_, _| {});
     let spread = footprint_spread(m, f.len() - 1);
     let level1 = spread[0].iter().sum::<f32>() / spread[0].len().max(1) as f32;
-    let mut pyramids = vec![
-        ("flat".to_string(), f.clone()),
-        ("rough".to_string(), r.clone()),
-    ];
-    for &t in thresholds {
-        pyramids.push((format!("switch {t}"), compose(&f, &r, &spread, t)));
-    }
+    let composed: Vec<(String, Vec<Material>)> = thresholds
+        .iter()
+        .map(|&t| (format!("switch {t}"), compose(&f, &r, &spread, t)))
+        .collect();
+    let mut pyramids = vec![("flat".to_string(), f), ("rough".to_string(), r)];
+    pyramids.extend(composed);
     let builders: Vec<_> = pyramids
         .iter()
         .map(|(_, p)| move |_: &Material| p.clone())

@@ -168,6 +168,16 @@ pub fn validation_packs(sets: &[TextureSet], every: usize) -> Vec<String> {
         .collect()
 }
 
+/// The file a data set's folder lists its materials in.
+pub const INDEX_FILE: &str = "index.json";
+
+/// The index of the data set in `dir`.
+pub fn read_index(dir: &Path) -> Result<Index, String> {
+    let path = dir.join(INDEX_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Makes one folder per set under `out` (links named as matmip reads them)
 /// and writes `out/index.json`.
 pub fn build(sets: &[TextureSet], out: &Path, every: usize) -> std::io::Result<Index> {
@@ -219,7 +229,7 @@ pub fn build(sets: &[TextureSet], out: &Path, every: usize) -> std::io::Result<I
         materials,
     };
     std::fs::write(
-        out.join("index.json"),
+        out.join(INDEX_FILE),
         serde_json::to_string_pretty(&index).unwrap_or_default(),
     )?;
     Ok(index)

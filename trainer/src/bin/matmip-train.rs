@@ -215,9 +215,7 @@ fn load_dataset(
     protocol_size: u32,
     side: u32,
 ) -> Result<DatasetTiles, String> {
-    let text = std::fs::read_to_string(dir.join("index.json")).map_err(|e| e.to_string())?;
-    let index: matmip_trainer::dataset::Index =
-        serde_json::from_str(&text).map_err(|e| format!("index.json: {e}"))?;
+    let index = matmip_trainer::dataset::read_index(dir)?;
     let mut out = DatasetTiles {
         train: vec![],
         validation: vec![],
@@ -395,8 +393,9 @@ fn gather(args: &Args) -> Result<Data, Stop> {
                 format!("--dataset {spec:?}: expected DIR, DIR:TILES or DIR:TILES:PROTOCOL"),
             )
         })?;
+        // The error names DIR/index.json.
         let set = load_dataset(&dir, per_material, protocol, args.protocol_size, side)
-            .map_err(|e| (3, format!("{}: {e}", dir.display())))?;
+            .map_err(|e| (3, e))?;
         eprintln!(
             "{}: {} materials loaded ({} skipped), {} training and {} validation tiles",
             dir.display(),
